@@ -7,4 +7,5 @@
 pub mod cli;
 pub mod plot;
 pub mod product;
+pub mod rules;
 pub mod sequence;

@@ -6,6 +6,7 @@
 pub mod demo;
 pub mod io;
 pub mod raster;
+pub mod rules;
 pub mod sequence;
 
 use std::process::ExitCode;
@@ -33,6 +34,8 @@ pub struct Cli {
 pub enum Command {
     /// The optimal assembly sequence of a product (Eq. 1–8): SGA, the paper's GA/SGA, or exact.
     Sequence(sequence::SequenceArgs),
+    /// Run CLIPS batch files (constructs and commands) like `clips -f2`.
+    Rules(rules::RulesArgs),
     /// Run the stages on the built-in example and write every file into a folder.
     Demo(demo::DemoArgs),
 }
@@ -63,6 +66,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         .build_global();
     match cli.command {
         Command::Sequence(args) => sequence::run(&args, cli.quiet),
+        Command::Rules(args) => rules::run(&args),
         Command::Demo(args) => demo::run(&args, cli.quiet),
     }
 }

@@ -1,0 +1,319 @@
+//! Evaluation of expressions and right-hand-side actions: control forms
+//! (if, while, loop-for-count, progn$, switch, bind, return), fact actions
+//! (assert, retract, modify, duplicate) and user deffunctions (CLIPS's
+//! prccode.c, factrhs.c, dffnxexe.c).
+
+use super::engine::Engine;
+use super::error::{Result, RuleError};
+use super::parser::{Expr, Target};
+use super::value::Value;
+
+impl Engine {
+    pub fn eval(&mut self, e: &Expr, frame: &mut Vec<Value>) -> Result<Value> {
+        match e {
+            Expr::Const(v) => Ok(v.clone()),
+            Expr::Local(s) | Expr::MultiLocal(s) => {
+                Ok(frame.get(*s).cloned().unwrap_or(Value::Void))
+            }
+            Expr::Global(g) => self.global_values.get(g).cloned().ok_or_else(|| {
+                RuleError::new("GLOBLDEF1", format!("Global variable ?*{g}* is unbound"))
+            }),
+            Expr::Call(call) => {
+                match &*call.name {
+                    "and" => {
+                        for a in &call.args {
+                            if !self.eval(a, frame)?.is_true() {
+                                return Ok(Value::bool(false));
+                            }
+                        }
+                        return Ok(Value::bool(true));
+                    }
+                    "or" => {
+                        for a in &call.args {
+                            if self.eval(a, frame)?.is_true() {
+                                return Ok(Value::bool(true));
+                            }
+                        }
+                        return Ok(Value::bool(false));
+                    }
+                    _ => {}
+                }
+                let mut args = Vec::with_capacity(call.args.len());
+                for a in &call.args {
+                    let v = self.eval(a, frame)?;
+                    // $?x spliced into the arguments of create$ and friends.
+                    match (a, v) {
+                        (Expr::MultiLocal(_), Value::Multi(items)) if splices(&call.name) => {
+                            args.extend(items.iter().cloned())
+                        }
+                        (_, v) => args.push(v),
+                    }
+                    if self.returning.is_some() {
+                        return Ok(Value::Void);
+                    }
+                }
+                if let Some(f) = self.functions.get(&call.name).cloned() {
+                    return self.call_function(&f, args).map_err(|e| e.or_at(call.pos));
+                }
+                self.builtin(&call.name, args)
+                    .map_err(|e| e.or_at(call.pos))
+            }
+            Expr::If(cond, then, els) => {
+                let branch = if self.eval(cond, frame)?.is_true() {
+                    then
+                } else {
+                    els
+                };
+                self.sequence(branch, frame)
+            }
+            Expr::While(cond, body) => {
+                while self.eval(cond, frame)?.is_true() {
+                    self.sequence(body, frame)?;
+                    if self.returning.is_some() || self.halted {
+                        break;
+                    }
+                }
+                Ok(Value::bool(false))
+            }
+            Expr::Loop(var, from, to, body) => {
+                let from = self.integer(from, frame, "loop-for-count")?;
+                let to = self.integer(to, frame, "loop-for-count")?;
+                for i in from..=to {
+                    if let Some(s) = var {
+                        set(frame, *s, Value::Int(i));
+                    }
+                    self.sequence(body, frame)?;
+                    if self.returning.is_some() || self.halted {
+                        break;
+                    }
+                }
+                Ok(Value::bool(false))
+            }
+            Expr::Progn(item, index, list, body) => {
+                let list = self.eval(list, frame)?.fields();
+                let mut last = Value::bool(false);
+                for (i, v) in list.into_iter().enumerate() {
+                    set(frame, *item, v);
+                    set(frame, *index, Value::Int(i as i64 + 1));
+                    last = self.sequence(body, frame)?;
+                    if self.returning.is_some() || self.halted {
+                        break;
+                    }
+                }
+                Ok(last)
+            }
+            Expr::Switch(value, cases, default) => {
+                let v = self.eval(value, frame)?;
+                for (test, body) in cases {
+                    if self.eval(test, frame)? == v {
+                        return self.sequence(body, frame);
+                    }
+                }
+                self.sequence(default, frame)
+            }
+            Expr::Bind(target, values) => {
+                let mut vals = Vec::new();
+                for e in values {
+                    vals.push(self.eval(e, frame)?);
+                }
+                let v = match vals.len() {
+                    1 => vals.pop().expect("one"),
+                    _ => Value::multi(vals.into_iter().flat_map(|v| v.fields()).collect()),
+                };
+                match target {
+                    Target::Local(s) => set(frame, *s, v.clone()),
+                    Target::Global(g) => {
+                        self.global_values.insert(g.clone(), v.clone());
+                    }
+                }
+                Ok(v)
+            }
+            Expr::Assert(specs, pos) => {
+                let mut last = Value::bool(false);
+                for spec in specs {
+                    let (t, fields) = self.build_fact(spec, frame)?;
+                    last = match self.assert_fact(t, fields).map_err(|e| e.or_at(*pos))? {
+                        Some(id) => Value::Fact(id),
+                        None => Value::bool(false),
+                    };
+                }
+                Ok(last)
+            }
+            Expr::Modify(duplicate, fact, slots, pos) => {
+                let id = match self.eval(fact, frame)? {
+                    Value::Fact(id) => id,
+                    Value::Int(i) if i >= 0 => i as u64,
+                    v => {
+                        return Err(RuleError::at(
+                            *pos,
+                            "ARGACCES5",
+                            format!("modify expects a fact address, not {}", v.written()),
+                        ))
+                    }
+                };
+                let Some(old) = self.facts.get(&id).cloned() else {
+                    return Err(RuleError::at(
+                        *pos,
+                        "PRNTUTIL1",
+                        format!("Unable to find fact f-{id}"),
+                    ));
+                };
+                let template = old.template;
+                if self.templates.list[template].implied {
+                    return Err(RuleError::at(
+                        *pos,
+                        "",
+                        "modify and duplicate need a deftemplate fact",
+                    ));
+                }
+                let mut fields: Vec<Value> = old.fields.to_vec();
+                for (name, exprs) in slots {
+                    let slot = self.templates.list[template].slot(name).ok_or_else(|| {
+                        RuleError::at(
+                            *pos,
+                            "TMPLTDEF1",
+                            format!(
+                                "Invalid slot {name} not defined in corresponding deftemplate {}",
+                                self.templates.list[template].name
+                            ),
+                        )
+                    })?;
+                    let mut values = Vec::new();
+                    for e in exprs {
+                        values.extend(self.eval(e, frame)?.fields());
+                    }
+                    let def = &self.templates.list[template].slots[slot];
+                    fields[slot] = if def.multi {
+                        Value::multi(values)
+                    } else if values.len() == 1 {
+                        values.pop().expect("one")
+                    } else {
+                        return Err(RuleError::at(
+                            *pos,
+                            "TMPLTRHS1",
+                            format!("slot {name} needs exactly one value"),
+                        ));
+                    };
+                    def.check(&self.templates.list[template].name, &fields[slot])
+                        .map_err(|e| e.or_at(*pos))?;
+                }
+                if !duplicate {
+                    self.retract_fact(id)?;
+                }
+                Ok(match self.assert_fact(template, fields)? {
+                    Some(id) => Value::Fact(id),
+                    None => Value::bool(false),
+                })
+            }
+        }
+    }
+
+    /// Evaluate a body; its value is the last expression's.
+    pub fn sequence(&mut self, body: &[Expr], frame: &mut Vec<Value>) -> Result<Value> {
+        let mut last = Value::bool(false);
+        for e in body {
+            last = self.eval(e, frame)?;
+            if self.returning.is_some() || self.halted {
+                break;
+            }
+        }
+        Ok(last)
+    }
+
+    fn integer(&mut self, e: &Expr, frame: &mut Vec<Value>, what: &str) -> Result<i64> {
+        match self.eval(e, frame)? {
+            Value::Int(i) => Ok(i),
+            Value::Float(f) => Ok(f as i64),
+            v => Err(RuleError::new(
+                "ARGACCES5",
+                format!("{what} expects an integer, not {}", v.written()),
+            )),
+        }
+    }
+
+    pub(crate) fn call_function(
+        &mut self,
+        f: &super::engine::Function,
+        args: Vec<Value>,
+    ) -> Result<Value> {
+        if args.len() < f.required || (!f.rest && args.len() > f.required) {
+            return Err(RuleError::new(
+                "ARGACCES4",
+                format!(
+                    "Function {} expected {} {} argument(s), got {}",
+                    f.name,
+                    if f.rest { "at least" } else { "exactly" },
+                    f.required,
+                    args.len()
+                ),
+            ));
+        }
+        if self.depth >= self.limits.max_depth {
+            return Err(RuleError::new(
+                "",
+                format!(
+                    "deffunction {} nested deeper than {} calls; is the recursion unbounded?",
+                    f.name, self.limits.max_depth
+                ),
+            ));
+        }
+        let mut frame = args[..f.required].to_vec();
+        if f.rest {
+            frame.push(Value::multi(args[f.required..].to_vec()));
+        }
+        frame.resize(f.frame.max(frame.len()), Value::Void);
+        self.depth += 1;
+        let result = self.sequence(&f.body, &mut frame);
+        self.depth -= 1;
+        let value = result?;
+        Ok(self.returning.take().unwrap_or(value))
+    }
+
+    /// `retract` of indices or addresses.
+    pub(crate) fn retract_values(&mut self, args: Vec<Value>) -> Result<Value> {
+        for a in args {
+            let id = match a {
+                Value::Fact(id) => id,
+                Value::Int(i) if i >= 0 => i as u64,
+                Value::Symbol(s) if &*s == "*" => {
+                    let ids: Vec<u64> = self.facts.keys().copied().collect();
+                    for id in ids {
+                        self.retract_fact(id)?;
+                    }
+                    continue;
+                }
+                v => {
+                    return Err(RuleError::new(
+                        "ARGACCES5",
+                        format!(
+                            "retract expects fact indices or addresses, not {}",
+                            v.written()
+                        ),
+                    ))
+                }
+            };
+            if !self.retract_fact(id)? && matches!(a, Value::Int(_)) {
+                return Err(RuleError::new(
+                    "PRNTUTIL1",
+                    format!("Unable to find fact f-{id}"),
+                ));
+            }
+        }
+        Ok(Value::Void)
+    }
+}
+
+fn set(frame: &mut Vec<Value>, slot: usize, v: Value) {
+    if frame.len() <= slot {
+        frame.resize(slot + 1, Value::Void);
+    }
+    frame[slot] = v;
+}
+
+/// Functions whose multifield arguments are spliced into their argument list.
+fn splices(name: &str) -> bool {
+    matches!(
+        name,
+        "create$" | "str-cat" | "sym-cat" | "insert$" | "replace$"
+    )
+}

@@ -1,0 +1,466 @@
+//! Rule analysis: `or` expanded into disjuncts, variables given slots, each
+//! field constraint split into the part the alpha network can test alone
+//! (constants) and the part a join tests (variables), and the shared
+//! variables a join hashes on (CLIPS's analysis.c, reorder.c, rulebld.c).
+
+use super::error::{Result, RuleError};
+use super::facts::Templates;
+use super::lexer::Sexp;
+use super::parser::{self, Ce, Ctx, Expr, Field, Pattern, PatternPart, Scope, TermKind};
+use super::value::Value;
+
+/// A field test. `Eq`/`Pred` reference slots of the join's environment.
+#[derive(Clone, Debug)]
+pub enum Test {
+    Literal(Value),
+    Var(usize),
+    Predicate(Expr),
+    ReturnValue(Expr),
+    Not(Box<Test>),
+    And(Vec<Test>),
+    Or(Vec<Test>),
+}
+
+impl Test {
+    pub fn uses_variables(&self) -> bool {
+        match self {
+            Test::Literal(_) => false,
+            Test::Var(_) => true,
+            Test::Predicate(e) | Test::ReturnValue(e) => expr_uses_variables(e),
+            Test::Not(t) => t.uses_variables(),
+            Test::And(ts) | Test::Or(ts) => ts.iter().any(Test::uses_variables),
+        }
+    }
+}
+
+fn expr_uses_variables(e: &Expr) -> bool {
+    match e {
+        Expr::Const(_) | Expr::Global(_) => false,
+        Expr::Call(c) => c.args.iter().any(expr_uses_variables),
+        _ => true,
+    }
+}
+
+/// The alpha (single-fact) part of a pattern; equal specs share one alpha node.
+#[derive(Clone, Debug)]
+pub struct AlphaSpec {
+    pub template: usize,
+    pub parts: Vec<AlphaPart>,
+}
+
+#[derive(Clone, Debug)]
+pub enum AlphaPart {
+    Single(usize, Option<Test>),
+    /// A multislot (or an ordered fact's fields): each element is
+    /// (is-multifield, constant test).
+    Multi(usize, Vec<(bool, Option<Test>)>),
+}
+
+/// What a join does with one element of an alpha match.
+#[derive(Clone, Debug)]
+pub struct ElemJoin {
+    pub bind: Option<usize>,
+    pub test: Option<Test>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum CondKind {
+    Positive,
+    Not,
+    Exists,
+    /// No pattern: the empty LHS, or a leading `test`.
+    Top,
+}
+
+/// One join of a rule: its pattern (absent for Top), how it binds and tests,
+/// and the `test` CEs attached after it.
+#[derive(Clone, Debug)]
+pub struct Condition {
+    pub kind: CondKind,
+    pub alpha: Option<AlphaSpec>,
+    pub address: Option<usize>,
+    pub elems: Vec<ElemJoin>,
+    pub tests: Vec<Expr>,
+    /// Hash keys: (slot bound on the left, element index of this pattern).
+    pub keys: Vec<(usize, usize)>,
+    /// Number of slots the join's output tokens carry.
+    pub out_len: usize,
+}
+
+impl Condition {
+    /// Text that is equal for joins CLIPS would share.
+    pub fn share_key(&self) -> String {
+        let tests: Vec<_> = self.elems.iter().map(|e| &e.test).collect();
+        without_positions(&format!(
+            "{:?}|{:?}|{:?}|{:?}|{:?}",
+            self.kind, self.alpha, tests, self.tests, self.keys
+        ))
+    }
+}
+
+/// Drop source positions from a Debug text, so equal code in two places
+/// compares equal.
+pub fn without_positions(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(i) = rest.find("pos: Pos {") {
+        out.push_str(&rest[..i]);
+        rest = &rest[i..];
+        let end = rest.find('}').map_or(rest.len(), |e| e + 1);
+        rest = &rest[end..];
+    }
+    out.push_str(rest);
+    out
+}
+
+/// One disjunct of a rule, ready to be joined into the network.
+#[derive(Clone, Debug)]
+pub struct Disjunct {
+    pub conditions: Vec<Condition>,
+    pub scope: Scope,
+    pub rhs: Vec<Expr>,
+}
+
+/// Expand `or` (and flatten `and`) into a list of CE lists.
+fn disjuncts(ces: &[Ce]) -> Result<Vec<Vec<Ce>>> {
+    let mut out: Vec<Vec<Ce>> = vec![Vec::new()];
+    for ce in ces {
+        let options: Vec<Vec<Ce>> = match ce {
+            Ce::And(inner) => disjuncts(inner)?,
+            Ce::Or(alternatives) => {
+                let mut all = Vec::new();
+                for alt in alternatives {
+                    all.extend(disjuncts(std::slice::from_ref(alt))?);
+                }
+                all
+            }
+            other => vec![vec![other.clone()]],
+        };
+        let mut next = Vec::new();
+        for prefix in &out {
+            for option in &options {
+                let mut v = prefix.clone();
+                v.extend(option.iter().cloned());
+                next.push(v);
+            }
+        }
+        out = next;
+    }
+    Ok(out)
+}
+
+pub fn analyse(
+    templates: &mut Templates,
+    functions: &dyn Fn(&str) -> bool,
+    rule: &parser::RuleAst,
+) -> Result<Vec<Disjunct>> {
+    let mut result = Vec::new();
+    for ces in disjuncts(&rule.lhs)? {
+        let mut scope = Scope::default();
+        let mut conditions: Vec<Condition> = Vec::new();
+        let what = format!("the RHS of defrule {}", rule.name);
+        for ce in &ces {
+            let mut ctx = Ctx {
+                templates,
+                functions,
+                strict: true,
+                what: &what,
+            };
+            match ce {
+                Ce::Test(form) => {
+                    let test = parser::expr(&mut ctx, &mut scope, form).map_err(|e| {
+                        with_what(e, &format!("a test CE of defrule {}", rule.name))
+                    })?;
+                    if conditions.is_empty() {
+                        conditions.push(top(&scope));
+                    }
+                    conditions.last_mut().expect("one").tests.push(test);
+                }
+                Ce::Pattern(p) => {
+                    conditions.push(pattern(&mut ctx, &mut scope, p, CondKind::Positive)?);
+                }
+                Ce::Not(_) | Ce::Exists(_) => {
+                    let mut kind = if matches!(ce, Ce::Not(_)) {
+                        CondKind::Not
+                    } else {
+                        CondKind::Exists
+                    };
+                    let inner: &Ce = match ce {
+                        // (not (not P)) is (exists P).
+                        Ce::Not(inner) => match &**inner {
+                            Ce::Not(p) if matches!(**p, Ce::Pattern(_)) => {
+                                kind = CondKind::Exists;
+                                p
+                            }
+                            _ => inner,
+                        },
+                        Ce::Exists(list) if list.len() == 1 => &list[0],
+                        _ => {
+                            return Err(unsupported(
+                                rule,
+                                "exists with several conditional elements",
+                            ))
+                        }
+                    };
+                    let Ce::Pattern(p) = inner else {
+                        return Err(unsupported(
+                            rule,
+                            "not or exists around anything but one pattern",
+                        ));
+                    };
+                    if p.address.is_some() {
+                        return Err(RuleError::at(
+                            p.pos,
+                            "RULEPSR2",
+                            "a pattern inside not cannot be bound to a fact address",
+                        ));
+                    }
+                    let left = scope.names.len();
+                    let cond = pattern(&mut ctx, &mut scope, p, kind)?;
+                    scope.names.truncate(left);
+                    conditions.push(Condition {
+                        out_len: left,
+                        ..cond
+                    });
+                }
+                Ce::And(_) | Ce::Or(_) => unreachable!("flattened by disjuncts"),
+            }
+        }
+        if conditions.is_empty() {
+            conditions.push(top(&scope));
+        }
+        let mut rhs_scope = scope.clone();
+        let mut ctx = Ctx {
+            templates,
+            functions,
+            strict: true,
+            what: &what,
+        };
+        let rhs = rule
+            .rhs
+            .iter()
+            .map(|f| parser::expr(&mut ctx, &mut rhs_scope, f))
+            .collect::<Result<Vec<_>>>()?;
+        result.push(Disjunct {
+            conditions,
+            scope: rhs_scope,
+            rhs,
+        });
+    }
+    Ok(result)
+}
+
+fn with_what(mut e: RuleError, what: &str) -> RuleError {
+    e.message = e
+        .message
+        .replace("the RHS of", &format!("{what} of"))
+        .replace(&format!("{what} of defrule"), what);
+    e
+}
+
+fn unsupported(rule: &parser::RuleAst, what: &str) -> RuleError {
+    RuleError::at(
+        rule.pos,
+        "",
+        format!(
+            "defrule {}: {what} is outside asmplan's CLIPS subset",
+            rule.name
+        ),
+    )
+}
+
+fn top(scope: &Scope) -> Condition {
+    Condition {
+        kind: CondKind::Top,
+        alpha: None,
+        address: None,
+        elems: Vec::new(),
+        tests: Vec::new(),
+        keys: Vec::new(),
+        out_len: scope.names.len(),
+    }
+}
+
+fn pattern(ctx: &mut Ctx, scope: &mut Scope, p: &Pattern, kind: CondKind) -> Result<Condition> {
+    let left = scope.names.len();
+    // Every positive pattern binds its fact address, named or not, so that
+    // `?f <- (p)` and `(p)` give the same layout and share a join as in CLIPS.
+    let address =
+        (kind == CondKind::Positive).then(|| scope.add(p.address.as_deref().unwrap_or("")));
+    let compile_field = |ctx: &mut Ctx,
+                         scope: &mut Scope,
+                         f: &Field,
+                         slot: usize|
+     -> Result<(Option<Test>, ElemJoin)> {
+        // Every element occupies one slot (its value), named when it
+        // introduces a variable: slots follow the pattern's shape, not its
+        // variable names, so joins share as CLIPS shares them.
+        let mut bound_test = None;
+        let sole_var = match f.alternatives.as_slice() {
+            [conj] if f.bind.is_none() => match conj.as_slice() {
+                [t] if !t.negated => match &t.kind {
+                    TermKind::Var(name) if scope.find(name).is_none() => Some(name.as_str()),
+                    _ => None,
+                },
+                _ => None,
+            },
+            _ => None,
+        };
+        let mut introduced = sole_var;
+        if let Some(name) = &f.bind {
+            match scope.find(name) {
+                Some(slot) => bound_test = Some(Test::Var(slot)),
+                None => introduced = Some(name),
+            }
+        }
+        if let Some(name) = introduced {
+            scope.names[slot] = name.into();
+        }
+        let bind = introduced.map(|_| slot);
+        let mut alternatives = Vec::new();
+        for conj in &f.alternatives {
+            let mut terms = Vec::new();
+            for term in conj {
+                let t = match &term.kind {
+                    TermKind::Literal(v) => Test::Literal(v.clone()),
+                    TermKind::Var(name) if sole_var == Some(name.as_str()) => continue,
+                    TermKind::Var(name) => {
+                        match scope.find(name) {
+                            Some(slot) => Test::Var(slot),
+                            None => return Err(RuleError::at(
+                                f.pos,
+                                "ANALYSIS1",
+                                format!(
+                                    "variable ?{name} is used in a constraint before it is bound"
+                                ),
+                            )),
+                        }
+                    }
+                    TermKind::Predicate(form) => Test::Predicate(parser::expr(ctx, scope, form)?),
+                    TermKind::ReturnValue(form) => {
+                        Test::ReturnValue(parser::expr(ctx, scope, form)?)
+                    }
+                };
+                terms.push(if term.negated {
+                    Test::Not(Box::new(t))
+                } else {
+                    t
+                });
+            }
+            if !terms.is_empty() {
+                alternatives.push(if terms.len() == 1 {
+                    terms.pop().expect("one")
+                } else {
+                    Test::And(terms)
+                });
+            }
+        }
+        let mut test = match alternatives.len() {
+            0 => None,
+            1 => alternatives.pop(),
+            _ => Some(Test::Or(alternatives)),
+        };
+        if let Some(b) = bound_test {
+            test = Some(match test {
+                None => b,
+                Some(t) => Test::And(vec![b, t]),
+            });
+        }
+        // Constant-only tests go to the alpha node; the rest to the join.
+        Ok(match test {
+            Some(t) if !t.uses_variables() => (Some(t), ElemJoin { bind, test: None }),
+            t => (None, ElemJoin { bind, test: t }),
+        })
+    };
+    // The element layout: every single slot of the template in slot order
+    // (mentioned or not), then the elements of each mentioned multislot.
+    let template = &ctx.templates.list[p.template];
+    let singles: Vec<usize> = (0..template.slots.len())
+        .filter(|&s| !template.slots[s].multi)
+        .collect();
+    let n_multi: usize = p
+        .parts
+        .iter()
+        .map(|part| match part {
+            PatternPart::Multi(_, fields) => fields.len(),
+            PatternPart::Single(..) => 0,
+        })
+        .sum();
+    let base = scope.names.len();
+    scope.names.extend(std::iter::repeat_n(
+        std::rc::Rc::from(""),
+        singles.len() + n_multi,
+    ));
+    let mut elems = vec![
+        ElemJoin {
+            bind: None,
+            test: None
+        };
+        singles.len() + n_multi
+    ];
+    let mut single_tests: Vec<Option<Test>> = vec![None; singles.len()];
+    let mut next_multi = singles.len();
+    let mut multis = Vec::new();
+    for part in &p.parts {
+        match part {
+            PatternPart::Single(slot, f) => {
+                let k = singles
+                    .iter()
+                    .position(|s| s == slot)
+                    .expect("a single slot");
+                let (alpha, join) = compile_field(ctx, scope, f, base + k)?;
+                single_tests[k] = alpha;
+                elems[k] = join;
+            }
+            PatternPart::Multi(slot, fields) => {
+                let mut alpha_elems = Vec::new();
+                for f in fields {
+                    let (alpha, join) = compile_field(ctx, scope, f, base + next_multi)?;
+                    alpha_elems.push((f.multi, alpha));
+                    elems[next_multi] = join;
+                    next_multi += 1;
+                }
+                multis.push(AlphaPart::Multi(*slot, alpha_elems));
+            }
+        }
+    }
+    let mut parts: Vec<AlphaPart> = singles
+        .iter()
+        .zip(single_tests)
+        .map(|(&s, t)| AlphaPart::Single(s, t))
+        .collect();
+    parts.extend(multis);
+    // Hash on elements equal to a variable bound by an earlier pattern.
+    let keys = elems
+        .iter()
+        .enumerate()
+        .filter_map(|(i, e)| {
+            let first = match &e.test {
+                Some(Test::Var(s)) => Some(*s),
+                Some(Test::And(ts)) => match ts.first() {
+                    Some(Test::Var(s)) => Some(*s),
+                    _ => None,
+                },
+                _ => None,
+            }?;
+            (first < left).then_some((first, i))
+        })
+        .collect();
+    Ok(Condition {
+        kind,
+        alpha: Some(AlphaSpec {
+            template: p.template,
+            parts,
+        }),
+        address,
+        elems,
+        tests: Vec::new(),
+        keys,
+        out_len: scope.names.len(),
+    })
+}
+
+/// The salience of a rule: a constant or an expression of globals.
+pub fn salience_form(form: &Option<Sexp>) -> Option<&Sexp> {
+    form.as_ref()
+}

@@ -1,0 +1,995 @@
+//! The engine: facts, rules, functions and globals; the top-level commands
+//! of a batch file (load, reset, run, facts, watch...) and the run loop
+//! (CLIPS's engine.c, factmngr.c, commline.c). Everything outside the
+//! process goes through [`Io`], so the core stays pure and testable.
+
+use std::collections::BTreeMap;
+use std::rc::Rc;
+
+use rustc_hash::FxHashMap;
+
+use super::agenda::{Activation, Agenda};
+use super::analysis::{self, CondKind, Disjunct};
+use super::error::{Result, RuleError};
+use super::facts::{Fact, FactText, Templates};
+use super::lexer::{read_all, Sexp};
+use super::network::{Child, Network, TokRef, ROOT};
+use super::parser::{self, Ctx, Expr, FactSpec, Scope};
+use super::value::Value;
+
+/// The world outside the engine: output routers, stdin, files.
+pub trait Io {
+    /// Text for a router: `t`/`stdout` and CLIPS's w* routers go to
+    /// standard output; other names are files opened with `open`.
+    fn write(&mut self, router: &str, text: &str);
+    /// One line of standard input without its newline; None at the end.
+    fn read_line(&mut self) -> Option<String>;
+    /// Read a file named by `load` or `batch`.
+    fn read_file(&mut self, path: &str) -> std::result::Result<String, String>;
+    /// Open a file router for writing; the engine has already confined the
+    /// path to the output directory.
+    fn open(&mut self, path: &str, router: &str, append: bool) -> std::result::Result<(), String>;
+    fn close(&mut self, router: &str) -> bool;
+}
+
+/// An [`Io`] that keeps standard output in a string and reads scripted input.
+#[derive(Debug, Default)]
+pub struct BufferIo {
+    pub output: String,
+    pub input: std::collections::VecDeque<String>,
+    pub files: BTreeMap<String, String>,
+}
+
+impl Io for BufferIo {
+    fn write(&mut self, _router: &str, text: &str) {
+        self.output.push_str(text);
+    }
+    fn read_line(&mut self) -> Option<String> {
+        self.input.pop_front()
+    }
+    fn read_file(&mut self, path: &str) -> std::result::Result<String, String> {
+        self.files
+            .get(path)
+            .cloned()
+            .ok_or_else(|| format!("no file {path}"))
+    }
+    fn open(
+        &mut self,
+        _path: &str,
+        _router: &str,
+        _append: bool,
+    ) -> std::result::Result<(), String> {
+        Err("this engine has no output directory".into())
+    }
+    fn close(&mut self, _router: &str) -> bool {
+        false
+    }
+}
+
+/// Limits on a run, so that no program loops forever.
+#[derive(Clone, Debug)]
+pub struct Limits {
+    /// Rule firings over the engine's life; None = no limit.
+    pub max_firings: Option<u64>,
+    /// Nesting of deffunction calls.
+    pub max_depth: usize,
+    /// Facts alive at once.
+    pub max_facts: usize,
+}
+
+impl Default for Limits {
+    fn default() -> Limits {
+        Limits {
+            max_firings: None,
+            max_depth: 2000,
+            max_facts: 5_000_000,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Watch {
+    pub facts: bool,
+    pub rules: bool,
+    pub activations: bool,
+    pub compilations: bool,
+}
+
+pub struct Rule {
+    pub name: Rc<str>,
+    pub salience: i32,
+    pub disjuncts: Vec<Disjunct>,
+    /// The last join of each disjunct (its terminal hangs there).
+    pub last_joins: Vec<usize>,
+}
+
+pub struct Function {
+    pub name: Rc<str>,
+    pub required: usize,
+    pub rest: bool,
+    pub frame: usize,
+    pub body: Vec<Expr>,
+}
+
+/// What a top-level command asks the batch loop to do next.
+#[derive(Debug, PartialEq)]
+pub enum Flow {
+    Continue,
+    Exit,
+}
+
+pub struct Engine {
+    pub templates: Templates,
+    pub facts: BTreeMap<u64, Fact>,
+    fact_ids: FxHashMap<(usize, Rc<[Value]>), u64>,
+    next_fact: u64,
+    pub(crate) net: Network,
+    pub agenda: Agenda,
+    pub rules: Vec<Rule>,
+    rule_ids: FxHashMap<Rc<str>, usize>,
+    deffacts: Vec<(Rc<str>, Vec<FactSpec>)>,
+    pub functions: FxHashMap<Rc<str>, Rc<Function>>,
+    globals: Vec<(Rc<str>, Expr)>,
+    pub(crate) global_values: FxHashMap<Rc<str>, Value>,
+    pub watch: Watch,
+    pub io: Box<dyn Io>,
+    pub limits: Limits,
+    pub(crate) fact_duplication: bool,
+    pub(crate) halted: bool,
+    /// Set by `return` until the enclosing function or rule sees it.
+    pub(crate) returning: Option<Value>,
+    pub(crate) depth: usize,
+    /// Unread rest of the current line of standard input.
+    pub(crate) input: String,
+    pub(crate) input_at: usize,
+    pub(crate) open_routers: Vec<String>,
+    /// Where `open` may write; None forbids it.
+    pub out_dir: Option<String>,
+    firings: u64,
+    pub(crate) next_gensym: u64,
+    /// `load` echoes definitions; `batch*` and `load*` do not.
+    echo: bool,
+}
+
+impl Engine {
+    pub fn new(io: Box<dyn Io>) -> Engine {
+        let mut engine = Engine {
+            templates: Templates::default(),
+            facts: BTreeMap::new(),
+            fact_ids: FxHashMap::default(),
+            next_fact: 0,
+            net: Network::new(),
+            agenda: Agenda::default(),
+            rules: Vec::new(),
+            rule_ids: FxHashMap::default(),
+            deffacts: Vec::new(),
+            functions: FxHashMap::default(),
+            globals: Vec::new(),
+            global_values: FxHashMap::default(),
+            watch: Watch {
+                compilations: true,
+                ..Watch::default()
+            },
+            io,
+            limits: Limits::default(),
+            fact_duplication: false,
+            halted: false,
+            returning: None,
+            depth: 0,
+            input: String::new(),
+            input_at: 0,
+            open_routers: Vec::new(),
+            out_dir: None,
+            firings: 0,
+            next_gensym: 0,
+            echo: false,
+        };
+        // CLIPS 6.30 starts (and clears) with (initial-fact) as f-0.
+        let id = engine.templates.implied("initial-fact").expect("new");
+        engine
+            .assert_fact(id, vec![Value::multi(Vec::new())])
+            .expect("initial fact");
+        engine
+    }
+
+    pub fn print(&mut self, text: &str) {
+        self.io.write("t", text);
+    }
+
+    pub fn firings(&self) -> u64 {
+        self.firings
+    }
+
+    // ------------------------------------------------------------ facts
+
+    pub fn fact_text(&self, fact: &Fact) -> String {
+        FactText {
+            fact,
+            template: &self.templates.list[fact.template],
+        }
+        .to_string()
+    }
+
+    /// Assert a fact; None when an equal fact exists (duplication off).
+    pub fn assert_fact(&mut self, template: usize, fields: Vec<Value>) -> Result<Option<u64>> {
+        let fields: Rc<[Value]> = Rc::from(fields);
+        if !self.fact_duplication && self.fact_ids.contains_key(&(template, fields.clone())) {
+            return Ok(None);
+        }
+        if self.facts.len() >= self.limits.max_facts {
+            return Err(RuleError::new(
+                "",
+                format!(
+                    "more than {} facts at once; raise --max-facts if this is intended",
+                    self.limits.max_facts
+                ),
+            ));
+        }
+        let id = self.next_fact;
+        self.next_fact += 1;
+        let fact = Fact {
+            id,
+            template,
+            fields: fields.clone(),
+        };
+        if self.watch.facts {
+            let text = format!("==> f-{id:<5} {}\n", self.fact_text(&fact));
+            self.io.write("wtrace", &text);
+        }
+        self.fact_ids.entry((template, fields)).or_insert(id);
+        self.facts.insert(id, fact.clone());
+        self.match_assert(&fact)?;
+        Ok(Some(id))
+    }
+
+    /// Retract a fact; false when it does not exist.
+    pub fn retract_fact(&mut self, id: u64) -> Result<bool> {
+        let Some(fact) = self.facts.remove(&id) else {
+            return Ok(false);
+        };
+        if self.watch.facts {
+            let text = format!("<== f-{id:<5} {}\n", self.fact_text(&fact));
+            self.io.write("wtrace", &text);
+        }
+        let key = (fact.template, fact.fields.clone());
+        if self.fact_ids.get(&key) == Some(&id) {
+            self.fact_ids.remove(&key);
+        }
+        self.match_retract(id)?;
+        Ok(true)
+    }
+
+    /// Build a fact from a spec: given slots, defaults for the rest.
+    pub fn build_fact(
+        &mut self,
+        spec: &FactSpec,
+        frame: &mut Vec<Value>,
+    ) -> Result<(usize, Vec<Value>)> {
+        let template = spec.template;
+        let n = self.templates.list[template].slots.len();
+        let mut fields: Vec<Option<Value>> = vec![None; n];
+        for (slot, exprs) in &spec.slots {
+            let mut values = Vec::new();
+            for e in exprs {
+                let v = self.eval(e, frame)?;
+                match v {
+                    Value::Multi(items) => values.extend(items.iter().cloned()),
+                    Value::Void => {}
+                    v => values.push(v),
+                }
+            }
+            let def = &self.templates.list[template].slots[*slot];
+            let value = if def.multi {
+                Value::multi(values)
+            } else {
+                match <[Value; 1]>::try_from(values) {
+                    Ok([v]) => v,
+                    Err(_) => {
+                        return Err(RuleError::at(
+                            spec.pos,
+                            "TMPLTRHS1",
+                            format!(
+                                "slot {} of {} needs exactly one value",
+                                def.name, self.templates.list[template].name
+                            ),
+                        ))
+                    }
+                }
+            };
+            fields[*slot] = Some(value);
+        }
+        self.complete_fact(template, fields, spec.pos)
+    }
+
+    /// Fill absent slots with their defaults and check constraints.
+    pub(crate) fn complete_fact(
+        &mut self,
+        template: usize,
+        fields: Vec<Option<Value>>,
+        pos: super::error::Pos,
+    ) -> Result<(usize, Vec<Value>)> {
+        let mut out = Vec::with_capacity(fields.len());
+        for (slot, given) in fields.into_iter().enumerate() {
+            let def = self.templates.list[template].slots[slot].clone();
+            let value = match given {
+                Some(v) => v,
+                None => match &def.default {
+                    super::facts::SlotDefault::Derive => def.derived(),
+                    super::facts::SlotDefault::Required => {
+                        return Err(RuleError::at(
+                            pos,
+                            "TMPLTRHS1",
+                            format!(
+                                "Slot {} requires a value because of its (default ?NONE) attribute",
+                                def.name
+                            ),
+                        ))
+                    }
+                    super::facts::SlotDefault::Static(values) => {
+                        default_value(def.multi, values.clone())
+                    }
+                    super::facts::SlotDefault::Dynamic(exprs) => {
+                        let mut frame = Vec::new();
+                        let mut values = Vec::new();
+                        for e in exprs {
+                            values.extend(self.eval(e, &mut frame)?.fields());
+                        }
+                        default_value(def.multi, values)
+                    }
+                },
+            };
+            if !self.templates.list[template].implied {
+                def.check(&self.templates.list[template].name, &value)
+                    .map_err(|e| e.or_at(pos))?;
+            }
+            out.push(value);
+        }
+        Ok((template, out))
+    }
+
+    // ------------------------------------------------------------ rules
+
+    fn define_rule(&mut self, form: &[Sexp], pos: super::error::Pos) -> Result<()> {
+        let ast = parser::defrule(&mut self.templates, form, pos)?;
+        let functions = self.function_names();
+        let disjuncts = analysis::analyse(
+            &mut self.templates,
+            &|n| functions.iter().any(|f| &**f == n),
+            &ast,
+        )?;
+        let salience = match &ast.salience {
+            None => 0,
+            Some(form) => {
+                let mut scope = Scope::default();
+                let mut ctx = Ctx {
+                    templates: &mut self.templates,
+                    functions: &|_| true,
+                    strict: false,
+                    what: "a salience",
+                };
+                let e = parser::expr(&mut ctx, &mut scope, form)?;
+                match self.eval(&e, &mut vec![Value::Void; scope.names.len()])? {
+                    Value::Int(i) if (-10000..=10000).contains(&i) => i as i32,
+                    v => {
+                        return Err(RuleError::at(
+                            form.pos(),
+                            "PRNTUTIL8",
+                            format!(
+                                "salience must be an integer from -10000 to 10000, not {}",
+                                v.written()
+                            ),
+                        ))
+                    }
+                }
+            }
+        };
+        let name: Rc<str> = Rc::from(ast.name.as_str());
+        let redefining = self.rule_ids.contains_key(&name);
+        if let Some(&old) = self.rule_ids.get(&name) {
+            self.remove_rule(old);
+        }
+        let rule_id = self.rules.len();
+        let mut marks = String::new();
+        let mut last_joins = Vec::new();
+        for (d, disjunct) in disjuncts.iter().enumerate() {
+            if d > 0 {
+                marks.push('\n');
+            }
+            let mut parent = None;
+            for cond in &disjunct.conditions {
+                let alpha = match &cond.alpha {
+                    Some(spec) => {
+                        let (a, new) = self.net.alpha(spec);
+                        if new {
+                            self.prime_alpha(a)?;
+                        }
+                        Some(a)
+                    }
+                    None => None,
+                };
+                let (j, new) = self.net.join(parent, cond, alpha);
+                let bare_top = cond.kind == CondKind::Top && cond.tests.is_empty();
+                if new {
+                    marks.push_str("+j");
+                    self.prime_join(j)?;
+                } else if !bare_top {
+                    marks.push_str("=j");
+                }
+                parent = Some(j);
+            }
+            let last = parent.expect("a disjunct has a condition");
+            marks.push_str("+j");
+            last_joins.push(last);
+        }
+        self.rules.push(Rule {
+            name: name.clone(),
+            salience,
+            disjuncts,
+            last_joins: last_joins.clone(),
+        });
+        self.rule_ids.insert(name.clone(), rule_id);
+        if self.echo && self.watch.compilations {
+            let verb = if redefining { "Redefining" } else { "Defining" };
+            self.io
+                .write("wdialog", &format!("{verb} defrule: {name} {marks}\n"));
+        }
+        for (d, &last) in last_joins.iter().enumerate() {
+            self.net.joins[last]
+                .children
+                .push(Child::Terminal(rule_id, d));
+            for t in self.live_outputs(last) {
+                self.activate(rule_id, d, t);
+            }
+        }
+        Ok(())
+    }
+
+    fn remove_rule(&mut self, rule: usize) {
+        let keys: Vec<(i32, u64)> = self
+            .agenda
+            .iter()
+            .filter(|(_, a)| a.rule == rule)
+            .map(|(k, _)| k)
+            .collect();
+        for k in keys {
+            self.deactivate(k);
+        }
+        for j in self.rules[rule].last_joins.clone() {
+            self.net.joins[j]
+                .children
+                .retain(|c| !matches!(c, Child::Terminal(r, _) if *r == rule));
+        }
+        let name = self.rules[rule].name.clone();
+        self.rule_ids.remove(&name);
+    }
+
+    pub(crate) fn activate(&mut self, rule: usize, disjunct: usize, token: TokRef) {
+        let salience = self.rules[rule].salience;
+        let key = self.agenda.add(
+            salience,
+            Activation {
+                rule,
+                disjunct,
+                token,
+            },
+        );
+        self.net.tokens[token.id as usize].activations.push(key);
+        if self.watch.activations {
+            let text = format!(
+                "==> Activation {salience:<6} {}: {}\n",
+                self.rules[rule].name,
+                self.basis_text(token)
+            );
+            self.io.write("wtrace", &text);
+        }
+    }
+
+    pub(crate) fn deactivate(&mut self, key: (i32, u64)) {
+        if let Some(a) = self.agenda.remove(key) {
+            if self.watch.activations {
+                let text = format!(
+                    "<== Activation {:<6} {}: {}\n",
+                    key.0,
+                    self.rules[a.rule].name,
+                    self.basis_text(a.token)
+                );
+                self.io.write("wtrace", &text);
+            }
+        }
+    }
+
+    pub(crate) fn basis_text(&self, t: TokRef) -> String {
+        let parts: Vec<String> = self
+            .net
+            .basis(t)
+            .into_iter()
+            .map(|f| f.map_or_else(|| "*".to_string(), |id| format!("f-{id}")))
+            .collect();
+        parts.join(",")
+    }
+
+    fn function_names(&self) -> Vec<Rc<str>> {
+        self.functions.keys().cloned().collect()
+    }
+
+    // ------------------------------------------------------------ running
+
+    /// Fire rules until the agenda is empty, `halt`, or `limit` firings.
+    pub fn run(&mut self, limit: Option<i64>) -> Result<u64> {
+        self.halted = false;
+        let mut fired = 0u64;
+        while limit.is_none_or(|l| l < 0 || (fired as i64) < l) && !self.halted {
+            let Some((key, act)) = self.agenda.pop() else {
+                break;
+            };
+            let token = act.token;
+            if let Some(tok) = self.net.tokens.get_mut(token.id as usize) {
+                tok.activations.retain(|k| *k != key);
+            }
+            fired += 1;
+            self.firings += 1;
+            if let Some(max) = self.limits.max_firings {
+                if self.firings > max {
+                    return Err(RuleError::new(
+                        "",
+                        format!(
+                            "stopped after {max} rule firings (--max-firings); the rules may loop"
+                        ),
+                    ));
+                }
+            }
+            let rule = &self.rules[act.rule];
+            if self.watch.rules {
+                let text = format!(
+                    "FIRE {fired:>4} {}: {}\n",
+                    rule.name,
+                    self.basis_text(token)
+                );
+                self.io.write("wtrace", &text);
+            }
+            let disjunct = &rule.disjuncts[act.disjunct];
+            let rhs = disjunct.rhs.clone();
+            let mut frame = self.net.tokens[token.id as usize].bindings.to_vec();
+            frame.resize(disjunct.scope.names.len().max(frame.len()), Value::Void);
+            let name = rule.name.clone();
+            for e in &rhs {
+                self.eval(e, &mut frame).map_err(|e| {
+                    let mut e = e;
+                    e.message = format!("{} (while firing defrule {name})", e.message);
+                    e
+                })?;
+                if self.halted || self.returning.is_some() {
+                    break;
+                }
+            }
+            self.returning = None;
+        }
+        Ok(fired)
+    }
+
+    pub fn reset(&mut self) -> Result<()> {
+        // Partial matches that need no fact go first, then every fact.
+        let roots: Vec<usize> = self.net.root_joins().collect();
+        for &j in roots.iter().rev() {
+            for t in self.live_outputs(j) {
+                self.delete_token(t);
+            }
+            self.net.joins[j].counts.clear();
+        }
+        let ids: Vec<u64> = self.facts.keys().copied().collect();
+        for id in ids {
+            self.retract_fact(id)?;
+        }
+        self.agenda.clear();
+        self.next_fact = 0;
+        let globals = self.globals.clone();
+        for (name, e) in globals {
+            let v = self.eval(&e, &mut Vec::new())?;
+            self.global_values.insert(name, v);
+        }
+        for &j in roots.iter().rev() {
+            self.left_activate(j, ROOT)?;
+        }
+        let id = self.templates.implied("initial-fact")?;
+        self.assert_fact(id, vec![Value::multi(Vec::new())])?;
+        let deffacts = self.deffacts.clone();
+        for (_, specs) in deffacts {
+            for spec in specs {
+                let (t, fields) = self.build_fact(&spec, &mut Vec::new())?;
+                self.assert_fact(t, fields)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// `(facts)`: every fact and the count.
+    pub fn print_facts(&mut self) {
+        let mut text = String::new();
+        for fact in self.facts.values() {
+            text.push_str(&format!("f-{:<5} {}\n", fact.id, self.fact_text(fact)));
+        }
+        let n = self.facts.len();
+        text.push_str(&format!(
+            "For a total of {n} fact{}.\n",
+            if n == 1 { "" } else { "s" }
+        ));
+        self.io.write("wdisplay", &text);
+    }
+
+    // ------------------------------------------------------------ commands
+
+    /// Run every form of a source text as top-level commands (`batch*`).
+    pub fn batch(&mut self, text: &str) -> Result<Flow> {
+        let mut reader = super::lexer::Reader::new(text);
+        while let Some(form) = reader.next_form()? {
+            if self.command(&form)? == Flow::Exit {
+                return Ok(Flow::Exit);
+            }
+        }
+        Ok(Flow::Continue)
+    }
+
+    /// Define every construct of a text, echoing as `load` does when `echo`.
+    pub fn load_text(&mut self, text: &str, echo: bool) -> Result<()> {
+        let forms = read_all(text)?;
+        let saved = self.echo;
+        self.echo = echo;
+        let result = (|| {
+            for form in &forms {
+                match form.head() {
+                    Some(h) if h.starts_with("def") => {
+                        self.construct(form)?;
+                    }
+                    _ => {
+                        return Err(RuleError::at(
+                            form.pos(),
+                            "CSTRCPSR1",
+                            "Expected the beginning of a construct (a file given to load holds only def... forms)",
+                        ))
+                    }
+                }
+            }
+            Ok(())
+        })();
+        self.echo = saved;
+        result
+    }
+
+    pub fn command(&mut self, form: &Sexp) -> Result<Flow> {
+        let pos = form.pos();
+        let Some(items) = form.list() else {
+            return Ok(Flow::Continue); // a bare atom at top level just evaluates
+        };
+        let head = form.head().unwrap_or("");
+        let arg_text = |i: usize| -> Option<String> {
+            match items.get(i) {
+                Some(Sexp::Atom(super::lexer::Atom::Value(v), _)) => v.lexeme().map(str::to_string),
+                _ => None,
+            }
+        };
+        let result: Result<Flow> = (|| {
+            match head {
+                h if h.starts_with("def") => {
+                    self.construct(form)?;
+                }
+                "exit" => return Ok(Flow::Exit),
+                "reset" => self.reset()?,
+                "clear" => {
+                    let io = std::mem::replace(&mut self.io, Box::new(BufferIo::default()));
+                    let limits = self.limits.clone();
+                    let out_dir = self.out_dir.take();
+                    *self = Engine::new(io);
+                    self.limits = limits;
+                    self.out_dir = out_dir;
+                }
+                "run" => {
+                    let limit = match items.get(1) {
+                        Some(e) => match self.eval_top(e)? {
+                            Value::Int(i) => Some(i),
+                            v => {
+                                return Err(RuleError::new(
+                                    "ARGACCES5",
+                                    format!("run expects an integer, not {}", v.written()),
+                                ))
+                            }
+                        },
+                        None => None,
+                    };
+                    self.run(limit)?;
+                }
+                "facts" => self.print_facts(),
+                "watch" | "unwatch" => {
+                    let on = head == "watch";
+                    let what = arg_text(1).unwrap_or_default();
+                    match what.as_str() {
+                        "facts" => self.watch.facts = on,
+                        "rules" => self.watch.rules = on,
+                        "activations" => self.watch.activations = on,
+                        "compilations" => self.watch.compilations = on,
+                        "all" => {
+                            self.watch = Watch {
+                                facts: on,
+                                rules: on,
+                                activations: on,
+                                compilations: on,
+                            };
+                        }
+                        "statistics" | "focus" | "globals" | "deffunctions"
+                        | "generic-functions" | "methods" | "instances" | "slots" | "messages"
+                        | "message-handlers" => {}
+                        other => {
+                            return Err(RuleError::new(
+                                "ARGACCES2",
+                                format!("{head} does not know the item {other}"),
+                            ))
+                        }
+                    }
+                }
+                "load" | "load*" | "batch" | "batch*" => {
+                    let path = match items.get(1) {
+                        Some(e) => match self.eval_top(e)? {
+                            Value::Str(s) | Value::Symbol(s) => s.to_string(),
+                            v => {
+                                return Err(RuleError::new(
+                                    "ARGACCES5",
+                                    format!("{head} expects a file name, not {}", v.written()),
+                                ))
+                            }
+                        },
+                        None => {
+                            return Err(RuleError::new(
+                                "ARGACCES4",
+                                format!("{head} expects a file name"),
+                            ))
+                        }
+                    };
+                    let text = self.io.read_file(&path).map_err(|e| {
+                        RuleError::new("", format!("{head}: cannot read {path}: {e}"))
+                    })?;
+                    let r = if head.starts_with("load") {
+                        self.load_text(&text, head == "load")
+                            .map(|()| Flow::Continue)
+                    } else {
+                        self.batch(&text)
+                    };
+                    let flow = r.map_err(|e| e.in_file(&path))?;
+                    if flow == Flow::Exit {
+                        return Ok(Flow::Exit);
+                    }
+                }
+                _ => {
+                    self.eval_top(form)?;
+                }
+            }
+            Ok(Flow::Continue)
+        })();
+        result.map_err(|e| e.or_at(pos))
+    }
+
+    /// Evaluate a form at the top level (variables are not errors there).
+    pub fn eval_top(&mut self, form: &Sexp) -> Result<Value> {
+        let mut scope = Scope::default();
+        let functions = self.function_names();
+        let mut ctx = Ctx {
+            templates: &mut self.templates,
+            functions: &|n| functions.iter().any(|f| &**f == n),
+            strict: false,
+            what: "a command",
+        };
+        let e = parser::expr(&mut ctx, &mut scope, form)?;
+        let mut frame = vec![Value::Void; scope.names.len()];
+        let v = self.eval(&e, &mut frame);
+        self.returning = None;
+        v
+    }
+
+    fn construct(&mut self, form: &Sexp) -> Result<()> {
+        let items = form.list().expect("a list");
+        let pos = form.pos();
+        let head = form.head().unwrap_or("");
+        let name = items
+            .get(1)
+            .and_then(Sexp::symbol)
+            .unwrap_or("")
+            .to_string();
+        match head {
+            "deftemplate" => {
+                let template = parser::deftemplate(items, pos)?;
+                if let Some(id) = self.templates.get(&template.name) {
+                    if self.facts.values().any(|f| f.template == id)
+                        || self.net.alphas_of_template.contains_key(&id)
+                    {
+                        return Err(RuleError::at(
+                            pos,
+                            "CSTRCPSR4",
+                            format!("Cannot redefine deftemplate {name} while it is in use"),
+                        ));
+                    }
+                }
+                self.templates.define(template);
+                self.echo_definition("deftemplate", &name);
+            }
+            "deffacts" => {
+                let mut specs = Vec::new();
+                let mut scope = Scope::default();
+                let functions = self.function_names();
+                let mut ctx = Ctx {
+                    templates: &mut self.templates,
+                    functions: &|n| functions.iter().any(|f| &**f == n),
+                    strict: true,
+                    what: &format!("deffacts {name}"),
+                };
+                let start = if matches!(
+                    items.get(2),
+                    Some(Sexp::Atom(super::lexer::Atom::Value(Value::Str(_)), _))
+                ) {
+                    3
+                } else {
+                    2
+                };
+                for f in &items[start..] {
+                    specs.push(parser::fact_spec(&mut ctx, &mut scope, f)?);
+                }
+                let name: Rc<str> = Rc::from(name.as_str());
+                self.deffacts.retain(|(n, _)| *n != name);
+                self.deffacts.push((name.clone(), specs));
+                self.echo_definition("deffacts", &name);
+            }
+            "defrule" => self.define_rule(items, pos)?,
+            "deffunction" => self.define_function(items, pos)?,
+            "defglobal" => {
+                let mut i = 1;
+                if items.get(1).and_then(Sexp::symbol).is_some() {
+                    i = 2; // a module name
+                }
+                while i < items.len() {
+                    let name = match &items[i] {
+                        Sexp::Atom(super::lexer::Atom::Global(g), _) => g.clone(),
+                        other => {
+                            return Err(RuleError::at(
+                                other.pos(),
+                                "GLOBLPSR1",
+                                "expected ?*name* in defglobal",
+                            ))
+                        }
+                    };
+                    if items.get(i + 1).and_then(Sexp::symbol) != Some("=") || i + 2 >= items.len()
+                    {
+                        return Err(RuleError::at(
+                            items[i].pos(),
+                            "GLOBLPSR1",
+                            "expected ?*name* = value in defglobal",
+                        ));
+                    }
+                    let mut scope = Scope::default();
+                    let functions = self.function_names();
+                    let mut ctx = Ctx {
+                        templates: &mut self.templates,
+                        functions: &|n| functions.iter().any(|f| &**f == n),
+                        strict: true,
+                        what: "a defglobal",
+                    };
+                    let e = parser::expr(&mut ctx, &mut scope, &items[i + 2])?;
+                    let v = self.eval(&e, &mut Vec::new())?;
+                    let name: Rc<str> = Rc::from(name.as_str());
+                    self.global_values.insert(name.clone(), v);
+                    self.globals.retain(|(n, _)| *n != name);
+                    self.globals.push((name.clone(), e));
+                    self.echo_definition("defglobal", &name);
+                    i += 3;
+                }
+            }
+            "defmodule" if name == "MAIN" => {}
+            _ => {
+                return Err(RuleError::at(
+                    pos,
+                    "",
+                    format!("{head} is outside asmplan's CLIPS subset (no COOL, no modules yet)"),
+                ))
+            }
+        }
+        Ok(())
+    }
+
+    fn echo_definition(&mut self, kind: &str, name: &str) {
+        if self.echo && self.watch.compilations {
+            self.io
+                .write("wdialog", &format!("Defining {kind}: {name}\n"));
+        }
+    }
+
+    fn define_function(&mut self, items: &[Sexp], pos: super::error::Pos) -> Result<()> {
+        let name = items.get(1).and_then(Sexp::symbol).ok_or_else(|| {
+            RuleError::at(pos, "PRNTUTIL2", "Syntax Error: deffunction needs a name")
+        })?;
+        let mut at = 2;
+        if matches!(
+            items.get(at),
+            Some(Sexp::Atom(super::lexer::Atom::Value(Value::Str(_)), _))
+        ) {
+            at += 1;
+        }
+        let params = items.get(at).and_then(Sexp::list).ok_or_else(|| {
+            RuleError::at(
+                pos,
+                "PRNTUTIL2",
+                "Syntax Error: deffunction needs a parameter list",
+            )
+        })?;
+        let mut scope = Scope::default();
+        let mut rest = false;
+        for p in params {
+            match p {
+                Sexp::Atom(super::lexer::Atom::Var(v), _) if !rest => {
+                    scope.add(v);
+                }
+                Sexp::Atom(super::lexer::Atom::MultiVar(v), _) if !rest => {
+                    scope.add(v);
+                    rest = true;
+                }
+                other => {
+                    return Err(RuleError::at(
+                        other.pos(),
+                        "PRCCODE7",
+                        "bad deffunction parameter (only ?x and a last $?rest)",
+                    ))
+                }
+            }
+        }
+        let required = scope.names.len() - usize::from(rest);
+        let name_rc: Rc<str> = Rc::from(name);
+        // Declare first, so the body may call itself.
+        self.functions.insert(
+            name_rc.clone(),
+            Rc::new(Function {
+                name: name_rc.clone(),
+                required,
+                rest,
+                frame: 0,
+                body: Vec::new(),
+            }),
+        );
+        let functions = self.function_names();
+        let what = format!("deffunction {name}");
+        let mut ctx = Ctx {
+            templates: &mut self.templates,
+            functions: &|n| functions.iter().any(|f| &**f == n),
+            strict: true,
+            what: &what,
+        };
+        let body = items[at + 1..]
+            .iter()
+            .map(|f| parser::expr(&mut ctx, &mut scope, f))
+            .collect::<Result<Vec<_>>>();
+        let body = match body {
+            Ok(b) => b,
+            Err(e) => {
+                self.functions.remove(&name_rc);
+                return Err(e);
+            }
+        };
+        self.functions.insert(
+            name_rc.clone(),
+            Rc::new(Function {
+                name: name_rc,
+                required,
+                rest,
+                frame: scope.names.len(),
+                body,
+            }),
+        );
+        self.echo_definition("deffunction", name);
+        Ok(())
+    }
+}
+
+fn default_value(multi: bool, values: Vec<Value>) -> Value {
+    if multi {
+        Value::multi(values)
+    } else {
+        values
+            .into_iter()
+            .next()
+            .unwrap_or_else(|| Value::sym("nil"))
+    }
+}

@@ -1,0 +1,238 @@
+//! Templates and facts: deftemplate slots with their constraints and
+//! defaults, ordered facts as implied templates (CLIPS tmpltdef.c, factmngr.c).
+
+use std::fmt;
+use std::rc::Rc;
+
+use super::error::{Result, RuleError};
+use super::parser::Expr;
+use super::value::Value;
+
+#[derive(Clone, Debug)]
+pub enum SlotDefault {
+    /// `(default ?DERIVE)` or no default: derived from the constraints.
+    Derive,
+    /// `(default ?NONE)`: the slot must be given.
+    Required,
+    Static(Vec<Value>),
+    /// `(default-dynamic ...)`: evaluated at each assert.
+    Dynamic(Vec<Expr>),
+}
+
+#[derive(Clone, Debug)]
+pub struct SlotDef {
+    pub name: Rc<str>,
+    pub multi: bool,
+    pub default: SlotDefault,
+    /// `(type ...)`; empty = any.
+    pub types: Vec<String>,
+    /// `(allowed-symbols ...)`, `(allowed-values ...)` and friends; empty = any.
+    pub allowed: Vec<Value>,
+    pub range: Option<(Option<f64>, Option<f64>)>,
+}
+
+impl SlotDef {
+    pub fn new(name: &str, multi: bool) -> SlotDef {
+        SlotDef {
+            name: Rc::from(name),
+            multi,
+            default: SlotDefault::Derive,
+            types: Vec::new(),
+            allowed: Vec::new(),
+            range: None,
+        }
+    }
+
+    /// The ?DERIVE default of CLIPS: the first allowed value, else a value
+    /// of the first allowed type, else `nil`.
+    pub fn derived(&self) -> Value {
+        if self.multi {
+            return Value::multi(Vec::new());
+        }
+        if let Some(v) = self.allowed.first() {
+            return v.clone();
+        }
+        if let Some((Some(lo), _)) = self.range {
+            return if self.types.iter().any(|t| t == "FLOAT")
+                && !self.types.iter().any(|t| t == "INTEGER")
+            {
+                Value::Float(lo)
+            } else {
+                Value::Int(lo as i64)
+            };
+        }
+        match self.types.first().map(String::as_str) {
+            Some("STRING") => Value::string(""),
+            Some("INTEGER") => Value::Int(0),
+            Some("FLOAT") => Value::Float(0.0),
+            Some("NUMBER") => Value::Int(0),
+            _ => Value::sym("nil"),
+        }
+    }
+
+    /// Check a value against the slot's constraints (CLIPS's CSTRNCHK).
+    pub fn check(&self, template: &str, value: &Value) -> Result<()> {
+        for v in value.fields() {
+            let type_ok = self.types.is_empty()
+                || self.types.iter().any(|t| match t.as_str() {
+                    "SYMBOL" => matches!(v, Value::Symbol(_)),
+                    "STRING" => matches!(v, Value::Str(_)),
+                    "LEXEME" => v.lexeme().is_some(),
+                    "INTEGER" => matches!(v, Value::Int(_)),
+                    "FLOAT" => matches!(v, Value::Float(_)),
+                    "NUMBER" => v.is_number(),
+                    "FACT-ADDRESS" => matches!(v, Value::Fact(_)),
+                    _ => true,
+                });
+            if !type_ok {
+                return Err(RuleError::new(
+                    "CSTRNCHK1",
+                    format!(
+                        "slot {} of deftemplate {template} does not allow {} ({}); its type is {}",
+                        self.name,
+                        v.written(),
+                        v.type_name(),
+                        self.types.join(" ")
+                    ),
+                ));
+            }
+            let same_kind = |a: &Value| std::mem::discriminant(a) == std::mem::discriminant(&v);
+            if self.allowed.iter().any(same_kind) && !self.allowed.contains(&v) {
+                return Err(RuleError::new(
+                    "CSTRNCHK1",
+                    format!(
+                        "slot {} of deftemplate {template} does not allow {}",
+                        self.name,
+                        v.written()
+                    ),
+                ));
+            }
+            if let (Some((lo, hi)), Some(x)) = (self.range, v.as_number()) {
+                if lo.is_some_and(|lo| x < lo) || hi.is_some_and(|hi| x > hi) {
+                    return Err(RuleError::new(
+                        "CSTRNCHK1",
+                        format!(
+                            "slot {} of deftemplate {template}: {} is out of range",
+                            self.name,
+                            v.written()
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct Template {
+    pub name: Rc<str>,
+    pub slots: Vec<SlotDef>,
+    /// An ordered fact's template: one unnamed multislot.
+    pub implied: bool,
+}
+
+impl Template {
+    pub fn implied(name: &str) -> Template {
+        Template {
+            name: Rc::from(name),
+            slots: vec![SlotDef::new("implied", true)],
+            implied: true,
+        }
+    }
+    pub fn slot(&self, name: &str) -> Option<usize> {
+        self.slots.iter().position(|s| &*s.name == name)
+    }
+}
+
+/// A fact: its index (`f-N`), its template and one value per slot (a
+/// multislot holds a `Value::Multi`; an ordered fact's fields are its one
+/// multislot).
+#[derive(Clone, Debug)]
+pub struct Fact {
+    pub id: u64,
+    pub template: usize,
+    pub fields: Rc<[Value]>,
+}
+
+impl Fact {
+    /// The values of a slot as a list: a multislot's items, or the one value.
+    pub fn slot_values(&self, slot: usize) -> &[Value] {
+        match &self.fields[slot] {
+            Value::Multi(items) => items,
+            v => std::slice::from_ref(v),
+        }
+    }
+}
+
+/// Prints a fact as `(facts)` does.
+pub struct FactText<'a> {
+    pub fact: &'a Fact,
+    pub template: &'a Template,
+}
+
+impl fmt::Display for FactText<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "({}", self.template.name)?;
+        if self.template.implied {
+            for v in self.fact.slot_values(0) {
+                write!(f, " {}", v.written())?;
+            }
+        } else {
+            for (slot, value) in self.template.slots.iter().zip(self.fact.fields.iter()) {
+                write!(f, " ({}", slot.name)?;
+                match value {
+                    Value::Multi(items) => {
+                        for v in items.iter() {
+                            write!(f, " {}", v.written())?;
+                        }
+                    }
+                    v => write!(f, " {}", v.written())?,
+                }
+                f.write_str(")")?;
+            }
+        }
+        f.write_str(")")
+    }
+}
+
+/// Every template by name, in definition order; ordered facts create their
+/// implied template on first use.
+#[derive(Clone, Debug, Default)]
+pub struct Templates {
+    pub list: Vec<Template>,
+    by_name: rustc_hash::FxHashMap<Rc<str>, usize>,
+}
+
+impl Templates {
+    pub fn get(&self, name: &str) -> Option<usize> {
+        self.by_name.get(name).copied()
+    }
+    /// The template of an ordered fact `(name ...)`, created if new.
+    pub fn implied(&mut self, name: &str) -> Result<usize> {
+        match self.get(name) {
+            Some(id) if self.list[id].implied => Ok(id),
+            Some(_) => Err(RuleError::new(
+                "",
+                format!("{name} is a deftemplate; use (slot value) pairs, not ordered fields"),
+            )),
+            None => Ok(self.add(Template::implied(name))),
+        }
+    }
+    pub fn add(&mut self, template: Template) -> usize {
+        let id = self.list.len();
+        self.by_name.insert(template.name.clone(), id);
+        self.list.push(template);
+        id
+    }
+    /// Replace a template in place (redefinition keeps its id).
+    pub fn define(&mut self, template: Template) -> usize {
+        match self.get(&template.name) {
+            Some(id) => {
+                self.list[id] = template;
+                id
+            }
+            None => self.add(template),
+        }
+    }
+}

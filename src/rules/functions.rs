@@ -1,0 +1,953 @@
+//! Built-in functions of the subset: arithmetic and comparison, type
+//! predicates, multifield and string functions, printout/format/read, and
+//! the fact and agenda functions callable from a rule (CLIPS's bmathfun.c,
+//! prdctfun.c, multifun.c, strngfun.c, iofun.c).
+
+use super::engine::Engine;
+use super::error::{Result, RuleError};
+use super::lexer::number;
+use super::value::{float_text, format_e, format_g, Value};
+
+const NAMES: &[&str] = &[
+    "eq",
+    "neq",
+    "=",
+    "<>",
+    "!=",
+    "<",
+    "<=",
+    ">",
+    ">=",
+    "and",
+    "or",
+    "not",
+    "+",
+    "-",
+    "*",
+    "/",
+    "div",
+    "mod",
+    "abs",
+    "min",
+    "max",
+    "integer",
+    "float",
+    "numberp",
+    "lexemep",
+    "symbolp",
+    "stringp",
+    "integerp",
+    "floatp",
+    "multifieldp",
+    "evenp",
+    "oddp",
+    "nth$",
+    "nth",
+    "length$",
+    "length",
+    "member$",
+    "member",
+    "create$",
+    "mv-append",
+    "subseq$",
+    "first$",
+    "rest$",
+    "implode$",
+    "explode$",
+    "delete$",
+    "insert$",
+    "replace$",
+    "subsetp",
+    "str-cat",
+    "sym-cat",
+    "lowcase",
+    "upcase",
+    "str-length",
+    "str-index",
+    "sub-string",
+    "str-compare",
+    "fact-index",
+    "printout",
+    "format",
+    "read",
+    "readline",
+    "halt",
+    "focus",
+    "return",
+    "set-fact-duplication",
+    "get-fact-duplication",
+    "retract",
+    "open",
+    "close",
+    "gensym",
+    "gensym*",
+    "random",
+    "sqrt",
+    "**",
+    "exp",
+    "log",
+    "round",
+    "pi",
+    "progn",
+    "time",
+    "string-to-field",
+    "type",
+    "void",
+    "break",
+    "seed",
+    "integer-to-string",
+    "symbol-to-instance-name",
+    "assert-string",
+    "fact-existp",
+    "get-focus",
+    "pop-focus",
+    "list-focus-stack",
+    "clear-focus-stack",
+    "agenda",
+    "run",
+    "reset",
+    "facts",
+];
+
+pub fn is_function(name: &str) -> bool {
+    NAMES.contains(&name)
+}
+
+fn wrong(name: &str, what: &str, v: &Value) -> RuleError {
+    RuleError::new(
+        "ARGACCES5",
+        format!(
+            "Function {name} expected {what}, not {} ({})",
+            v.written(),
+            v.type_name()
+        ),
+    )
+}
+
+fn count(name: &str, args: &[Value], min: usize, max: Option<usize>) -> Result<()> {
+    if args.len() < min || max.is_some_and(|m| args.len() > m) {
+        let expect = match max {
+            Some(m) if m == min => format!("exactly {min}"),
+            Some(m) => format!("{min} to {m}"),
+            None => format!("at least {min}"),
+        };
+        return Err(RuleError::new(
+            "ARGACCES4",
+            format!(
+                "Function {name} expected {expect} argument(s), got {}",
+                args.len()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+fn num(name: &str, v: &Value) -> Result<f64> {
+    v.as_number().ok_or_else(|| wrong(name, "a number", v))
+}
+
+fn int(name: &str, v: &Value) -> Result<i64> {
+    match v {
+        Value::Int(i) => Ok(*i),
+        Value::Float(f) => Ok(*f as i64),
+        _ => Err(wrong(name, "an integer", v)),
+    }
+}
+
+fn text(name: &str, v: &Value) -> Result<String> {
+    match v {
+        Value::Symbol(s) | Value::Str(s) => Ok(s.to_string()),
+        Value::Int(_) | Value::Float(_) | Value::Fact(_) => Ok(v.display().to_string()),
+        _ => Err(wrong(name, "a symbol, string or number", v)),
+    }
+}
+
+/// Integer arithmetic while every argument is an integer, as CLIPS does.
+fn arith(
+    name: &str,
+    args: &[Value],
+    int_op: fn(i64, i64) -> Option<i64>,
+    float_op: fn(f64, f64) -> f64,
+) -> Result<Value> {
+    count(name, args, 1, None)?;
+    let mut acc = args[0].clone();
+    num(name, &acc)?;
+    for v in &args[1..] {
+        acc = match (&acc, v) {
+            (Value::Int(a), Value::Int(b)) => match int_op(*a, *b) {
+                Some(r) => Value::Int(r),
+                None => Value::Float(float_op(*a as f64, *b as f64)),
+            },
+            _ => Value::Float(float_op(num(name, &acc)?, num(name, v)?)),
+        };
+    }
+    Ok(acc)
+}
+
+fn compare(name: &str, args: &[Value], ok: fn(std::cmp::Ordering) -> bool) -> Result<Value> {
+    count(name, args, 1, None)?;
+    for w in args.windows(2) {
+        let (a, b) = (num(name, &w[0])?, num(name, &w[1])?);
+        let ord = match (&w[0], &w[1]) {
+            (Value::Int(x), Value::Int(y)) => x.cmp(y),
+            _ => a.partial_cmp(&b).unwrap_or(std::cmp::Ordering::Equal),
+        };
+        if !ok(ord) {
+            return Ok(Value::bool(false));
+        }
+    }
+    Ok(Value::bool(true))
+}
+
+impl Engine {
+    pub(crate) fn builtin(&mut self, name: &str, args: Vec<Value>) -> Result<Value> {
+        use std::cmp::Ordering::*;
+        let a = &args;
+        Ok(match name {
+            "eq" => {
+                count(name, a, 2, None)?;
+                Value::bool(a[1..].iter().all(|v| *v == a[0]))
+            }
+            "neq" => {
+                count(name, a, 2, None)?;
+                Value::bool(a[1..].iter().all(|v| *v != a[0]))
+            }
+            "=" => compare(name, a, |o| o == Equal)?,
+            "<>" | "!=" => {
+                count(name, a, 2, None)?;
+                let first = num(name, &a[0])?;
+                let mut all = true;
+                for v in &a[1..] {
+                    all &= num(name, v)? != first;
+                }
+                Value::bool(all)
+            }
+            "<" => compare(name, a, |o| o == Less)?,
+            "<=" => compare(name, a, |o| o != Greater)?,
+            ">" => compare(name, a, |o| o == Greater)?,
+            ">=" => compare(name, a, |o| o != Less)?,
+            "not" => {
+                count(name, a, 1, Some(1))?;
+                Value::bool(!a[0].is_true())
+            }
+            "+" => arith(name, a, i64::checked_add, |x, y| x + y)?,
+            "-" => {
+                if a.len() == 1 {
+                    match &a[0] {
+                        Value::Int(i) => Value::Int(-i),
+                        v => Value::Float(-num(name, v)?),
+                    }
+                } else {
+                    arith(name, a, i64::checked_sub, |x, y| x - y)?
+                }
+            }
+            "*" => arith(name, a, i64::checked_mul, |x, y| x * y)?,
+            "/" => {
+                count(name, a, 1, None)?;
+                let mut acc = num(name, &a[0])?;
+                for v in &a[1..] {
+                    let d = num(name, v)?;
+                    if d == 0.0 {
+                        return Err(RuleError::new(
+                            "PRNTUTIL7",
+                            "Attempt to divide by zero in / function",
+                        ));
+                    }
+                    acc /= d;
+                }
+                Value::Float(acc)
+            }
+            "div" => {
+                count(name, a, 1, None)?;
+                let mut acc = int(name, &a[0])?;
+                for v in &a[1..] {
+                    let d = int(name, v)?;
+                    if d == 0 {
+                        return Err(RuleError::new(
+                            "PRNTUTIL7",
+                            "Attempt to divide by zero in div function",
+                        ));
+                    }
+                    acc = acc.wrapping_div(d);
+                }
+                Value::Int(acc)
+            }
+            "mod" => {
+                count(name, a, 2, Some(2))?;
+                match (&a[0], &a[1]) {
+                    (Value::Int(x), Value::Int(y)) => {
+                        if *y == 0 {
+                            return Err(RuleError::new(
+                                "PRNTUTIL7",
+                                "Attempt to divide by zero in mod function",
+                            ));
+                        }
+                        Value::Int(x.wrapping_rem(*y))
+                    }
+                    (x, y) => {
+                        let (x, y) = (num(name, x)?, num(name, y)?);
+                        Value::Float(x - (x / y).trunc() * y)
+                    }
+                }
+            }
+            "abs" => match &a.first() {
+                Some(Value::Int(i)) => Value::Int(i.abs()),
+                Some(v) => Value::Float(num(name, v)?.abs()),
+                None => return Err(RuleError::new("ARGACCES4", "abs expects one argument")),
+            },
+            "min" | "max" => {
+                count(name, a, 1, None)?;
+                let mut best = a[0].clone();
+                num(name, &best)?;
+                for v in &a[1..] {
+                    let better = if name == "min" {
+                        num(name, v)? < num(name, &best)?
+                    } else {
+                        num(name, v)? > num(name, &best)?
+                    };
+                    if better {
+                        best = v.clone();
+                    }
+                }
+                best
+            }
+            "integer" => Value::Int(int(name, a.first().unwrap_or(&Value::Void))?),
+            "float" => Value::Float(num(name, a.first().unwrap_or(&Value::Void))?),
+            "round" => Value::Int(num(name, a.first().unwrap_or(&Value::Void))?.round() as i64),
+            "sqrt" => Value::Float(num(name, a.first().unwrap_or(&Value::Void))?.sqrt()),
+            "exp" => Value::Float(num(name, a.first().unwrap_or(&Value::Void))?.exp()),
+            "log" => Value::Float(num(name, a.first().unwrap_or(&Value::Void))?.ln()),
+            "**" => {
+                count(name, a, 2, Some(2))?;
+                Value::Float(num(name, &a[0])?.powf(num(name, &a[1])?))
+            }
+            "pi" => Value::Float(std::f64::consts::PI),
+            "numberp" => Value::bool(a.first().is_some_and(Value::is_number)),
+            "lexemep" => Value::bool(a.first().is_some_and(|v| v.lexeme().is_some())),
+            "symbolp" => Value::bool(matches!(a.first(), Some(Value::Symbol(_)))),
+            "stringp" => Value::bool(matches!(a.first(), Some(Value::Str(_)))),
+            "integerp" => Value::bool(matches!(a.first(), Some(Value::Int(_)))),
+            "floatp" => Value::bool(matches!(a.first(), Some(Value::Float(_)))),
+            "multifieldp" => Value::bool(matches!(a.first(), Some(Value::Multi(_)))),
+            "evenp" => Value::bool(int(name, a.first().unwrap_or(&Value::Void))? % 2 == 0),
+            "oddp" => Value::bool(int(name, a.first().unwrap_or(&Value::Void))? % 2 != 0),
+            "type" => Value::sym(a.first().map_or("VOID", Value::type_name)),
+            "nth$" | "nth" => {
+                count(name, a, 2, Some(2))?;
+                let i = int(name, &a[0])?;
+                let items = a[1].fields();
+                if i < 1 || i as usize > items.len() {
+                    return Err(RuleError::new(
+                        "MULTIFUN1",
+                        format!(
+                            "Multifield index {i} out of range 1..{} in function {name}",
+                            items.len()
+                        ),
+                    ));
+                }
+                items[i as usize - 1].clone()
+            }
+            "length$" | "length" => {
+                count(name, a, 1, Some(1))?;
+                match &a[0] {
+                    Value::Multi(m) => Value::Int(m.len() as i64),
+                    Value::Str(s) | Value::Symbol(s) => Value::Int(s.chars().count() as i64),
+                    v => return Err(wrong(name, "a multifield or string", v)),
+                }
+            }
+            "member$" | "member" => {
+                count(name, a, 2, Some(2))?;
+                let items = a[1].fields();
+                match &a[0] {
+                    Value::Multi(needle) => {
+                        let n = needle.len();
+                        let at = (0..=items.len().saturating_sub(n))
+                            .find(|&i| n <= items.len() && items[i..i + n] == needle[..]);
+                        match at {
+                            Some(i) => Value::multi(vec![
+                                Value::Int(i as i64 + 1),
+                                Value::Int((i + n) as i64),
+                            ]),
+                            None => Value::bool(false),
+                        }
+                    }
+                    v => match items.iter().position(|x| x == v) {
+                        Some(i) => Value::Int(i as i64 + 1),
+                        None => Value::bool(false),
+                    },
+                }
+            }
+            "create$" | "mv-append" => Value::multi(a.iter().flat_map(Value::fields).collect()),
+            "subseq$" => {
+                count(name, a, 3, Some(3))?;
+                let items = a[0].fields();
+                let (from, to) = (int(name, &a[1])?.max(1) as usize, int(name, &a[2])?);
+                let to = (to.max(0) as usize).min(items.len());
+                Value::multi(if from > to {
+                    Vec::new()
+                } else {
+                    items[from - 1..to].to_vec()
+                })
+            }
+            "first$" => Value::multi(
+                a.first()
+                    .map(Value::fields)
+                    .unwrap_or_default()
+                    .into_iter()
+                    .take(1)
+                    .collect(),
+            ),
+            "rest$" => Value::multi(
+                a.first()
+                    .map(Value::fields)
+                    .unwrap_or_default()
+                    .into_iter()
+                    .skip(1)
+                    .collect(),
+            ),
+            "delete$" => {
+                count(name, a, 3, Some(3))?;
+                let mut items = a[0].fields();
+                let (from, to) = (int(name, &a[1])? as usize, int(name, &a[2])? as usize);
+                if from < 1 || to > items.len() || from > to {
+                    return Err(RuleError::new(
+                        "MULTIFUN1",
+                        format!(
+                            "Multifield index range {from}..{to} out of range in function delete$"
+                        ),
+                    ));
+                }
+                items.drain(from - 1..to);
+                Value::multi(items)
+            }
+            "insert$" => {
+                count(name, a, 3, None)?;
+                let mut items = a[0].fields();
+                let at = int(name, &a[1])? as usize;
+                if at < 1 || at > items.len() + 1 {
+                    return Err(RuleError::new(
+                        "MULTIFUN1",
+                        format!("Multifield index {at} out of range in function insert$"),
+                    ));
+                }
+                let new: Vec<Value> = a[2..].iter().flat_map(Value::fields).collect();
+                items.splice(at - 1..at - 1, new);
+                Value::multi(items)
+            }
+            "replace$" => {
+                count(name, a, 4, None)?;
+                let mut items = a[0].fields();
+                let (from, to) = (int(name, &a[1])? as usize, int(name, &a[2])? as usize);
+                if from < 1 || to > items.len() || from > to {
+                    return Err(RuleError::new(
+                        "MULTIFUN1",
+                        format!(
+                            "Multifield index range {from}..{to} out of range in function replace$"
+                        ),
+                    ));
+                }
+                let new: Vec<Value> = a[3..].iter().flat_map(Value::fields).collect();
+                items.splice(from - 1..to, new);
+                Value::multi(items)
+            }
+            "subsetp" => {
+                count(name, a, 2, Some(2))?;
+                let big = a[1].fields();
+                Value::bool(a[0].fields().iter().all(|v| big.contains(v)))
+            }
+            "implode$" => {
+                count(name, a, 1, Some(1))?;
+                let items = a[0].fields();
+                Value::string(
+                    &items
+                        .iter()
+                        .map(|v| v.written().to_string())
+                        .collect::<Vec<_>>()
+                        .join(" "),
+                )
+            }
+            "explode$" => {
+                count(name, a, 1, Some(1))?;
+                let s = text(name, &a[0])?;
+                let forms =
+                    super::lexer::read_all(&s).map_err(|e| RuleError::new("", e.message))?;
+                Value::multi(
+                    forms
+                        .into_iter()
+                        .filter_map(|f| match f {
+                            super::lexer::Sexp::Atom(super::lexer::Atom::Value(v), _) => Some(v),
+                            _ => None,
+                        })
+                        .collect(),
+                )
+            }
+            "str-cat" | "sym-cat" => {
+                let mut s = String::new();
+                for v in a {
+                    s.push_str(&v.display().to_string());
+                }
+                if name == "str-cat" {
+                    Value::string(&s)
+                } else {
+                    Value::sym(&s)
+                }
+            }
+            "lowcase" | "upcase" => {
+                count(name, a, 1, Some(1))?;
+                let s = text(name, &a[0])?;
+                let s = if name == "lowcase" {
+                    s.to_lowercase()
+                } else {
+                    s.to_uppercase()
+                };
+                match &a[0] {
+                    Value::Str(_) => Value::string(&s),
+                    _ => Value::sym(&s),
+                }
+            }
+            "str-length" => Value::Int(
+                text(name, a.first().unwrap_or(&Value::Void))?
+                    .chars()
+                    .count() as i64,
+            ),
+            "str-index" => {
+                count(name, a, 2, Some(2))?;
+                let (needle, hay) = (text(name, &a[0])?, text(name, &a[1])?);
+                match hay.find(&needle) {
+                    Some(i) => Value::Int(hay[..i].chars().count() as i64 + 1),
+                    None => Value::bool(false),
+                }
+            }
+            "sub-string" => {
+                count(name, a, 3, Some(3))?;
+                let (from, to) = (int(name, &a[0])?, int(name, &a[1])?);
+                let s: Vec<char> = text(name, &a[2])?.chars().collect();
+                let from = from.max(1) as usize;
+                let to = (to.max(0) as usize).min(s.len());
+                Value::string(&if from > to {
+                    String::new()
+                } else {
+                    s[from - 1..to].iter().collect()
+                })
+            }
+            "str-compare" => {
+                count(name, a, 2, Some(2))?;
+                Value::Int(match text(name, &a[0])?.cmp(&text(name, &a[1])?) {
+                    Less => -1,
+                    Equal => 0,
+                    Greater => 1,
+                })
+            }
+            "string-to-field" => {
+                let s = text(name, a.first().unwrap_or(&Value::Void))?;
+                read_token(&s).0
+            }
+            "integer-to-string" => {
+                Value::string(&int(name, a.first().unwrap_or(&Value::Void))?.to_string())
+            }
+            "fact-index" => match a.first() {
+                Some(Value::Fact(id)) => Value::Int(*id as i64),
+                Some(v) => return Err(wrong(name, "a fact address", v)),
+                None => {
+                    return Err(RuleError::new(
+                        "ARGACCES4",
+                        "fact-index expects one argument",
+                    ))
+                }
+            },
+            "fact-existp" => match a.first() {
+                Some(Value::Fact(id)) => Value::bool(self.facts.contains_key(id)),
+                Some(Value::Int(i)) => {
+                    Value::bool(*i >= 0 && self.facts.contains_key(&(*i as u64)))
+                }
+                _ => Value::bool(false),
+            },
+            "retract" => self.retract_values(args)?,
+            "printout" => {
+                count(name, a, 1, None)?;
+                let router = text(name, &a[0])?;
+                let mut out = String::new();
+                for v in &a[1..] {
+                    match v {
+                        Value::Symbol(s) if &**s == "crlf" => out.push('\n'),
+                        Value::Symbol(s) if &**s == "tab" => out.push('\t'),
+                        Value::Symbol(s) if &**s == "vtab" => out.push('\u{b}'),
+                        Value::Symbol(s) if &**s == "ff" => out.push('\u{c}'),
+                        v => out.push_str(&v.display().to_string()),
+                    }
+                }
+                self.route(&router, &out)?;
+                Value::Void
+            }
+            "format" => {
+                count(name, a, 2, None)?;
+                let control = text(name, &a[1])?;
+                let s = format(&control, &a[2..])?;
+                match &a[0] {
+                    Value::Symbol(r) if &**r == "nil" => {}
+                    r => {
+                        let router = text(name, r)?;
+                        self.route(&router, &s)?;
+                    }
+                }
+                Value::string(&s)
+            }
+            "read" => self.read_value(),
+            "readline" => match self.read_rest_of_line() {
+                Some(line) => Value::string(&line),
+                None => Value::sym("EOF"),
+            },
+            "open" => {
+                count(name, a, 2, Some(3))?;
+                let path = text(name, &a[0])?;
+                let router = text(name, &a[1])?;
+                let mode = a
+                    .get(2)
+                    .map(|m| text(name, m))
+                    .transpose()?
+                    .unwrap_or_else(|| "r".into());
+                if !matches!(mode.as_str(), "w" | "a") {
+                    return Err(RuleError::new("", format!("open {path}: only the modes \"w\" and \"a\" are supported (files are written into the output directory)")));
+                }
+                let Some(dir) = self.out_dir.clone() else {
+                    return Err(RuleError::new(
+                        "",
+                        format!(
+                            "open {path}: writing files needs an output directory (--out-dir DIR)"
+                        ),
+                    ));
+                };
+                let p = std::path::Path::new(&path);
+                if p.is_absolute()
+                    || p.components()
+                        .any(|c| !matches!(c, std::path::Component::Normal(_)))
+                {
+                    return Err(RuleError::new("", format!("open {path}: only plain relative paths inside the output directory are allowed (no absolute paths or ..)")));
+                }
+                let full = format!("{dir}/{path}");
+                match self.io.open(&full, &router, mode == "a") {
+                    Ok(()) => {
+                        self.open_routers.push(router);
+                        Value::bool(true)
+                    }
+                    Err(e) => return Err(RuleError::new("", format!("open {path}: {e}"))),
+                }
+            }
+            "close" => {
+                let routers = match a.first() {
+                    Some(r) => vec![text(name, r)?],
+                    None => self.open_routers.clone(),
+                };
+                let mut any = false;
+                for r in routers {
+                    any |= self.io.close(&r);
+                    self.open_routers.retain(|x| *x != r);
+                }
+                Value::bool(any)
+            }
+            "halt" => {
+                self.halted = true;
+                Value::Void
+            }
+            "return" => {
+                self.returning = Some(a.first().cloned().unwrap_or(Value::Void));
+                Value::Void
+            }
+            "break" => {
+                self.returning = Some(Value::Void);
+                Value::Void
+            }
+            "focus" | "pop-focus" | "clear-focus-stack" | "list-focus-stack" => Value::bool(true),
+            "get-focus" => Value::sym("MAIN"),
+            "set-fact-duplication" => {
+                let old = self.fact_duplication;
+                self.fact_duplication = a.first().is_some_and(Value::is_true);
+                Value::bool(old)
+            }
+            "get-fact-duplication" => Value::bool(self.fact_duplication),
+            "progn" => a.last().cloned().unwrap_or(Value::bool(false)),
+            "void" => Value::Void,
+            "gensym" | "gensym*" => {
+                self.next_gensym += 1;
+                Value::sym(&format!("gen{}", self.next_gensym))
+            }
+            "seed" => Value::Void,
+            "time" => Value::Float(0.0),
+            "reset" => {
+                self.reset()?;
+                Value::Void
+            }
+            "run" => {
+                let limit = a.first().map(|v| int(name, v)).transpose()?;
+                Value::Int(self.run(limit)? as i64)
+            }
+            "facts" => {
+                self.print_facts();
+                Value::Void
+            }
+            "agenda" => {
+                let mut s = String::new();
+                let lines: Vec<String> = self
+                    .agenda
+                    .iter()
+                    .map(|(k, act)| {
+                        format!(
+                            "{:<6} {}: {}\n",
+                            k.0,
+                            self.rules[act.rule].name,
+                            self.basis_text(act.token)
+                        )
+                    })
+                    .collect();
+                for l in &lines {
+                    s.push_str(l);
+                }
+                s.push_str(&format!(
+                    "For a total of {} activation{}.\n",
+                    lines.len(),
+                    if lines.len() == 1 { "" } else { "s" }
+                ));
+                self.route("t", &s)?;
+                Value::Void
+            }
+            "random" | "symbol-to-instance-name" | "assert-string" => {
+                return Err(RuleError::new(
+                    "",
+                    format!("function {name} is outside asmplan's CLIPS subset"),
+                ))
+            }
+            _ => {
+                return Err(RuleError::new(
+                    "EXPRNPSR3",
+                    format!("Missing function declaration for {name}"),
+                ))
+            }
+        })
+    }
+
+    fn route(&mut self, router: &str, text: &str) -> Result<()> {
+        match router {
+            "nil" => Ok(()),
+            "t" | "stdout" | "wdisplay" | "wdialog" | "wtrace" | "werror" | "wwarning"
+            | "wprompt" => {
+                self.io.write("t", text);
+                Ok(())
+            }
+            r if self.open_routers.iter().any(|x| x == r) => {
+                self.io.write(r, text);
+                Ok(())
+            }
+            r => Err(RuleError::new(
+                "ROUTER1",
+                format!("Logical name {r} was not recognized by any routers"),
+            )),
+        }
+    }
+
+    /// One line of input, pulled when the current one is used up.
+    fn fill_input(&mut self) -> bool {
+        if self.input_at < self.input.len() {
+            return true;
+        }
+        match self.io.read_line() {
+            Some(line) => {
+                self.input = line;
+                self.input.push('\n');
+                self.input_at = 0;
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// `(read)`: the next token of standard input (CLIPS leaves the rest of
+    /// the line for the next read).
+    fn read_value(&mut self) -> Value {
+        loop {
+            if !self.fill_input() {
+                return Value::sym("EOF");
+            }
+            let rest = &self.input[self.input_at..];
+            let trimmed = rest.trim_start();
+            if trimmed.is_empty() {
+                self.input_at = self.input.len();
+                continue;
+            }
+            let skipped = rest.len() - trimmed.len();
+            let (value, used) = read_token(trimmed);
+            self.input_at += skipped + used;
+            // CLIPS consumes the rest of the line after a read from the terminal.
+            self.input_at = self.input.len();
+            return value;
+        }
+    }
+
+    fn read_rest_of_line(&mut self) -> Option<String> {
+        if !self.fill_input() {
+            return None;
+        }
+        let line = self.input[self.input_at..]
+            .trim_end_matches('\n')
+            .to_string();
+        self.input_at = self.input.len();
+        Some(line)
+    }
+}
+
+/// The first token of a text as `read` sees it, and the bytes it used.
+fn read_token(s: &str) -> (Value, usize) {
+    let s_trim = s.trim_start();
+    let skipped = s.len() - s_trim.len();
+    if s_trim.is_empty() {
+        return (Value::sym("EOF"), s.len());
+    }
+    if let Some(body) = s_trim.strip_prefix('"') {
+        let end = body.find('"').unwrap_or(body.len());
+        return (Value::string(&body[..end]), skipped + end + 2);
+    }
+    let end = s_trim
+        .find(|c: char| c.is_whitespace() || matches!(c, '(' | ')' | '"' | ';' | '&' | '|' | '~'))
+        .unwrap_or(s_trim.len());
+    let end = if end == 0 {
+        s_trim.chars().next().map_or(0, char::len_utf8)
+    } else {
+        end
+    };
+    let word = &s_trim[..end];
+    (
+        number(word).unwrap_or_else(|| Value::sym(word)),
+        skipped + end,
+    )
+}
+
+/// CLIPS's `format`: C-style directives %d %f %g %e %s %n %% with flags,
+/// width and precision.
+pub fn format(control: &str, args: &[Value]) -> Result<String> {
+    let mut out = String::new();
+    let mut chars = control.chars().peekable();
+    let mut next = 0;
+    while let Some(c) = chars.next() {
+        if c != '%' {
+            out.push(c);
+            continue;
+        }
+        let mut spec = String::new();
+        while let Some(&d) = chars.peek() {
+            if d.is_ascii_digit() || matches!(d, '-' | '.' | '+' | ' ' | '#' | '0') {
+                spec.push(d);
+                chars.next();
+            } else {
+                break;
+            }
+        }
+        let Some(kind) = chars.next() else {
+            out.push('%');
+            break;
+        };
+        let left = spec.contains('-');
+        let zero = spec.trim_start_matches('-').starts_with('0');
+        let digits: String = spec
+            .chars()
+            .filter(|c| c.is_ascii_digit() || *c == '.')
+            .collect();
+        let (width, precision) = match digits.split_once('.') {
+            Some((w, p)) => (
+                w.parse::<usize>().ok(),
+                Some(p.parse::<usize>().unwrap_or(0)),
+            ),
+            None => (digits.parse::<usize>().ok(), None),
+        };
+        let mut arg = || -> Result<Value> {
+            let v = args.get(next).cloned().ok_or_else(|| {
+                RuleError::new("IOFUN3", "format: fewer arguments than directives")
+            })?;
+            next += 1;
+            Ok(v)
+        };
+        let body = match kind {
+            '%' => "%".to_string(),
+            'n' => "\n".to_string(),
+            't' => "\t".to_string(),
+            'd' => match arg()? {
+                v @ (Value::Int(_) | Value::Float(_)) => (num("format", &v)? as i64).to_string(),
+                v => return Err(wrong("format", "a number for %d", &v)),
+            },
+            'f' => format!("{:.*}", precision.unwrap_or(6), num("format", &arg()?)?),
+            'e' => format_e(num("format", &arg()?)?, precision.unwrap_or(6)),
+            'g' => format_g(
+                num("format", &arg()?)?,
+                precision.unwrap_or(6),
+                spec.contains('#'),
+            ),
+            's' => {
+                let v = arg()?;
+                let s = match &v {
+                    Value::Float(x) => float_text(*x),
+                    v => v.display().to_string(),
+                };
+                match precision {
+                    Some(p) => s.chars().take(p).collect(),
+                    None => s,
+                }
+            }
+            other => {
+                return Err(RuleError::new(
+                    "IOFUN4",
+                    format!("format: unknown directive %{other}"),
+                ))
+            }
+        };
+        let pad = width.unwrap_or(0).saturating_sub(body.chars().count());
+        if left {
+            out.push_str(&body);
+            out.extend(std::iter::repeat_n(' ', pad));
+        } else if zero && matches!(kind, 'd' | 'f' | 'e' | 'g') {
+            let (sign, digits) = body
+                .strip_prefix('-')
+                .map_or(("", body.as_str()), |d| ("-", d));
+            out.push_str(sign);
+            out.extend(std::iter::repeat_n('0', pad));
+            out.push_str(digits);
+        } else {
+            out.extend(std::iter::repeat_n(' ', pad));
+            out.push_str(&body);
+        }
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The same directives printed by CLIPS 6.30 (probe p2.clp).
+    #[test]
+    fn format_matches_clips() {
+        let args = [
+            Value::Int(12),
+            Value::Int(3),
+            Value::Int(4),
+            Value::Float(1.5),
+            Value::Float(2.345),
+            Value::Float(12345.678),
+            Value::Float(0.0001),
+            Value::Float(3.14158),
+            Value::sym("abc"),
+            Value::string("q"),
+            Value::sym("x"),
+        ];
+        let s = format("%d|%5d|%-5d|%f|%.2f|%e|%g|%10.3g|%s|%5s|%-5s|%%|%n", &args).unwrap();
+        assert_eq!(
+            s,
+            "12|    3|4    |1.500000|2.35|1.234568e+04|0.0001|      3.14|abc|    q|x    |%|\n"
+        );
+        assert_eq!(format("%d", &[Value::Float(3.7)]).unwrap(), "3");
+    }
+
+    #[test]
+    fn read_tokens() {
+        assert_eq!(read_token("  yes  no").0, Value::sym("yes"));
+        assert_eq!(read_token("42").0, Value::Int(42));
+        assert_eq!(read_token("\"a b\" c").0, Value::string("a b"));
+    }
+}

@@ -1,0 +1,501 @@
+//! Incremental matching: how an asserted or retracted fact flows through
+//! the network, in the order CLIPS 6.30 creates activations (drive.c):
+//! a fact visits the newest alpha node first; a node feeds its newest join
+//! first; a fact arriving from the right pairs with the newest partial
+//! matches first; a partial match arriving from the left pairs with the
+//! oldest facts first; `not` and `exists` activate when they become true.
+
+use std::rc::Rc;
+
+use super::analysis::{AlphaPart, AlphaSpec, CondKind, Condition, Test};
+use super::engine::Engine;
+use super::error::Result;
+use super::facts::Fact;
+use super::network::{Child, EntryId, JoinId, TokRef, ROOT};
+use super::value::Value;
+
+/// Every way a fact matches an alpha node's constant tests, leftmost and
+/// shortest multifield segments first; each is the list of element values.
+pub fn alpha_matches(
+    spec: &AlphaSpec,
+    fact: &Fact,
+    eval: &mut dyn FnMut(&Test, &Value) -> bool,
+) -> Vec<Vec<Value>> {
+    let mut out = Vec::new();
+    let mut current = Vec::new();
+    match_parts(&spec.parts, fact, &mut current, &mut out, eval);
+    out
+}
+
+fn match_parts(
+    parts: &[AlphaPart],
+    fact: &Fact,
+    current: &mut Vec<Value>,
+    out: &mut Vec<Vec<Value>>,
+    eval: &mut dyn FnMut(&Test, &Value) -> bool,
+) {
+    let Some((first, rest)) = parts.split_first() else {
+        out.push(current.clone());
+        return;
+    };
+    match first {
+        AlphaPart::Single(slot, test) => {
+            let v = &fact.fields[*slot];
+            if test.as_ref().is_none_or(|t| eval(t, v)) {
+                current.push(v.clone());
+                match_parts(rest, fact, current, out, eval);
+                current.pop();
+            }
+        }
+        AlphaPart::Multi(slot, elems) => {
+            let values = fact.slot_values(*slot);
+            let mut segs = Vec::new();
+            segment(elems, values, 0, current.len(), current, &mut segs, eval);
+            for seg in segs {
+                let mark = current.len();
+                current.extend(seg);
+                match_parts(rest, fact, current, out, eval);
+                current.truncate(mark);
+            }
+        }
+    }
+}
+
+/// Split `values[at..]` among the elements; pushes each complete split.
+fn segment(
+    elems: &[(bool, Option<Test>)],
+    values: &[Value],
+    at: usize,
+    base: usize,
+    current: &mut Vec<Value>,
+    out: &mut Vec<Vec<Value>>,
+    eval: &mut dyn FnMut(&Test, &Value) -> bool,
+) {
+    let Some(((multi, test), rest)) = elems.split_first() else {
+        if at == values.len() {
+            out.push(current[base..].to_vec());
+        }
+        return;
+    };
+    let min_rest = rest.iter().filter(|(m, _)| !m).count();
+    let remaining = values.len() - at;
+    if remaining < min_rest + usize::from(!multi) {
+        return;
+    }
+    if *multi {
+        // Only the last multifield may take all that is left.
+        let lengths: Box<dyn Iterator<Item = usize>> = if rest.iter().any(|(m, _)| *m) {
+            Box::new(0..=remaining - min_rest)
+        } else {
+            Box::new(std::iter::once(remaining - min_rest))
+        };
+        for len in lengths {
+            let v = Value::multi(values[at..at + len].to_vec());
+            if test.as_ref().is_none_or(|t| eval(t, &v)) {
+                current.push(v);
+                segment(rest, values, at + len, base, current, out, eval);
+                current.pop();
+            }
+        }
+    } else {
+        let v = &values[at];
+        if test.as_ref().is_none_or(|t| eval(t, v)) {
+            current.push(v.clone());
+            segment(rest, values, at + 1, base, current, out, eval);
+            current.pop();
+        }
+    }
+}
+
+impl Engine {
+    /// Constant tests need no bindings; they still may call functions.
+    fn alpha_entries_for(&mut self, spec: &AlphaSpec, fact: &Fact) -> Result<Vec<Vec<Value>>> {
+        let mut error = None;
+        let mut env = Vec::new();
+        let matches = alpha_matches(
+            spec,
+            fact,
+            &mut |t, v| match self.field_test(t, v, &mut env) {
+                Ok(b) => b,
+                Err(e) => {
+                    error.get_or_insert(e);
+                    false
+                }
+            },
+        );
+        match error {
+            Some(e) => Err(e),
+            None => Ok(matches),
+        }
+    }
+
+    /// Fill a new alpha node's memory from the facts already asserted.
+    pub(crate) fn prime_alpha(&mut self, alpha: usize) -> Result<()> {
+        let spec = self.net.alphas[alpha].spec.clone();
+        let facts: Vec<Fact> = self
+            .facts
+            .values()
+            .filter(|f| f.template == spec.template)
+            .cloned()
+            .collect();
+        for fact in facts {
+            for values in self.alpha_entries_for(&spec, &fact)?.into_iter().rev() {
+                self.net.new_entry(fact.id, alpha, Rc::from(values));
+            }
+        }
+        Ok(())
+    }
+
+    /// Fill a new join from its inputs (a rule defined after facts exist).
+    pub(crate) fn prime_join(&mut self, j: JoinId) -> Result<()> {
+        if let Some(a) = self.net.joins[j].alpha {
+            let entries: Vec<EntryId> = self.net.alphas[a].entries.clone();
+            for e in entries {
+                if self.net.entries[e].alive {
+                    let key = self.net.right_key(j, &self.net.entries[e].values);
+                    self.net.joins[j].right.entry(key).or_default().push(e);
+                }
+            }
+        }
+        let lefts = match self.net.joins[j].parent {
+            None => vec![ROOT],
+            Some(p) => self.live_outputs(p),
+        };
+        for t in lefts {
+            self.left_activate(j, t)?;
+        }
+        Ok(())
+    }
+
+    pub(crate) fn live_outputs(&self, j: JoinId) -> Vec<TokRef> {
+        self.net.joins[j]
+            .outputs
+            .iter()
+            .copied()
+            .filter(|&t| self.net.is_live(t))
+            .collect()
+    }
+
+    /// Send a new fact through the network.
+    pub(crate) fn match_assert(&mut self, fact: &Fact) -> Result<()> {
+        let alphas = self
+            .net
+            .alphas_of_template
+            .get(&fact.template)
+            .cloned()
+            .unwrap_or_default();
+        for &a in alphas.iter().rev() {
+            let spec = self.net.alphas[a].spec.clone();
+            for values in self.alpha_entries_for(&spec, fact)?.into_iter().rev() {
+                let e = self.net.new_entry(fact.id, a, Rc::from(values));
+                let joins = self.net.alphas[a].joins.clone();
+                for &j in joins.iter().rev() {
+                    self.right_activate(j, e)?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Take a retracted fact out of the network.
+    pub(crate) fn match_retract(&mut self, fact: u64) -> Result<()> {
+        let entries = self.net.fact_entries.remove(&fact).unwrap_or_default();
+        for &e in &entries {
+            self.net.free_entry(e);
+        }
+        for t in self.net.fact_tokens.remove(&fact).unwrap_or_default() {
+            self.delete_token(t);
+        }
+        for &e in &entries {
+            let a = self.net.entries[e].alpha;
+            let joins = self.net.alphas[a].joins.clone();
+            for &j in joins.iter().rev() {
+                let cond = self.net.joins[j].cond.clone();
+                if !matches!(cond.kind, CondKind::Not | CondKind::Exists) {
+                    continue;
+                }
+                let values = self.net.entries[e].values.clone();
+                let key = self.net.right_key(j, &values);
+                for t in self.left_bucket(j, &key) {
+                    let bindings = self.bindings(t);
+                    let mut env = Vec::new();
+                    if !self.join_test(&cond, &bindings, Some((fact, &values)), &mut env)? {
+                        continue;
+                    }
+                    let count = self.net.joins[j].counts.entry(t).or_insert(1);
+                    *count -= 1;
+                    if *count == 0 {
+                        if cond.kind == CondKind::Not {
+                            self.emit_unary(j, t, &cond)?;
+                        } else {
+                            self.delete_children_at(t, j);
+                        }
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn bindings(&self, t: TokRef) -> Rc<[Value]> {
+        self.net.tokens[t.id as usize].bindings.clone()
+    }
+
+    /// Live tokens of a join's left bucket, newest first; compacts the bucket.
+    fn left_bucket(&mut self, j: JoinId, key: &[Value]) -> Vec<TokRef> {
+        if self.net.joins[j].parent.is_none() {
+            return vec![ROOT];
+        }
+        let Some(bucket) = self.net.joins[j].left.get(key) else {
+            return Vec::new();
+        };
+        let live: Vec<TokRef> = bucket
+            .iter()
+            .copied()
+            .filter(|&t| self.net.is_live(t))
+            .collect();
+        if live.len() * 2 < bucket.len() {
+            self.net.joins[j].left.insert(key.to_vec(), live.clone());
+        }
+        live.into_iter().rev().collect()
+    }
+
+    /// Live entries of a join's right bucket, oldest first.
+    fn right_bucket(&mut self, j: JoinId, key: &[Value]) -> Vec<EntryId> {
+        let Some(bucket) = self.net.joins[j].right.get(key) else {
+            return Vec::new();
+        };
+        let live: Vec<EntryId> = bucket
+            .iter()
+            .copied()
+            .filter(|&e| self.net.entries[e].alive)
+            .collect();
+        if live.len() * 2 < bucket.len() {
+            self.net.joins[j].right.insert(key.to_vec(), live.clone());
+        }
+        live
+    }
+
+    /// Bind and test one pattern's elements against a left token's bindings.
+    /// Leaves the extended bindings in `env`.
+    fn join_test(
+        &mut self,
+        cond: &Condition,
+        left: &[Value],
+        entry: Option<(u64, &[Value])>,
+        env: &mut Vec<Value>,
+    ) -> Result<bool> {
+        env.clear();
+        env.extend_from_slice(left);
+        if let Some((fact, values)) = entry {
+            if cond.address.is_some() {
+                env.push(Value::Fact(fact));
+            }
+            env.extend_from_slice(values);
+            for (el, v) in cond.elems.iter().zip(values.iter()) {
+                if let Some(t) = &el.test {
+                    if !self.field_test(t, v, env)? {
+                        return Ok(false);
+                    }
+                }
+            }
+        }
+        if matches!(cond.kind, CondKind::Positive | CondKind::Top) {
+            return self.cond_tests(cond, env);
+        }
+        Ok(true)
+    }
+
+    fn cond_tests(&mut self, cond: &Condition, env: &mut Vec<Value>) -> Result<bool> {
+        for t in &cond.tests {
+            if !self.eval(t, env)?.is_true() {
+                return Ok(false);
+            }
+        }
+        Ok(true)
+    }
+
+    pub(crate) fn field_test(&mut self, t: &Test, v: &Value, env: &mut Vec<Value>) -> Result<bool> {
+        Ok(match t {
+            Test::Literal(c) => v == c,
+            Test::Var(s) => *v == env[*s],
+            Test::Predicate(e) => self.eval(e, env)?.is_true(),
+            Test::ReturnValue(e) => *v == self.eval(e, env)?,
+            Test::Not(t) => !self.field_test(t, v, env)?,
+            Test::And(ts) => {
+                for t in ts {
+                    if !self.field_test(t, v, env)? {
+                        return Ok(false);
+                    }
+                }
+                true
+            }
+            Test::Or(ts) => {
+                for t in ts {
+                    if self.field_test(t, v, env)? {
+                        return Ok(true);
+                    }
+                }
+                false
+            }
+        })
+    }
+
+    fn right_activate(&mut self, j: JoinId, e: EntryId) -> Result<()> {
+        let values = self.net.entries[e].values.clone();
+        let fact = self.net.entries[e].fact;
+        let key = self.net.right_key(j, &values);
+        self.net.joins[j]
+            .right
+            .entry(key.clone())
+            .or_default()
+            .push(e);
+        let cond = self.net.joins[j].cond.clone();
+        let mut env = Vec::new();
+        for t in self.left_bucket(j, &key) {
+            if !self.net.is_live(t) {
+                continue;
+            }
+            let bindings = self.bindings(t);
+            if !self.join_test(&cond, &bindings, Some((fact, &values)), &mut env)? {
+                continue;
+            }
+            match cond.kind {
+                CondKind::Positive => {
+                    env.truncate(cond.out_len);
+                    let nt = self
+                        .net
+                        .new_token(t, j, Some(fact), Rc::from(env.as_slice()));
+                    self.emit(j, nt)?;
+                }
+                CondKind::Not | CondKind::Exists => {
+                    let count = self.net.joins[j].counts.entry(t).or_insert(0);
+                    *count += 1;
+                    if *count == 1 {
+                        if cond.kind == CondKind::Not {
+                            self.delete_children_at(t, j);
+                        } else {
+                            self.emit_unary(j, t, &cond)?;
+                        }
+                    }
+                }
+                CondKind::Top => {}
+            }
+        }
+        Ok(())
+    }
+
+    pub(crate) fn left_activate(&mut self, j: JoinId, t: TokRef) -> Result<()> {
+        let bindings = self.bindings(t);
+        let key = self.net.left_key(j, &bindings);
+        let join = &mut self.net.joins[j];
+        if join.parent.is_some() {
+            let bucket = join.left.entry(key.clone()).or_default();
+            bucket.push(t);
+        }
+        let cond = join.cond.clone();
+        let mut env = Vec::new();
+        match cond.kind {
+            CondKind::Top => {
+                if self.join_test(&cond, &bindings, None, &mut env)? {
+                    env.truncate(cond.out_len);
+                    let nt = self.net.new_token(t, j, None, Rc::from(env.as_slice()));
+                    self.emit(j, nt)?;
+                }
+            }
+            CondKind::Positive => {
+                for e in self.right_bucket(j, &key) {
+                    let values = self.net.entries[e].values.clone();
+                    let fact = self.net.entries[e].fact;
+                    if !self.net.is_live(t) {
+                        break;
+                    }
+                    if self.join_test(&cond, &bindings, Some((fact, &values)), &mut env)? {
+                        env.truncate(cond.out_len);
+                        let nt = self
+                            .net
+                            .new_token(t, j, Some(fact), Rc::from(env.as_slice()));
+                        self.emit(j, nt)?;
+                    }
+                }
+            }
+            CondKind::Not | CondKind::Exists => {
+                let mut count = 0;
+                for e in self.right_bucket(j, &key) {
+                    let values = self.net.entries[e].values.clone();
+                    let fact = self.net.entries[e].fact;
+                    if self.join_test(&cond, &bindings, Some((fact, &values)), &mut env)? {
+                        count += 1;
+                    }
+                }
+                self.net.joins[j].counts.insert(t, count);
+                if (count == 0) == (cond.kind == CondKind::Not) {
+                    self.emit_unary(j, t, &cond)?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// A not/exists join passes its left token on (when its tests hold).
+    fn emit_unary(&mut self, j: JoinId, t: TokRef, cond: &Condition) -> Result<()> {
+        let mut env = self.bindings(t).to_vec();
+        if !self.cond_tests(cond, &mut env)? {
+            return Ok(());
+        }
+        let nt = self.net.new_token(t, j, None, self.bindings(t));
+        self.emit(j, nt)
+    }
+
+    fn emit(&mut self, j: JoinId, t: TokRef) -> Result<()> {
+        let children = self.net.joins[j].children.clone();
+        for child in children.iter().rev() {
+            if !self.net.is_live(t) {
+                break;
+            }
+            match *child {
+                Child::Join(c) => self.left_activate(c, t)?,
+                Child::Terminal(rule, disjunct) => self.activate(rule, disjunct, t),
+            }
+        }
+        Ok(())
+    }
+
+    fn delete_children_at(&mut self, t: TokRef, j: JoinId) {
+        let children: Vec<TokRef> = if t == ROOT {
+            self.live_outputs(j)
+        } else {
+            self.net.tokens[t.id as usize].children.clone()
+        };
+        for c in children {
+            if self
+                .net
+                .token(c)
+                .is_some_and(|tok| tok.join == j && tok.parent == t)
+            {
+                self.delete_token(c);
+            }
+        }
+    }
+
+    pub(crate) fn delete_token(&mut self, t: TokRef) {
+        let Some(tok) = self.net.token(t) else { return };
+        let children = tok.children.clone();
+        let activations = tok.activations.clone();
+        for c in children {
+            self.delete_token(c);
+        }
+        // Left buckets of the children joins are cleaned lazily; counts now.
+        let j = self.net.tokens[t.id as usize].join;
+        let kids = self.net.joins[j].children.clone();
+        for child in kids {
+            if let Child::Join(c) = child {
+                self.net.joins[c].counts.remove(&t);
+            }
+        }
+        for key in activations {
+            self.deactivate(key);
+        }
+        self.net.free_token(t);
+    }
+}

@@ -1,0 +1,315 @@
+//! The Rete network: alpha nodes (one per distinct single-fact pattern,
+//! with their memories), joins (shared between rules whose leading
+//! conditions are identical, as CLIPS shares them: `=j` in its load trace),
+//! tokens (partial matches) and the hashed memories that index them.
+
+use std::rc::Rc;
+
+use rustc_hash::FxHashMap;
+
+use super::analysis::{AlphaSpec, CondKind, Condition};
+use super::value::Value;
+
+pub type AlphaId = usize;
+pub type JoinId = usize;
+pub type EntryId = usize;
+
+/// A token slot with a generation, so stale references in lazily cleaned
+/// lists are recognised.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct TokRef {
+    pub id: u32,
+    pub gen: u32,
+}
+
+pub const ROOT: TokRef = TokRef { id: 0, gen: 0 };
+
+#[derive(Debug)]
+pub struct AlphaNode {
+    pub spec: AlphaSpec,
+    /// Joins fed by this node from the right, in creation order.
+    pub joins: Vec<JoinId>,
+    /// Live entries in insertion order (lazily cleaned).
+    pub entries: Vec<EntryId>,
+}
+
+/// One match of an alpha node on a fact: the values of its elements.
+#[derive(Debug)]
+pub struct Entry {
+    pub fact: u64,
+    pub alpha: AlphaId,
+    pub values: Rc<[Value]>,
+    pub alive: bool,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Child {
+    Join(JoinId),
+    /// A rule's terminal: (rule, disjunct).
+    Terminal(usize, usize),
+}
+
+#[derive(Debug)]
+pub struct Join {
+    pub cond: Rc<Condition>,
+    pub parent: Option<JoinId>,
+    pub alpha: Option<AlphaId>,
+    /// Successors in creation order; visited newest first.
+    pub children: Vec<Child>,
+    /// Tokens of the parent, bucketed by this join's key.
+    pub left: FxHashMap<Vec<Value>, Vec<TokRef>>,
+    /// Alpha entries, bucketed by this join's key.
+    pub right: FxHashMap<Vec<Value>, Vec<EntryId>>,
+    /// For not/exists: how many right entries match each left token.
+    pub counts: FxHashMap<TokRef, u32>,
+    /// Tokens this join produced, oldest first (lazily cleaned; for priming
+    /// joins and terminals added later).
+    pub outputs: Vec<TokRef>,
+}
+
+#[derive(Debug)]
+pub struct Token {
+    pub gen: u32,
+    pub alive: bool,
+    pub parent: TokRef,
+    pub join: JoinId,
+    pub fact: Option<u64>,
+    pub bindings: Rc<[Value]>,
+    pub children: Vec<TokRef>,
+    /// Agenda keys of this token's activations.
+    pub activations: Vec<(i32, u64)>,
+}
+
+#[derive(Debug, Default)]
+pub struct Network {
+    pub alphas: Vec<AlphaNode>,
+    alpha_by_key: FxHashMap<String, AlphaId>,
+    /// Alpha nodes per template, in creation order.
+    pub alphas_of_template: FxHashMap<usize, Vec<AlphaId>>,
+    pub joins: Vec<Join>,
+    join_by_key: FxHashMap<(Option<JoinId>, String), JoinId>,
+    pub entries: Vec<Entry>,
+    pub tokens: Vec<Token>,
+    free_tokens: Vec<u32>,
+    /// Live alpha entries of each fact.
+    pub fact_entries: FxHashMap<u64, Vec<EntryId>>,
+    /// Tokens whose own fact is this one (lazily cleaned).
+    pub fact_tokens: FxHashMap<u64, Vec<TokRef>>,
+}
+
+impl Network {
+    pub fn new() -> Network {
+        let mut net = Network::default();
+        net.tokens.push(Token {
+            gen: 0,
+            alive: true,
+            parent: ROOT,
+            join: usize::MAX,
+            fact: None,
+            bindings: Rc::from(Vec::new()),
+            children: Vec::new(),
+            activations: Vec::new(),
+        });
+        net
+    }
+
+    /// The alpha node for a spec, and whether it is new.
+    pub fn alpha(&mut self, spec: &AlphaSpec) -> (AlphaId, bool) {
+        let key = super::analysis::without_positions(&format!("{spec:?}"));
+        if let Some(&id) = self.alpha_by_key.get(&key) {
+            return (id, false);
+        }
+        let id = self.alphas.len();
+        self.alphas.push(AlphaNode {
+            spec: spec.clone(),
+            joins: Vec::new(),
+            entries: Vec::new(),
+        });
+        self.alpha_by_key.insert(key, id);
+        self.alphas_of_template
+            .entry(spec.template)
+            .or_default()
+            .push(id);
+        (id, true)
+    }
+
+    /// The join for a condition under a parent, and whether it is new.
+    pub fn join(
+        &mut self,
+        parent: Option<JoinId>,
+        cond: &Condition,
+        alpha: Option<AlphaId>,
+    ) -> (JoinId, bool) {
+        let key = (parent, cond.share_key());
+        if let Some(&id) = self.join_by_key.get(&key) {
+            return (id, false);
+        }
+        let id = self.joins.len();
+        self.joins.push(Join {
+            cond: Rc::new(cond.clone()),
+            parent,
+            alpha,
+            children: Vec::new(),
+            left: FxHashMap::default(),
+            right: FxHashMap::default(),
+            counts: FxHashMap::default(),
+            outputs: Vec::new(),
+        });
+        self.join_by_key.insert(key, id);
+        if let Some(p) = parent {
+            self.joins[p].children.push(Child::Join(id));
+        }
+        if let Some(a) = alpha {
+            self.alphas[a].joins.push(id);
+        }
+        (id, true)
+    }
+
+    /// Joins whose left input is the root token, in creation order.
+    pub fn root_joins(&self) -> impl DoubleEndedIterator<Item = JoinId> + '_ {
+        self.joins
+            .iter()
+            .enumerate()
+            .filter(|(_, j)| j.parent.is_none())
+            .map(|(i, _)| i)
+    }
+
+    pub fn token(&self, t: TokRef) -> Option<&Token> {
+        let tok = self.tokens.get(t.id as usize)?;
+        (tok.alive && tok.gen == t.gen).then_some(tok)
+    }
+
+    pub fn is_live(&self, t: TokRef) -> bool {
+        self.token(t).is_some()
+    }
+
+    pub fn new_token(
+        &mut self,
+        parent: TokRef,
+        join: JoinId,
+        fact: Option<u64>,
+        bindings: Rc<[Value]>,
+    ) -> TokRef {
+        let token = |gen| Token {
+            gen,
+            alive: true,
+            parent,
+            join,
+            fact,
+            bindings,
+            children: Vec::new(),
+            activations: Vec::new(),
+        };
+        let t = match self.free_tokens.pop() {
+            Some(id) => {
+                let gen = self.tokens[id as usize].gen.wrapping_add(1);
+                self.tokens[id as usize] = token(gen);
+                TokRef { id, gen }
+            }
+            None => {
+                self.tokens.push(token(0));
+                TokRef {
+                    id: (self.tokens.len() - 1) as u32,
+                    gen: 0,
+                }
+            }
+        };
+        if parent != ROOT {
+            let mut children = std::mem::take(&mut self.tokens[parent.id as usize].children);
+            children.push(t);
+            compact_if_due(&mut children, &self.tokens);
+            self.tokens[parent.id as usize].children = children;
+        }
+        if let Some(f) = fact {
+            let list = self.fact_tokens.entry(f).or_default();
+            list.push(t);
+            compact_if_due(list, &self.tokens);
+        }
+        let outputs = &mut self.joins[join].outputs;
+        outputs.push(t);
+        compact_if_due(outputs, &self.tokens);
+        t
+    }
+
+    pub fn free_token(&mut self, t: TokRef) {
+        let tok = &mut self.tokens[t.id as usize];
+        tok.alive = false;
+        tok.children = Vec::new();
+        tok.bindings = Rc::from(Vec::new());
+        self.free_tokens.push(t.id);
+    }
+
+    pub fn new_entry(&mut self, fact: u64, alpha: AlphaId, values: Rc<[Value]>) -> EntryId {
+        let entry = Entry {
+            fact,
+            alpha,
+            values,
+            alive: true,
+        };
+        self.entries.push(entry);
+        let id = self.entries.len() - 1;
+        let list = &mut self.alphas[alpha].entries;
+        list.push(id);
+        let n = list.len();
+        if n >= 64 && n.is_power_of_two() {
+            let entries = &self.entries;
+            list.retain(|&e| entries[e].alive);
+        }
+        self.fact_entries.entry(fact).or_default().push(id);
+        id
+    }
+
+    /// Mark an entry dead; buckets that hold it drop it lazily. Entry ids
+    /// are never reused, so a stale id in a bucket is always recognised.
+    pub fn free_entry(&mut self, id: EntryId) {
+        self.entries[id].alive = false;
+    }
+
+    /// The key of a token for a join: the values of the left slots it hashes on.
+    pub fn left_key(&self, join: JoinId, bindings: &[Value]) -> Vec<Value> {
+        self.joins[join]
+            .cond
+            .keys
+            .iter()
+            .map(|&(slot, _)| bindings[slot].clone())
+            .collect()
+    }
+
+    pub fn right_key(&self, join: JoinId, values: &[Value]) -> Vec<Value> {
+        self.joins[join]
+            .cond
+            .keys
+            .iter()
+            .map(|&(_, elem)| values[elem].clone())
+            .collect()
+    }
+
+    /// The fact ids (or None for not/exists/top) of a token, first join first.
+    pub fn basis(&self, t: TokRef) -> Vec<Option<u64>> {
+        let mut out = Vec::new();
+        let mut cur = t;
+        while cur != ROOT {
+            let tok = &self.tokens[cur.id as usize];
+            let kind = self.joins[tok.join].cond.kind;
+            out.push(if kind == CondKind::Positive {
+                tok.fact
+            } else {
+                None
+            });
+            cur = tok.parent;
+        }
+        out.reverse();
+        out
+    }
+}
+
+/// Drop stale references once a list has doubled since its last cleaning.
+fn compact_if_due(list: &mut Vec<TokRef>, tokens: &[Token]) {
+    let n = list.len();
+    if n >= 64 && n.is_power_of_two() {
+        list.retain(|t| {
+            let tok = &tokens[t.id as usize];
+            tok.alive && tok.gen == t.gen
+        });
+    }
+}

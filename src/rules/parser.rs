@@ -1,0 +1,832 @@
+//! From s-expressions to constructs: deftemplate, deffacts, defrule,
+//! deffunction, defglobal, and the expressions of rule right-hand sides and
+//! function bodies, with variables resolved to slots (CLIPS's pattern.c,
+//! rulepsr.c, exprnpsr.c).
+
+use std::rc::Rc;
+
+use super::error::{Pos, Result, RuleError};
+use super::facts::{SlotDef, SlotDefault, Template, Templates};
+use super::functions::is_function;
+use super::lexer::{Atom, Sexp};
+use super::value::Value;
+
+/// A compiled expression; variables are slots of the rule or function frame.
+#[derive(Clone, Debug)]
+pub enum Expr {
+    Const(Value),
+    Local(usize),
+    /// `$?x` in an expression: like Local, but spliced into facts and create$.
+    MultiLocal(usize),
+    Global(Rc<str>),
+    Call(Box<Call>),
+    If(Box<Expr>, Vec<Expr>, Vec<Expr>),
+    While(Box<Expr>, Vec<Expr>),
+    /// (loop-for-count (?i from to) do ...); the slot is None without a variable.
+    Loop(Option<usize>, Box<Expr>, Box<Expr>, Vec<Expr>),
+    /// (progn$ (?x list) ...): the item slot, the index slot (?x-index).
+    Progn(usize, usize, Box<Expr>, Vec<Expr>),
+    Switch(Box<Expr>, Vec<(Expr, Vec<Expr>)>, Vec<Expr>),
+    Bind(Target, Vec<Expr>),
+    Assert(Vec<FactSpec>, Pos),
+    /// (modify ?f (slot v...)) or (duplicate ...) when the flag is set.
+    Modify(bool, Box<Expr>, Vec<(Rc<str>, Vec<Expr>)>, Pos),
+}
+
+#[derive(Clone, Debug)]
+pub enum Target {
+    Local(usize),
+    Global(Rc<str>),
+}
+
+#[derive(Clone, Debug)]
+pub struct Call {
+    pub name: Rc<str>,
+    pub args: Vec<Expr>,
+    pub pos: Pos,
+}
+
+/// A fact to assert: its template and the expressions of each given slot
+/// (an ordered fact gives slot 0, its fields).
+#[derive(Clone, Debug)]
+pub struct FactSpec {
+    pub template: usize,
+    pub slots: Vec<(usize, Vec<Expr>)>,
+    pub pos: Pos,
+}
+
+/// Variable names of one frame (rule or function), in slot order.
+#[derive(Clone, Debug, Default)]
+pub struct Scope {
+    pub names: Vec<Rc<str>>,
+}
+
+impl Scope {
+    pub fn find(&self, name: &str) -> Option<usize> {
+        self.names.iter().rposition(|n| &**n == name)
+    }
+    pub fn add(&mut self, name: &str) -> usize {
+        self.names.push(Rc::from(name));
+        self.names.len() - 1
+    }
+    pub fn find_or_add(&mut self, name: &str) -> usize {
+        self.find(name).unwrap_or_else(|| self.add(name))
+    }
+}
+
+/// What expression compilation may consult: templates (created for new
+/// ordered facts) and the user's functions.
+pub struct Ctx<'a> {
+    pub templates: &'a mut Templates,
+    pub functions: &'a dyn Fn(&str) -> bool,
+    /// In a rule RHS, unbound variables are errors; at the top level they
+    /// are not (CLIPS binds them on use).
+    pub strict: bool,
+    pub what: &'a str,
+}
+
+fn syntax(pos: Pos, what: &str) -> RuleError {
+    RuleError::at(
+        pos,
+        "PRNTUTIL2",
+        format!("Syntax Error: check appropriate syntax for {what}"),
+    )
+}
+
+pub fn expr(ctx: &mut Ctx, scope: &mut Scope, form: &Sexp) -> Result<Expr> {
+    match form {
+        Sexp::Atom(atom, pos) => match atom {
+            Atom::Value(v) => Ok(Expr::Const(v.clone())),
+            Atom::Var(name) | Atom::MultiVar(name) => match scope.find(name) {
+                Some(slot) if matches!(atom, Atom::MultiVar(_)) => Ok(Expr::MultiLocal(slot)),
+                Some(slot) => Ok(Expr::Local(slot)),
+                None if ctx.strict => Err(RuleError::at(
+                    *pos,
+                    "PRCCODE3",
+                    format!("Undefined variable {name} referenced in {}", ctx.what),
+                )),
+                None => Ok(Expr::Local(scope.add(name))),
+            },
+            Atom::Global(name) => Ok(Expr::Global(Rc::from(name.as_str()))),
+            _ => Err(syntax(*pos, ctx.what)),
+        },
+        Sexp::List(items, pos) => {
+            let name = items.first().and_then(Sexp::symbol).ok_or_else(|| {
+                RuleError::at(*pos, "EXPRNPSR1", "a function name must be a symbol")
+            })?;
+            call(ctx, scope, name, &items[1..], *pos)
+        }
+    }
+}
+
+fn exprs(ctx: &mut Ctx, scope: &mut Scope, forms: &[Sexp]) -> Result<Vec<Expr>> {
+    // `=(f ...)` in an action is the old spelling of `(f ...)`.
+    forms
+        .iter()
+        .filter(|f| !matches!(f, Sexp::Atom(Atom::Equal, _)))
+        .map(|f| expr(ctx, scope, f))
+        .collect()
+}
+
+fn var_name(form: &Sexp) -> Option<&str> {
+    match form {
+        Sexp::Atom(Atom::Var(n) | Atom::MultiVar(n), _) => Some(n),
+        _ => None,
+    }
+}
+
+fn call(ctx: &mut Ctx, scope: &mut Scope, name: &str, args: &[Sexp], pos: Pos) -> Result<Expr> {
+    let keyword = |i: usize, word: &str| args.get(i).and_then(Sexp::symbol) == Some(word);
+    match name {
+        "if" => {
+            let cond = expr(ctx, scope, args.first().ok_or_else(|| syntax(pos, "if"))?)?;
+            if !keyword(1, "then") {
+                return Err(syntax(pos, "if (expected then)"));
+            }
+            let rest = &args[2..];
+            let split = rest.iter().position(|f| f.symbol() == Some("else"));
+            let (then, els) = match split {
+                Some(i) => (&rest[..i], &rest[i + 1..]),
+                None => (rest, &rest[rest.len()..]),
+            };
+            Ok(Expr::If(
+                Box::new(cond),
+                exprs(ctx, scope, then)?,
+                exprs(ctx, scope, els)?,
+            ))
+        }
+        "while" => {
+            let cond = expr(
+                ctx,
+                scope,
+                args.first().ok_or_else(|| syntax(pos, "while"))?,
+            )?;
+            let body = if keyword(1, "do") {
+                &args[2..]
+            } else {
+                &args[1..]
+            };
+            Ok(Expr::While(Box::new(cond), exprs(ctx, scope, body)?))
+        }
+        "loop-for-count" => {
+            let spec = args.first().ok_or_else(|| syntax(pos, "loop-for-count"))?;
+            let (var, from, to) = match spec {
+                Sexp::List(items, _) => {
+                    let var = var_name(items.first().ok_or_else(|| syntax(pos, "loop-for-count"))?)
+                        .ok_or_else(|| syntax(pos, "loop-for-count"))?;
+                    let (from, to) = match items.len() {
+                        2 => (Expr::Const(Value::Int(1)), expr(ctx, scope, &items[1])?),
+                        3 => (expr(ctx, scope, &items[1])?, expr(ctx, scope, &items[2])?),
+                        _ => return Err(syntax(pos, "loop-for-count")),
+                    };
+                    (Some(scope.add(var)), from, to)
+                }
+                other => (None, Expr::Const(Value::Int(1)), expr(ctx, scope, other)?),
+            };
+            let body = if keyword(1, "do") {
+                &args[2..]
+            } else {
+                &args[1..]
+            };
+            let body = exprs(ctx, scope, body)?;
+            Ok(Expr::Loop(var, Box::new(from), Box::new(to), body))
+        }
+        "progn$" | "foreach" => {
+            let (var, list) = match (name, args.first()) {
+                ("progn$", Some(Sexp::List(items, _))) if items.len() == 2 => {
+                    (&items[0], &items[1])
+                }
+                ("foreach", Some(v)) if args.len() >= 2 => (v, &args[1]),
+                _ => return Err(syntax(pos, name)),
+            };
+            let var = var_name(var).ok_or_else(|| syntax(pos, name))?;
+            let list = expr(ctx, scope, list)?;
+            let item = scope.add(var);
+            let index = scope.add(&format!("{var}-index"));
+            let start = if name == "progn$" { 1 } else { 2 };
+            let body = if keyword(start, "do") {
+                &args[start + 1..]
+            } else {
+                &args[start..]
+            };
+            Ok(Expr::Progn(
+                item,
+                index,
+                Box::new(list),
+                exprs(ctx, scope, body)?,
+            ))
+        }
+        "switch" => {
+            let value = expr(
+                ctx,
+                scope,
+                args.first().ok_or_else(|| syntax(pos, "switch"))?,
+            )?;
+            let mut cases = Vec::new();
+            let mut default = Vec::new();
+            for case in &args[1..] {
+                let items = case.list().ok_or_else(|| syntax(case.pos(), "switch"))?;
+                match case.head() {
+                    Some("case") if items.len() >= 3 && items[2].symbol() == Some("then") => {
+                        let test = expr(ctx, scope, &items[1])?;
+                        cases.push((test, exprs(ctx, scope, &items[3..])?));
+                    }
+                    Some("default") => default = exprs(ctx, scope, &items[1..])?,
+                    _ => return Err(syntax(case.pos(), "switch (expected case or default)")),
+                }
+            }
+            Ok(Expr::Switch(Box::new(value), cases, default))
+        }
+        "bind" => {
+            let target = match args.first() {
+                Some(Sexp::Atom(Atom::Var(n) | Atom::MultiVar(n), _)) => {
+                    Target::Local(scope.find_or_add(n))
+                }
+                Some(Sexp::Atom(Atom::Global(g), _)) => Target::Global(Rc::from(g.as_str())),
+                _ => return Err(syntax(pos, "bind")),
+            };
+            Ok(Expr::Bind(target, exprs(ctx, scope, &args[1..])?))
+        }
+        "assert" => {
+            let specs = args
+                .iter()
+                .map(|f| fact_spec(ctx, scope, f))
+                .collect::<Result<_>>()?;
+            Ok(Expr::Assert(specs, pos))
+        }
+        "modify" | "duplicate" => {
+            let fact = expr(ctx, scope, args.first().ok_or_else(|| syntax(pos, name))?)?;
+            let mut slots = Vec::new();
+            for pair in &args[1..] {
+                let items = pair.list().ok_or_else(|| syntax(pair.pos(), name))?;
+                let slot = items
+                    .first()
+                    .and_then(Sexp::symbol)
+                    .ok_or_else(|| syntax(pair.pos(), name))?;
+                // The slot is resolved against the fact's template when it runs.
+                slots.push((Rc::from(slot), exprs(ctx, scope, &items[1..])?));
+            }
+            Ok(Expr::Modify(
+                name == "duplicate",
+                Box::new(fact),
+                slots,
+                pos,
+            ))
+        }
+        _ => {
+            if !is_function(name) && !(ctx.functions)(name) {
+                return Err(RuleError::at(
+                    pos,
+                    "EXPRNPSR3",
+                    format!("Missing function declaration for {name}"),
+                ));
+            }
+            let args = exprs(ctx, scope, args)?;
+            Ok(Expr::Call(Box::new(Call {
+                name: Rc::from(name),
+                args,
+                pos,
+            })))
+        }
+    }
+}
+
+/// `(rel f1 f2 ...)` or `(template (slot v...) ...)` in assert and deffacts.
+pub fn fact_spec(ctx: &mut Ctx, scope: &mut Scope, form: &Sexp) -> Result<FactSpec> {
+    let items = form
+        .list()
+        .ok_or_else(|| syntax(form.pos(), "assert (expected a fact in parentheses)"))?;
+    let name = items
+        .first()
+        .and_then(Sexp::symbol)
+        .ok_or_else(|| syntax(form.pos(), "assert (a fact starts with a symbol)"))?;
+    let pos = form.pos();
+    match ctx.templates.get(name) {
+        Some(id) if !ctx.templates.list[id].implied => {
+            let mut slots = Vec::new();
+            for pair in &items[1..] {
+                let parts = pair
+                    .list()
+                    .ok_or_else(|| syntax(pair.pos(), "a template fact (expected (slot value))"))?;
+                let slot_name = parts
+                    .first()
+                    .and_then(Sexp::symbol)
+                    .ok_or_else(|| syntax(pair.pos(), "a slot"))?;
+                let template = &ctx.templates.list[id];
+                let slot = template.slot(slot_name).ok_or_else(|| {
+                    RuleError::at(
+                        pair.pos(),
+                        "TMPLTDEF1",
+                        format!("Invalid slot {slot_name} not defined in corresponding deftemplate {name}"),
+                    )
+                })?;
+                if !template.slots[slot].multi && parts.len() != 2 {
+                    return Err(RuleError::at(
+                        pair.pos(),
+                        "TMPLTRHS1",
+                        format!("slot {slot_name} of {name} is a single-field slot; give it exactly one value"),
+                    ));
+                }
+                slots.push((slot, exprs(ctx, scope, &parts[1..])?));
+            }
+            Ok(FactSpec {
+                template: id,
+                slots,
+                pos,
+            })
+        }
+        _ => {
+            let id = ctx.templates.implied(name).map_err(|e| e.or_at(pos))?;
+            Ok(FactSpec {
+                template: id,
+                slots: vec![(0, exprs(ctx, scope, &items[1..])?)],
+                pos,
+            })
+        }
+    }
+}
+
+// ---------------------------------------------------------------- constructs
+
+/// A term of a field constraint, with `~` in front when `negated`.
+#[derive(Clone, Debug)]
+pub struct Term {
+    pub negated: bool,
+    pub kind: TermKind,
+}
+
+#[derive(Clone, Debug)]
+pub enum TermKind {
+    Literal(Value),
+    Var(String),
+    Predicate(Sexp),
+    ReturnValue(Sexp),
+}
+
+/// One field of a pattern: `?x&~red|blue`, `$?rest`, `?`, a literal...
+#[derive(Clone, Debug)]
+pub struct Field {
+    pub multi: bool,
+    /// The variable the whole field binds (a leading `?x` or `?x&...`).
+    pub bind: Option<String>,
+    /// Alternatives (`|`) of conjunctions (`&`); empty means "anything".
+    pub alternatives: Vec<Vec<Term>>,
+    pub pos: Pos,
+}
+
+#[derive(Clone, Debug)]
+pub enum PatternPart {
+    Single(usize, Field),
+    Multi(usize, Vec<Field>),
+}
+
+#[derive(Clone, Debug)]
+pub struct Pattern {
+    pub address: Option<String>,
+    pub template: usize,
+    pub parts: Vec<PatternPart>,
+    pub pos: Pos,
+}
+
+#[derive(Clone, Debug)]
+pub enum Ce {
+    Pattern(Pattern),
+    Not(Box<Ce>),
+    Exists(Vec<Ce>),
+    And(Vec<Ce>),
+    Or(Vec<Ce>),
+    Test(Sexp),
+}
+
+#[derive(Clone, Debug)]
+pub struct RuleAst {
+    pub name: String,
+    pub comment: Option<String>,
+    pub salience: Option<Sexp>,
+    pub auto_focus: bool,
+    pub lhs: Vec<Ce>,
+    pub rhs: Vec<Sexp>,
+    pub pos: Pos,
+}
+
+pub fn deftemplate(form: &[Sexp], pos: Pos) -> Result<Template> {
+    let name = form
+        .get(1)
+        .and_then(Sexp::symbol)
+        .ok_or_else(|| syntax(pos, "deftemplate"))?;
+    let mut slots: Vec<SlotDef> = Vec::new();
+    for item in &form[2..] {
+        if matches!(item, Sexp::Atom(Atom::Value(Value::Str(_)), _)) {
+            continue; // the comment
+        }
+        let parts = item
+            .list()
+            .ok_or_else(|| syntax(item.pos(), "deftemplate"))?;
+        let multi = match item.head() {
+            Some("slot" | "field") => false,
+            Some("multislot" | "multifield") => true,
+            _ => {
+                return Err(syntax(
+                    item.pos(),
+                    "deftemplate (expected slot or multislot)",
+                ))
+            }
+        };
+        let slot_name = parts
+            .get(1)
+            .and_then(Sexp::symbol)
+            .ok_or_else(|| syntax(item.pos(), "deftemplate slot"))?;
+        if slots.iter().any(|s| &*s.name == slot_name) {
+            return Err(RuleError::at(
+                item.pos(),
+                "PRNTUTIL5",
+                format!("The slot {slot_name} has already been parsed"),
+            ));
+        }
+        let mut slot = SlotDef::new(slot_name, multi);
+        for attr in &parts[2..] {
+            let values = attr
+                .list()
+                .ok_or_else(|| syntax(attr.pos(), "slot attribute"))?;
+            let literals = || -> Result<Vec<Value>> {
+                values[1..]
+                    .iter()
+                    .map(|v| match v {
+                        Sexp::Atom(Atom::Value(v), _) => Ok(v.clone()),
+                        other => Err(syntax(other.pos(), "slot attribute (expected constants)")),
+                    })
+                    .collect()
+            };
+            match attr.head() {
+                Some("type") => {
+                    slot.types = values[1..]
+                        .iter()
+                        .filter_map(|v| v.symbol().map(str::to_string))
+                        .collect();
+                    slot.types.retain(|t| t != "?VARIABLE");
+                }
+                Some("default") => {
+                    let keyword = match values.get(1) {
+                        Some(Sexp::Atom(Atom::Var(v), _)) if values.len() == 2 => Some(v.as_str()),
+                        _ => None,
+                    };
+                    slot.default = match keyword {
+                        Some("NONE") => SlotDefault::Required,
+                        Some("DERIVE") => SlotDefault::Derive,
+                        _ => {
+                            let mut templates = Templates::default();
+                            let mut ctx = Ctx {
+                                templates: &mut templates,
+                                functions: &|_| true,
+                                strict: true,
+                                what: "a default",
+                            };
+                            let exprs = exprs(&mut ctx, &mut Scope::default(), &values[1..])?;
+                            SlotDefault::Dynamic(exprs)
+                        }
+                    };
+                    // Constant defaults need no evaluation.
+                    if let SlotDefault::Dynamic(e) = &slot.default {
+                        if e.iter().all(|e| matches!(e, Expr::Const(_))) {
+                            let vals = e
+                                .iter()
+                                .map(|e| {
+                                    if let Expr::Const(v) = e {
+                                        v.clone()
+                                    } else {
+                                        unreachable!()
+                                    }
+                                })
+                                .collect();
+                            slot.default = SlotDefault::Static(vals);
+                        }
+                    }
+                }
+                Some("default-dynamic") => {
+                    let mut templates = Templates::default();
+                    let mut ctx = Ctx {
+                        templates: &mut templates,
+                        functions: &|_| true,
+                        strict: true,
+                        what: "a default",
+                    };
+                    slot.default =
+                        SlotDefault::Dynamic(exprs(&mut ctx, &mut Scope::default(), &values[1..])?);
+                }
+                Some(
+                    "allowed-symbols" | "allowed-strings" | "allowed-lexemes" | "allowed-integers"
+                    | "allowed-floats" | "allowed-numbers" | "allowed-values",
+                ) => {
+                    slot.allowed = literals()?;
+                }
+                Some("range") => {
+                    let bound = |v: &Sexp| match v {
+                        Sexp::Atom(Atom::Value(v), _) => v.as_number(),
+                        _ => None,
+                    };
+                    slot.range =
+                        Some((values.get(1).and_then(bound), values.get(2).and_then(bound)));
+                }
+                Some("cardinality") => {}
+                _ => {
+                    return Err(syntax(
+                        attr.pos(),
+                        "slot attribute (type, default, allowed-..., range)",
+                    ))
+                }
+            }
+        }
+        slots.push(slot);
+    }
+    Ok(Template {
+        name: Rc::from(name),
+        slots,
+        implied: false,
+    })
+}
+
+pub fn defrule(templates: &mut Templates, form: &[Sexp], pos: Pos) -> Result<RuleAst> {
+    let name = form
+        .get(1)
+        .and_then(Sexp::symbol)
+        .ok_or_else(|| syntax(pos, "defrule"))?
+        .to_string();
+    let mut at = 2;
+    let mut comment = None;
+    if let Some(Sexp::Atom(Atom::Value(Value::Str(s)), _)) = form.get(at) {
+        comment = Some(s.to_string());
+        at += 1;
+    }
+    let mut salience = None;
+    let mut auto_focus = false;
+    if form.get(at).and_then(Sexp::head) == Some("declare") {
+        for prop in &form[at].list().expect("a list")[1..] {
+            let items = prop.list().ok_or_else(|| syntax(prop.pos(), "declare"))?;
+            match prop.head() {
+                Some("salience") if items.len() == 2 => salience = Some(items[1].clone()),
+                Some("auto-focus") if items.len() == 2 => {
+                    auto_focus = items[1].symbol() == Some("TRUE")
+                }
+                _ => return Err(syntax(prop.pos(), "declare (salience or auto-focus)")),
+            }
+        }
+        at += 1;
+    }
+    let arrow = form[at..]
+        .iter()
+        .position(|f| f.symbol() == Some("=>"))
+        .ok_or_else(|| {
+            RuleError::at(
+                pos,
+                "PRNTUTIL2",
+                format!("Syntax Error: defrule {name} has no =>"),
+            )
+        })?
+        + at;
+    let mut lhs = Vec::new();
+    let mut pending_address: Option<(String, Pos)> = None;
+    let mut i = at;
+    while i < arrow {
+        let f = &form[i];
+        if let Sexp::Atom(Atom::Var(v), p) = f {
+            if form.get(i + 1).and_then(Sexp::symbol) == Some("<-") {
+                pending_address = Some((v.clone(), *p));
+                i += 2;
+                continue;
+            }
+            return Err(syntax(*p, "defrule (a variable before a pattern needs <-)"));
+        }
+        let mut ce = conditional(templates, f)?;
+        if let Some((var, p)) = pending_address.take() {
+            match &mut ce {
+                Ce::Pattern(pattern) => pattern.address = Some(var),
+                _ => {
+                    return Err(RuleError::at(
+                        p,
+                        "RULEPSR1",
+                        "only a pattern can be bound to a fact address",
+                    ))
+                }
+            }
+        }
+        lhs.push(ce);
+        i += 1;
+    }
+    Ok(RuleAst {
+        name,
+        comment,
+        salience,
+        auto_focus,
+        lhs,
+        rhs: form[arrow + 1..].to_vec(),
+        pos,
+    })
+}
+
+fn conditional(templates: &mut Templates, form: &Sexp) -> Result<Ce> {
+    let items = form
+        .list()
+        .ok_or_else(|| syntax(form.pos(), "defrule (a pattern is a list)"))?;
+    let several = |templates: &mut Templates| -> Result<Vec<Ce>> {
+        items[1..]
+            .iter()
+            .map(|f| conditional(templates, f))
+            .collect()
+    };
+    match form.head() {
+        Some("not") if items.len() == 2 => {
+            Ok(Ce::Not(Box::new(conditional(templates, &items[1])?)))
+        }
+        Some("not") => Err(syntax(form.pos(), "not (it takes one conditional element)")),
+        Some("exists") => Ok(Ce::Exists(several(templates)?)),
+        Some("and") => Ok(Ce::And(several(templates)?)),
+        Some("or") => Ok(Ce::Or(several(templates)?)),
+        Some("test") if items.len() == 2 => Ok(Ce::Test(items[1].clone())),
+        Some("logical") => Ok(Ce::And(several(templates)?)),
+        Some("forall") => {
+            // (forall A B...) = (not (and A (not (and B...))))
+            let mut inner = several(templates)?;
+            if inner.is_empty() {
+                return Err(syntax(form.pos(), "forall"));
+            }
+            let first = inner.remove(0);
+            Ok(Ce::Not(Box::new(Ce::And(vec![
+                first,
+                Ce::Not(Box::new(Ce::And(inner))),
+            ]))))
+        }
+        Some(name) => pattern(templates, name, &items[1..], form.pos()).map(Ce::Pattern),
+        None => Err(syntax(
+            form.pos(),
+            "defrule (a pattern starts with a symbol)",
+        )),
+    }
+}
+
+fn pattern(templates: &mut Templates, name: &str, rest: &[Sexp], pos: Pos) -> Result<Pattern> {
+    match templates.get(name) {
+        Some(id) if !templates.list[id].implied => {
+            let mut parts = Vec::new();
+            for item in rest {
+                let list = item.list().ok_or_else(|| {
+                    syntax(
+                        item.pos(),
+                        "a template pattern (expected (slot constraint))",
+                    )
+                })?;
+                let slot_name = item.head().ok_or_else(|| syntax(item.pos(), "a slot"))?;
+                let template = &templates.list[id];
+                let slot = template.slot(slot_name).ok_or_else(|| {
+                    RuleError::at(
+                        item.pos(),
+                        "PRNTUTIL1",
+                        format!("Unable to find slot {slot_name} in deftemplate {name}"),
+                    )
+                })?;
+                let fields = fields(&list[1..])?;
+                if template.slots[slot].multi {
+                    parts.push(PatternPart::Multi(slot, fields));
+                } else {
+                    match <[Field; 1]>::try_from(fields) {
+                        Ok([f]) if !f.multi => parts.push(PatternPart::Single(slot, f)),
+                        _ => {
+                            return Err(RuleError::at(
+                                item.pos(),
+                                "PATTERN1",
+                                format!("slot {slot_name} of {name} is single-field; give one field constraint"),
+                            ))
+                        }
+                    }
+                }
+            }
+            Ok(Pattern {
+                address: None,
+                template: id,
+                parts,
+                pos,
+            })
+        }
+        _ => {
+            let id = templates.implied(name).map_err(|e| e.or_at(pos))?;
+            Ok(Pattern {
+                address: None,
+                template: id,
+                parts: vec![PatternPart::Multi(0, fields(rest)?)],
+                pos,
+            })
+        }
+    }
+}
+
+/// Split a run of atoms into fields at the connective boundaries.
+fn fields(atoms: &[Sexp]) -> Result<Vec<Field>> {
+    let mut fields = Vec::new();
+    let mut i = 0;
+    while i < atoms.len() {
+        let start = i;
+        // A field is term (connective term)*, where a term may start with ~.
+        loop {
+            while matches!(atoms.get(i), Some(Sexp::Atom(Atom::Not, _))) {
+                i += 1;
+            }
+            match atoms.get(i) {
+                Some(Sexp::Atom(Atom::Colon | Atom::Equal, _)) => i += 2,
+                Some(_) => i += 1,
+                None => return Err(syntax(atoms[start].pos(), "a field constraint")),
+            }
+            if matches!(atoms.get(i), Some(Sexp::Atom(Atom::And | Atom::Or, _))) {
+                i += 1;
+            } else {
+                break;
+            }
+        }
+        fields.push(field(&atoms[start..i])?);
+    }
+    Ok(fields)
+}
+
+fn field(atoms: &[Sexp]) -> Result<Field> {
+    let pos = atoms[0].pos();
+    let mut multi = false;
+    let mut bind = None;
+    let mut rest = atoms;
+    match &atoms[0] {
+        Sexp::Atom(Atom::MultiWild, _) | Sexp::Atom(Atom::Wild, _) if atoms.len() == 1 => {
+            return Ok(Field {
+                multi: matches!(atoms[0], Sexp::Atom(Atom::MultiWild, _)),
+                bind: None,
+                alternatives: vec![],
+                pos,
+            })
+        }
+        Sexp::Atom(Atom::Var(v), _) | Sexp::Atom(Atom::MultiVar(v), _)
+            if atoms.len() == 1 || matches!(atoms[1], Sexp::Atom(Atom::And, _)) =>
+        {
+            multi = matches!(atoms[0], Sexp::Atom(Atom::MultiVar(_), _));
+            bind = Some(v.clone());
+            rest = if atoms.len() > 1 { &atoms[2..] } else { &[] };
+        }
+        Sexp::Atom(Atom::MultiWild, _)
+            if matches!(atoms.get(1), Some(Sexp::Atom(Atom::And, _))) =>
+        {
+            multi = true;
+            rest = &atoms[2..];
+        }
+        Sexp::Atom(Atom::Wild, _) if matches!(atoms.get(1), Some(Sexp::Atom(Atom::And, _))) => {
+            rest = &atoms[2..];
+        }
+        _ => {}
+    }
+    let mut alternatives = vec![Vec::new()];
+    let mut i = 0;
+    while i < rest.len() {
+        let mut negated = false;
+        while let Sexp::Atom(Atom::Not, _) = rest[i] {
+            negated = !negated;
+            i += 1;
+        }
+        let kind = match &rest[i] {
+            Sexp::Atom(Atom::Value(v), _) => TermKind::Literal(v.clone()),
+            Sexp::Atom(Atom::Var(v) | Atom::MultiVar(v), _) => TermKind::Var(v.clone()),
+            Sexp::Atom(Atom::Colon, _) => {
+                i += 1;
+                TermKind::Predicate(
+                    rest.get(i)
+                        .cloned()
+                        .ok_or_else(|| syntax(pos, "a predicate constraint"))?,
+                )
+            }
+            Sexp::Atom(Atom::Equal, _) => {
+                i += 1;
+                TermKind::ReturnValue(
+                    rest.get(i)
+                        .cloned()
+                        .ok_or_else(|| syntax(pos, "a return-value constraint"))?,
+                )
+            }
+            other => return Err(syntax(other.pos(), "a field constraint")),
+        };
+        alternatives
+            .last_mut()
+            .expect("one")
+            .push(Term { negated, kind });
+        i += 1;
+        match rest.get(i) {
+            Some(Sexp::Atom(Atom::And, _)) => i += 1,
+            Some(Sexp::Atom(Atom::Or, _)) => {
+                alternatives.push(Vec::new());
+                i += 1;
+            }
+            _ => {}
+        }
+    }
+    if alternatives.len() == 1 && alternatives[0].is_empty() {
+        alternatives.clear();
+    }
+    Ok(Field {
+        multi,
+        bind,
+        alternatives,
+        pos,
+    })
+}
