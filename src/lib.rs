@@ -9,3 +9,4 @@ pub mod plot;
 pub mod product;
 pub mod rules;
 pub mod sequence;
+pub mod taskplan;

@@ -8,6 +8,7 @@ pub mod io;
 pub mod raster;
 pub mod rules;
 pub mod sequence;
+pub mod taskplan;
 
 use std::process::ExitCode;
 
@@ -34,6 +35,8 @@ pub struct Cli {
 pub enum Command {
     /// The optimal assembly sequence of a product (Eq. 1–8): SGA, the paper's GA/SGA, or exact.
     Sequence(sequence::SequenceArgs),
+    /// The robot task-level plan of a sequence (Fig. 8), from a CLIPS knowledge base.
+    Taskplan(taskplan::TaskplanArgs),
     /// Run CLIPS batch files (constructs and commands) like `clips -f2`.
     Rules(rules::RulesArgs),
     /// Run the stages on the built-in example and write every file into a folder.
@@ -66,6 +69,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         .build_global();
     match cli.command {
         Command::Sequence(args) => sequence::run(&args, cli.quiet),
+        Command::Taskplan(args) => taskplan::run(&args),
         Command::Rules(args) => rules::run(&args),
         Command::Demo(args) => demo::run(&args, cli.quiet),
     }

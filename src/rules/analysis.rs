@@ -324,18 +324,18 @@ fn pattern(ctx: &mut Ctx, scope: &mut Scope, p: &Pattern, kind: CondKind) -> Res
                 let t = match &term.kind {
                     TermKind::Literal(v) => Test::Literal(v.clone()),
                     TermKind::Var(name) if sole_var == Some(name.as_str()) => continue,
-                    TermKind::Var(name) => {
-                        match scope.find(name) {
-                            Some(slot) => Test::Var(slot),
-                            None => return Err(RuleError::at(
+                    TermKind::Var(name) => match scope.find(name) {
+                        Some(slot) => Test::Var(slot),
+                        None => {
+                            return Err(RuleError::at(
                                 f.pos,
                                 "ANALYSIS1",
                                 format!(
                                     "variable ?{name} is used in a constraint before it is bound"
                                 ),
-                            )),
+                            ))
                         }
-                    }
+                    },
                     TermKind::Predicate(form) => Test::Predicate(parser::expr(ctx, scope, form)?),
                     TermKind::ReturnValue(form) => {
                         Test::ReturnValue(parser::expr(ctx, scope, form)?)

@@ -30,6 +30,10 @@ pub trait Io {
     /// path to the output directory.
     fn open(&mut self, path: &str, router: &str, append: bool) -> std::result::Result<(), String>;
     fn close(&mut self, router: &str) -> bool;
+    /// What was written to standard output so far, for an Io that keeps it.
+    fn take_output(&mut self) -> String {
+        String::new()
+    }
 }
 
 /// An [`Io`] that keeps standard output in a string and reads scripted input.
@@ -63,6 +67,9 @@ impl Io for BufferIo {
     }
     fn close(&mut self, _router: &str) -> bool {
         false
+    }
+    fn take_output(&mut self) -> String {
+        std::mem::take(&mut self.output)
     }
 }
 

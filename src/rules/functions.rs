@@ -232,14 +232,8 @@ impl Engine {
             }
             "+" => arith(name, a, i64::checked_add, |x, y| x + y)?,
             "-" => {
-                if a.len() == 1 {
-                    match &a[0] {
-                        Value::Int(i) => Value::Int(-i),
-                        v => Value::Float(-num(name, v)?),
-                    }
-                } else {
-                    arith(name, a, i64::checked_sub, |x, y| x - y)?
-                }
+                count(name, a, 2, None)?;
+                arith(name, a, i64::checked_sub, |x, y| x - y)?
             }
             "*" => arith(name, a, i64::checked_mul, |x, y| x * y)?,
             "/" => {

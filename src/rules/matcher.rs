@@ -493,7 +493,8 @@ impl Engine {
                 self.net.joins[c].counts.remove(&t);
             }
         }
-        for key in activations {
+        // The newest rule's activation goes first, as its terminal is visited first.
+        for key in activations.into_iter().rev() {
             self.deactivate(key);
         }
         self.net.free_token(t);

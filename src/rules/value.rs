@@ -117,12 +117,12 @@ impl Value {
         }
     }
     /// How `printout` shows the value: strings without quotes, multifields
-    /// without parentheses.
+    /// in parentheses.
     pub fn display(&self) -> Display<'_> {
         Display {
             value: self,
             quoted: false,
-            parens: false,
+            parens: true,
         }
     }
     /// How facts and `(facts)` show a value: strings quoted, multifields in

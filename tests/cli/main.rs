@@ -1,7 +1,9 @@
 //! One integration binary for the command line: a module per stage on a small harness.
 
+mod clips;
 mod harness;
 mod reference;
+mod rules;
 mod sequence;
 
 #[path = "../../examples/gen/generator.rs"]

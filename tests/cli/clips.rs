@@ -1,0 +1,256 @@
+//! `asmplan rules` and `asmplan taskplan` against CLIPS 6.30 itself: each
+//! program runs under both, and the bytes printed must be equal. The golden
+//! output is produced here by Debian's `clips` (never committed). Without
+//! `clips` and `clips-common` the tests say so loudly and skip; with
+//! ASMPLAN_REQUIRE_CLIPS=1 (set by .ci/run) a missing CLIPS is a failure.
+
+use std::io::Write;
+use std::path::Path;
+use std::process::{Command, Stdio};
+
+use super::generator::generate;
+use super::harness::{asmplan, asmplan_stdin, fixture, Dir};
+
+const EXAMPLES: &str = "/usr/share/doc/clips-common/examples";
+
+fn have_clips() -> bool {
+    let on_path = std::env::var_os("PATH")
+        .is_some_and(|p| std::env::split_paths(&p).any(|d| d.join("clips").is_file()));
+    let found = on_path && Path::new(EXAMPLES).is_dir();
+    if !found {
+        assert!(
+            std::env::var_os("ASMPLAN_REQUIRE_CLIPS").is_none(),
+            "ASMPLAN_REQUIRE_CLIPS is set but clips or {EXAMPLES} is missing (apt-get install clips clips-common)"
+        );
+        eprintln!("SKIPPED: the CLIPS comparison needs Debian's clips and clips-common (apt-get install clips clips-common)");
+    }
+    found
+}
+
+/// What `clips -f2 BATCH` prints, run in `cwd` with `stdin`.
+fn clips(batch: &str, cwd: &Path, stdin: &str) -> String {
+    let mut child = Command::new("clips")
+        .arg("-f2")
+        .arg(batch)
+        .current_dir(cwd)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("running clips");
+    child
+        .stdin
+        .take()
+        .expect("stdin")
+        .write_all(stdin.as_bytes())
+        .expect("feeding clips");
+    let out = child.wait_with_output().expect("clips output");
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// The Debian examples, unzipped, in a fresh folder.
+fn examples() -> Dir {
+    let dir = Dir::new();
+    copy_tree(Path::new(EXAMPLES), dir.path("").as_path());
+    dir
+}
+
+fn copy_tree(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).expect("creating a folder");
+    for entry in std::fs::read_dir(from).expect("reading the examples") {
+        let path = entry.expect("an entry").path();
+        let name = path
+            .file_name()
+            .expect("a name")
+            .to_string_lossy()
+            .into_owned();
+        if path.is_dir() {
+            copy_tree(&path, &to.join(&name));
+        } else if let Some(stem) = name.strip_suffix(".gz") {
+            let out = Command::new("gzip")
+                .arg("-dc")
+                .arg(&path)
+                .output()
+                .expect("gzip");
+            std::fs::write(to.join(stem), out.stdout).expect("writing an example");
+        } else {
+            std::fs::copy(&path, to.join(&name)).expect("copying an example");
+        }
+    }
+}
+
+/// Run a batch under CLIPS and asmplan in `dir`; the outputs must be equal.
+fn same_bytes(dir: &Dir, name: &str, batch: &str, stdin: &str) {
+    std::fs::write(dir.path(&format!("{name}.bat")), batch).expect("writing the batch file");
+    let batch_file = format!("{name}.bat");
+    let golden = clips(&batch_file, &dir.path(""), stdin);
+    assert!(!golden.is_empty(), "{name}: CLIPS printed nothing");
+    let ours = asmplan_stdin(&["rules", &batch_file], &dir.path(""), stdin);
+    assert_eq!(ours.code, 0, "{name}: asmplan failed: {}", ours.stderr);
+    if ours.stdout != golden {
+        let line = golden
+            .lines()
+            .zip(ours.stdout.lines())
+            .position(|(a, b)| a != b);
+        panic!(
+            "{name}: output differs from CLIPS 6.30 at line {:?}\n--- clips\n{}\n--- asmplan\n{}",
+            line.map(|l| l + 1),
+            golden
+                .lines()
+                .skip(line.unwrap_or(0))
+                .take(5)
+                .collect::<Vec<_>>()
+                .join("\n"),
+            ours.stdout
+                .lines()
+                .skip(line.unwrap_or(0))
+                .take(5)
+                .collect::<Vec<_>>()
+                .join("\n"),
+        );
+    }
+}
+
+fn load_reset_run(file: &str) -> String {
+    format!("(load \"{file}\")\n(reset)\n(run)\n(exit)\n")
+}
+
+#[test]
+fn zebra_wordgame_and_mab_print_what_clips_prints() {
+    if !have_clips() {
+        return;
+    }
+    let dir = examples();
+    for name in ["zebra", "wordgame", "mab"] {
+        same_bytes(&dir, name, &load_reset_run(&format!("{name}.clp")), "");
+    }
+}
+
+#[test]
+fn auto_and_stove_with_scripted_answers() {
+    if !have_clips() {
+        return;
+    }
+    let dir = examples();
+    same_bytes(
+        &dir,
+        "auto",
+        &load_reset_run("auto.clp"),
+        "no\nyes\nno\nyes\nno\nno\nno\nyes\n",
+    );
+    same_bytes(
+        &dir,
+        "auto-starts",
+        &load_reset_run("auto.clp"),
+        "yes\nno\nyes\nno\nno\nno\n",
+    );
+    same_bytes(
+        &dir,
+        "stove-electric",
+        &load_reset_run("stove.clp"),
+        "1\ny\nn\ny\nn\ny\nn\ny\nn\ny\nn\n",
+    );
+    same_bytes(
+        &dir,
+        "stove-gas",
+        &load_reset_run("stove.clp"),
+        "2\nn\ny\ny\nn\nn\ny\ny\nn\nn\ny\nn\ny\n",
+    );
+}
+
+fn sudoku(puzzle: &str) {
+    let dir = examples();
+    let batch = format!(
+        "(load \"sudoku/sudoku.clp\")\n(load \"sudoku/solve.clp\")\n(load \"sudoku/output-simple.clp\")\n\
+         (load \"sudoku/puzzles/{puzzle}.clp\")\n(reset)\n(run)\n(exit)\n"
+    );
+    same_bytes(&dir, puzzle, &batch, "");
+}
+
+#[test]
+fn sudoku_3x3_puzzles() {
+    if !have_clips() {
+        return;
+    }
+    sudoku("grid3x3-p1");
+    sudoku("grid3x3-p18");
+}
+
+#[test]
+fn sudoku_4x4_p17() {
+    if !have_clips() {
+        return;
+    }
+    sudoku("grid4x4-p17");
+}
+
+/// Small programs for the orders the issue names: join sharing, newest
+/// join first, multifield matches, not/exists, watch lines, printing.
+#[test]
+fn probes_print_what_clips_prints() {
+    if !have_clips() {
+        return;
+    }
+    let dir = Dir::new();
+    let probes = format!("{}/tests/rules/probes", env!("CARGO_MANIFEST_DIR"));
+    for name in ["sharing", "functions"] {
+        std::fs::copy(
+            format!("{probes}/{name}.clp"),
+            dir.path(&format!("{name}.clp")),
+        )
+        .expect("copying a probe");
+        let batch = format!("(load \"{name}.clp\")\n(reset)\n(facts)\n(run)\n(exit)\n");
+        same_bytes(&dir, name, &batch, "");
+    }
+    std::fs::copy(format!("{probes}/watch.clp"), dir.path("watch.clp")).expect("copying a probe");
+    let batch = "(load \"watch.clp\")\n(watch facts)\n(watch activations)\n(watch rules)\n(reset)\n\
+                 (assert (b 1) (b 2) (c 1))\n(assert (tp (m 1 \"a\" b 2.5)))\n(run 2)\n(run)\n(unwatch all)\n\
+                 (assert (b 1))\n(facts)\n(exit)\n";
+    same_bytes(&dir, "watch", batch, "");
+}
+
+/// `taskplan --format text` equals CLIPS running taskplan.clp on the
+/// emitted facts, for the paper's products and seeded random ones.
+#[test]
+fn taskplan_text_is_what_clips_prints() {
+    if !have_clips() {
+        return;
+    }
+    let dir = Dir::new();
+    std::fs::copy(
+        format!("{}/src/taskplan/taskplan.clp", env!("CARGO_MANIFEST_DIR")),
+        dir.path("taskplan.clp"),
+    )
+    .expect("copying the knowledge base");
+    let mut products = vec![fixture("paper8.toml"), fixture("paper14.toml")];
+    for (n, seed) in [(6, 1), (12, 2), (20, 3), (30, 4)] {
+        products.push(
+            dir.write(&format!("gen{n}.toml"), &generate(n, seed))
+                .display()
+                .to_string(),
+        );
+    }
+    for (i, product) in products.iter().enumerate() {
+        let seq = asmplan(
+            &["sequence", product, "--quiet", "-o", "seq.json"],
+            &dir.path(""),
+        );
+        assert_eq!(seq.code, 0, "{product}: {}", seq.stderr);
+        let facts = asmplan(&["taskplan", "seq.json", "--emit-facts"], &dir.path(""));
+        assert_eq!(facts.code, 0, "{}", facts.stderr);
+        std::fs::write(dir.path(&format!("facts{i}.clp")), &facts.stdout).expect("writing facts");
+        let ours = asmplan(&["taskplan", "seq.json", "--format", "text"], &dir.path(""));
+        assert_eq!(ours.code, 0, "{}", ours.stderr);
+        let batch =
+            format!("(load* \"taskplan.clp\")\n(load* \"facts{i}.clp\")\n(reset)\n(run)\n(exit)\n");
+        std::fs::write(dir.path("tp.bat"), batch).expect("writing the batch");
+        let golden = clips("tp.bat", &dir.path(""), "");
+        assert!(
+            golden.contains("block 1: "),
+            "{product}: CLIPS printed no plan:\n{golden}"
+        );
+        assert_eq!(
+            ours.stdout, golden,
+            "{product}: taskplan differs from CLIPS 6.30"
+        );
+    }
+}

@@ -1,0 +1,192 @@
+//! `asmplan rules` and `asmplan taskplan` on bad input and at their limits:
+//! a clear message naming the file and place, exit 1, no panic.
+
+use super::harness::{asmplan, fixture, Dir};
+
+#[test]
+fn malformed_clp_names_file_line_and_column() {
+    let dir = Dir::new();
+    dir.write(
+        "bad.clp",
+        "(defrule ok => (printout t hi crlf))\n\n  (defrule broken (a ?x) =>\n",
+    );
+    let run = asmplan(&["rules", "bad.clp"], &dir.path(""));
+    assert_eq!(run.code, 1);
+    assert!(run.stderr.contains("bad.clp:3:3:"), "{}", run.stderr);
+    assert!(run.stderr.contains("never closed"), "{}", run.stderr);
+    assert!(!run.stderr.contains("panicked"));
+}
+
+#[test]
+fn undefined_rhs_variable_has_clips_error_id() {
+    let dir = Dir::new();
+    dir.write(
+        "bad.clp",
+        "(defrule r (a ?x)\n  =>\n  (printout t ?y crlf))\n",
+    );
+    let run = asmplan(&["rules", "bad.clp"], &dir.path(""));
+    assert_eq!(run.code, 1);
+    assert!(
+        run.stderr
+            .contains("bad.clp:3:15: [PRCCODE3] Undefined variable y"),
+        "{}",
+        run.stderr
+    );
+}
+
+#[test]
+fn unknown_function_and_slot_are_errors() {
+    let dir = Dir::new();
+    dir.write("f.clp", "(defrule r => (frobnicate 1))\n");
+    let run = asmplan(&["rules", "f.clp"], &dir.path(""));
+    assert_eq!(run.code, 1);
+    assert!(
+        run.stderr
+            .contains("[EXPRNPSR3] Missing function declaration for frobnicate"),
+        "{}",
+        run.stderr
+    );
+    dir.write(
+        "s.clp",
+        "(deftemplate t (slot a))\n(defrule r (t (b 1)) => )\n",
+    );
+    let run = asmplan(&["rules", "s.clp"], &dir.path(""));
+    assert_eq!(run.code, 1);
+    assert!(
+        run.stderr.contains("s.clp:2:15:") && run.stderr.contains("slot b"),
+        "{}",
+        run.stderr
+    );
+}
+
+#[test]
+fn a_looping_program_stops_at_max_firings() {
+    let dir = Dir::new();
+    dir.write(
+        "loop.clp",
+        "(defrule r ?f <- (n ?x) => (retract ?f) (assert (n (+ ?x 1))))\n(assert (n 0))\n(run)\n",
+    );
+    let run = asmplan(
+        &["rules", "loop.clp", "--max-firings", "1000"],
+        &dir.path(""),
+    );
+    assert_eq!(run.code, 1);
+    assert!(
+        run.stderr.contains("stopped after 1000 rule firings"),
+        "{}",
+        run.stderr
+    );
+}
+
+#[test]
+fn unbounded_recursion_is_an_error_not_a_crash() {
+    let dir = Dir::new();
+    dir.write(
+        "rec.clp",
+        "(deffunction f (?x) (f ?x))\n(defrule r => (f 1))\n(run)\n",
+    );
+    let run = asmplan(&["rules", "rec.clp"], &dir.path(""));
+    assert_eq!(run.code, 1);
+    assert!(run.stderr.contains("nested deeper than"), "{}", run.stderr);
+}
+
+#[test]
+fn open_is_confined_to_the_output_directory() {
+    let dir = Dir::new();
+    let program = |path: &str| {
+        format!("(defrule w => (open \"{path}\" out \"w\") (printout out hello crlf) (close out))\n(run)\n")
+    };
+    dir.write("none.clp", &program("x.txt"));
+    let run = asmplan(&["rules", "none.clp"], &dir.path(""));
+    assert_eq!(run.code, 1);
+    assert!(
+        run.stderr.contains("needs an output directory"),
+        "{}",
+        run.stderr
+    );
+    for bad in ["../escape.txt", "/tmp/escape.txt"] {
+        dir.write("bad.clp", &program(bad));
+        let run = asmplan(&["rules", "bad.clp", "--out-dir", "out"], &dir.path(""));
+        assert_eq!(run.code, 1, "{bad}");
+        assert!(
+            run.stderr.contains("only plain relative paths"),
+            "{}",
+            run.stderr
+        );
+    }
+    assert!(!dir.path("escape.txt").exists());
+    dir.write("ok.clp", &program("x.txt"));
+    let run = asmplan(&["rules", "ok.clp", "--out-dir", "out"], &dir.path(""));
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    assert_eq!(
+        std::fs::read_to_string(dir.path("out/x.txt")).unwrap(),
+        "hello\n"
+    );
+}
+
+#[test]
+fn taskplan_refuses_other_documents() {
+    let dir = Dir::new();
+    dir.write("other.json", "{\"schema\": \"asmplan/taskplan/v1\"}");
+    let run = asmplan(&["taskplan", "other.json"], &dir.path(""));
+    assert_eq!(run.code, 1);
+    assert!(
+        run.stderr
+            .contains("other.json: schema is \"asmplan/taskplan/v1\""),
+        "{}",
+        run.stderr
+    );
+    dir.write("broken.json", "{\n  \"schema\": ");
+    let run = asmplan(&["taskplan", "broken.json"], &dir.path(""));
+    assert_eq!(run.code, 1);
+    assert!(run.stderr.contains("broken.json:2:"), "{}", run.stderr);
+}
+
+#[test]
+fn taskplan_json_steps_follow_the_text_and_rules_can_be_added() {
+    let dir = Dir::new();
+    let seq = asmplan(
+        &[
+            "sequence",
+            &fixture("paper8.toml"),
+            "--quiet",
+            "-o",
+            "seq.json",
+        ],
+        &dir.path(""),
+    );
+    assert_eq!(seq.code, 0, "{}", seq.stderr);
+    let run = asmplan(&["taskplan", "seq.json"], &dir.path(""));
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let plan: serde_json::Value = serde_json::from_str(&run.stdout).unwrap();
+    assert_eq!(plan["schema"], "asmplan/taskplan/v1");
+    let steps = plan["steps"].as_array().unwrap();
+    let texts: Vec<&str> = steps.iter().map(|s| s["text"].as_str().unwrap()).collect();
+    assert_eq!(
+        texts,
+        plan["text"].as_str().unwrap().lines().collect::<Vec<_>>()
+    );
+    // paper8's screws (count 4) give the REPEAT line; the knob is threaded.
+    assert!(
+        texts
+            .iter()
+            .any(|t| t.starts_with("REPEAT block") && t.ends_with("3 pieces of screw")),
+        "{texts:?}"
+    );
+    assert!(texts.contains(&"screw knob(8) home along z-"), "{texts:?}");
+    // An extra rule file adds a step to every block.
+    dir.write("extra.clp", "(defrule inspect (declare (salience 1)) (current (component ?id) (block ?b))\n  => (step ?b ?id inspect \"inspect the stage by vision\"))\n");
+    let run = asmplan(
+        &[
+            "taskplan",
+            "seq.json",
+            "--rules",
+            "extra.clp",
+            "--format",
+            "text",
+        ],
+        &dir.path(""),
+    );
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    assert_eq!(run.stdout.matches("inspect the stage by vision").count(), 8);
+}

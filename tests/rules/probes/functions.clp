@@ -1,0 +1,22 @@
+;;; Numbers, strings and multifields printed as CLIPS prints them.
+(deffunction fact (?n) (if (<= ?n 1) then 1 else (* ?n (fact (- ?n 1)))))
+(deffunction rest-count (?a $?rest) (length$ ?rest))
+(defglobal ?*g* = 10)
+(defrule show
+   =>
+   (printout t (/ 4 2) " " (/ 1 3) " " 1e20 " " 0.1 " " (* 1.0 100000000000000000) " " 3.0e-5 crlf)
+   (printout t (+ 1 2) " " (- 5 7) " " (div 7 2) " " (mod 7 3) " " (* 2 3.0) " " (max 1 2.5) " " (min 3 1) " " (abs -4) crlf)
+   (printout t (integer 3.7) " " (float 3) " " (fact 10) " " (rest-count a b c) " " ?*g* crlf)
+   (printout t (create$ a "b" 1 2.5) " " (nth$ 2 (create$ a b c)) " " (member$ c (create$ a b c)) " " (subseq$ (create$ a b c d) 2 3) crlf)
+   (printout t (first$ (create$ a b)) (rest$ (create$ a b c)) " " (implode$ (create$ a "b" 3)) " " (explode$ "x 1 \"y\"") crlf)
+   (printout t (str-cat a "b" 1 2.0) " " (sym-cat a b) " " (upcase abc) " " (lowcase "DEF") " " (str-length "hello") crlf)
+   (printout t (eq a a) (neq a b) (= 1 1.0) (<> 1 2) (< 1 2 3) (>= 3 3) (and TRUE FALSE) (or FALSE TRUE) (not FALSE) crlf)
+   (printout t (numberp 1) (lexemep "a") (symbolp a) (stringp "a") (integerp 1.0) (floatp 1.0) crlf)
+   (format t "%d|%5d|%-5d|%f|%.2f|%e|%g|%10.3g|%s|%5s|%-5s|%%|%n" 12 3 4 1.5 2.345 12345.678 0.0001 3.14159 abc "q" x)
+   (printout t (format nil "%d" 3.7) " " t crlf)
+   (bind ?i 0)
+   (while (< ?i 3) do (bind ?i (+ ?i 1)) (printout t ?i))
+   (loop-for-count (?j 2 4) do (printout t " " ?j))
+   (progn$ (?x (create$ p q)) (printout t " " ?x ?x-index))
+   (switch ?i (case 1 then (printout t " one")) (case 3 then (printout t " three")) (default (printout t " other")))
+   (printout t crlf))
