@@ -12,6 +12,8 @@ use crate::product::parse_product_toml;
 
 /// The paper's 14-component product (Table 1, Fig. 3), as shipped in fixtures/.
 pub const PAPER14: &str = include_str!("../../fixtures/paper14.toml");
+/// The eight-component product of Fig. 7, for the task plan.
+pub const PAPER8: &str = include_str!("../../fixtures/paper8.toml");
 
 #[derive(Debug, Args)]
 pub struct DemoArgs {
@@ -74,6 +76,46 @@ pub fn run(args: &DemoArgs, quiet: bool) -> Result<()> {
         println!("wrote {}", seq_path.display());
         println!("wrote {}", plot_path.display());
         println!("wrote {}", png_path.display());
+    }
+    // The task-level plan of paper8 (Fig. 7, 8) from its best sequence.
+    let paper8 =
+        parse_product_toml(PAPER8).map_err(|e| anyhow::anyhow!(e.render("paper8.toml", PAPER8)))?;
+    let paper8_path = args.out.join("paper8.toml");
+    write_file(&paper8_path, PAPER8.as_bytes())?;
+    let seq8_args = SequenceArgs {
+        input: paper8_path.clone(),
+        runs: 1,
+        compare: None,
+        plot: None,
+        ..seq_args
+    };
+    let seq8 = build(&seq8_args, paper8, true)?;
+    let plan = crate::taskplan::plan(
+        &seq8.product,
+        &seq8.best.sequence,
+        &[],
+        crate::rules::Limits::default(),
+    )
+    .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let plan_path = args.out.join("plan.json");
+    let mut json = serde_json::to_vec_pretty(&plan).context("serialising plan.json")?;
+    json.push(b'\n');
+    write_file(&plan_path, &json)?;
+    let text_path = args.out.join("plan.txt");
+    write_file(&text_path, plan.text.as_bytes())?;
+    if !quiet {
+        let blocks = plan.steps.iter().filter(|s| s.action == "block").count();
+        println!("taskplan  (paper8, sequence {:?})", seq8.best.sequence);
+        println!(
+            "  {} steps in {blocks} blocks; the first block:",
+            plan.steps.len()
+        );
+        for line in plan.text.lines().take_while(|l| !l.starts_with("block 2")) {
+            println!("    {line}");
+        }
+        println!("wrote {}", paper8_path.display());
+        println!("wrote {}", plan_path.display());
+        println!("wrote {}", text_path.display());
     }
     Ok(())
 }

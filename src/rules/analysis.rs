@@ -51,9 +51,9 @@ pub struct AlphaSpec {
 #[derive(Clone, Debug)]
 pub enum AlphaPart {
     Single(usize, Option<Test>),
-    /// A multislot (or an ordered fact's fields): each element is
-    /// (is-multifield, constant test).
-    Multi(usize, Vec<(bool, Option<Test>)>),
+    /// A multislot (or an ordered fact's fields), element by element.
+    /// (is-multifield, constant test, value needed by a join or the RHS).
+    Multi(usize, Vec<(bool, Option<Test>, bool)>),
 }
 
 /// What a join does with one element of an alpha match.
@@ -416,7 +416,8 @@ fn pattern(ctx: &mut Ctx, scope: &mut Scope, p: &Pattern, kind: CondKind) -> Res
                 let mut alpha_elems = Vec::new();
                 for f in fields {
                     let (alpha, join) = compile_field(ctx, scope, f, base + next_multi)?;
-                    alpha_elems.push((f.multi, alpha));
+                    let keep = join.bind.is_some() || join.test.is_some();
+                    alpha_elems.push((f.multi, alpha, keep));
                     elems[next_multi] = join;
                     next_multi += 1;
                 }

@@ -63,7 +63,7 @@ fn match_parts(
 
 /// Split `values[at..]` among the elements; pushes each complete split.
 fn segment(
-    elems: &[(bool, Option<Test>)],
+    elems: &[(bool, Option<Test>, bool)],
     values: &[Value],
     at: usize,
     base: usize,
@@ -71,26 +71,31 @@ fn segment(
     out: &mut Vec<Vec<Value>>,
     eval: &mut dyn FnMut(&Test, &Value) -> bool,
 ) {
-    let Some(((multi, test), rest)) = elems.split_first() else {
+    let Some(((multi, test, keep), rest)) = elems.split_first() else {
         if at == values.len() {
             out.push(current[base..].to_vec());
         }
         return;
     };
-    let min_rest = rest.iter().filter(|(m, _)| !m).count();
+    let min_rest = rest.iter().filter(|(m, _, _)| !m).count();
     let remaining = values.len() - at;
     if remaining < min_rest + usize::from(!multi) {
         return;
     }
     if *multi {
         // Only the last multifield may take all that is left.
-        let lengths: Box<dyn Iterator<Item = usize>> = if rest.iter().any(|(m, _)| *m) {
+        let lengths: Box<dyn Iterator<Item = usize>> = if rest.iter().any(|(m, _, _)| *m) {
             Box::new(0..=remaining - min_rest)
         } else {
             Box::new(std::iter::once(remaining - min_rest))
         };
         for len in lengths {
-            let v = Value::multi(values[at..at + len].to_vec());
+            // A bare `$?` is never read: skip copying its segment.
+            let v = if *keep || test.is_some() {
+                Value::multi(values[at..at + len].to_vec())
+            } else {
+                Value::Void
+            };
             if test.as_ref().is_none_or(|t| eval(t, &v)) {
                 current.push(v);
                 segment(rest, values, at + len, base, current, out, eval);
