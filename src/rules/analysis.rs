@@ -56,6 +56,22 @@ pub enum AlphaPart {
     Multi(usize, Vec<(bool, Option<Test>, bool)>),
 }
 
+impl AlphaSpec {
+    /// The spec without the "value kept" flags, which never make two
+    /// patterns different.
+    pub fn bare(&self) -> AlphaSpec {
+        let mut bare = self.clone();
+        for part in &mut bare.parts {
+            if let AlphaPart::Multi(_, elems) = part {
+                for e in elems.iter_mut() {
+                    e.2 = false;
+                }
+            }
+        }
+        bare
+    }
+}
+
 /// What a join does with one element of an alpha match.
 #[derive(Clone, Debug)]
 pub struct ElemJoin {
@@ -93,7 +109,11 @@ impl Condition {
         let tests: Vec<_> = self.elems.iter().map(|e| &e.test).collect();
         without_positions(&format!(
             "{:?}|{:?}|{:?}|{:?}|{:?}",
-            self.kind, self.alpha, tests, self.tests, self.keys
+            self.kind,
+            self.alpha.as_ref().map(AlphaSpec::bare),
+            tests,
+            self.tests,
+            self.keys
         ))
     }
 }

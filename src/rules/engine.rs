@@ -154,6 +154,8 @@ pub struct Engine {
     pub out_dir: Option<String>,
     firings: u64,
     pub(crate) next_gensym: u64,
+    /// A reused buffer for join bindings.
+    pub(crate) scratch: Vec<Value>,
     /// `load` echoes definitions; `batch*` and `load*` do not.
     echo: bool,
 }
@@ -189,6 +191,7 @@ impl Engine {
             out_dir: None,
             firings: 0,
             next_gensym: 0,
+            scratch: Vec::new(),
             echo: false,
         };
         // CLIPS 6.30 starts (and clears) with (initial-fact) as f-0.
@@ -406,9 +409,11 @@ impl Engine {
             for cond in &disjunct.conditions {
                 let alpha = match &cond.alpha {
                     Some(spec) => {
-                        let (a, new) = self.net.alpha(spec);
+                        let (a, new, widened) = self.net.alpha(spec);
                         if new {
                             self.prime_alpha(a)?;
+                        } else if widened {
+                            self.rekeep_alpha(a)?;
                         }
                         Some(a)
                     }

@@ -151,6 +151,31 @@ impl Engine {
         Ok(())
     }
 
+    /// Recompute the values of a node's live entries after it started
+    /// keeping segments it used to skip (same facts, same match order).
+    pub(crate) fn rekeep_alpha(&mut self, alpha: usize) -> Result<()> {
+        let spec = self.net.alphas[alpha].spec.clone();
+        let facts: Vec<Fact> = self.facts.values().cloned().collect();
+        for fact in facts {
+            let Some(entries) = self.net.fact_entries.get(&fact.id) else {
+                continue;
+            };
+            let mine: Vec<EntryId> = entries
+                .iter()
+                .copied()
+                .filter(|&e| self.net.entries[e].alpha == alpha)
+                .collect();
+            if mine.is_empty() {
+                continue;
+            }
+            let matches = self.alpha_entries_for(&spec, &fact)?;
+            for (e, values) in mine.into_iter().zip(matches.into_iter().rev()) {
+                self.net.entries[e].values = Rc::from(values);
+            }
+        }
+        Ok(())
+    }
+
     /// Fill a new join from its inputs (a rule defined after facts exist).
     pub(crate) fn prime_join(&mut self, j: JoinId) -> Result<()> {
         if let Some(a) = self.net.joins[j].alpha {
@@ -292,6 +317,16 @@ impl Engine {
     ) -> Result<bool> {
         env.clear();
         env.extend_from_slice(left);
+        self.join_test_on(cond, entry, env)
+    }
+
+    /// As [`Self::join_test`], with the left bindings already in `env`.
+    fn join_test_on(
+        &mut self,
+        cond: &Condition,
+        entry: Option<(u64, &[Value])>,
+        env: &mut Vec<Value>,
+    ) -> Result<bool> {
         if let Some((fact, values)) = entry {
             if cond.address.is_some() {
                 env.push(Value::Fact(fact));
@@ -356,22 +391,40 @@ impl Engine {
             .or_default()
             .push(e);
         let cond = self.net.joins[j].cond.clone();
-        let mut env = Vec::new();
-        for t in self.left_bucket(j, &key) {
+        // The bucket is taken out while it is walked: matching never adds to
+        // the left memory of the join it is walking (see `restore_left`).
+        let bucket = if self.net.joins[j].parent.is_none() {
+            vec![ROOT]
+        } else {
+            match self.net.joins[j].left.get_mut(&key) {
+                Some(b) => std::mem::take(b),
+                None => return Ok(()),
+            }
+        };
+        let mut env = std::mem::take(&mut self.scratch);
+        let mut result = Ok(());
+        let mut dead = 0;
+        for &t in bucket.iter().rev() {
             if !self.net.is_live(t) {
+                dead += 1;
                 continue;
             }
             let bindings = self.bindings(t);
-            if !self.join_test(&cond, &bindings, Some((fact, &values)), &mut env)? {
-                continue;
+            match self.join_test(&cond, &bindings, Some((fact, &values)), &mut env) {
+                Ok(true) => {}
+                Ok(false) => continue,
+                Err(err) => {
+                    result = Err(err);
+                    break;
+                }
             }
-            match cond.kind {
+            let step = match cond.kind {
                 CondKind::Positive => {
                     env.truncate(cond.out_len);
                     let nt = self
                         .net
                         .new_token(t, j, Some(fact), Rc::from(env.as_slice()));
-                    self.emit(j, nt)?;
+                    self.emit(j, nt)
                 }
                 CondKind::Not | CondKind::Exists => {
                     let count = self.net.joins[j].counts.entry(t).or_insert(0);
@@ -379,15 +432,38 @@ impl Engine {
                     if *count == 1 {
                         if cond.kind == CondKind::Not {
                             self.delete_children_at(t, j);
+                            Ok(())
                         } else {
-                            self.emit_unary(j, t, &cond)?;
+                            self.emit_unary(j, t, &cond)
                         }
+                    } else {
+                        Ok(())
                     }
                 }
-                CondKind::Top => {}
+                CondKind::Top => Ok(()),
+            };
+            if let Err(err) = step {
+                result = Err(err);
+                break;
             }
         }
-        Ok(())
+        self.scratch = env;
+        if self.net.joins[j].parent.is_some() {
+            self.restore_left(j, key, bucket, dead);
+        }
+        result
+    }
+
+    /// Put a walked left bucket back, dropping dead tokens when they are
+    /// more than half of it, and keeping anything added meanwhile.
+    fn restore_left(&mut self, j: JoinId, key: Vec<Value>, mut bucket: Vec<TokRef>, dead: usize) {
+        if dead * 2 > bucket.len() {
+            let net = &self.net;
+            bucket.retain(|&t| net.is_live(t));
+        }
+        let slot = self.net.joins[j].left.entry(key).or_default();
+        let added = std::mem::replace(slot, bucket);
+        slot.extend(added);
     }
 
     pub(crate) fn left_activate(&mut self, j: JoinId, t: TokRef) -> Result<()> {
@@ -409,13 +485,15 @@ impl Engine {
                 }
             }
             CondKind::Positive => {
-                for e in self.right_bucket(j, &key) {
+                let entries = self.right_bucket(j, &key);
+                env.clear();
+                env.extend_from_slice(&bindings);
+                let left_len = env.len();
+                for e in entries {
                     let values = self.net.entries[e].values.clone();
                     let fact = self.net.entries[e].fact;
-                    if !self.net.is_live(t) {
-                        break;
-                    }
-                    if self.join_test(&cond, &bindings, Some((fact, &values)), &mut env)? {
+                    env.truncate(left_len);
+                    if self.join_test_on(&cond, Some((fact, &values)), &mut env)? {
                         env.truncate(cond.out_len);
                         let nt = self
                             .net
@@ -426,10 +504,14 @@ impl Engine {
             }
             CondKind::Not | CondKind::Exists => {
                 let mut count = 0;
+                env.clear();
+                env.extend_from_slice(&bindings);
+                let left_len = env.len();
                 for e in self.right_bucket(j, &key) {
                     let values = self.net.entries[e].values.clone();
                     let fact = self.net.entries[e].fact;
-                    if self.join_test(&cond, &bindings, Some((fact, &values)), &mut env)? {
+                    env.truncate(left_len);
+                    if self.join_test_on(&cond, Some((fact, &values)), &mut env)? {
                         count += 1;
                     }
                 }
@@ -444,21 +526,23 @@ impl Engine {
 
     /// A not/exists join passes its left token on (when its tests hold).
     fn emit_unary(&mut self, j: JoinId, t: TokRef, cond: &Condition) -> Result<()> {
-        let mut env = self.bindings(t).to_vec();
-        if !self.cond_tests(cond, &mut env)? {
-            return Ok(());
+        if !cond.tests.is_empty() {
+            let mut env = self.bindings(t).to_vec();
+            if !self.cond_tests(cond, &mut env)? {
+                return Ok(());
+            }
         }
         let nt = self.net.new_token(t, j, None, self.bindings(t));
         self.emit(j, nt)
     }
 
     fn emit(&mut self, j: JoinId, t: TokRef) -> Result<()> {
-        let children = self.net.joins[j].children.clone();
-        for child in children.iter().rev() {
+        // Matching never changes a join's children, so walk them in place.
+        for i in (0..self.net.joins[j].children.len()).rev() {
             if !self.net.is_live(t) {
                 break;
             }
-            match *child {
+            match self.net.joins[j].children[i] {
                 Child::Join(c) => self.left_activate(c, t)?,
                 Child::Terminal(rule, disjunct) => self.activate(rule, disjunct, t),
             }
@@ -484,18 +568,22 @@ impl Engine {
     }
 
     pub(crate) fn delete_token(&mut self, t: TokRef) {
-        let Some(tok) = self.net.token(t) else { return };
-        let children = tok.children.clone();
-        let activations = tok.activations.clone();
+        if self.net.token(t).is_none() {
+            return;
+        }
+        let tok = &mut self.net.tokens[t.id as usize];
+        let children = std::mem::take(&mut tok.children);
+        let activations = std::mem::take(&mut tok.activations);
         for c in children {
             self.delete_token(c);
         }
         // Left buckets of the children joins are cleaned lazily; counts now.
         let j = self.net.tokens[t.id as usize].join;
-        let kids = self.net.joins[j].children.clone();
-        for child in kids {
-            if let Child::Join(c) = child {
-                self.net.joins[c].counts.remove(&t);
+        for i in 0..self.net.joins[j].children.len() {
+            if let Child::Join(c) = self.net.joins[j].children[i] {
+                if !self.net.joins[c].counts.is_empty() {
+                    self.net.joins[c].counts.remove(&t);
+                }
             }
         }
         // The newest rule's activation goes first, as its terminal is visited first.

@@ -7,7 +7,7 @@ use std::rc::Rc;
 
 use rustc_hash::FxHashMap;
 
-use super::analysis::{AlphaSpec, CondKind, Condition};
+use super::analysis::{AlphaPart, AlphaSpec, CondKind, Condition};
 use super::value::Value;
 
 pub type AlphaId = usize;
@@ -95,11 +95,16 @@ pub struct Network {
     pub fact_entries: FxHashMap<u64, Vec<EntryId>>,
     /// Tokens whose own fact is this one (lazily cleaned).
     pub fact_tokens: FxHashMap<u64, Vec<TokRef>>,
+    /// The bindings of freed tokens (one shared allocation).
+    empty: Option<Rc<[Value]>>,
 }
 
 impl Network {
     pub fn new() -> Network {
-        let mut net = Network::default();
+        let mut net = Network {
+            empty: Some(Rc::from(Vec::new())),
+            ..Network::default()
+        };
         net.tokens.push(Token {
             gen: 0,
             alive: true,
@@ -114,10 +119,25 @@ impl Network {
     }
 
     /// The alpha node for a spec, and whether it is new.
-    pub fn alpha(&mut self, spec: &AlphaSpec) -> (AlphaId, bool) {
-        let key = super::analysis::without_positions(&format!("{spec:?}"));
+    /// The alpha node for a spec: (id, is new, needs values it did not keep).
+    /// Whether an element's value is kept does not make a node different
+    /// (CLIPS shares `$?` and `$?x` patterns); a node keeps what any user needs.
+    pub fn alpha(&mut self, spec: &AlphaSpec) -> (AlphaId, bool, bool) {
+        let bare = spec.bare();
+        let key = super::analysis::without_positions(&format!("{bare:?}"));
         if let Some(&id) = self.alpha_by_key.get(&key) {
-            return (id, false);
+            let mut widened = false;
+            for (mine, theirs) in self.alphas[id].spec.parts.iter_mut().zip(&spec.parts) {
+                if let (AlphaPart::Multi(_, a), AlphaPart::Multi(_, b)) = (mine, theirs) {
+                    for (x, y) in a.iter_mut().zip(b) {
+                        if y.2 && !x.2 {
+                            x.2 = true;
+                            widened = true;
+                        }
+                    }
+                }
+            }
+            return (id, false, widened);
         }
         let id = self.alphas.len();
         self.alphas.push(AlphaNode {
@@ -130,7 +150,7 @@ impl Network {
             .entry(spec.template)
             .or_default()
             .push(id);
-        (id, true)
+        (id, true, false)
     }
 
     /// The join for a condition under a parent, and whether it is new.
@@ -235,7 +255,9 @@ impl Network {
         let tok = &mut self.tokens[t.id as usize];
         tok.alive = false;
         tok.children = Vec::new();
-        tok.bindings = Rc::from(Vec::new());
+        if let Some(empty) = &self.empty {
+            tok.bindings = empty.clone();
+        }
         self.free_tokens.push(t.id);
     }
 
