@@ -586,7 +586,8 @@ impl Engine {
             for t in self.live_outputs(j) {
                 self.delete_token(t);
             }
-            self.net.joins[j].counts.clear();
+            self.net.joins[j].blocker.clear();
+            self.net.joins[j].blocked.clear();
         }
         let ids: Vec<u64> = self.facts.keys().copied().collect();
         for id in ids {

@@ -240,26 +240,26 @@ impl Engine {
             let a = self.net.entries[e].alpha;
             let joins = self.net.alphas[a].joins.clone();
             for &j in joins.iter().rev() {
-                let cond = self.net.joins[j].cond.clone();
-                if !matches!(cond.kind, CondKind::Not | CondKind::Exists) {
+                let Some(list) = self.net.joins[j].blocked.remove(&e) else {
                     continue;
-                }
-                let values = self.net.entries[e].values.clone();
-                let key = self.net.right_key(j, &values);
-                for t in self.left_bucket(j, &key) {
+                };
+                let cond = self.net.joins[j].cond.clone();
+                let mut freed: Vec<TokRef> = list
+                    .into_iter()
+                    .filter(|&t| {
+                        self.net.is_live(t) && self.net.joins[j].blocker.get(&t) == Some(&e)
+                    })
+                    .collect();
+                freed.sort_by_key(|t| std::cmp::Reverse(self.net.tokens[t.id as usize].seq));
+                freed.dedup();
+                for t in freed {
+                    self.net.joins[j].blocker.remove(&t);
                     let bindings = self.bindings(t);
-                    let mut env = Vec::new();
-                    if !self.join_test(&cond, &bindings, Some((fact, &values)), &mut env)? {
-                        continue;
-                    }
-                    let count = self.net.joins[j].counts.entry(t).or_insert(1);
-                    *count -= 1;
-                    if *count == 0 {
-                        if cond.kind == CondKind::Not {
-                            self.emit_unary(j, t, &cond)?;
-                        } else {
-                            self.delete_children_at(t, j);
-                        }
+                    let key = self.net.left_key(j, &bindings);
+                    match self.find_blocker(j, &cond, &bindings, &key)? {
+                        Some(b) => self.set_blocker(j, t, b),
+                        None if cond.kind == CondKind::Not => self.emit_unary(j, t, &cond)?,
+                        None => self.delete_children_at(t, j),
                     }
                 }
             }
@@ -267,27 +267,57 @@ impl Engine {
         Ok(())
     }
 
-    fn bindings(&self, t: TokRef) -> Rc<[Value]> {
-        self.net.tokens[t.id as usize].bindings.clone()
+    /// The oldest right entry that matches a left token, if any.
+    fn find_blocker(
+        &mut self,
+        j: JoinId,
+        cond: &Condition,
+        bindings: &[Value],
+        key: &[Value],
+    ) -> Result<Option<EntryId>> {
+        let mut env = std::mem::take(&mut self.scratch);
+        env.clear();
+        env.extend_from_slice(bindings);
+        let left_len = env.len();
+        let mut found = None;
+        for e in self.right_bucket(j, key) {
+            let values = self.net.entries[e].values.clone();
+            let fact = self.net.entries[e].fact;
+            env.truncate(left_len);
+            match self.join_test_on(cond, Some((fact, &values)), &mut env) {
+                Ok(true) => {
+                    found = Some(e);
+                    break;
+                }
+                Ok(false) => {}
+                Err(err) => {
+                    self.scratch = env;
+                    return Err(err);
+                }
+            }
+        }
+        self.scratch = env;
+        Ok(found)
     }
 
-    /// Live tokens of a join's left bucket, newest first; compacts the bucket.
-    fn left_bucket(&mut self, j: JoinId, key: &[Value]) -> Vec<TokRef> {
-        if self.net.joins[j].parent.is_none() {
-            return vec![ROOT];
+    fn set_blocker(&mut self, j: JoinId, t: TokRef, e: EntryId) {
+        let join = &mut self.net.joins[j];
+        join.blocker.insert(t, e);
+        let list = join.blocked.entry(e).or_default();
+        list.push(t);
+        let n = list.len();
+        if n >= 64 && n.is_power_of_two() {
+            let blocker = &join.blocker;
+            let tokens = &self.net.tokens;
+            list.retain(|t| {
+                let tok = &tokens[t.id as usize];
+                tok.alive && tok.gen == t.gen && blocker.get(t) == Some(&e)
+            });
         }
-        let Some(bucket) = self.net.joins[j].left.get(key) else {
-            return Vec::new();
-        };
-        let live: Vec<TokRef> = bucket
-            .iter()
-            .copied()
-            .filter(|&t| self.net.is_live(t))
-            .collect();
-        if live.len() * 2 < bucket.len() {
-            self.net.joins[j].left.insert(key.to_vec(), live.clone());
-        }
-        live.into_iter().rev().collect()
+    }
+
+    fn bindings(&self, t: TokRef) -> Rc<[Value]> {
+        self.net.tokens[t.id as usize].bindings.clone()
     }
 
     /// Live entries of a join's right bucket, oldest first.
@@ -409,6 +439,10 @@ impl Engine {
                 dead += 1;
                 continue;
             }
+            let unary = matches!(cond.kind, CondKind::Not | CondKind::Exists);
+            if unary && self.net.joins[j].blocker.contains_key(&t) {
+                continue; // already blocked; another blocker changes nothing
+            }
             let bindings = self.bindings(t);
             match self.join_test(&cond, &bindings, Some((fact, &values)), &mut env) {
                 Ok(true) => {}
@@ -427,17 +461,12 @@ impl Engine {
                     self.emit(j, nt)
                 }
                 CondKind::Not | CondKind::Exists => {
-                    let count = self.net.joins[j].counts.entry(t).or_insert(0);
-                    *count += 1;
-                    if *count == 1 {
-                        if cond.kind == CondKind::Not {
-                            self.delete_children_at(t, j);
-                            Ok(())
-                        } else {
-                            self.emit_unary(j, t, &cond)
-                        }
-                    } else {
+                    self.set_blocker(j, t, e);
+                    if cond.kind == CondKind::Not {
+                        self.delete_children_at(t, j);
                         Ok(())
+                    } else {
+                        self.emit_unary(j, t, &cond)
                     }
                 }
                 CondKind::Top => Ok(()),
@@ -503,20 +532,11 @@ impl Engine {
                 }
             }
             CondKind::Not | CondKind::Exists => {
-                let mut count = 0;
-                env.clear();
-                env.extend_from_slice(&bindings);
-                let left_len = env.len();
-                for e in self.right_bucket(j, &key) {
-                    let values = self.net.entries[e].values.clone();
-                    let fact = self.net.entries[e].fact;
-                    env.truncate(left_len);
-                    if self.join_test_on(&cond, Some((fact, &values)), &mut env)? {
-                        count += 1;
-                    }
+                let blocker = self.find_blocker(j, &cond, &bindings, &key)?;
+                if let Some(e) = blocker {
+                    self.set_blocker(j, t, e);
                 }
-                self.net.joins[j].counts.insert(t, count);
-                if (count == 0) == (cond.kind == CondKind::Not) {
+                if blocker.is_none() == (cond.kind == CondKind::Not) {
                     self.emit_unary(j, t, &cond)?;
                 }
             }
@@ -581,8 +601,8 @@ impl Engine {
         let j = self.net.tokens[t.id as usize].join;
         for i in 0..self.net.joins[j].children.len() {
             if let Child::Join(c) = self.net.joins[j].children[i] {
-                if !self.net.joins[c].counts.is_empty() {
-                    self.net.joins[c].counts.remove(&t);
+                if !self.net.joins[c].blocker.is_empty() {
+                    self.net.joins[c].blocker.remove(&t);
                 }
             }
         }

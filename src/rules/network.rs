@@ -60,8 +60,11 @@ pub struct Join {
     pub left: FxHashMap<Vec<Value>, Vec<TokRef>>,
     /// Alpha entries, bucketed by this join's key.
     pub right: FxHashMap<Vec<Value>, Vec<EntryId>>,
-    /// For not/exists: how many right entries match each left token.
-    pub counts: FxHashMap<TokRef, u32>,
+    /// For not/exists, as CLIPS does it: the one right entry that blocks a
+    /// left token (the first match found), and the tokens each entry blocks.
+    /// A token is looked at again only when its blocker goes.
+    pub blocker: FxHashMap<TokRef, EntryId>,
+    pub blocked: FxHashMap<EntryId, Vec<TokRef>>,
     /// Tokens this join produced, oldest first (lazily cleaned; for priming
     /// joins and terminals added later).
     pub outputs: Vec<TokRef>,
@@ -70,6 +73,8 @@ pub struct Join {
 #[derive(Debug)]
 pub struct Token {
     pub gen: u32,
+    /// Creation order, for visiting unblocked tokens newest first.
+    pub seq: u64,
     pub alive: bool,
     pub parent: TokRef,
     pub join: JoinId,
@@ -95,6 +100,7 @@ pub struct Network {
     pub fact_entries: FxHashMap<u64, Vec<EntryId>>,
     /// Tokens whose own fact is this one (lazily cleaned).
     pub fact_tokens: FxHashMap<u64, Vec<TokRef>>,
+    next_seq: u64,
     /// The bindings of freed tokens (one shared allocation).
     empty: Option<Rc<[Value]>>,
 }
@@ -107,6 +113,7 @@ impl Network {
         };
         net.tokens.push(Token {
             gen: 0,
+            seq: 0,
             alive: true,
             parent: ROOT,
             join: usize::MAX,
@@ -172,7 +179,8 @@ impl Network {
             children: Vec::new(),
             left: FxHashMap::default(),
             right: FxHashMap::default(),
-            counts: FxHashMap::default(),
+            blocker: FxHashMap::default(),
+            blocked: FxHashMap::default(),
             outputs: Vec::new(),
         });
         self.join_by_key.insert(key, id);
@@ -210,8 +218,11 @@ impl Network {
         fact: Option<u64>,
         bindings: Rc<[Value]>,
     ) -> TokRef {
+        self.next_seq += 1;
+        let seq = self.next_seq;
         let token = |gen| Token {
             gen,
+            seq,
             alive: true,
             parent,
             join,
