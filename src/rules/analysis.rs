@@ -99,8 +99,14 @@ pub struct Condition {
     pub tests: Vec<Expr>,
     /// Hash keys: (slot bound on the left, element index of this pattern).
     pub keys: Vec<(usize, usize)>,
-    /// Number of slots the join's output tokens carry.
+    /// Slots bound before this join (its left input's layout).
+    pub base: usize,
+    /// Slots its output tokens carry (base, plus the fact address and the
+    /// element values of a positive pattern).
     pub out_len: usize,
+    /// Left slots its tests and keys read; only these are gathered from the
+    /// token chain when the join runs.
+    pub needs: Vec<usize>,
 }
 
 impl Condition {
@@ -249,6 +255,9 @@ pub fn analyse(
         if conditions.is_empty() {
             conditions.push(top(&scope));
         }
+        for cond in &mut conditions {
+            cond.needs = needed_slots(cond);
+        }
         let mut rhs_scope = scope.clone();
         let mut ctx = Ctx {
             templates,
@@ -268,6 +277,77 @@ pub fn analyse(
         });
     }
     Ok(result)
+}
+
+/// The left slots a condition reads: in its tests, its test CEs and its keys.
+fn needed_slots(cond: &Condition) -> Vec<usize> {
+    let mut slots = Vec::new();
+    for e in &cond.elems {
+        if let Some(t) = &e.test {
+            test_slots(t, &mut slots);
+        }
+    }
+    for e in &cond.tests {
+        expr_slots(e, &mut slots);
+    }
+    slots.extend(cond.keys.iter().map(|&(s, _)| s));
+    slots.retain(|&s| s < cond.base);
+    slots.sort_unstable();
+    slots.dedup();
+    slots
+}
+
+fn test_slots(t: &Test, out: &mut Vec<usize>) {
+    match t {
+        Test::Literal(_) => {}
+        Test::Var(s) => out.push(*s),
+        Test::Predicate(e) | Test::ReturnValue(e) => expr_slots(e, out),
+        Test::Not(t) => test_slots(t, out),
+        Test::And(ts) | Test::Or(ts) => ts.iter().for_each(|t| test_slots(t, out)),
+    }
+}
+
+fn expr_slots(e: &Expr, out: &mut Vec<usize>) {
+    let all = |es: &[Expr], out: &mut Vec<usize>| es.iter().for_each(|e| expr_slots(e, out));
+    match e {
+        Expr::Const(_) | Expr::Global(_) => {}
+        Expr::Local(s) | Expr::MultiLocal(s) => out.push(*s),
+        Expr::Call(c) => all(&c.args, out),
+        Expr::If(c, a, b) => {
+            expr_slots(c, out);
+            all(a, out);
+            all(b, out);
+        }
+        Expr::While(c, body) => {
+            expr_slots(c, out);
+            all(body, out);
+        }
+        Expr::Loop(_, from, to, body) => {
+            expr_slots(from, out);
+            expr_slots(to, out);
+            all(body, out);
+        }
+        Expr::Progn(_, _, list, body) => {
+            expr_slots(list, out);
+            all(body, out);
+        }
+        Expr::Switch(v, cases, default) => {
+            expr_slots(v, out);
+            for (t, body) in cases {
+                expr_slots(t, out);
+                all(body, out);
+            }
+            all(default, out);
+        }
+        Expr::Bind(_, values) => all(values, out),
+        Expr::Assert(specs, _) => specs
+            .iter()
+            .for_each(|s| s.slots.iter().for_each(|(_, es)| all(es, out))),
+        Expr::Modify(_, f, slots, _) => {
+            expr_slots(f, out);
+            slots.iter().for_each(|(_, es)| all(es, out));
+        }
+    }
 }
 
 fn with_what(mut e: RuleError, what: &str) -> RuleError {
@@ -297,7 +377,9 @@ fn top(scope: &Scope) -> Condition {
         elems: Vec::new(),
         tests: Vec::new(),
         keys: Vec::new(),
+        base: scope.names.len(),
         out_len: scope.names.len(),
+        needs: Vec::new(),
     }
 }
 
@@ -477,7 +559,9 @@ fn pattern(ctx: &mut Ctx, scope: &mut Scope, p: &Pattern, kind: CondKind) -> Res
         elems,
         tests: Vec::new(),
         keys,
+        base: left,
         out_len: scope.names.len(),
+        needs: Vec::new(),
     })
 }
 

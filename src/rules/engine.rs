@@ -561,8 +561,13 @@ impl Engine {
             }
             let disjunct = &rule.disjuncts[act.disjunct];
             let rhs = disjunct.rhs.clone();
-            let mut frame = self.net.tokens[token.id as usize].bindings.to_vec();
-            frame.resize(disjunct.scope.names.len().max(frame.len()), Value::Void);
+            let last = rule.last_joins[act.disjunct];
+            let len = disjunct
+                .scope
+                .names
+                .len()
+                .max(self.net.joins[last].cond.out_len);
+            let mut frame = self.net.frame(token, len);
             let name = rule.name.clone();
             for e in &rhs {
                 self.eval(e, &mut frame).map_err(|e| {

@@ -254,9 +254,8 @@ impl Engine {
                 freed.dedup();
                 for t in freed {
                     self.net.joins[j].blocker.remove(&t);
-                    let bindings = self.bindings(t);
-                    let key = self.net.left_key(j, &bindings);
-                    match self.find_blocker(j, &cond, &bindings, &key)? {
+                    let key = self.net.left_key(j, t);
+                    match self.find_blocker(j, &cond, t, &key)? {
                         Some(b) => self.set_blocker(j, t, b),
                         None if cond.kind == CondKind::Not => self.emit_unary(j, t, &cond)?,
                         None => self.delete_children_at(t, j),
@@ -272,12 +271,11 @@ impl Engine {
         &mut self,
         j: JoinId,
         cond: &Condition,
-        bindings: &[Value],
+        t: TokRef,
         key: &[Value],
     ) -> Result<Option<EntryId>> {
         let mut env = std::mem::take(&mut self.scratch);
-        env.clear();
-        env.extend_from_slice(bindings);
+        self.fill_left(cond, t, &mut env);
         let left_len = env.len();
         let mut found = None;
         for e in self.right_bucket(j, key) {
@@ -316,8 +314,14 @@ impl Engine {
         }
     }
 
-    fn bindings(&self, t: TokRef) -> Rc<[Value]> {
-        self.net.tokens[t.id as usize].bindings.clone()
+    /// The left slots a join reads, gathered from the token chain into
+    /// `env` (other slots stay Void: nothing reads them).
+    fn fill_left(&self, cond: &Condition, t: TokRef, env: &mut Vec<Value>) {
+        env.clear();
+        env.resize(cond.base, Value::Void);
+        for &slot in &cond.needs {
+            env[slot] = self.net.resolve(t, slot);
+        }
     }
 
     /// Live entries of a join's right bucket, oldest first.
@@ -336,17 +340,16 @@ impl Engine {
         live
     }
 
-    /// Bind and test one pattern's elements against a left token's bindings.
+    /// Bind and test one pattern's elements against a left token.
     /// Leaves the extended bindings in `env`.
     fn join_test(
         &mut self,
         cond: &Condition,
-        left: &[Value],
+        t: TokRef,
         entry: Option<(u64, &[Value])>,
         env: &mut Vec<Value>,
     ) -> Result<bool> {
-        env.clear();
-        env.extend_from_slice(left);
+        self.fill_left(cond, t, env);
         self.join_test_on(cond, entry, env)
     }
 
@@ -443,8 +446,7 @@ impl Engine {
             if unary && self.net.joins[j].blocker.contains_key(&t) {
                 continue; // already blocked; another blocker changes nothing
             }
-            let bindings = self.bindings(t);
-            match self.join_test(&cond, &bindings, Some((fact, &values)), &mut env) {
+            match self.join_test(&cond, t, Some((fact, &values)), &mut env) {
                 Ok(true) => {}
                 Ok(false) => continue,
                 Err(err) => {
@@ -454,10 +456,7 @@ impl Engine {
             }
             let step = match cond.kind {
                 CondKind::Positive => {
-                    env.truncate(cond.out_len);
-                    let nt = self
-                        .net
-                        .new_token(t, j, Some(fact), Rc::from(env.as_slice()));
+                    let nt = self.net.new_token(t, j, Some(fact), values.clone());
                     self.emit(j, nt)
                 }
                 CondKind::Not | CondKind::Exists => {
@@ -496,8 +495,7 @@ impl Engine {
     }
 
     pub(crate) fn left_activate(&mut self, j: JoinId, t: TokRef) -> Result<()> {
-        let bindings = self.bindings(t);
-        let key = self.net.left_key(j, &bindings);
+        let key = self.net.left_key(j, t);
         let join = &mut self.net.joins[j];
         if join.parent.is_some() {
             let bucket = join.left.entry(key.clone()).or_default();
@@ -507,32 +505,27 @@ impl Engine {
         let mut env = Vec::new();
         match cond.kind {
             CondKind::Top => {
-                if self.join_test(&cond, &bindings, None, &mut env)? {
-                    env.truncate(cond.out_len);
-                    let nt = self.net.new_token(t, j, None, Rc::from(env.as_slice()));
+                if self.join_test(&cond, t, None, &mut env)? {
+                    let nt = self.net.new_token(t, j, None, self.net.empty());
                     self.emit(j, nt)?;
                 }
             }
             CondKind::Positive => {
                 let entries = self.right_bucket(j, &key);
-                env.clear();
-                env.extend_from_slice(&bindings);
+                self.fill_left(&cond, t, &mut env);
                 let left_len = env.len();
                 for e in entries {
                     let values = self.net.entries[e].values.clone();
                     let fact = self.net.entries[e].fact;
                     env.truncate(left_len);
                     if self.join_test_on(&cond, Some((fact, &values)), &mut env)? {
-                        env.truncate(cond.out_len);
-                        let nt = self
-                            .net
-                            .new_token(t, j, Some(fact), Rc::from(env.as_slice()));
+                        let nt = self.net.new_token(t, j, Some(fact), values);
                         self.emit(j, nt)?;
                     }
                 }
             }
             CondKind::Not | CondKind::Exists => {
-                let blocker = self.find_blocker(j, &cond, &bindings, &key)?;
+                let blocker = self.find_blocker(j, &cond, t, &key)?;
                 if let Some(e) = blocker {
                     self.set_blocker(j, t, e);
                 }
@@ -547,12 +540,13 @@ impl Engine {
     /// A not/exists join passes its left token on (when its tests hold).
     fn emit_unary(&mut self, j: JoinId, t: TokRef, cond: &Condition) -> Result<()> {
         if !cond.tests.is_empty() {
-            let mut env = self.bindings(t).to_vec();
+            let mut env = Vec::new();
+            self.fill_left(cond, t, &mut env);
             if !self.cond_tests(cond, &mut env)? {
                 return Ok(());
             }
         }
-        let nt = self.net.new_token(t, j, None, self.bindings(t));
+        let nt = self.net.new_token(t, j, None, self.net.empty());
         self.emit(j, nt)
     }
 

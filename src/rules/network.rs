@@ -79,7 +79,9 @@ pub struct Token {
     pub parent: TokRef,
     pub join: JoinId,
     pub fact: Option<u64>,
-    pub bindings: Rc<[Value]>,
+    /// This join's own values (the alpha entry's, shared, not copied);
+    /// empty for not/exists/top. Earlier slots live in the parents.
+    pub own: Rc<[Value]>,
     pub children: Vec<TokRef>,
     /// Agenda keys of this token's activations.
     pub activations: Vec<(i32, u64)>,
@@ -118,7 +120,7 @@ impl Network {
             parent: ROOT,
             join: usize::MAX,
             fact: None,
-            bindings: Rc::from(Vec::new()),
+            own: Rc::from(Vec::new()),
             children: Vec::new(),
             activations: Vec::new(),
         });
@@ -216,7 +218,7 @@ impl Network {
         parent: TokRef,
         join: JoinId,
         fact: Option<u64>,
-        bindings: Rc<[Value]>,
+        own: Rc<[Value]>,
     ) -> TokRef {
         self.next_seq += 1;
         let seq = self.next_seq;
@@ -227,7 +229,7 @@ impl Network {
             parent,
             join,
             fact,
-            bindings,
+            own,
             children: Vec::new(),
             activations: Vec::new(),
         };
@@ -267,7 +269,7 @@ impl Network {
         tok.alive = false;
         tok.children = Vec::new();
         if let Some(empty) = &self.empty {
-            tok.bindings = empty.clone();
+            tok.own = empty.clone();
         }
         self.free_tokens.push(t.id);
     }
@@ -296,15 +298,56 @@ impl Network {
     /// are never reused, so a stale id in a bucket is always recognised.
     pub fn free_entry(&mut self, id: EntryId) {
         self.entries[id].alive = false;
+        // Tokens hold their own reference to the values.
+        self.entries[id].values = self.empty();
+    }
+
+    /// A shared empty value list.
+    pub fn empty(&self) -> Rc<[Value]> {
+        self.empty.clone().unwrap_or_else(|| Rc::from(Vec::new()))
+    }
+
+    /// The value of a slot for a token: found in the join that bound it.
+    pub fn resolve(&self, t: TokRef, slot: usize) -> Value {
+        let mut cur = t;
+        while cur != ROOT {
+            let tok = &self.tokens[cur.id as usize];
+            let cond = &self.joins[tok.join].cond;
+            if slot >= cond.base && slot < cond.out_len {
+                return if slot == cond.base {
+                    tok.fact.map_or(Value::Void, Value::Fact)
+                } else {
+                    tok.own[slot - cond.base - 1].clone()
+                };
+            }
+            cur = tok.parent;
+        }
+        Value::Void
+    }
+
+    /// Every slot of a token, as the right-hand side sees them.
+    pub fn frame(&self, t: TokRef, len: usize) -> Vec<Value> {
+        let mut frame = vec![Value::Void; len];
+        let mut cur = t;
+        while cur != ROOT {
+            let tok = &self.tokens[cur.id as usize];
+            let cond = &self.joins[tok.join].cond;
+            if cond.out_len > cond.base && cond.out_len <= len {
+                frame[cond.base] = tok.fact.map_or(Value::Void, Value::Fact);
+                frame[cond.base + 1..cond.out_len].clone_from_slice(&tok.own);
+            }
+            cur = tok.parent;
+        }
+        frame
     }
 
     /// The key of a token for a join: the values of the left slots it hashes on.
-    pub fn left_key(&self, join: JoinId, bindings: &[Value]) -> Vec<Value> {
+    pub fn left_key(&self, join: JoinId, t: TokRef) -> Vec<Value> {
         self.joins[join]
             .cond
             .keys
             .iter()
-            .map(|&(slot, _)| bindings[slot].clone())
+            .map(|&(slot, _)| self.resolve(t, slot))
             .collect()
     }
 
