@@ -360,23 +360,59 @@ impl Engine {
         entry: Option<(u64, &[Value])>,
         env: &mut Vec<Value>,
     ) -> Result<bool> {
+        let mut own = Own { base: env.len(), address: cond.address.is_some(), fact: 0, values: &[], pushed: true };
         if let Some((fact, values)) = entry {
-            if cond.address.is_some() {
-                env.push(Value::Fact(fact));
-            }
-            env.extend_from_slice(values);
+            // The pattern's own values are read in place; they are pushed
+            // onto `env` only if a predicate needs a whole frame.
+            own = Own { fact, values, pushed: false, ..own };
             for (el, v) in cond.elems.iter().zip(values.iter()) {
                 if let Some(t) = &el.test {
-                    if !self.field_test(t, v, env)? {
+                    if !self.join_field_test(t, v, env, &mut own)? {
                         return Ok(false);
                     }
                 }
             }
         }
-        if matches!(cond.kind, CondKind::Positive | CondKind::Top) {
+        if matches!(cond.kind, CondKind::Positive | CondKind::Top) && !cond.tests.is_empty() {
+            own.push(env);
             return self.cond_tests(cond, env);
         }
         Ok(true)
+    }
+
+    fn join_field_test(&mut self, t: &Test, v: &Value, env: &mut Vec<Value>, own: &mut Own) -> Result<bool> {
+        Ok(match t {
+            Test::Literal(c) => v == c,
+            Test::Var(s) => match own.get(*s, env) {
+                Some(x) => *v == *x,
+                None => *v == Value::Fact(own.fact),
+            },
+            Test::Predicate(e) => {
+                own.push(env);
+                self.eval(e, env)?.is_true()
+            }
+            Test::ReturnValue(e) => {
+                own.push(env);
+                *v == self.eval(e, env)?
+            }
+            Test::Not(t) => !self.join_field_test(t, v, env, own)?,
+            Test::And(ts) => {
+                for t in ts {
+                    if !self.join_field_test(t, v, env, own)? {
+                        return Ok(false);
+                    }
+                }
+                true
+            }
+            Test::Or(ts) => {
+                for t in ts {
+                    if self.join_field_test(t, v, env, own)? {
+                        return Ok(true);
+                    }
+                }
+                false
+            }
+        })
     }
 
     fn cond_tests(&mut self, cond: &Condition, env: &mut Vec<Value>) -> Result<bool> {
@@ -605,5 +641,40 @@ impl Engine {
             self.deactivate(key);
         }
         self.net.free_token(t);
+    }
+}
+
+/// The values a join is testing, before they are pushed onto the frame.
+struct Own<'a> {
+    base: usize,
+    address: bool,
+    fact: u64,
+    values: &'a [Value],
+    pushed: bool,
+}
+
+impl Own<'_> {
+    /// A slot's value; None for this pattern's fact address (not stored).
+    fn get<'e>(&'e self, slot: usize, env: &'e [Value]) -> Option<&'e Value> {
+        if slot < self.base || self.pushed {
+            return Some(&env[slot]);
+        }
+        let i = slot - self.base;
+        match (self.address, i) {
+            (true, 0) => None,
+            (true, i) => Some(&self.values[i - 1]),
+            (false, i) => Some(&self.values[i]),
+        }
+    }
+
+    fn push(&mut self, env: &mut Vec<Value>) {
+        if !self.pushed {
+            env.truncate(self.base);
+            if self.address {
+                env.push(Value::Fact(self.fact));
+            }
+            env.extend_from_slice(self.values);
+            self.pushed = true;
+        }
     }
 }
