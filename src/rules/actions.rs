@@ -5,7 +5,7 @@
 
 use super::engine::Engine;
 use super::error::{Result, RuleError};
-use super::parser::{Expr, Target};
+use super::parser::{Expr, Op, Target};
 use super::value::Value;
 
 impl Engine {
@@ -19,6 +19,16 @@ impl Engine {
                 RuleError::new("GLOBLDEF1", format!("Global variable ?*{g}* is unbound"))
             }),
             Expr::Call(call) => {
+                if let Some(op) = call.op {
+                    let a = self.eval(&call.args[0], frame)?;
+                    let b = self.eval(&call.args[1], frame)?;
+                    if let Some(v) = fast_op(op, &a, &b) {
+                        return Ok(v);
+                    }
+                    return self
+                        .builtin(&call.name, vec![a, b])
+                        .map_err(|e| e.or_at(call.pos));
+                }
                 match &*call.name {
                     "and" => {
                         for a in &call.args {
@@ -301,6 +311,33 @@ impl Engine {
         }
         Ok(Value::Void)
     }
+}
+
+/// Two-argument comparisons and integer arithmetic without the general
+/// dispatch; None sends the call to the builtin (floats mixed with
+/// integers, overflow, wrong types and their errors).
+#[inline]
+fn fast_op(op: Op, a: &Value, b: &Value) -> Option<Value> {
+    match op {
+        Op::Eq => return Some(Value::bool(a == b)),
+        Op::Neq => return Some(Value::bool(a != b)),
+        _ => {}
+    }
+    let (Value::Int(x), Value::Int(y)) = (a, b) else {
+        return None;
+    };
+    Some(match op {
+        Op::Lt => Value::bool(x < y),
+        Op::Gt => Value::bool(x > y),
+        Op::Le => Value::bool(x <= y),
+        Op::Ge => Value::bool(x >= y),
+        Op::NumEq => Value::bool(x == y),
+        Op::NumNe => Value::bool(x != y),
+        Op::Add => Value::Int(x.checked_add(*y)?),
+        Op::Sub => Value::Int(x.checked_sub(*y)?),
+        Op::Mul => Value::Int(x.checked_mul(*y)?),
+        Op::Eq | Op::Neq => unreachable!("handled above"),
+    })
 }
 
 fn set(frame: &mut Vec<Value>, slot: usize, v: Value) {

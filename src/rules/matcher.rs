@@ -157,7 +157,7 @@ impl Engine {
         let spec = self.net.alphas[alpha].spec.clone();
         let facts: Vec<Fact> = self.facts.values().cloned().collect();
         for fact in facts {
-            let Some(entries) = self.net.fact_entries.get(&fact.id) else {
+            let Some(entries) = self.net.fact_entries.get(fact.id as usize) else {
                 continue;
             };
             let mine: Vec<EntryId> = entries
@@ -229,11 +229,22 @@ impl Engine {
 
     /// Take a retracted fact out of the network.
     pub(crate) fn match_retract(&mut self, fact: u64) -> Result<()> {
-        let entries = self.net.fact_entries.remove(&fact).unwrap_or_default();
+        let entries = self
+            .net
+            .fact_entries
+            .get_mut(fact as usize)
+            .map(std::mem::take)
+            .unwrap_or_default();
         for &e in &entries {
             self.net.free_entry(e);
         }
-        for t in self.net.fact_tokens.remove(&fact).unwrap_or_default() {
+        let tokens = self
+            .net
+            .fact_tokens
+            .get_mut(fact as usize)
+            .map(std::mem::take)
+            .unwrap_or_default();
+        for t in tokens {
             self.delete_token(t);
         }
         for &e in &entries {
@@ -277,25 +288,32 @@ impl Engine {
         let mut env = std::mem::take(&mut self.scratch);
         self.fill_left(cond, t, &mut env);
         let left_len = env.len();
-        let mut found = None;
-        for e in self.right_bucket(j, key) {
+        let mut found = Ok(None);
+        let bucket = self.take_right(j, key);
+        let mut dead = 0;
+        for &e in &bucket {
+            if !self.net.entries[e].alive {
+                dead += 1;
+                continue;
+            }
             let values = self.net.entries[e].values.clone();
             let fact = self.net.entries[e].fact;
             env.truncate(left_len);
             match self.join_test_on(cond, Some((fact, &values)), &mut env) {
                 Ok(true) => {
-                    found = Some(e);
+                    found = Ok(Some(e));
                     break;
                 }
                 Ok(false) => {}
                 Err(err) => {
-                    self.scratch = env;
-                    return Err(err);
+                    found = Err(err);
+                    break;
                 }
             }
         }
+        self.restore_right(j, key, bucket, dead);
         self.scratch = env;
-        Ok(found)
+        found
     }
 
     fn set_blocker(&mut self, j: JoinId, t: TokRef, e: EntryId) {
@@ -324,20 +342,35 @@ impl Engine {
         }
     }
 
-    /// Live entries of a join's right bucket, oldest first.
-    fn right_bucket(&mut self, j: JoinId, key: &[Value]) -> Vec<EntryId> {
-        let Some(bucket) = self.net.joins[j].right.get(key) else {
-            return Vec::new();
-        };
-        let live: Vec<EntryId> = bucket
-            .iter()
-            .copied()
-            .filter(|&e| self.net.entries[e].alive)
-            .collect();
-        if live.len() * 2 < bucket.len() {
-            self.net.joins[j].right.insert(key.to_vec(), live.clone());
+    /// A join's right bucket, taken out to be walked in place (oldest
+    /// first); matching never adds to the right memory of the join it walks.
+    fn take_right(&mut self, j: JoinId, key: &[Value]) -> Vec<EntryId> {
+        self.net.joins[j]
+            .right
+            .get_mut(key)
+            .map(std::mem::take)
+            .unwrap_or_default()
+    }
+
+    /// Put a walked right bucket back, dropping dead entries when they are
+    /// more than half of it, and keeping anything added meanwhile.
+    fn restore_right(&mut self, j: JoinId, key: &[Value], mut bucket: Vec<EntryId>, dead: usize) {
+        if bucket.is_empty() {
+            return;
         }
-        live
+        if dead * 2 > bucket.len() {
+            let entries = &self.net.entries;
+            bucket.retain(|&e| entries[e].alive);
+        }
+        match self.net.joins[j].right.get_mut(key) {
+            Some(slot) => {
+                let added = std::mem::replace(slot, bucket);
+                slot.extend(added);
+            }
+            None => {
+                self.net.joins[j].right.insert(key.to_vec(), bucket);
+            }
+        }
     }
 
     /// Bind and test one pattern's elements against a left token.
@@ -360,14 +393,29 @@ impl Engine {
         entry: Option<(u64, &[Value])>,
         env: &mut Vec<Value>,
     ) -> Result<bool> {
-        let mut own = Own { base: env.len(), address: cond.address.is_some(), fact: 0, values: &[], pushed: true };
+        let mut own = Own {
+            base: env.len(),
+            address: cond.address.is_some(),
+            fact: 0,
+            values: &[],
+            pushed: true,
+        };
         if let Some((fact, values)) = entry {
             // The pattern's own values are read in place; they are pushed
             // onto `env` only if a predicate needs a whole frame.
-            own = Own { fact, values, pushed: false, ..own };
+            own = Own {
+                fact,
+                values,
+                pushed: false,
+                ..own
+            };
             for (el, v) in cond.elems.iter().zip(values.iter()) {
                 if let Some(t) = &el.test {
-                    if !self.join_field_test(t, v, env, &mut own)? {
+                    let pass = match quick_test(t, v, env, &own) {
+                        Some(pass) => pass,
+                        None => self.join_field_test(t, v, env, &mut own)?,
+                    };
+                    if !pass {
                         return Ok(false);
                     }
                 }
@@ -380,7 +428,13 @@ impl Engine {
         Ok(true)
     }
 
-    fn join_field_test(&mut self, t: &Test, v: &Value, env: &mut Vec<Value>, own: &mut Own) -> Result<bool> {
+    fn join_field_test(
+        &mut self,
+        t: &Test,
+        v: &Value,
+        env: &mut Vec<Value>,
+        own: &mut Own,
+    ) -> Result<bool> {
         Ok(match t {
             Test::Literal(c) => v == c,
             Test::Var(s) => match own.get(*s, env) {
@@ -547,18 +601,36 @@ impl Engine {
                 }
             }
             CondKind::Positive => {
-                let entries = self.right_bucket(j, &key);
+                let bucket = self.take_right(j, &key);
                 self.fill_left(&cond, t, &mut env);
                 let left_len = env.len();
-                for e in entries {
+                let mut dead = 0;
+                let mut result = Ok(());
+                for &e in &bucket {
+                    if !self.net.entries[e].alive {
+                        dead += 1;
+                        continue;
+                    }
                     let values = self.net.entries[e].values.clone();
                     let fact = self.net.entries[e].fact;
                     env.truncate(left_len);
-                    if self.join_test_on(&cond, Some((fact, &values)), &mut env)? {
-                        let nt = self.net.new_token(t, j, Some(fact), values);
-                        self.emit(j, nt)?;
+                    match self.join_test_on(&cond, Some((fact, &values)), &mut env) {
+                        Ok(true) => {
+                            let nt = self.net.new_token(t, j, Some(fact), values);
+                            if let Err(err) = self.emit(j, nt) {
+                                result = Err(err);
+                                break;
+                            }
+                        }
+                        Ok(false) => {}
+                        Err(err) => {
+                            result = Err(err);
+                            break;
+                        }
                     }
                 }
+                self.restore_right(j, &key, bucket, dead);
+                result?;
             }
             CondKind::Not | CondKind::Exists => {
                 let blocker = self.find_blocker(j, &cond, t, &key)?;
@@ -641,6 +713,37 @@ impl Engine {
             self.deactivate(key);
         }
         self.net.free_token(t);
+    }
+}
+
+/// A test without predicates, decided without evaluation (the hot path of
+/// matching); None when it needs the evaluator.
+#[inline]
+fn quick_test(t: &Test, v: &Value, env: &[Value], own: &Own) -> Option<bool> {
+    match t {
+        Test::Literal(c) => Some(v == c),
+        Test::Var(s) => Some(match own.get(*s, env) {
+            Some(x) => v == x,
+            None => *v == Value::Fact(own.fact),
+        }),
+        Test::Not(t) => quick_test(t, v, env, own).map(|b| !b),
+        Test::And(ts) => {
+            for t in ts {
+                if !quick_test(t, v, env, own)? {
+                    return Some(false);
+                }
+            }
+            Some(true)
+        }
+        Test::Or(ts) => {
+            for t in ts {
+                if quick_test(t, v, env, own)? {
+                    return Some(true);
+                }
+            }
+            Some(false)
+        }
+        _ => None,
     }
 }
 

@@ -99,9 +99,10 @@ pub struct Network {
     pub tokens: Vec<Token>,
     free_tokens: Vec<u32>,
     /// Live alpha entries of each fact.
-    pub fact_entries: FxHashMap<u64, Vec<EntryId>>,
+    /// (Indexed by fact id: ids are dense, and a retraction empties its slot.)
+    pub fact_entries: Vec<Vec<EntryId>>,
     /// Tokens whose own fact is this one (lazily cleaned).
-    pub fact_tokens: FxHashMap<u64, Vec<TokRef>>,
+    pub fact_tokens: Vec<Vec<TokRef>>,
     next_seq: u64,
     /// The bindings of freed tokens (one shared allocation).
     empty: Option<Rc<[Value]>>,
@@ -254,7 +255,11 @@ impl Network {
             self.tokens[parent.id as usize].children = children;
         }
         if let Some(f) = fact {
-            let list = self.fact_tokens.entry(f).or_default();
+            let f = f as usize;
+            if self.fact_tokens.len() <= f {
+                self.fact_tokens.resize_with(f + 1, Vec::new);
+            }
+            let list = &mut self.fact_tokens[f];
             list.push(t);
             compact_if_due(list, &self.tokens);
         }
@@ -290,7 +295,11 @@ impl Network {
             let entries = &self.entries;
             list.retain(|&e| entries[e].alive);
         }
-        self.fact_entries.entry(fact).or_default().push(id);
+        let f = fact as usize;
+        if self.fact_entries.len() <= f {
+            self.fact_entries.resize_with(f + 1, Vec::new);
+        }
+        self.fact_entries[f].push(id);
         id
     }
 

@@ -44,6 +44,46 @@ pub struct Call {
     pub name: Rc<str>,
     pub args: Vec<Expr>,
     pub pos: Pos,
+    /// Comparisons and arithmetic on two arguments, decided at compile
+    /// time so the hot path of matching needs no name lookup.
+    pub op: Option<Op>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Op {
+    Lt,
+    Gt,
+    Le,
+    Ge,
+    NumEq,
+    NumNe,
+    Eq,
+    Neq,
+    Add,
+    Sub,
+    Mul,
+}
+
+impl Op {
+    fn of(name: &str, args: usize) -> Option<Op> {
+        if args != 2 {
+            return None;
+        }
+        Some(match name {
+            "<" => Op::Lt,
+            ">" => Op::Gt,
+            "<=" => Op::Le,
+            ">=" => Op::Ge,
+            "=" => Op::NumEq,
+            "<>" | "!=" => Op::NumNe,
+            "eq" => Op::Eq,
+            "neq" => Op::Neq,
+            "+" => Op::Add,
+            "-" => Op::Sub,
+            "*" => Op::Mul,
+            _ => return None,
+        })
+    }
 }
 
 /// A fact to assert: its template and the expressions of each given slot
@@ -282,10 +322,16 @@ fn call(ctx: &mut Ctx, scope: &mut Scope, name: &str, args: &[Sexp], pos: Pos) -
                 ));
             }
             let args = exprs(ctx, scope, args)?;
+            let op = if (ctx.functions)(name) {
+                None
+            } else {
+                Op::of(name, args.len())
+            };
             Ok(Expr::Call(Box::new(Call {
                 name: Rc::from(name),
                 args,
                 pos,
+                op,
             })))
         }
     }

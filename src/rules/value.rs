@@ -24,12 +24,13 @@ pub enum Value {
 }
 
 impl PartialEq for Value {
+    #[inline]
     fn eq(&self, other: &Value) -> bool {
         match (self, other) {
-            (Value::Symbol(a), Value::Symbol(b)) | (Value::Str(a), Value::Str(b)) => {
-                Rc::ptr_eq(a, b) || a == b
-            }
             (Value::Int(a), Value::Int(b)) => a == b,
+            // Symbols are interned (see `Value::sym`): equal text, same pointer.
+            (Value::Symbol(a), Value::Symbol(b)) => Rc::ptr_eq(a, b),
+            (Value::Str(a), Value::Str(b)) => Rc::ptr_eq(a, b) || a == b,
             (Value::Float(a), Value::Float(b)) => a.to_bits() == b.to_bits() || a == b,
             (Value::Multi(a), Value::Multi(b)) => a == b,
             (Value::Fact(a), Value::Fact(b)) => a == b,
@@ -37,6 +38,11 @@ impl PartialEq for Value {
             _ => false,
         }
     }
+}
+
+thread_local! {
+    /// Every symbol's text once, so symbol equality is pointer equality.
+    static SYMBOLS: std::cell::RefCell<rustc_hash::FxHashSet<Rc<str>>> = Default::default();
 }
 
 impl Eq for Value {}
@@ -57,21 +63,35 @@ impl Hash for Value {
 }
 
 impl Value {
+    /// A symbol, interned: the same text always gives the same pointer.
     pub fn sym(s: &str) -> Value {
-        Value::Symbol(Rc::from(s))
+        SYMBOLS.with(|table| {
+            let mut table = table.borrow_mut();
+            match table.get(s) {
+                Some(rc) => Value::Symbol(rc.clone()),
+                None => {
+                    let rc: Rc<str> = Rc::from(s);
+                    table.insert(rc.clone());
+                    Value::Symbol(rc)
+                }
+            }
+        })
     }
     pub fn string(s: &str) -> Value {
         Value::Str(Rc::from(s))
     }
     pub fn bool(b: bool) -> Value {
-        Value::sym(if b { "TRUE" } else { "FALSE" })
+        thread_local! {
+            static TRUE_FALSE: (Value, Value) = (Value::sym("TRUE"), Value::sym("FALSE"));
+        }
+        TRUE_FALSE.with(|(t, f)| if b { t.clone() } else { f.clone() })
     }
     pub fn multi(items: Vec<Value>) -> Value {
         Value::Multi(Rc::from(items))
     }
     /// CLIPS truth: everything but the symbol FALSE is true.
     pub fn is_true(&self) -> bool {
-        !matches!(self, Value::Symbol(s) if &**s == "FALSE")
+        !matches!(self, Value::Symbol(s) if s.len() == 5 && &**s == "FALSE")
     }
     pub fn as_number(&self) -> Option<f64> {
         match self {
