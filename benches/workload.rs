@@ -10,10 +10,15 @@ pub fn workload(n: usize) -> String {
         "(deftemplate component (slot id) (slot tool) (slot direction))\n\
          (deftemplate sequence (multislot in_order_of))\n\
          (defrule tool-change\n   (sequence (in_order_of $? ?a ?b $?))\n   (component (id ?a) (tool ?t))\n   (component (id ?b) (tool ?u&~?t))\n   =>\n   (assert (change tool ?a ?b)))\n\
-         (defrule direction-change\n   (sequence (in_order_of $? ?a ?b $?))\n   (component (id ?a) (direction ?d))\n   (component (id ?b) (direction ?e&~?d))\n   =>\n   (assert (change direction ?a ?b)))\n\
          (defrule count\n   (declare (salience -10))\n   =>\n   (printout t \"done\" crlf))\n\
          (deffacts workload\n",
     );
+    // The sequence first, as taskplan's facts have it, then the components.
+    s.push_str("   (sequence (in_order_of");
+    for i in 1..=n {
+        s.push_str(&format!(" {i}"));
+    }
+    s.push_str("))\n");
     let dirs = ["x+", "x-", "y+", "y-", "z+", "z-"];
     for i in 1..=n {
         s.push_str(&format!(
@@ -22,10 +27,6 @@ pub fn workload(n: usize) -> String {
             dirs[(i * 5 + i / 7) % 6]
         ));
     }
-    s.push_str("   (sequence (in_order_of");
-    for i in 1..=n {
-        s.push_str(&format!(" {i}"));
-    }
-    s.push_str(")))\n(reset)\n(run)\n(exit)\n");
+    s.push_str(")\n(reset)\n(run)\n(exit)\n");
     s
 }

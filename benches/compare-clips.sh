@@ -1,0 +1,61 @@
+#!/usr/bin/env bash
+# Whole-process timings of CLIPS 6.30 (`clips -f2`) and `asmplan rules` on the
+# Debian example programs and the task-plan workload, interleaved in one run
+# so that both see the same machine. Prints program, CLIPS s, asmplan s and
+# the ratio (asmplan / CLIPS), each the median of ROUNDS runs (default 5;
+# the workloads run once, as CLIPS takes about six minutes at N = 10000).
+#
+#   cargo build --release --examples && benches/compare-clips.sh [ROUNDS]
+#
+# Needs Debian's clips and clips-common. Outputs are also compared byte for
+# byte; a difference is reported and fails the script.
+set -euo pipefail
+rounds=${1:-5}
+root=$(cd "$(dirname "$0")/.." && pwd)
+asmplan=${ASMPLAN:-$root/target/release/asmplan}
+workload=$root/target/release/examples/workload
+examples=/usr/share/doc/clips-common/examples
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+cp -r "$examples"/. "$work"
+find "$work" -name '*.gz' -exec gzip -df {} +
+cd "$work"
+
+batch() { # name, then the batch text
+  printf '%b' "$2" > "$1.bat"
+}
+lrr() { printf '(load "%s")\n(reset)\n(run)\n(exit)\n' "$1"; }
+sudoku() {
+  printf '(load "sudoku/sudoku.clp")\n(load "sudoku/solve.clp")\n(load "sudoku/output-simple.clp")\n(load "sudoku/puzzles/%s.clp")\n(reset)\n(run)\n(exit)\n' "$1"
+}
+programs=()
+add() { programs+=("$1"); batch "$1" "$2"; printf '%b' "${3:-}" > "$1.in"; }
+add zebra "$(lrr zebra.clp)"
+add wordgame "$(lrr wordgame.clp)"
+add mab "$(lrr mab.clp)"
+add auto "$(lrr auto.clp)" 'no\nyes\nno\nyes\nno\nno\nno\nyes\n'
+add stove "$(lrr stove.clp)" '1\ny\nn\ny\nn\ny\nn\ny\nn\ny\nn\n'
+add sudoku-grid3x3-p1 "$(sudoku grid3x3-p1)"
+add sudoku-grid3x3-p18 "$(sudoku grid3x3-p18)"
+add sudoku-grid4x4-p17 "$(sudoku grid4x4-p17)"
+for n in 1000 10000; do
+  "$workload" "$n" > "workload-$n.bat"; : > "workload-$n.in"; programs+=("workload-$n")
+done
+
+now() { date +%s.%N; }
+median() { printf '%s\n' "$@" | sort -n | awk '{v[NR]=$1} END {print v[int((NR+1)/2)]}'; }
+status=0
+printf '%-22s %10s %10s %7s\n' program "CLIPS s" "asmplan s" ratio
+for p in "${programs[@]}"; do
+  c=(); a=()
+  n=$rounds
+  case $p in workload-*) n=1 ;; esac # CLIPS needs minutes at N = 10000
+  for _ in $(seq "$n"); do
+    s=$(now); clips -f2 "$p.bat" < "$p.in" > "$p.clips"; e=$(now); c+=("$(echo "$e - $s" | bc)")
+    s=$(now); "$asmplan" rules "$p.bat" < "$p.in" > "$p.ours"; e=$(now); a+=("$(echo "$e - $s" | bc)")
+  done
+  cm=$(median "${c[@]}"); am=$(median "${a[@]}")
+  same=""; cmp -s "$p.clips" "$p.ours" || { same="  OUTPUT DIFFERS"; status=1; }
+  printf '%-22s %10.3f %10.3f %7.2f%s\n' "$p" "$cm" "$am" "$(echo "$am / $cm" | bc -l)" "$same"
+done
+exit $status
