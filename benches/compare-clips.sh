@@ -21,8 +21,9 @@ cp -r "$examples"/. "$work"
 find "$work" -name '*.gz' -exec gzip -df {} +
 cd "$work"
 
-batch() { # name, then the batch text
-  printf '%b' "$2" > "$1.bat"
+batch() { # name, then the batch text (its last newline, which CLIPS needs
+           # to run the final (exit), is restored here)
+  printf '%b\n' "$2" > "$1.bat"
 }
 lrr() { printf '(load "%s")\n(reset)\n(run)\n(exit)\n' "$1"; }
 sudoku() {
