@@ -5,7 +5,6 @@
 
 use super::error::{Result, RuleError};
 use super::facts::Templates;
-use super::lexer::Sexp;
 use super::parser::{self, Ce, Ctx, Expr, Field, Pattern, PatternPart, Scope, TermKind};
 use super::value::Value;
 
@@ -563,9 +562,4 @@ fn pattern(ctx: &mut Ctx, scope: &mut Scope, p: &Pattern, kind: CondKind) -> Res
         out_len: scope.names.len(),
         needs: Vec::new(),
     })
-}
-
-/// The salience of a rule: a constant or an expression of globals.
-pub fn salience_form(form: &Option<Sexp>) -> Option<&Sexp> {
-    form.as_ref()
 }

@@ -202,10 +202,6 @@ impl Engine {
         engine
     }
 
-    pub fn print(&mut self, text: &str) {
-        self.io.write("t", text);
-    }
-
     pub fn firings(&self) -> u64 {
         self.firings
     }
@@ -520,6 +516,25 @@ impl Engine {
         parts.join(",")
     }
 
+    /// Compile with a context that knows this engine's templates and
+    /// deffunctions (`strict`: an unbound variable is an error).
+    fn with_ctx<T>(
+        &mut self,
+        strict: bool,
+        what: &str,
+        compile: impl FnOnce(&mut Ctx) -> Result<T>,
+    ) -> Result<T> {
+        let functions = self.function_names();
+        let known = |n: &str| functions.iter().any(|f| &**f == n);
+        let mut ctx = Ctx {
+            templates: &mut self.templates,
+            functions: &known,
+            strict,
+            what,
+        };
+        compile(&mut ctx)
+    }
+
     fn function_names(&self) -> Vec<Rc<str>> {
         self.functions.keys().cloned().collect()
     }
@@ -787,14 +802,9 @@ impl Engine {
     /// Evaluate a form at the top level (variables are not errors there).
     pub fn eval_top(&mut self, form: &Sexp) -> Result<Value> {
         let mut scope = Scope::default();
-        let functions = self.function_names();
-        let mut ctx = Ctx {
-            templates: &mut self.templates,
-            functions: &|n| functions.iter().any(|f| &**f == n),
-            strict: false,
-            what: "a command",
-        };
-        let e = parser::expr(&mut ctx, &mut scope, form)?;
+        let e = self.with_ctx(false, "a command", |ctx| {
+            parser::expr(ctx, &mut scope, form)
+        })?;
         let mut frame = vec![Value::Void; scope.names.len()];
         let v = self.eval(&e, &mut frame);
         self.returning = None;
@@ -828,15 +838,7 @@ impl Engine {
                 self.echo_definition("deftemplate", &name);
             }
             "deffacts" => {
-                let mut specs = Vec::new();
                 let mut scope = Scope::default();
-                let functions = self.function_names();
-                let mut ctx = Ctx {
-                    templates: &mut self.templates,
-                    functions: &|n| functions.iter().any(|f| &**f == n),
-                    strict: true,
-                    what: &format!("deffacts {name}"),
-                };
                 let start = if matches!(
                     items.get(2),
                     Some(Sexp::Atom(super::lexer::Atom::Value(Value::Str(_)), _))
@@ -845,9 +847,12 @@ impl Engine {
                 } else {
                     2
                 };
-                for f in &items[start..] {
-                    specs.push(parser::fact_spec(&mut ctx, &mut scope, f)?);
-                }
+                let specs = self.with_ctx(true, &format!("deffacts {name}"), |ctx| {
+                    items[start..]
+                        .iter()
+                        .map(|f| parser::fact_spec(ctx, &mut scope, f))
+                        .collect::<Result<Vec<_>>>()
+                })?;
                 let name: Rc<str> = Rc::from(name.as_str());
                 self.deffacts.retain(|(n, _)| *n != name);
                 self.deffacts.push((name.clone(), specs));
@@ -880,14 +885,9 @@ impl Engine {
                         ));
                     }
                     let mut scope = Scope::default();
-                    let functions = self.function_names();
-                    let mut ctx = Ctx {
-                        templates: &mut self.templates,
-                        functions: &|n| functions.iter().any(|f| &**f == n),
-                        strict: true,
-                        what: "a defglobal",
-                    };
-                    let e = parser::expr(&mut ctx, &mut scope, &items[i + 2])?;
+                    let e = self.with_ctx(true, "a defglobal", |ctx| {
+                        parser::expr(ctx, &mut scope, &items[i + 2])
+                    })?;
                     let v = self.eval(&e, &mut Vec::new())?;
                     let name: Rc<str> = Rc::from(name.as_str());
                     self.global_values.insert(name.clone(), v);
@@ -967,18 +967,12 @@ impl Engine {
                 body: Vec::new(),
             }),
         );
-        let functions = self.function_names();
-        let what = format!("deffunction {name}");
-        let mut ctx = Ctx {
-            templates: &mut self.templates,
-            functions: &|n| functions.iter().any(|f| &**f == n),
-            strict: true,
-            what: &what,
-        };
-        let body = items[at + 1..]
-            .iter()
-            .map(|f| parser::expr(&mut ctx, &mut scope, f))
-            .collect::<Result<Vec<_>>>();
+        let body = self.with_ctx(true, &format!("deffunction {name}"), |ctx| {
+            items[at + 1..]
+                .iter()
+                .map(|f| parser::expr(ctx, &mut scope, f))
+                .collect::<Result<Vec<_>>>()
+        });
         let body = match body {
             Ok(b) => b,
             Err(e) => {

@@ -154,6 +154,19 @@ fn int(name: &str, v: &Value) -> Result<i64> {
     }
 }
 
+/// The 1-based inclusive range `from..=to` of a multifield of `len`
+/// items, as a 0-based range; out of bounds is CLIPS's MULTIFUN1.
+fn index_range(name: &str, from: &Value, to: &Value, len: usize) -> Result<std::ops::Range<usize>> {
+    let (from, to) = (int(name, from)?, int(name, to)?);
+    if from < 1 || to > len as i64 || from > to {
+        return Err(RuleError::new(
+            "MULTIFUN1",
+            format!("Multifield index range {from}..{to} out of range in function {name}"),
+        ));
+    }
+    Ok(from as usize - 1..to as usize)
+}
+
 fn text(name: &str, v: &Value) -> Result<String> {
     match v {
         Value::Symbol(s) | Value::Str(s) => Ok(s.to_string()),
@@ -402,16 +415,8 @@ impl Engine {
             "delete$" => {
                 count(name, a, 3, Some(3))?;
                 let mut items = a[0].fields();
-                let (from, to) = (int(name, &a[1])? as usize, int(name, &a[2])? as usize);
-                if from < 1 || to > items.len() || from > to {
-                    return Err(RuleError::new(
-                        "MULTIFUN1",
-                        format!(
-                            "Multifield index range {from}..{to} out of range in function delete$"
-                        ),
-                    ));
-                }
-                items.drain(from - 1..to);
+                let range = index_range(name, &a[1], &a[2], items.len())?;
+                items.drain(range);
                 Value::multi(items)
             }
             "insert$" => {
@@ -431,17 +436,9 @@ impl Engine {
             "replace$" => {
                 count(name, a, 4, None)?;
                 let mut items = a[0].fields();
-                let (from, to) = (int(name, &a[1])? as usize, int(name, &a[2])? as usize);
-                if from < 1 || to > items.len() || from > to {
-                    return Err(RuleError::new(
-                        "MULTIFUN1",
-                        format!(
-                            "Multifield index range {from}..{to} out of range in function replace$"
-                        ),
-                    ));
-                }
+                let range = index_range(name, &a[1], &a[2], items.len())?;
                 let new: Vec<Value> = a[3..].iter().flat_map(Value::fields).collect();
-                items.splice(from - 1..to, new);
+                items.splice(range, new);
                 Value::multi(items)
             }
             "subsetp" => {
@@ -916,6 +913,7 @@ mod tests {
 
     /// The same directives printed by CLIPS 6.30 (probe p2.clp).
     #[test]
+    #[allow(clippy::approx_constant)] // 3.14159 is the probe's value, not π
     fn format_matches_clips() {
         let args = [
             Value::Int(12),
@@ -925,7 +923,7 @@ mod tests {
             Value::Float(2.345),
             Value::Float(12345.678),
             Value::Float(0.0001),
-            Value::Float(3.14158),
+            Value::Float(3.14159),
             Value::sym("abc"),
             Value::string("q"),
             Value::sym("x"),

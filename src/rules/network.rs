@@ -26,7 +26,8 @@ pub const ROOT: TokRef = TokRef { id: 0, gen: 0 };
 
 #[derive(Debug)]
 pub struct AlphaNode {
-    pub spec: AlphaSpec,
+    /// Shared, so matching a fact does not copy the spec's tests.
+    pub spec: Rc<AlphaSpec>,
     /// Joins fed by this node from the right, in creation order.
     pub joins: Vec<JoinId>,
     /// Live entries in insertion order (lazily cleaned).
@@ -137,7 +138,8 @@ impl Network {
         let key = super::analysis::without_positions(&format!("{bare:?}"));
         if let Some(&id) = self.alpha_by_key.get(&key) {
             let mut widened = false;
-            for (mine, theirs) in self.alphas[id].spec.parts.iter_mut().zip(&spec.parts) {
+            let mine_spec = Rc::make_mut(&mut self.alphas[id].spec);
+            for (mine, theirs) in mine_spec.parts.iter_mut().zip(&spec.parts) {
                 if let (AlphaPart::Multi(_, a), AlphaPart::Multi(_, b)) = (mine, theirs) {
                     for (x, y) in a.iter_mut().zip(b) {
                         if y.2 && !x.2 {
@@ -151,7 +153,7 @@ impl Network {
         }
         let id = self.alphas.len();
         self.alphas.push(AlphaNode {
-            spec: spec.clone(),
+            spec: Rc::new(spec.clone()),
             joins: Vec::new(),
             entries: Vec::new(),
         });

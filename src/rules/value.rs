@@ -307,9 +307,10 @@ mod tests {
     }
 
     #[test]
+    #[allow(clippy::approx_constant)] // 3.14159 is the probe's value, not π
     fn c_style_g_and_e() {
         assert_eq!(format_g(0.0001, 6, false), "0.0001");
-        assert_eq!(format_g(3.14158, 3, false), "3.14");
+        assert_eq!(format_g(3.14159, 3, false), "3.14");
         assert_eq!(format_e(12345.678, 6), "1.234568e+04");
         assert_eq!(format_g(1234567.0, 6, false), "1.23457e+06");
     }
