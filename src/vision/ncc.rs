@@ -9,11 +9,13 @@
 //! the numerator is one multiply-add per mask pixel, vectorized across positions.
 //! Score = 1000 × NCC.
 
+use multiversion::multiversion;
+
 use super::value::Plane;
 
 /// Bilinear sample at (x, y), which must lie in [0, w − 1] × [0, h − 1].
 #[inline(always)]
-fn bilinear(p: &Plane, x: f64, y: f64) -> f32 {
+pub(crate) fn bilinear(p: &Plane, x: f64, y: f64) -> f32 {
     let (x0, y0) = (x.floor() as usize, y.floor() as usize);
     let (x1, y1) = ((x0 + 1).min(p.width - 1), (y0 + 1).min(p.height - 1));
     let (fx, fy) = ((x - x0 as f64) as f32, (y - y0 as f64) as f32);
@@ -197,12 +199,15 @@ impl Sums {
 #[inline(always)]
 fn finish(t: &Rendered, num: f64, sum1: f64, sum2: f64) -> f64 {
     let var = sum2 - sum1 * sum1 / t.n;
+    let ncc = (num / (t.norm * var.max(0.0).sqrt())).clamp(-1.0, 1.0);
     if var <= 1e-10 * t.n {
-        return 0.0;
+        0.0
+    } else {
+        ncc
     }
-    (num / (t.norm * var.sqrt())).clamp(-1.0, 1.0)
 }
 
+/// The scene's sums of S and S² under the mask with its top-left corner at (x, y).
 fn masked_sums(t: &Rendered, sums: &Sums, x: usize, y: usize) -> (f64, f64) {
     let (mut a, mut b) = (0.0, 0.0);
     for &(r, x0, x1) in &t.runs {
@@ -213,17 +218,258 @@ fn masked_sums(t: &Rendered, sums: &Sums, x: usize, y: usize) -> (f64, f64) {
     (a, b)
 }
 
+/// Σ T′ S with the rendering's top-left corner at scene pixel (x, y).
+fn numerator_at(t: &Rendered, scene: &Plane, x: usize, y: usize) -> f64 {
+    t.runs
+        .iter()
+        .map(|&(r, x0, x1)| {
+            let srow = &scene.row(y + r)[x + x0..x + x1];
+            let trow = &t.t[r * t.width + x0..r * t.width + x1];
+            f64::from(srow.iter().zip(trow).map(|(a, b)| a * b).sum::<f32>())
+        })
+        .sum()
+}
+
 /// NCC with the rendering's top-left corner at scene pixel (x, y); the rendering must fit.
 pub fn ncc_at(t: &Rendered, scene: &Plane, sums: &Sums, x: usize, y: usize) -> f64 {
-    let mut num = 0.0f64;
-    for &(r, x0, x1) in &t.runs {
-        let srow = &scene.row(y + r)[x + x0..x + x1];
-        let trow = &t.t[r * t.width + x0..r * t.width + x1];
-        let dot: f32 = srow.iter().zip(trow).map(|(a, b)| a * b).sum();
-        num += f64::from(dot);
-    }
     let (a, b) = masked_sums(t, sums, x, y);
-    finish(t, num, a, b)
+    finish(t, numerator_at(t, scene, x, y), a, b)
+}
+
+/// Positions whose numerators one pass over the template accumulates together: 32 f32
+/// accumulators stay in registers, so each template pixel costs one load of 32 scene
+/// pixels and 32 multiply-adds, and nothing is stored until the template row ends.
+pub const BLOCK: usize = 32;
+
+/// Σ T′ S for the BLOCK positions whose top-left corners are (x .. x + BLOCK, y):
+/// f32 multiply-adds within a template row, summed into f64 row by row, since a large
+/// region (inspection) would otherwise lose digits. Each lane adds its products in
+/// template order, so [`avx2::numerators_block`] gives the same bits.
+fn numerators_block(t: &Rendered, scene: &Plane, x: usize, y: usize) -> [f64; BLOCK] {
+    let mut total = [0.0f64; BLOCK];
+    let mut acc = [0.0f32; BLOCK];
+    let mut last_row = usize::MAX;
+    for &(r, x0, x1) in &t.runs {
+        if r != last_row {
+            for (tot, a) in total.iter_mut().zip(acc.iter_mut()) {
+                *tot += f64::from(*a);
+                *a = 0.0;
+            }
+            last_row = r;
+        }
+        let srow = &scene.row(y + r)[x..];
+        let trow = &t.t[r * t.width..(r + 1) * t.width];
+        for c in x0..x1 {
+            let coef = trow[c];
+            for (a, s) in acc.iter_mut().zip(&srow[c..c + BLOCK]) {
+                *a += coef * s;
+            }
+        }
+    }
+    for (tot, a) in total.iter_mut().zip(&acc) {
+        *tot += f64::from(*a);
+    }
+    total
+}
+
+/// The numerator kernel in 256-bit registers: LLVM's cost model for generic x86-64
+/// keeps the portable loop in 128-bit ones (unaligned 32-byte loads count as slow),
+/// which halves its speed on every CPU made since 2013.
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::{Plane, Rendered, Sums, BLOCK, SUMS_BLOCK};
+    use std::arch::x86_64::{
+        __m256, __m256d, _mm256_add_pd, _mm256_add_ps, _mm256_loadu_pd, _mm256_loadu_ps,
+        _mm256_mul_ps, _mm256_set1_ps, _mm256_setzero_pd, _mm256_setzero_ps, _mm256_storeu_pd,
+        _mm256_storeu_ps, _mm256_sub_pd,
+    };
+
+    /// As [`super::masked_sums_block`], bit for bit: each lane adds its runs in order.
+    #[target_feature(enable = "avx2")]
+    pub fn masked_sums_block(
+        t: &Rendered,
+        sums: &Sums,
+        x: usize,
+        y: usize,
+    ) -> ([f64; SUMS_BLOCK], [f64; SUMS_BLOCK]) {
+        const LANES: usize = SUMS_BLOCK / 4;
+        let mut a: [__m256d; LANES] = [_mm256_setzero_pd(); LANES];
+        let mut b: [__m256d; LANES] = [_mm256_setzero_pd(); LANES];
+        for &(r, x0, x1) in &t.runs {
+            let base = (y + r) * sums.stride + x;
+            let (a0, a1) = (
+                &sums.s1[base + x0..][..SUMS_BLOCK],
+                &sums.s1[base + x1..][..SUMS_BLOCK],
+            );
+            let (b0, b1) = (
+                &sums.s2[base + x0..][..SUMS_BLOCK],
+                &sums.s2[base + x1..][..SUMS_BLOCK],
+            );
+            for i in 0..LANES {
+                // SAFETY: each slice holds SUMS_BLOCK = 4 · LANES values (checked above).
+                unsafe {
+                    let d1 = _mm256_sub_pd(
+                        _mm256_loadu_pd(a1[4 * i..].as_ptr()),
+                        _mm256_loadu_pd(a0[4 * i..].as_ptr()),
+                    );
+                    a[i] = _mm256_add_pd(a[i], d1);
+                    let d2 = _mm256_sub_pd(
+                        _mm256_loadu_pd(b1[4 * i..].as_ptr()),
+                        _mm256_loadu_pd(b0[4 * i..].as_ptr()),
+                    );
+                    b[i] = _mm256_add_pd(b[i], d2);
+                }
+            }
+        }
+        let (mut s1, mut s2) = ([0.0; SUMS_BLOCK], [0.0; SUMS_BLOCK]);
+        for i in 0..LANES {
+            // SAFETY: the arrays hold SUMS_BLOCK = 4 · LANES values.
+            unsafe {
+                _mm256_storeu_pd(s1[4 * i..].as_mut_ptr(), a[i]);
+                _mm256_storeu_pd(s2[4 * i..].as_mut_ptr(), b[i]);
+            }
+        }
+        (s1, s2)
+    }
+
+    /// Whether this CPU can run [`numerators_block`] (detected once, then cached).
+    pub fn available() -> bool {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+
+    /// As [`super::numerators_block`], bit for bit.
+    #[target_feature(enable = "avx2")]
+    pub fn numerators_block(t: &Rendered, scene: &Plane, x: usize, y: usize) -> [f64; BLOCK] {
+        const LANES: usize = BLOCK / 8;
+        let mut total = [0.0f64; BLOCK];
+        let mut acc: [__m256; LANES] = [_mm256_setzero_ps(); LANES];
+        let flush = |total: &mut [f64; BLOCK], acc: &mut [__m256; LANES]| {
+            let mut lanes = [0.0f32; BLOCK];
+            for (i, a) in acc.iter_mut().enumerate() {
+                // SAFETY: `lanes[8 * i..]` holds at least 8 floats.
+                unsafe { _mm256_storeu_ps(lanes[8 * i..].as_mut_ptr(), *a) };
+                *a = _mm256_setzero_ps();
+            }
+            for (tot, l) in total.iter_mut().zip(&lanes) {
+                *tot += f64::from(*l);
+            }
+        };
+        let mut last_row = usize::MAX;
+        for &(r, x0, x1) in &t.runs {
+            if r != last_row {
+                flush(&mut total, &mut acc);
+                last_row = r;
+            }
+            let srow = &scene.row(y + r)[x..];
+            let trow = &t.t[r * t.width..(r + 1) * t.width];
+            for c in x0..x1 {
+                let coef = _mm256_set1_ps(trow[c]);
+                let s = &srow[c..c + BLOCK];
+                for (i, a) in acc.iter_mut().enumerate() {
+                    // SAFETY: `s` holds BLOCK = 8 · LANES floats (checked by the slice).
+                    let v = unsafe { _mm256_loadu_ps(s[8 * i..].as_ptr()) };
+                    *a = _mm256_add_ps(*a, _mm256_mul_ps(coef, v));
+                }
+            }
+        }
+        flush(&mut total, &mut acc);
+        total
+    }
+}
+
+/// The numerators of BLOCK positions with the fastest kernel this CPU has.
+#[inline(always)]
+fn numerators_block_fast(t: &Rendered, scene: &Plane, x: usize, y: usize) -> [f64; BLOCK] {
+    #[cfg(target_arch = "x86_64")]
+    if avx2::available() {
+        // SAFETY: AVX2 is present (checked above).
+        return unsafe { avx2::numerators_block(t, scene, x, y) };
+    }
+    numerators_block(t, scene, x, y)
+}
+
+/// Σ T′ S for the positions (x .. x + num.len(), y), written into `num`.
+#[inline(always)]
+fn numerators_row(t: &Rendered, scene: &Plane, x: usize, y: usize, num: &mut [f64]) {
+    let n = num.len();
+    if n < BLOCK {
+        for (i, v) in num.iter_mut().enumerate() {
+            *v = numerator_at(t, scene, x + i, y);
+        }
+        return;
+    }
+    // Whole blocks, then one more ending at the last position (overlapping the one
+    // before: the same values are written twice).
+    let mut start = 0;
+    loop {
+        let s = start.min(n - BLOCK);
+        num[s..s + BLOCK].copy_from_slice(&numerators_block_fast(t, scene, x + s, y));
+        if s + BLOCK == n {
+            break;
+        }
+        start += BLOCK;
+    }
+}
+
+/// Positions whose mask sums one pass over the runs accumulates together (two sums of
+/// 16 f64 fill 8 of the 16 AVX2 registers).
+const SUMS_BLOCK: usize = 16;
+
+/// The scene's sums of S and S² under the mask for the SUMS_BLOCK positions whose
+/// top-left corners are (x .. x + SUMS_BLOCK, y).
+fn masked_sums_block(
+    t: &Rendered,
+    sums: &Sums,
+    x: usize,
+    y: usize,
+) -> ([f64; SUMS_BLOCK], [f64; SUMS_BLOCK]) {
+    let (mut s1, mut s2) = ([0.0; SUMS_BLOCK], [0.0; SUMS_BLOCK]);
+    for &(r, x0, x1) in &t.runs {
+        let base = (y + r) * sums.stride + x;
+        let (a0, a1) = (
+            &sums.s1[base + x0..][..SUMS_BLOCK],
+            &sums.s1[base + x1..][..SUMS_BLOCK],
+        );
+        let (b0, b1) = (
+            &sums.s2[base + x0..][..SUMS_BLOCK],
+            &sums.s2[base + x1..][..SUMS_BLOCK],
+        );
+        for i in 0..SUMS_BLOCK {
+            s1[i] += a1[i] - a0[i];
+            s2[i] += b1[i] - b0[i];
+        }
+    }
+    (s1, s2)
+}
+
+/// The scene's sums of S and S² under the mask for the positions (x .. x + len, y).
+fn masked_sums_row(t: &Rendered, sums: &Sums, x: usize, y: usize, s1: &mut [f64], s2: &mut [f64]) {
+    let n = s1.len();
+    if n < SUMS_BLOCK {
+        for i in 0..n {
+            (s1[i], s2[i]) = masked_sums(t, sums, x + i, y);
+        }
+        return;
+    }
+    let mut start = 0;
+    loop {
+        let s = start.min(n - SUMS_BLOCK);
+        #[cfg(target_arch = "x86_64")]
+        let (a, b) = if avx2::available() {
+            // SAFETY: AVX2 is present (checked).
+            unsafe { avx2::masked_sums_block(t, sums, x + s, y) }
+        } else {
+            masked_sums_block(t, sums, x + s, y)
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let (a, b) = masked_sums_block(t, sums, x + s, y);
+        s1[s..s + SUMS_BLOCK].copy_from_slice(&a);
+        s2[s..s + SUMS_BLOCK].copy_from_slice(&b);
+        if s + SUMS_BLOCK == n {
+            break;
+        }
+        start += SUMS_BLOCK;
+    }
 }
 
 /// NCC at every top-left corner (x, y) with x in `xs`, y in `ys` (the rendering must
@@ -235,45 +481,37 @@ pub fn ncc_map(
     xs: std::ops::Range<usize>,
     ys: std::ops::Range<usize>,
 ) -> Vec<f32> {
+    let mut out = Vec::new();
+    ncc_map_into(t, scene, sums, xs, ys, &mut out);
+    out
+}
+
+/// [`ncc_map`] into a buffer the caller keeps: the coarse search maps a hundred
+/// renderings per template, and fresh pages for each cost a sixth of the time.
+/// Compiled also for AVX2, chosen at run time; without fused multiply-adds, so every
+/// CPU computes the same bits.
+#[multiversion(targets("x86_64+avx2"))]
+pub fn ncc_map_into(
+    t: &Rendered,
+    scene: &Plane,
+    sums: &Sums,
+    xs: std::ops::Range<usize>,
+    ys: std::ops::Range<usize>,
+    out: &mut Vec<f32>,
+) {
     let nx = xs.len();
-    let mut out = Vec::with_capacity(nx * ys.len());
-    // f32 multiply-adds along one template row (vectorized across positions), summed
-    // into f64 row by row: a large region (inspection) would otherwise lose digits.
-    let mut row = vec![0.0f32; nx];
-    let mut total = vec![0.0f64; nx];
-    for y in ys {
-        total.iter_mut().for_each(|a| *a = 0.0);
-        let mut last_row = usize::MAX;
-        for &(r, x0, x1) in &t.runs {
-            if r != last_row {
-                if last_row != usize::MAX {
-                    for (tot, a) in total.iter_mut().zip(&row) {
-                        *tot += f64::from(*a);
-                    }
-                }
-                row.iter_mut().for_each(|a| *a = 0.0);
-                last_row = r;
-            }
-            let srow = scene.row(y + r);
-            for x in x0..x1 {
-                let coef = t.t[r * t.width + x];
-                let src = &srow[xs.start + x..xs.start + x + nx];
-                for (a, s) in row.iter_mut().zip(src) {
-                    *a += coef * s;
-                }
-            }
-        }
-        if last_row != usize::MAX {
-            for (tot, a) in total.iter_mut().zip(&row) {
-                *tot += f64::from(*a);
-            }
-        }
-        for (i, &num) in total.iter().enumerate() {
-            let (a, b) = masked_sums(t, sums, xs.start + i, y);
-            out.push(finish(t, num, a, b) as f32);
+    out.clear();
+    out.resize(nx * ys.len(), 0.0);
+    let mut num = vec![0.0f64; nx];
+    let (mut s1, mut s2) = (vec![0.0f64; nx], vec![0.0f64; nx]);
+    for (row, y) in out.chunks_exact_mut(nx.max(1)).zip(ys) {
+        numerators_row(t, scene, xs.start, y, &mut num);
+        masked_sums_row(t, sums, xs.start, y, &mut s1, &mut s2);
+        // A loop of its own, so the square roots and divisions vectorize too.
+        for (((o, &n), &a), &b) in row.iter_mut().zip(&num).zip(&s1).zip(&s2) {
+            *o = finish(t, n, a, b) as f32;
         }
     }
-    out
 }
 
 #[cfg(test)]
@@ -339,6 +577,25 @@ pub(crate) mod tests {
         // Template (4, 1) (right of centre) lands above the centre: rendering (1, 0).
         let mean = tpl.data.iter().map(|&v| f64::from(v)).sum::<f64>() / 15.0;
         assert!((f64::from(r.t[1]) - (f64::from(tpl.at(4, 1)) - mean)).abs() < 1e-6);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    proptest! {
+        #[test]
+        fn the_avx2_kernels_give_the_portable_bits(seed in 0u32..1000, angle in 0.0f64..std::f64::consts::TAU) {
+            prop_assume!(avx2::available());
+            let scene = texture(80, 40, seed);
+            let tpl = texture(13, 9, seed + 1);
+            let r = render(&tpl, None, [6.0, 4.0], angle, 1.1).unwrap();
+            let sums = Sums::new(&scene);
+            for (x, y) in [(0, 0), (80 - r.width - BLOCK + 1, 40 - r.height)] {
+                // SAFETY: AVX2 is present (assumed above).
+                let fast = unsafe { avx2::numerators_block(&r, &scene, x, y) };
+                prop_assert_eq!(fast, numerators_block(&r, &scene, x, y));
+                let fast = unsafe { avx2::masked_sums_block(&r, &sums, x, y) };
+                prop_assert_eq!(fast, masked_sums_block(&r, &sums, x, y));
+            }
+        }
     }
 
     proptest! {

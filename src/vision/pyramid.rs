@@ -3,6 +3,7 @@
 //! BORDER_REFLECT_101) and keeps every second pixel, so level-l pixel i sits on level-0
 //! pixel 2^l · i — as OpenCV's pyrDown.
 
+use super::ncc::bilinear;
 use super::value::Plane;
 
 fn reflect(i: isize, n: usize) -> usize {
@@ -56,27 +57,34 @@ pub fn down(p: &Plane) -> Plane {
 /// pixels whose whole kernel lay on the old mask (blurred mask ≥ 0.999): at the edge
 /// the scene mixes the part with its background, which a template cannot know.
 pub fn down_masked(v: &Plane, m: &Plane) -> (Plane, Plane) {
-    let (w, h) = (v.width, v.height);
-    let (ow, oh) = (w.div_ceil(2), h.div_ceil(2));
     const K: [f32; 5] = [1.0 / 16.0, 4.0 / 16.0, 6.0 / 16.0, 4.0 / 16.0, 1.0 / 16.0];
+    blur_masked(v, m, &K, 2)
+}
+
+/// Normalized convolution of v·m by the separable kernel `k` (odd length, centred),
+/// kept at every `step`-th pixel; the new mask is where the blurred mask ≥ 0.999.
+fn blur_masked(v: &Plane, m: &Plane, k: &[f32], step: usize) -> (Plane, Plane) {
+    let (w, h) = (v.width, v.height);
+    let (ow, oh) = (w.div_ceil(step), h.div_ceil(step));
+    let r = (k.len() / 2) as isize;
     let mut nv = Plane::new(ow, oh);
     let mut nm = Plane::new(ow, oh);
     for oy in 0..oh {
         for ox in 0..ow {
             let (mut acc, mut wsum) = (0.0f32, 0.0f32);
-            for (j, kj) in K.iter().enumerate() {
-                let y = 2 * oy as isize + j as isize - 2;
+            for (j, kj) in k.iter().enumerate() {
+                let y = (step * oy) as isize + j as isize - r;
                 if y < 0 || y >= h as isize {
                     continue;
                 }
-                for (i, ki) in K.iter().enumerate() {
-                    let x = 2 * ox as isize + i as isize - 2;
+                for (i, ki) in k.iter().enumerate() {
+                    let x = (step * ox) as isize + i as isize - r;
                     if x < 0 || x >= w as isize {
                         continue;
                     }
-                    let k = kj * ki * m.at(x as usize, y as usize);
-                    acc += k * v.at(x as usize, y as usize);
-                    wsum += k;
+                    let wgt = kj * ki * m.at(x as usize, y as usize);
+                    acc += wgt * v.at(x as usize, y as usize);
+                    wsum += wgt;
                 }
             }
             nv.data[oy * ow + ox] = if wsum > 0.0 { acc / wsum } else { 0.0 };
@@ -84,6 +92,67 @@ pub fn down_masked(v: &Plane, m: &Plane) -> (Plane, Plane) {
         }
     }
     (nv, nm)
+}
+
+/// The Gaussian that precedes shrinking by `zoom` ∈ (1, 2]: variance (zoom² − 1)/2
+/// pixels², which is 1/2 for a half octave and 3/2 for a whole one, normalized, out
+/// to 2.5 σ.
+fn shrink_kernel(zoom: f64) -> Vec<f32> {
+    let var = 0.5 * (zoom * zoom - 1.0);
+    let radius = (2.5 * var.sqrt()).ceil().max(1.0) as isize;
+    let w: Vec<f64> = (-radius..=radius)
+        .map(|k| (-((k * k) as f64) / (2.0 * var)).exp())
+        .collect();
+    let total: f64 = w.iter().sum();
+    w.iter().map(|v| (v / total) as f32).collect()
+}
+
+/// Shrinks a plane by `zoom` ∈ (1, 2]: blurred by [`shrink_kernel`] (borders as in
+/// [`down`]), then sampled every `zoom` pixels, so new pixel i sits on old pixel
+/// zoom · i. Between pyramid levels it gives each template a coarse plane of its own
+/// size: the coarse search's cost falls with the fifth power of the size (positions,
+/// template pixels and angles).
+pub fn shrink(p: &Plane, zoom: f64) -> Plane {
+    let k = shrink_kernel(zoom);
+    let r = (k.len() / 2) as isize;
+    let (w, h) = (p.width, p.height);
+    let mut tmp = Plane::new(w, h);
+    for y in 0..h {
+        let row = p.row(y);
+        for x in 0..w {
+            tmp.data[y * w + x] = k
+                .iter()
+                .enumerate()
+                .map(|(j, kj)| kj * row[reflect(x as isize + j as isize - r, w)])
+                .sum();
+        }
+    }
+    let mut blurred = Plane::new(w, h);
+    for y in 0..h {
+        for x in 0..w {
+            blurred.data[y * w + x] = k
+                .iter()
+                .enumerate()
+                .map(|(j, kj)| kj * tmp.data[reflect(y as isize + j as isize - r, h) * w + x])
+                .sum();
+        }
+    }
+    let ow = ((w - 1) as f64 / zoom).floor() as usize + 1;
+    let oh = ((h - 1) as f64 / zoom).floor() as usize + 1;
+    let mut out = Plane::new(ow, oh);
+    for oy in 0..oh {
+        for ox in 0..ow {
+            out.data[oy * ow + ox] = bilinear(&blurred, ox as f64 * zoom, oy as f64 * zoom);
+        }
+    }
+    out
+}
+
+/// A template and its mask blurred for shrinking by `zoom`, by normalized convolution
+/// as in [`down_masked`] (the mask keeps the pixels whose whole kernel lay on it), and
+/// not resampled: the renderer samples it at the new spacing.
+pub fn shrink_blur_masked(v: &Plane, m: &Plane, zoom: f64) -> (Plane, Plane) {
+    blur_masked(v, m, &shrink_kernel(zoom), 1)
 }
 
 /// Levels 0 (the plane itself) to `levels − 1`.

@@ -4,17 +4,20 @@
 //! candidate in position, angle and scale, and at full resolution a parabola through
 //! the scores around the peak for sub-pixel position and sub-degree angle.
 //!
-//! The coarse level is the deepest at which the template is still 12 px across: at /8
-//! the parts' texture is gone and a blurred template matches the background's blobs
-//! (the true position ranked anywhere in the top 0.01–30 % of positions there), while
-//! at /4 the true pose scores 0.85–0.98. Coarse steps follow the template's size: at
-//! radius r (pixels) an angle step of ARC/r radians and a scale step of e^(ARC/r) move
-//! its rim by ARC pixels; each finer level halves both. ARC = 4 finds every part of the
-//! generated scenes as well as ARC = 1 did (0.4 px, 0.8°, 1.3 %) at a sixteenth of the
-//! renderings.
+//! The coarse search runs on a plane of the template's own size: the pyramid level
+//! shrunk by a factor in [1, 2) so that the template is [`MIN_COARSE_PX`] across at the
+//! smallest scale. Its cost falls with the fifth power of that size, and a whole
+//! octave is too coarse a step: at /8 the parts' texture is gone and a blurred template
+//! matches the background's blobs, at /4 most of these templates cost 5 times what
+//! they need. The coarse plane's peaks are then searched again, every scale and
+//! nearby angles, at the level it was shrunk from ([`rescan`]). Coarse steps follow
+//! the template's size: at radius r (pixels) an angle step of ARC/r radians and a
+//! scale step of e^(ARC/r) move its rim by ARC pixels; each finer level halves both.
+//! ARC = 4 finds every part of the generated scenes as well as ARC = 1 did (0.4 px,
+//! 0.8°, 1.3 %) at a sixteenth of the renderings.
 
-use super::ncc::{ncc_at, ncc_map, render, Rendered, Sums};
-use super::pyramid::{down_masked, pyramid};
+use super::ncc::{ncc_at, ncc_map_into, render, Rendered, Sums, BLOCK};
+use super::pyramid::{down_masked, pyramid, shrink, shrink_blur_masked};
 use super::value::Plane;
 
 /// Search settings.
@@ -66,7 +69,7 @@ impl Scene {
     }
 }
 
-/// A template ready to search: its pyramid (and its mask's), and its centre.
+/// A template ready to search: its pyramid (and its mask's) and its size.
 pub struct Template {
     pub levels: Vec<(Plane, Option<Plane>)>,
     pub width: usize,
@@ -75,11 +78,7 @@ pub struct Template {
 
 impl Template {
     pub fn new(v: &Plane, mask: Option<&Plane>, levels: usize) -> Template {
-        let full = mask.cloned().unwrap_or_else(|| {
-            let mut m = Plane::new(v.width, v.height);
-            m.data.iter_mut().for_each(|x| *x = 1.0);
-            m
-        });
+        let full = mask.cloned().unwrap_or_else(|| full_mask(v));
         let mut out = vec![(v.clone(), mask.cloned())];
         let (mut pv, mut pm) = (v.clone(), full);
         for _ in 1..levels.max(1) {
@@ -113,6 +112,72 @@ impl Template {
     }
 }
 
+fn full_mask(v: &Plane) -> Plane {
+    let mut m = Plane::new(v.width, v.height);
+    m.data.iter_mut().for_each(|x| *x = 1.0);
+    m
+}
+
+/// The plane of one template's coarse search: scene level `level` shrunk by `zoom`
+/// ([`shrink`]), so that the template is [`MIN_COARSE_PX`] across at the smallest
+/// scale, and the template's level blurred to match.
+struct CoarsePlane {
+    level: usize,
+    zoom: f64,
+    plane: Plane,
+    sums: Sums,
+    template: Plane,
+    mask: Plane,
+}
+
+/// Below this a shrink is not worth its cost: the level is searched as it is.
+const MIN_ZOOM: f64 = 1.05;
+
+impl CoarsePlane {
+    fn new(t: &Template, cfg: &Config, scene: &Scene) -> CoarsePlane {
+        let deepest = cfg.levels.min(scene.levels.len()).min(t.levels.len()) - 1;
+        let small = t.width.min(t.height) as f64 * cfg.scales[0];
+        // Level-0 pixels per coarse pixel, within the pyramid.
+        let factor = (small / MIN_COARSE_PX).clamp(1.0, f64::from(1u32 << deepest));
+        let mut level = (factor.log2().floor() as usize).min(deepest);
+        let mut zoom = factor / f64::from(1u32 << level);
+        // Within 5 % of the next level: that level as it is (a little under size).
+        if zoom * MIN_ZOOM > 2.0 && level < deepest {
+            level += 1;
+            zoom = 1.0;
+        }
+        let (tv, tm) = &t.levels[level];
+        let tm = tm.clone().unwrap_or_else(|| full_mask(tv));
+        let (plane, template, mask) = if zoom < MIN_ZOOM {
+            zoom = 1.0;
+            (scene.levels[level].clone(), tv.clone(), tm)
+        } else {
+            let (bt, bm) = shrink_blur_masked(tv, &tm, zoom);
+            (shrink(&scene.levels[level], zoom), bt, bm)
+        };
+        let sums = Sums::new(&plane);
+        CoarsePlane {
+            level,
+            zoom,
+            plane,
+            sums,
+            template,
+            mask,
+        }
+    }
+
+    /// The template at this plane's spacing.
+    fn render(&self, t: &Template, angle_deg: f64, scale: f64) -> Option<Rendered> {
+        render(
+            &self.template,
+            Some(&self.mask),
+            t.centre(self.level),
+            angle_deg.to_radians(),
+            scale / self.zoom,
+        )
+    }
+}
+
 /// A hypothesis being refined: level-l position of the centre, angle, scale, score.
 #[derive(Debug, Clone, Copy)]
 struct Cand {
@@ -143,36 +208,28 @@ pub fn parabola_peak(a: f64, b: f64, c: f64) -> f64 {
     (0.5 * (a - c) / den).clamp(-0.5, 0.5)
 }
 
-/// The coarsest level at which the template is still at least 12 px across at the
-/// smallest scale (and at most the scene's top level).
-fn coarse_level(t: &Template, cfg: &Config, scene: &Scene) -> usize {
-    let mut l = 0;
-    let small = t.width.min(t.height) as f64 * cfg.scales[0];
-    while l + 1 < cfg.levels.min(scene.levels.len()).min(t.levels.len())
-        && small / f64::from(1u32 << (l + 1)) >= 12.0
-    {
-        l += 1;
-    }
-    l
-}
+/// The template's smaller side at the smallest scale on its coarse plane (pixels). On
+/// 16 generated full-size scenes (benches' seeds 1–16, four of them hard): at 12 the
+/// true place of one part in ten ranked below the top 200 coarse peaks (its texture
+/// is gone there); at 14 it ranked in the top 60, and all 16 scenes kept every part
+/// the earlier fixed-level search found; 16 costs 2.4 times as much (the coarse cost
+/// grows with the fifth power of the size).
+const MIN_COARSE_PX: f64 = 14.0;
+
+/// Coarse peaks searched again per wanted match ([`rescan`]): 30 lost two parts of the
+/// 16 scenes that 60 finds.
+const COARSE_PEAKS: usize = 60;
 
 /// All angles and scales at the coarse level: the best (score, angle, scale) for every
 /// centre pixel, then the strongest local peaks, at least a template radius apart.
 /// How far (pixels) the template's rim moves between neighbouring coarse angles and scales.
 const ARC: f64 = 4.0;
 
-fn coarse(
-    t: &Template,
-    cfg: &Config,
-    scene: &Scene,
-    l: usize,
-    keep: usize,
-) -> (Vec<Cand>, f64, f64) {
-    let plane = &scene.levels[l];
-    let sums = &scene.sums[l];
-    let r = t.radius(l) * (cfg.scales[0] * cfg.scales[1]).sqrt();
+/// The angle step (degrees) and count, and the log-scale step and count, that move the
+/// rim of a template of radius `r` (pixels at scale 1) by [`ARC`] pixels.
+fn steps(r: f64, cfg: &Config) -> (f64, usize, f64, usize) {
+    let r = r * (cfg.scales[0] * cfg.scales[1]).sqrt();
     let n_angles = ((std::f64::consts::TAU * r / ARC).ceil() as usize).max(12);
-    let angle_step = 360.0 / n_angles as f64;
     let span = (cfg.scales[1] / cfg.scales[0]).ln();
     let n_scales = ((span * r / ARC).ceil() as usize + 1).max(1);
     let scale_step = if n_scales > 1 {
@@ -180,19 +237,27 @@ fn coarse(
     } else {
         0.0
     };
+    (360.0 / n_angles as f64, n_angles, scale_step, n_scales)
+}
+
+fn coarse(t: &Template, cfg: &Config, cp: &CoarsePlane, keep: usize) -> (Vec<Cand>, f64, f64) {
+    let (plane, sums) = (&cp.plane, &cp.sums);
+    let (angle_step, n_angles, scale_step, n_scales) = steps(t.radius(cp.level) / cp.zoom, cfg);
+    let r = t.radius(cp.level) / cp.zoom * (cfg.scales[0] * cfg.scales[1]).sqrt();
     let (w, h) = (plane.width, plane.height);
     let mut best = vec![(f32::MIN, 0u32, 0u32); w * h];
+    let mut map = Vec::new();
     for k in 0..n_scales {
         let scale = cfg.scales[0] * (scale_step * k as f64).exp();
         for j in 0..n_angles {
-            let Some(rend) = t.render(l, j as f64 * angle_step, scale) else {
+            let Some(rend) = cp.render(t, j as f64 * angle_step, scale) else {
                 continue;
             };
             if rend.width > w || rend.height > h {
                 continue;
             }
             let (nx, ny) = (w - rend.width + 1, h - rend.height + 1);
-            let map = ncc_map(&rend, plane, sums, 0..nx, 0..ny);
+            ncc_map_into(&rend, plane, sums, 0..nx, 0..ny, &mut map);
             let (ox, oy) = (rend.centre[0] as usize, rend.centre[1] as usize);
             for y in 0..ny {
                 for x in 0..nx {
@@ -229,6 +294,79 @@ fn coarse(
             scale: cfg.scales[0] * (scale_step * k as f64).exp(),
             score: f64::from(s),
         });
+    }
+    (out, angle_step, scale_step)
+}
+
+/// The coarse plane's peaks (moved to level-l pixels) searched again at pyramid level
+/// l, where the template has its texture back: every scale, the angles within one
+/// coarse step of the peak's, and positions within ±`reach` rows and a kernel block
+/// of columns. The coarse plane is cheap enough to rank the whole scene but not to
+/// tell the part among its peaks (see [`MIN_COARSE_PX`]). The best pose near each peak, and the angle and scale steps used.
+fn rescan(
+    t: &Template,
+    cfg: &Config,
+    scene: &Scene,
+    l: usize,
+    peaks: &[Cand],
+    coarse_angle_step: f64,
+    reach: i64,
+) -> (Vec<Cand>, f64, f64) {
+    let (plane, sums) = (&scene.levels[l], &scene.sums[l]);
+    let (angle_step, _, scale_step, n_scales) = steps(t.radius(l), cfg);
+    let m = (coarse_angle_step / angle_step).ceil() as i64;
+    let mut map = Vec::new();
+    let mut out = Vec::with_capacity(peaks.len());
+    for p in peaks {
+        let mut best: Option<Cand> = None;
+        for k in 0..n_scales {
+            let scale = cfg.scales[0] * (scale_step * k as f64).exp();
+            for j in -m..=m {
+                let angle = p.angle + j as f64 * angle_step;
+                let Some(rend) = t.render(l, angle, scale) else {
+                    continue;
+                };
+                if rend.width > plane.width || rend.height > plane.height {
+                    continue;
+                }
+                let (nx, ny) = (
+                    (plane.width - rend.width + 1) as i64,
+                    (plane.height - rend.height + 1) as i64,
+                );
+                let (ox, oy) = (rend.centre[0] as i64, rend.centre[1] as i64);
+                let (cx, cy) = (p.x.round() as i64 - ox, p.y.round() as i64 - oy);
+                // A window one kernel block across: wider than ±reach costs nothing,
+                // as the block kernel scores BLOCK positions at once.
+                let half = (BLOCK as i64 / 2).max(reach);
+                let x0 = (cx - half).clamp(0, (nx - 2 * half).max(0));
+                let x1 = (x0 + 2 * half).min(nx);
+                let (y0, y1) = ((cy - reach).max(0), (cy + reach + 1).min(ny));
+                if x0 >= x1 || y0 >= y1 {
+                    continue;
+                }
+                let w = (x1 - x0) as usize;
+                ncc_map_into(
+                    &rend,
+                    plane,
+                    sums,
+                    x0 as usize..x1 as usize,
+                    y0 as usize..y1 as usize,
+                    &mut map,
+                );
+                for (i, &v) in map.iter().enumerate() {
+                    if best.is_none_or(|b| f64::from(v) > b.score) {
+                        best = Some(Cand {
+                            x: (x0 as usize + i % w) as f64 + rend.centre[0].floor(),
+                            y: (y0 as usize + i / w) as f64 + rend.centre[1].floor(),
+                            angle,
+                            scale,
+                            score: f64::from(v),
+                        });
+                    }
+                }
+            }
+        }
+        out.extend(best);
     }
     (out, angle_step, scale_step)
 }
@@ -333,21 +471,41 @@ fn polish(t: &Template, scene: &Scene, c: Cand, da: f64, ds: f64) -> Found {
 
 /// Finds up to `cfg.max_matches` matches of the template, best first.
 pub fn search(scene: &Scene, t: &Template, cfg: &Config) -> Vec<Found> {
-    let l0 = coarse_level(t, cfg, scene);
-    let keep = cfg.max_matches.max(1) * cfg.candidates_per_match.max(1);
-    let (mut cands, mut da, mut ds) = coarse(t, cfg, scene, l0, keep);
-    let mut l = l0;
+    let cp = CoarsePlane::new(t, cfg, scene);
+    let wanted = cfg.max_matches.max(1);
+    // The coarse plane ranks the scene; unless it is a pyramid level itself, its peaks
+    // are searched again at the level it was shrunk from.
+    let (peaks, mut da, mut ds) = coarse(t, cfg, &cp, wanted * COARSE_PEAKS);
+    let mut l = cp.level;
+    let mut cands = if cp.zoom > 1.0 {
+        let moved: Vec<Cand> = peaks
+            .iter()
+            .map(|c| Cand {
+                x: c.x * cp.zoom,
+                y: c.y * cp.zoom,
+                ..*c
+            })
+            .collect();
+        let (found, a, s) = rescan(t, cfg, scene, l, &moved, da, 2);
+        (da, ds) = (a, s);
+        found
+    } else {
+        peaks
+    };
+    cands.sort_by(|a, b| b.score.total_cmp(&a.score));
+    cands.truncate(wanted * cfg.candidates_per_match.max(1));
+    prune(&mut cands, cfg.max_matches);
     while l > 0 {
         l -= 1;
         da /= 2.0;
         ds /= 2.0;
         for c in cands.iter_mut() {
-            let up = Cand {
+            let moved = Cand {
                 x: c.x * 2.0,
                 y: c.y * 2.0,
                 ..*c
             };
-            *c = refine(t, scene, l, up, da, ds, 2);
+            *c = refine(t, scene, l, moved, da, ds, 2);
         }
         prune(&mut cands, cfg.max_matches);
     }
@@ -455,10 +613,11 @@ mod brute {
         };
         let pyramid = Scene::new(&scene, cfg.levels);
         let t = Template::new(&tv, tm.as_ref(), cfg.levels);
-        assert_eq!(
-            coarse_level(&t, &cfg, &pyramid),
-            1,
-            "a real coarse-to-fine run"
+        let cp = CoarsePlane::new(&t, &cfg, &pyramid);
+        assert_eq!(cp.level, 1, "a real coarse-to-fine run");
+        assert!(
+            (cp.zoom - 40.0 / 14.0 / 2.0).abs() < 1e-9,
+            "shrunk to 14 px, then searched again at level 1"
         );
         let f = search(&pyramid, &t, &cfg)[0];
         let da = ((f.angle_deg - ba + 540.0).rem_euclid(360.0) - 180.0).abs();
