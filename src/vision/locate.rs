@@ -138,3 +138,59 @@ pub fn locate(
         parts,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::vision::scene::{generate, SceneSpec};
+    use crate::vision::value::value_plane;
+    use image::DynamicImage;
+
+    /// The bars on full-size scenes (1296 × 966, eight parts of 60–120 px,
+    /// two absent): seed 10 has a part the coarse plane saw half turned round, seed
+    /// 16 is hard (blur, strong noise, ±20 % brightness).
+    #[test]
+    fn full_size_scenes_meet_the_accuracy_bars() {
+        for (seed, hard) in [(10, false), (16, true)] {
+            let g = generate(&SceneSpec {
+                seed,
+                hard,
+                ..SceneSpec::default()
+            });
+            let scene = value_plane(&DynamicImage::ImageRgba8(g.scene)).0;
+            let templates: Vec<NamedTemplate> = g
+                .templates
+                .iter()
+                .map(|(name, t)| {
+                    let (plane, mask) = value_plane(&DynamicImage::ImageRgba8(t.clone()));
+                    NamedTemplate {
+                        name: name.clone(),
+                        plane,
+                        mask,
+                    }
+                })
+                .collect();
+            let doc = locate(
+                &scene,
+                &templates,
+                &Config::default(),
+                DEFAULT_THRESHOLD,
+                None,
+            )
+            .expect("templates fit");
+            for (part, truth) in doc.parts.iter().zip(&g.truth) {
+                assert_eq!(part.found, truth.present, "seed {seed} {}", part.name);
+                if let Some(m) = part.matches.first() {
+                    let dp = (m.x - truth.x).hypot(m.y - truth.y);
+                    let da =
+                        ((m.angle_deg - truth.angle_deg + 540.0).rem_euclid(360.0) - 180.0).abs();
+                    assert!(
+                        dp < 0.5 && da < 1.0,
+                        "seed {seed} {}: {dp} px, {da}°",
+                        part.name
+                    );
+                }
+            }
+        }
+    }
+}

@@ -79,7 +79,7 @@ pub struct Template {
 impl Template {
     pub fn new(v: &Plane, mask: Option<&Plane>, levels: usize) -> Template {
         let full = mask.cloned().unwrap_or_else(|| full_mask(v));
-        let mut out = vec![(v.clone(), mask.cloned())];
+        let mut out = vec![(v.clone(), mask.map(erode))];
         let (mut pv, mut pm) = (v.clone(), full);
         for _ in 1..levels.max(1) {
             (pv, pm) = down_masked(&pv, &pm);
@@ -110,6 +110,24 @@ impl Template {
     fn radius(&self, l: usize) -> f64 {
         0.5 * (self.width as f64).hypot(self.height as f64) / f64::from(1u32 << l)
     }
+}
+
+/// The mask without its rim: the pixels whose 3 × 3 neighbourhood lies on it. In the
+/// scene a part's rim pixels mix it with the background, which the template cannot
+/// know; counting them made every match prefer a scale about 1.5 % small (the
+/// rendering that leaves them out) and moved the centres of asymmetric parts by up
+/// to 0.75 px. The pyramid's levels drop their rim the same way ([`down_masked`]).
+fn erode(m: &Plane) -> Plane {
+    let mut out = Plane::new(m.width, m.height);
+    for y in 0..m.height {
+        for x in 0..m.width {
+            let on = (y.saturating_sub(1)..(y + 2).min(m.height)).all(|yy| {
+                (x.saturating_sub(1)..(x + 2).min(m.width)).all(|xx| m.at(xx, yy) >= 0.5)
+            });
+            out.data[y * m.width + x] = if on { 1.0 } else { 0.0 };
+        }
+    }
+    out
 }
 
 fn full_mask(v: &Plane) -> Plane {
@@ -431,20 +449,9 @@ fn refine(t: &Template, scene: &Scene, l: usize, c: Cand, da: f64, ds: f64, reac
 /// Sub-pixel position, sub-step angle and scale at full resolution by parabolas.
 fn polish(t: &Template, scene: &Scene, c: Cand, da: f64, ds: f64) -> Found {
     let (plane, sums) = (&scene.levels[0], &scene.sums[0]);
-    let (cx, cy) = (c.x as i64, c.y as i64);
-    let mut x = c.x;
-    let mut y = c.y;
+    let (mut cx, mut cy) = (c.x as i64, c.y as i64);
     let mut angle = c.angle;
     let mut scale = c.scale;
-    if let Some(r) = t.render(0, c.angle, c.scale) {
-        let s = |dx: i64, dy: i64| score_at(&r, plane, sums, cx + dx, cy + dy);
-        if let (Some(a), Some(b)) = (s(-1, 0), s(1, 0)) {
-            x += parabola_peak(a, c.score, b);
-        }
-        if let (Some(a), Some(b)) = (s(0, -1), s(0, 1)) {
-            y += parabola_peak(a, c.score, b);
-        }
-    }
     let at = |a: f64, sc: f64| {
         t.render(0, a, sc)
             .and_then(|r| score_at(&r, plane, sums, cx, cy))
@@ -460,13 +467,72 @@ fn polish(t: &Template, scene: &Scene, c: Cand, da: f64, ds: f64) -> Found {
             scale *= (ds * parabola_peak(a, c.score, b)).exp();
         }
     }
+    // The position last, at the polished pose: a part's texture is not centred on
+    // its centre, so a change of scale moves where the scores peak.
+    let (mut x, mut y, mut ncc) = (c.x, c.y, c.score);
+    if let Some(r) = t.render(0, angle, scale) {
+        let grid = |cx: i64, cy: i64| -> Option<[[f64; 3]; 3]> {
+            let mut g = [[0.0; 3]; 3];
+            for (j, row) in g.iter_mut().enumerate() {
+                for (i, v) in row.iter_mut().enumerate() {
+                    *v = score_at(&r, plane, sums, cx + i as i64 - 1, cy + j as i64 - 1)?;
+                }
+            }
+            Some(g)
+        };
+        // Climb to the best pixel at this pose (a step or two at most).
+        let mut g = grid(cx, cy);
+        for _ in 0..3 {
+            let Some(cur) = g else { break };
+            let (mut bi, mut bj) = (1, 1);
+            for j in 0..3 {
+                for i in 0..3 {
+                    if cur[j][i] > cur[bj][bi] {
+                        (bi, bj) = (i, j);
+                    }
+                }
+            }
+            if (bi, bj) == (1, 1) {
+                break;
+            }
+            let moved = grid(cx + bi as i64 - 1, cy + bj as i64 - 1);
+            if moved.is_none() {
+                break;
+            }
+            (cx, cy, g) = (cx + bi as i64 - 1, cy + bj as i64 - 1, moved);
+        }
+        if let Some(g) = g {
+            let (dx, dy) = quadratic_peak(&g);
+            (x, y, ncc) = (cx as f64 + dx, cy as f64 + dy, g[1][1].max(c.score));
+        }
+    }
     Found {
         x,
         y,
         angle_deg: angle.rem_euclid(360.0),
         scale,
-        ncc: c.score,
+        ncc,
     }
+}
+
+/// The offset of the peak of the quadratic through a 3 × 3 grid of scores (rows by y),
+/// each coordinate in [−0.5, 0.5]; separate parabolas where the fit has no maximum.
+fn quadratic_peak(g: &[[f64; 3]; 3]) -> (f64, f64) {
+    let gx = 0.5 * (g[1][2] - g[1][0]);
+    let gy = 0.5 * (g[2][1] - g[0][1]);
+    let hxx = g[1][2] - 2.0 * g[1][1] + g[1][0];
+    let hyy = g[2][1] - 2.0 * g[1][1] + g[0][1];
+    let hxy = 0.25 * (g[2][2] - g[0][2] - g[2][0] + g[0][0]);
+    let det = hxx * hyy - hxy * hxy;
+    if hxx < 0.0 && det > 0.0 {
+        let dx = (-gx * hyy + gy * hxy) / det;
+        let dy = (-gy * hxx + gx * hxy) / det;
+        return (dx.clamp(-0.5, 0.5), dy.clamp(-0.5, 0.5));
+    }
+    (
+        parabola_peak(g[1][0], g[1][1], g[1][2]),
+        parabola_peak(g[0][1], g[1][1], g[2][1]),
+    )
 }
 
 /// Finds up to `cfg.max_matches` matches of the template, best first.
@@ -494,6 +560,20 @@ pub fn search(scene: &Scene, t: &Template, cfg: &Config) -> Vec<Found> {
     };
     cands.sort_by(|a, b| b.score.total_cmp(&a.score));
     cands.truncate(wanted * cfg.candidates_per_match.max(1));
+    // Each candidate turned half round too: at coarse sizes a part's texture can look
+    // alike both ways, and the coarse plane picked the wrong one (seen on a 90 × 70
+    // part, off by 180° and scoring 730 instead of 970).
+    let flipped: Vec<Cand> = cands
+        .iter()
+        .map(|c| {
+            let turned = Cand {
+                angle: c.angle + 180.0,
+                ..*c
+            };
+            refine(t, scene, l, turned, da, ds, 2)
+        })
+        .collect();
+    cands.extend(flipped);
     prune(&mut cands, cfg.max_matches);
     while l > 0 {
         l -= 1;
@@ -511,7 +591,7 @@ pub fn search(scene: &Scene, t: &Template, cfg: &Config) -> Vec<Found> {
     }
     // Full resolution: halve the steps until the angle step is under half a degree.
     for _ in 0..8 {
-        if da < 0.5 && ds < 0.005 {
+        if da < 1.0 && ds < 0.01 {
             break;
         }
         da /= 2.0;
@@ -552,6 +632,50 @@ mod tests {
         assert_eq!(parabola_peak(0.5, 1.0, 0.5), 0.0);
         assert!((parabola_peak(0.0, 1.0, 0.5) - (0.5 * -0.5 / -1.5)).abs() < 1e-12);
         assert_eq!(parabola_peak(1.0, 0.0, 1.0), 0.0, "a valley has no peak");
+    }
+
+    #[test]
+    fn a_tilted_quadratic_gives_its_peak_back() {
+        // f = 1 − (x − 0.3)² − (y + 0.2)² − 0.8 (x − 0.3)(y + 0.2): a coupled peak that
+        // separate parabolas along x and y would miss.
+        let f = |x: f64, y: f64| {
+            let (u, v) = (x - 0.3, y + 0.2);
+            1.0 - u * u - v * v - 0.8 * u * v
+        };
+        let g: [[f64; 3]; 3] =
+            std::array::from_fn(|j| std::array::from_fn(|i| f(i as f64 - 1.0, j as f64 - 1.0)));
+        let (dx, dy) = quadratic_peak(&g);
+        assert!(
+            (dx - 0.3).abs() < 1e-12 && (dy + 0.2).abs() < 1e-12,
+            "{dx} {dy}"
+        );
+        let (sx, sy) = (
+            parabola_peak(g[1][0], g[1][1], g[1][2]),
+            parabola_peak(g[0][1], g[1][1], g[2][1]),
+        );
+        assert!(
+            (sx - 0.3).abs() > 0.05,
+            "the separate fit is off: {sx} {sy}"
+        );
+    }
+
+    #[test]
+    fn erosion_drops_the_rim() {
+        let mut m = Plane::new(5, 4);
+        for y in 0..4 {
+            for x in 0..5 {
+                m.data[y * 5 + x] = 1.0;
+            }
+        }
+        m.data[0] = 0.0;
+        let e = erode(&m);
+        let on: Vec<(usize, usize)> = (0..4)
+            .flat_map(|y| (0..5).map(move |x| (x, y)))
+            .filter(|&(x, y)| e.at(x, y) > 0.5)
+            .collect();
+        // The image border counts as inside; only (0, 0)'s neighbours are lost.
+        assert!(!on.contains(&(0, 0)) && !on.contains(&(1, 1)) && !on.contains(&(1, 0)));
+        assert!(on.contains(&(2, 0)) && on.contains(&(4, 3)) && on.contains(&(0, 2)));
     }
 }
 
