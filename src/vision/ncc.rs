@@ -236,10 +236,12 @@ pub fn ncc_at(t: &Rendered, scene: &Plane, sums: &Sums, x: usize, y: usize) -> f
     finish(t, numerator_at(t, scene, x, y), a, b)
 }
 
-/// Positions whose numerators one pass over the template accumulates together: 32 f32
-/// accumulators stay in registers, so each template pixel costs one load of 32 scene
-/// pixels and 32 multiply-adds, and nothing is stored until the template row ends.
-pub const BLOCK: usize = 32;
+/// Positions whose numerators one pass over the template accumulates together: 64 f32
+/// accumulators stay in registers (8 AVX2 or 4 AVX-512 ones), so each template pixel
+/// costs one load of 64 scene pixels and 64 multiply-adds, and nothing is stored until
+/// the template row ends. With 32 the adds wait on each other (each register's chain
+/// is as long as the template), and AVX-512 gained nothing over AVX2.
+pub const BLOCK: usize = 64;
 
 /// Σ T′ S for the BLOCK positions whose top-left corners are (x .. x + BLOCK, y):
 /// f32 multiply-adds within a template row, summed into f64 row by row, since a large
@@ -377,13 +379,123 @@ mod avx2 {
     }
 }
 
+/// The two kernels in 512-bit registers, where the CPU has them: half the
+/// instructions of [`avx2`] for the same lanes.
+#[cfg(target_arch = "x86_64")]
+mod avx512 {
+    use super::{Plane, Rendered, Sums, BLOCK, SUMS_BLOCK};
+    use std::arch::x86_64::{
+        __m512, __m512d, _mm512_add_pd, _mm512_add_ps, _mm512_loadu_pd, _mm512_loadu_ps,
+        _mm512_mul_ps, _mm512_set1_ps, _mm512_setzero_pd, _mm512_setzero_ps, _mm512_storeu_pd,
+        _mm512_storeu_ps, _mm512_sub_pd,
+    };
+
+    /// Whether this CPU can run these kernels (detected once, then cached).
+    pub fn available() -> bool {
+        std::arch::is_x86_feature_detected!("avx512f")
+    }
+
+    /// As [`super::numerators_block`], bit for bit.
+    #[target_feature(enable = "avx512f")]
+    pub fn numerators_block(t: &Rendered, scene: &Plane, x: usize, y: usize) -> [f64; BLOCK] {
+        const LANES: usize = BLOCK / 16;
+        let mut total = [0.0f64; BLOCK];
+        let mut acc: [__m512; LANES] = [_mm512_setzero_ps(); LANES];
+        let flush = |total: &mut [f64; BLOCK], acc: &mut [__m512; LANES]| {
+            let mut lanes = [0.0f32; BLOCK];
+            for (i, a) in acc.iter_mut().enumerate() {
+                // SAFETY: `lanes[16 * i..]` holds at least 16 floats.
+                unsafe { _mm512_storeu_ps(lanes[16 * i..].as_mut_ptr(), *a) };
+                *a = _mm512_setzero_ps();
+            }
+            for (tot, l) in total.iter_mut().zip(&lanes) {
+                *tot += f64::from(*l);
+            }
+        };
+        let mut last_row = usize::MAX;
+        for &(r, x0, x1) in &t.runs {
+            if r != last_row {
+                flush(&mut total, &mut acc);
+                last_row = r;
+            }
+            let srow = &scene.row(y + r)[x..];
+            let trow = &t.t[r * t.width..(r + 1) * t.width];
+            for c in x0..x1 {
+                let coef = _mm512_set1_ps(trow[c]);
+                let s = &srow[c..c + BLOCK];
+                for (i, a) in acc.iter_mut().enumerate() {
+                    // SAFETY: `s` holds BLOCK = 16 · LANES floats (checked by the slice).
+                    let v = unsafe { _mm512_loadu_ps(s[16 * i..].as_ptr()) };
+                    *a = _mm512_add_ps(*a, _mm512_mul_ps(coef, v));
+                }
+            }
+        }
+        flush(&mut total, &mut acc);
+        total
+    }
+
+    /// As [`super::masked_sums_block`], bit for bit.
+    #[target_feature(enable = "avx512f")]
+    pub fn masked_sums_block(
+        t: &Rendered,
+        sums: &Sums,
+        x: usize,
+        y: usize,
+    ) -> ([f64; SUMS_BLOCK], [f64; SUMS_BLOCK]) {
+        const LANES: usize = SUMS_BLOCK / 8;
+        let mut a: [__m512d; LANES] = [_mm512_setzero_pd(); LANES];
+        let mut b: [__m512d; LANES] = [_mm512_setzero_pd(); LANES];
+        for &(r, x0, x1) in &t.runs {
+            let base = (y + r) * sums.stride + x;
+            let (a0, a1) = (
+                &sums.s1[base + x0..][..SUMS_BLOCK],
+                &sums.s1[base + x1..][..SUMS_BLOCK],
+            );
+            let (b0, b1) = (
+                &sums.s2[base + x0..][..SUMS_BLOCK],
+                &sums.s2[base + x1..][..SUMS_BLOCK],
+            );
+            for i in 0..LANES {
+                // SAFETY: each slice holds SUMS_BLOCK = 8 · LANES values (checked above).
+                unsafe {
+                    let d1 = _mm512_sub_pd(
+                        _mm512_loadu_pd(a1[8 * i..].as_ptr()),
+                        _mm512_loadu_pd(a0[8 * i..].as_ptr()),
+                    );
+                    a[i] = _mm512_add_pd(a[i], d1);
+                    let d2 = _mm512_sub_pd(
+                        _mm512_loadu_pd(b1[8 * i..].as_ptr()),
+                        _mm512_loadu_pd(b0[8 * i..].as_ptr()),
+                    );
+                    b[i] = _mm512_add_pd(b[i], d2);
+                }
+            }
+        }
+        let (mut s1, mut s2) = ([0.0; SUMS_BLOCK], [0.0; SUMS_BLOCK]);
+        for i in 0..LANES {
+            // SAFETY: the arrays hold SUMS_BLOCK = 8 · LANES values.
+            unsafe {
+                _mm512_storeu_pd(s1[8 * i..].as_mut_ptr(), a[i]);
+                _mm512_storeu_pd(s2[8 * i..].as_mut_ptr(), b[i]);
+            }
+        }
+        (s1, s2)
+    }
+}
+
 /// The numerators of BLOCK positions with the fastest kernel this CPU has.
 #[inline(always)]
 fn numerators_block_fast(t: &Rendered, scene: &Plane, x: usize, y: usize) -> [f64; BLOCK] {
     #[cfg(target_arch = "x86_64")]
-    if avx2::available() {
-        // SAFETY: AVX2 is present (checked above).
-        return unsafe { avx2::numerators_block(t, scene, x, y) };
+    {
+        if avx512::available() {
+            // SAFETY: AVX-512F is present (checked).
+            return unsafe { avx512::numerators_block(t, scene, x, y) };
+        }
+        if avx2::available() {
+            // SAFETY: AVX2 is present (checked).
+            return unsafe { avx2::numerators_block(t, scene, x, y) };
+        }
     }
     numerators_block(t, scene, x, y)
 }
@@ -455,7 +567,10 @@ fn masked_sums_row(t: &Rendered, sums: &Sums, x: usize, y: usize, s1: &mut [f64]
     loop {
         let s = start.min(n - SUMS_BLOCK);
         #[cfg(target_arch = "x86_64")]
-        let (a, b) = if avx2::available() {
+        let (a, b) = if avx512::available() {
+            // SAFETY: AVX-512F is present (checked).
+            unsafe { avx512::masked_sums_block(t, sums, x + s, y) }
+        } else if avx2::available() {
             // SAFETY: AVX2 is present (checked).
             unsafe { avx2::masked_sums_block(t, sums, x + s, y) }
         } else {
@@ -582,18 +697,23 @@ pub(crate) mod tests {
     #[cfg(target_arch = "x86_64")]
     proptest! {
         #[test]
-        fn the_avx2_kernels_give_the_portable_bits(seed in 0u32..1000, angle in 0.0f64..std::f64::consts::TAU) {
-            prop_assume!(avx2::available());
-            let scene = texture(80, 40, seed);
+        fn the_simd_kernels_give_the_portable_bits(seed in 0u32..1000, angle in 0.0f64..std::f64::consts::TAU) {
+            let scene = texture(128, 40, seed);
             let tpl = texture(13, 9, seed + 1);
             let r = render(&tpl, None, [6.0, 4.0], angle, 1.1).unwrap();
             let sums = Sums::new(&scene);
-            for (x, y) in [(0, 0), (80 - r.width - BLOCK + 1, 40 - r.height)] {
-                // SAFETY: AVX2 is present (assumed above).
-                let fast = unsafe { avx2::numerators_block(&r, &scene, x, y) };
-                prop_assert_eq!(fast, numerators_block(&r, &scene, x, y));
-                let fast = unsafe { avx2::masked_sums_block(&r, &sums, x, y) };
-                prop_assert_eq!(fast, masked_sums_block(&r, &sums, x, y));
+            for (x, y) in [(0, 0), (128 - r.width - BLOCK + 1, 40 - r.height)] {
+                let (num, ms) = (numerators_block(&r, &scene, x, y), masked_sums_block(&r, &sums, x, y));
+                if avx2::available() {
+                    // SAFETY: AVX2 is present (checked).
+                    prop_assert_eq!(unsafe { avx2::numerators_block(&r, &scene, x, y) }, num);
+                    prop_assert_eq!(unsafe { avx2::masked_sums_block(&r, &sums, x, y) }, ms);
+                }
+                if avx512::available() {
+                    // SAFETY: AVX-512F is present (checked).
+                    prop_assert_eq!(unsafe { avx512::numerators_block(&r, &scene, x, y) }, num);
+                    prop_assert_eq!(unsafe { avx512::masked_sums_block(&r, &sums, x, y) }, ms);
+                }
             }
         }
     }

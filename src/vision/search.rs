@@ -288,8 +288,16 @@ fn coarse(t: &Template, cfg: &Config, cp: &CoarsePlane, keep: usize) -> (Vec<Can
             }
         }
     }
-    // Peaks: the strongest first, each suppressing its neighbourhood.
-    let mut order: Vec<usize> = (0..w * h).filter(|&i| best[i].0 > 0.0).collect();
+    // Peaks: the local maxima (3 × 3), the strongest first, each suppressing its
+    // neighbourhood.
+    let is_peak = |i: usize| {
+        let (x, y) = (i % w, i / w);
+        let v = best[i].0;
+        v > 0.0
+            && (y.saturating_sub(1)..(y + 2).min(h))
+                .all(|yy| (x.saturating_sub(1)..(x + 2).min(w)).all(|xx| best[yy * w + xx].0 <= v))
+    };
+    let mut order: Vec<usize> = (0..w * h).filter(|&i| is_peak(i)).collect();
     order.sort_by(|&a, &b| best[b].0.total_cmp(&best[a].0).then(a.cmp(&b)));
     let min_d2 = (0.75 * r).powi(2);
     let mut out: Vec<Cand> = Vec::new();
@@ -331,17 +339,24 @@ fn rescan(
     reach: i64,
 ) -> (Vec<Cand>, f64, f64) {
     let (plane, sums) = (&scene.levels[l], &scene.sums[l]);
-    let (angle_step, _, scale_step, n_scales) = steps(t.radius(l), cfg);
+    let (angle_step, n_angles, scale_step, n_scales) = steps(t.radius(l), cfg);
     let m = (coarse_angle_step / angle_step).ceil() as i64;
     let mut map = Vec::new();
     let mut out = Vec::with_capacity(peaks.len());
+    // Renderings on this level's grid of angles and scales, each made once: the peaks
+    // share most of them.
+    let mut cache: Vec<Option<Option<Rendered>>> = vec![None; n_angles * n_scales];
     for p in peaks {
         let mut best: Option<Cand> = None;
+        let j0 = (p.angle / angle_step).round() as i64;
         for k in 0..n_scales {
             let scale = cfg.scales[0] * (scale_step * k as f64).exp();
-            for j in -m..=m {
-                let angle = p.angle + j as f64 * angle_step;
-                let Some(rend) = t.render(l, angle, scale) else {
+            for j in j0 - m..=j0 + m {
+                let jj = j.rem_euclid(n_angles as i64) as usize;
+                let angle = jj as f64 * angle_step;
+                let rend =
+                    cache[k * n_angles + jj].get_or_insert_with(|| t.render(l, angle, scale));
+                let Some(rend) = rend.as_ref() else {
                     continue;
                 };
                 if rend.width > plane.width || rend.height > plane.height {
@@ -364,7 +379,7 @@ fn rescan(
                 }
                 let w = (x1 - x0) as usize;
                 ncc_map_into(
-                    &rend,
+                    rend,
                     plane,
                     sums,
                     x0 as usize..x1 as usize,
