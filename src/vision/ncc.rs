@@ -10,13 +10,16 @@
 //! Score = 1000 × NCC.
 
 use multiversion::multiversion;
+use rayon::prelude::*;
 
 use super::value::Plane;
 
 /// Bilinear sample at (x, y), which must lie in [0, w − 1] × [0, h − 1].
 #[inline(always)]
 pub(crate) fn bilinear(p: &Plane, x: f64, y: f64) -> f32 {
-    let (x0, y0) = (x.floor() as usize, y.floor() as usize);
+    debug_assert!(x >= 0.0 && y >= 0.0);
+    // Truncation is the floor here (x, y ≥ 0), without a call to libm's floor.
+    let (x0, y0) = (x as usize, y as usize);
     let (x1, y1) = ((x0 + 1).min(p.width - 1), (y0 + 1).min(p.height - 1));
     let (fx, fy) = ((x - x0 as f64) as f32, (y - y0 as f64) as f32);
     let top = p.at(x0, y0) * (1.0 - fx) + p.at(x1, y0) * fx;
@@ -86,9 +89,31 @@ pub fn render(
     let mut vals = vec![0.0f32; width * height];
     let mut on = vec![false; width * height];
     let inv = 1.0 / scale;
+    // The columns of row qy whose source can lie on the template: px and py are linear
+    // in qx, so solve for the interval, widened by a pixel (the test below decides).
+    let span = |base: f64, slope: f64, hi: f64| -> (f64, f64) {
+        if slope.abs() < 1e-12 {
+            return if (-0.5..=hi).contains(&base) {
+                (f64::NEG_INFINITY, f64::INFINITY)
+            } else {
+                (1.0, 0.0)
+            };
+        }
+        let (a, b) = ((-0.5 - base) / slope, (hi - base) / slope);
+        (a.min(b), a.max(b))
+    };
     for qy in 0..height {
-        for qx in 0..width {
-            let (dx, dy) = ((qx as f64 - ox) * inv, (qy as f64 - oy) * inv);
+        let dy = (qy as f64 - oy) * inv;
+        let (ax, bx) = span(centre[0] - c * ox * inv - s * dy, c * inv, w - 0.5);
+        let (ay, by) = span(centre[1] - s * ox * inv + c * dy, s * inv, h - 0.5);
+        let (lo, hi) = (ax.max(ay) - 1.0, bx.min(by) + 1.0);
+        if lo > hi {
+            continue;
+        }
+        let first = lo.max(0.0).ceil() as usize;
+        let last = (hi.min((width - 1) as f64).floor().max(-1.0) + 1.0) as usize;
+        for qx in first..last.max(first) {
+            let dx = (qx as f64 - ox) * inv;
             let px = centre[0] + c * dx - s * dy;
             let py = centre[1] + s * dx + c * dy;
             if px < -0.5 || py < -0.5 || px > w - 0.5 || py > h - 0.5 {
@@ -181,16 +206,20 @@ impl Sums {
         let stride = p.width + 1;
         let mut s1 = vec![0.0; stride * p.height];
         let mut s2 = vec![0.0; stride * p.height];
-        for y in 0..p.height {
-            let (mut a, mut b) = (0.0, 0.0);
-            for (x, &v) in p.row(y).iter().enumerate() {
-                let v = f64::from(v);
-                a += v;
-                b += v * v;
-                s1[y * stride + x + 1] = a;
-                s2[y * stride + x + 1] = b;
-            }
-        }
+        // Rows in parallel: at full resolution this is 20 MB that every search waits for.
+        s1.par_chunks_mut(stride)
+            .zip(s2.par_chunks_mut(stride))
+            .enumerate()
+            .for_each(|(y, (r1, r2))| {
+                let (mut a, mut b) = (0.0, 0.0);
+                for (x, &v) in p.row(y).iter().enumerate() {
+                    let v = f64::from(v);
+                    a += v;
+                    b += v * v;
+                    r1[x + 1] = a;
+                    r2[x + 1] = b;
+                }
+            });
         Sums { stride, s1, s2 }
     }
 }

@@ -16,6 +16,8 @@
 //! ARC = 4 finds every part of the generated scenes as well as ARC = 1 did (0.4 px,
 //! 0.8°, 1.3 %) at a sixteenth of the renderings.
 
+use rayon::prelude::*;
+
 use super::ncc::{ncc_at, ncc_map_into, render, Rendered, Sums, BLOCK};
 use super::pyramid::{down_masked, pyramid, shrink, shrink_blur_masked};
 use super::value::Plane;
@@ -63,8 +65,10 @@ pub struct Scene {
 
 impl Scene {
     pub fn new(v: &Plane, levels: usize) -> Scene {
-        let levels = pyramid(v, levels);
-        let sums = levels.iter().map(Sums::new).collect();
+        // The full-resolution sums while the pyramid is built: the search waits for both.
+        let (levels, full) = rayon::join(|| pyramid(v, levels), || Sums::new(v));
+        let mut sums = vec![full];
+        sums.extend(levels[1..].iter().map(Sums::new));
         Scene { levels, sums }
     }
 }
@@ -263,31 +267,54 @@ fn coarse(t: &Template, cfg: &Config, cp: &CoarsePlane, keep: usize) -> (Vec<Can
     let (angle_step, n_angles, scale_step, n_scales) = steps(t.radius(cp.level) / cp.zoom, cfg);
     let r = t.radius(cp.level) / cp.zoom * (cfg.scales[0] * cfg.scales[1]).sqrt();
     let (w, h) = (plane.width, plane.height);
-    let mut best = vec![(f32::MIN, 0u32, 0u32); w * h];
-    let mut map = Vec::new();
-    for k in 0..n_scales {
-        let scale = cfg.scales[0] * (scale_step * k as f64).exp();
-        for j in 0..n_angles {
-            let Some(rend) = cp.render(t, j as f64 * angle_step, scale) else {
-                continue;
-            };
-            if rend.width > w || rend.height > h {
-                continue;
-            }
-            let (nx, ny) = (w - rend.width + 1, h - rend.height + 1);
-            ncc_map_into(&rend, plane, sums, 0..nx, 0..ny, &mut map);
-            let (ox, oy) = (rend.centre[0] as usize, rend.centre[1] as usize);
-            for y in 0..ny {
-                for x in 0..nx {
-                    let s = map[y * nx + x];
-                    let b = &mut best[(y + oy) * w + x + ox];
-                    if s > b.0 {
-                        *b = (s, j as u32, k as u32);
+    // Every rendering in parallel (a template's sweep is most of its time, and the
+    // templates differ in size), each worker keeping its own best map; merged by the
+    // higher score, ties to the first pose in (scale, angle) order, so the result is
+    // the sequential sweep's for any number of threads.
+    let poses: Vec<(u32, u32)> = (0..n_scales as u32)
+        .flat_map(|k| (0..n_angles as u32).map(move |j| (k, j)))
+        .collect();
+    let fresh = || vec![(f32::MIN, u32::MAX, u32::MAX); w * h];
+    let better = |a: &(f32, u32, u32), b: &(f32, u32, u32)| {
+        a.0 > b.0 || (a.0 == b.0 && (a.2, a.1) < (b.2, b.1))
+    };
+    let best = poses
+        .par_iter()
+        .fold(
+            || (fresh(), Vec::new()),
+            |(mut best, mut map), &(k, j)| {
+                let scale = cfg.scales[0] * (scale_step * f64::from(k)).exp();
+                let Some(rend) = cp.render(t, f64::from(j) * angle_step, scale) else {
+                    return (best, map);
+                };
+                if rend.width > w || rend.height > h {
+                    return (best, map);
+                }
+                let (nx, ny) = (w - rend.width + 1, h - rend.height + 1);
+                ncc_map_into(&rend, plane, sums, 0..nx, 0..ny, &mut map);
+                let (ox, oy) = (rend.centre[0] as usize, rend.centre[1] as usize);
+                for y in 0..ny {
+                    for x in 0..nx {
+                        let s = map[y * nx + x];
+                        let b = &mut best[(y + oy) * w + x + ox];
+                        if s > b.0 {
+                            *b = (s, j, k);
+                        }
                     }
                 }
+                (best, map)
+            },
+        )
+        .map(|(best, _)| best)
+        .reduce_with(|mut a, b| {
+            for (x, y) in a.iter_mut().zip(&b) {
+                if better(y, x) {
+                    *x = *y;
+                }
             }
-        }
-    }
+            a
+        })
+        .unwrap_or_else(fresh);
     // Peaks: the local maxima (3 × 3), the strongest first, each suppressing its
     // neighbourhood.
     let is_peak = |i: usize| {

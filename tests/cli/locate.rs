@@ -120,6 +120,38 @@ fn every_present_part_is_found_and_the_absent_one_is_missing() {
 }
 
 #[test]
+fn the_thread_count_does_not_change_parts_json() {
+    // Templates and the coarse sweep of each run in parallel; both merge in order.
+    let dir = Dir::new();
+    scene(&dir, 44, false);
+    let one = asmplan(
+        &[
+            "locate",
+            "scene.png",
+            "--templates",
+            "templates",
+            "--threads",
+            "1",
+        ],
+        dir.tmp.path(),
+    );
+    let two = asmplan(
+        &[
+            "locate",
+            "scene.png",
+            "--templates",
+            "templates",
+            "--threads",
+            "2",
+        ],
+        dir.tmp.path(),
+    );
+    assert_eq!((one.code, two.code), (3, 3), "{}", one.stderr);
+    assert!(one.stdout.contains("\"found\": true"));
+    assert_eq!(one.stdout, two.stdout);
+}
+
+#[test]
 fn a_calibration_adds_world_coordinates_and_the_text_is_table_4() {
     let dir = Dir::new();
     scene(&dir, 44, false);
