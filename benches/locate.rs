@@ -1,7 +1,7 @@
 //! `locate` on a full generated bin scene: 1296 × 966, eight templates of 60–120 px, all
 //! rotations, scales 0.8–1.25 — the paper's camera and the OpenCV comparison
-//! case (OpenCV's coarse-to-fine matchTemplate: about 1.5 s of CPU; the bar is under
-//! 300 ms wall on 2 cores).
+//! case (the bar is under 300 ms wall on 2 cores; benches/compare-opencv.sh times the
+//! same method written with OpenCV).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use image::DynamicImage;
