@@ -107,7 +107,7 @@ fn shrink_kernel(zoom: f64) -> Vec<f32> {
     w.iter().map(|v| (v / total) as f32).collect()
 }
 
-/// Shrinks a plane by `zoom` ∈ (1, 2]: blurred by [`shrink_kernel`] (borders as in
+/// Shrinks a plane by `zoom` ∈ (1, 2]: blurred by `shrink_kernel` (borders as in
 /// [`down`]), then sampled every `zoom` pixels, so new pixel i sits on old pixel
 /// zoom · i. Between pyramid levels it gives each template a coarse plane of its own
 /// size: the coarse search's cost falls with the fifth power of the size (positions,

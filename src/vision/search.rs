@@ -5,12 +5,12 @@
 //! the scores around the peak for sub-pixel position and sub-degree angle.
 //!
 //! The coarse search runs on a plane of the template's own size: the pyramid level
-//! shrunk by a factor in [1, 2) so that the template is [`MIN_COARSE_PX`] across at the
+//! shrunk by a factor in [1, 2) so that the template is `MIN_COARSE_PX` across at the
 //! smallest scale. Its cost falls with the fifth power of that size, and a whole
 //! octave is too coarse a step: at /8 the parts' texture is gone and a blurred template
 //! matches the background's blobs, at /4 most of these templates cost 5 times what
 //! they need. The coarse plane's peaks are then searched again, every scale and
-//! nearby angles, at the level it was shrunk from ([`rescan`]). Coarse steps follow
+//! nearby angles, at the level it was shrunk from (`rescan`). Coarse steps follow
 //! the template's size: at radius r (pixels) an angle step of ARC/r radians and a
 //! scale step of e^(ARC/r) move its rim by ARC pixels; each finer level halves both.
 //! ARC = 4 finds every part of the generated scenes as well as ARC = 1 did (0.4 px,
