@@ -631,7 +631,9 @@ pub fn search(scene: &Scene, t: &Template, cfg: &Config) -> Vec<Found> {
         }
         prune(&mut cands, cfg.max_matches);
     }
-    // Full resolution: halve the steps until the angle step is under half a degree.
+    // Full resolution: halve the steps until they are under 1° and 1 % (on the 16
+    // scenes, stopping at 0.5° and 0.5 % gained nothing); the parabolas of `polish`
+    // take it from there.
     for _ in 0..8 {
         if da < 1.0 && ds < 0.01 {
             break;
