@@ -20,14 +20,7 @@ fn bench_locate(c: &mut Criterion) {
     let templates: Vec<NamedTemplate> = g
         .templates
         .iter()
-        .map(|(name, t)| {
-            let (plane, mask) = value_plane(&DynamicImage::ImageRgba8(t.clone()));
-            NamedTemplate {
-                name: name.clone(),
-                plane,
-                mask,
-            }
-        })
+        .map(|(name, t)| NamedTemplate::from_image(name, &DynamicImage::ImageRgba8(t.clone())))
         .collect();
     let cfg = Config::default();
     let mut group = c.benchmark_group("locate");

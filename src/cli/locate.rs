@@ -125,8 +125,7 @@ pub fn run(args: &LocateArgs) -> Result<()> {
     let scene = value_plane(&scene_img).0;
     let mut named = Vec::new();
     for (name, path) in templates(args)? {
-        let (plane, mask) = value_plane(&load(&path)?);
-        named.push(NamedTemplate { name, plane, mask });
+        named.push(NamedTemplate::from_image(&name, &load(&path)?));
     }
     let calibration = args
         .calibration

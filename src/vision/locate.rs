@@ -4,12 +4,13 @@
 //! part with none left reported missing ("No match found"), and world coordinates
 //! added through a calibration.
 
+use image::DynamicImage;
 use rayon::prelude::*;
 use serde::Serialize;
 
 use super::calibrate::Calibration;
 use super::search::{search, Config, Scene, Template};
-use super::value::Plane;
+use super::value::{value_plane, Plane};
 
 pub const SCHEMA: &str = "asmplan/locate/v1";
 
@@ -66,6 +67,18 @@ pub struct NamedTemplate {
     pub name: String,
     pub plane: Plane,
     pub mask: Option<Plane>,
+}
+
+impl NamedTemplate {
+    /// A template from its image: the value plane, and the alpha as the mask.
+    pub fn from_image(name: &str, img: &DynamicImage) -> NamedTemplate {
+        let (plane, mask) = value_plane(img);
+        NamedTemplate {
+            name: name.to_string(),
+            plane,
+            mask,
+        }
+    }
 }
 
 /// Locates every template in the scene.
@@ -143,8 +156,6 @@ pub fn locate(
 mod tests {
     use super::*;
     use crate::vision::scene::{generate, SceneSpec};
-    use crate::vision::value::value_plane;
-    use image::DynamicImage;
 
     /// The bars on full-size scenes (1296 × 966, eight parts of 60–120 px,
     /// two absent): seed 10 has a part the coarse plane saw half turned round, seed
@@ -162,12 +173,7 @@ mod tests {
                 .templates
                 .iter()
                 .map(|(name, t)| {
-                    let (plane, mask) = value_plane(&DynamicImage::ImageRgba8(t.clone()));
-                    NamedTemplate {
-                        name: name.clone(),
-                        plane,
-                        mask,
-                    }
+                    NamedTemplate::from_image(name, &DynamicImage::ImageRgba8(t.clone()))
                 })
                 .collect();
             let doc = locate(
