@@ -16,6 +16,8 @@
 //! ARC = 4 finds every part of the generated scenes as well as ARC = 1 did (0.4 px,
 //! 0.8°, 1.3 %) at a sixteenth of the renderings.
 
+use std::borrow::Cow;
+
 use rayon::prelude::*;
 
 use super::ncc::{ncc_at, ncc_map_into, render, Rendered, Sums, BLOCK};
@@ -143,20 +145,21 @@ fn full_mask(v: &Plane) -> Plane {
 /// The plane of one template's coarse search: scene level `level` shrunk by `zoom`
 /// ([`shrink`]), so that the template is [`MIN_COARSE_PX`] across at the smallest
 /// scale, and the template's level blurred to match.
-struct CoarsePlane {
+struct CoarsePlane<'a> {
     level: usize,
     zoom: f64,
-    plane: Plane,
-    sums: Sums,
-    template: Plane,
-    mask: Plane,
+    /// Borrowed from the pyramids when the level is searched as it is.
+    plane: Cow<'a, Plane>,
+    sums: Cow<'a, Sums>,
+    template: Cow<'a, Plane>,
+    mask: Option<Cow<'a, Plane>>,
 }
 
 /// Below this a shrink is not worth its cost: the level is searched as it is.
 const MIN_ZOOM: f64 = 1.05;
 
-impl CoarsePlane {
-    fn new(t: &Template, cfg: &Config, scene: &Scene) -> CoarsePlane {
+impl<'a> CoarsePlane<'a> {
+    fn new(t: &'a Template, cfg: &Config, scene: &'a Scene) -> CoarsePlane<'a> {
         let deepest = cfg.levels.min(scene.levels.len()).min(t.levels.len()) - 1;
         let small = t.width.min(t.height) as f64 * cfg.scales[0];
         // Level-0 pixels per coarse pixel, within the pyramid.
@@ -169,22 +172,27 @@ impl CoarsePlane {
             zoom = 1.0;
         }
         let (tv, tm) = &t.levels[level];
-        let tm = tm.clone().unwrap_or_else(|| full_mask(tv));
-        let (plane, template, mask) = if zoom < MIN_ZOOM {
-            zoom = 1.0;
-            (scene.levels[level].clone(), tv.clone(), tm)
-        } else {
-            let (bt, bm) = shrink_blur_masked(tv, &tm, zoom);
-            (shrink(&scene.levels[level], zoom), bt, bm)
-        };
+        if zoom < MIN_ZOOM {
+            return CoarsePlane {
+                level,
+                zoom: 1.0,
+                plane: Cow::Borrowed(&scene.levels[level]),
+                sums: Cow::Borrowed(&scene.sums[level]),
+                template: Cow::Borrowed(tv),
+                mask: tm.as_ref().map(Cow::Borrowed),
+            };
+        }
+        let full = tm.clone().unwrap_or_else(|| full_mask(tv));
+        let (template, mask) = shrink_blur_masked(tv, &full, zoom);
+        let plane = shrink(&scene.levels[level], zoom);
         let sums = Sums::new(&plane);
         CoarsePlane {
             level,
             zoom,
-            plane,
-            sums,
-            template,
-            mask,
+            plane: Cow::Owned(plane),
+            sums: Cow::Owned(sums),
+            template: Cow::Owned(template),
+            mask: Some(Cow::Owned(mask)),
         }
     }
 
@@ -192,7 +200,7 @@ impl CoarsePlane {
     fn render(&self, t: &Template, angle_deg: f64, scale: f64) -> Option<Rendered> {
         render(
             &self.template,
-            Some(&self.mask),
+            self.mask.as_deref(),
             t.centre(self.level),
             angle_deg.to_radians(),
             scale / self.zoom,
@@ -231,7 +239,7 @@ pub fn parabola_peak(a: f64, b: f64, c: f64) -> f64 {
 }
 
 /// The template's smaller side at the smallest scale on its coarse plane (pixels). On
-/// 16 generated full-size scenes (benches' seeds 1–16, four of them hard): at 12 the
+/// 16 generated full-size scenes (`make_scene` seeds 1–16, six of them hard): at 12 the
 /// true place of one part in ten ranked below the top 200 coarse peaks (its texture
 /// is gone there); at 14 it ranked in the top 60, and all 16 scenes kept every part
 /// the earlier fixed-level search found; 16 costs 2.4 times as much (the coarse cost
