@@ -4,10 +4,10 @@ written with cv2.matchTemplate (TM_CCOEFF_NORMED) and cv2.warpAffine.
 
 For each template: Gaussian pyramids (cv2.pyrDown) of scene and template; at the
 coarsest level where the template is still 12 px across, every scale of 0.85-1.2 and
-every angle (steps that move the template's rim by 4 px), keeping the best angle per
-scale (the best map over angles, cv2.max), the best place per scale; then at each finer
-level a window of +-2 px, the angle +-step and the scale +-step, steps halved per
-level. The templates' alpha is warped with them and passed as matchTemplate's mask
+every angle (steps that move the template's rim by 4 px), keeping the best place of
+each rendering and the 4 best of those (so at least the best angle per scale); then at
+each finer level a window of +-2 px, the angle +-step and the scale +-step, steps
+halved per level. The templates' alpha is warped with them and passed as matchTemplate's mask
 (as asmplan uses it); `--no-mask` drops it (faster, and it finds fewer parts).
 
 Usage: opencv_locate.py [--no-mask] SCENE_DIR...   (each made by `make_scene`: scene.png,
@@ -91,18 +91,11 @@ def search(scene_pyr, tpl, mask):
     cands = []
     for k in range(n_scales):
         scale = SCALES[0] * math.exp(ds * k)
-        best = None
         for j in range(n_angles):
             t, m = warp(tpl_pyr[level], j * da, scale)
             r = np.nan_to_num(
                 cv2.matchTemplate(scene_pyr[level], t, cv2.TM_CCOEFF_NORMED, mask=m), nan=-1.0
             )
-            if best is None:
-                best = (r, t.shape)
-            else:
-                h = min(best[0].shape[0], r.shape[0])
-                w = min(best[0].shape[1], r.shape[1])
-                best = (cv2.max(best[0][:h, :w], r[:h, :w]), t.shape)
             _, v, _, loc = cv2.minMaxLoc(r)
             h, w = t.shape
             cands.append((v, loc[0] + (w - 1) / 2.0, loc[1] + (h - 1) / 2.0, j * da, scale))

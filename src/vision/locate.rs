@@ -18,8 +18,8 @@ pub const SCHEMA: &str = "asmplan/locate/v1";
 /// tests/cli/locate.rs present parts score ≥ 898 and absent parts' best places ≤ 593,
 /// and the test checks that 850 separates them. On full-size scenes (1296 × 966, eight
 /// parts; 16 seeds, 6 of them hard: blur, strong noise, ±20 % brightness) the two
-/// ranges touch: parts of hard scenes scored 807 and 846, and an absent part's best
-/// place on an easy one 814 (another part of the same shape: the value plane drops
+/// ranges touch: a part of a hard scene scored 810, and an absent part's best place on
+/// an easy one 817 (another part of the same shape: the value plane drops
 /// hue). No threshold separates those yet; 850 keeps the false positives out.
 pub const DEFAULT_THRESHOLD: f64 = 850.0;
 
