@@ -42,16 +42,24 @@ struct Parts {
 }
 
 fn scene(dir: &Dir, seed: u64, hard: bool) -> Generated {
-    let g = generate(&SceneSpec {
-        width: 480,
-        height: 360,
-        parts: 4,
-        sizes: [48, 72],
-        absent: 1,
-        hard,
-        seed,
-        ..SceneSpec::default()
-    });
+    save_scene(
+        dir,
+        &SceneSpec {
+            width: 480,
+            height: 360,
+            parts: 4,
+            sizes: [48, 72],
+            absent: 1,
+            hard,
+            seed,
+            ..SceneSpec::default()
+        },
+    )
+}
+
+/// Generates a scene and writes scene.png and templates/*.png into the folder.
+fn save_scene(dir: &Dir, spec: &SceneSpec) -> Generated {
+    let g = generate(spec);
     g.scene.save(dir.path("scene.png")).unwrap();
     std::fs::create_dir_all(dir.path("templates")).unwrap();
     for (name, t) in &g.templates {
@@ -264,21 +272,19 @@ fn bad_templates_are_clear_errors() {
 #[test]
 fn max_matches_finds_every_instance() {
     let dir = Dir::new();
-    let g = generate(&SceneSpec {
-        width: 480,
-        height: 360,
-        parts: 3,
-        sizes: [48, 64],
-        absent: 1,
-        copies: 2,
-        seed: 46,
-        ..SceneSpec::default()
-    });
-    g.scene.save(dir.path("scene.png")).unwrap();
-    std::fs::create_dir_all(dir.path("templates")).unwrap();
-    for (name, t) in &g.templates {
-        t.save(dir.path(&format!("templates/{name}.png"))).unwrap();
-    }
+    let g = save_scene(
+        &dir,
+        &SceneSpec {
+            width: 480,
+            height: 360,
+            parts: 3,
+            sizes: [48, 64],
+            absent: 1,
+            copies: 2,
+            seed: 46,
+            ..SceneSpec::default()
+        },
+    );
     let (_, one, _) = run_locate(&dir, &[]);
     let (_, two, _) = run_locate(&dir, &["--max-matches", "2"]);
     for (p1, p2) in one
