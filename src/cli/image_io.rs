@@ -2,6 +2,7 @@
 //! [`MAX_PIXELS`] is refused before any pixel is decoded, so a forged header cannot make
 //! asmplan allocate gigabytes; a file that is not an image or is cut short is a clear error.
 
+use std::io::{Cursor, Read};
 use std::path::Path;
 
 use anyhow::{anyhow, bail, Result};
@@ -10,15 +11,29 @@ use image::{DynamicImage, ImageReader, Limits};
 /// 64 megapixels: 50 times the paper's 1296 × 966 camera.
 pub const MAX_PIXELS: u64 = 64_000_000;
 
-/// Decodes an image file (PNG, or any format `image` knows by its content).
+/// Decodes an image file (PNG, or any format `image` knows by its content); `-` reads
+/// standard input.
 ///
 /// # Errors
 /// Unreadable, not an image, too large, or truncated/corrupt.
 pub fn load(path: &Path) -> Result<DynamicImage> {
-    let name = path.display();
+    let stdin = path.as_os_str() == "-";
+    let name = if stdin {
+        "<stdin>".to_string()
+    } else {
+        path.display().to_string()
+    };
+    let bytes = if stdin {
+        let mut b = Vec::new();
+        std::io::stdin()
+            .read_to_end(&mut b)
+            .map_err(|e| anyhow!("{name}: cannot read standard input: {e}"))?;
+        b
+    } else {
+        std::fs::read(path).map_err(|e| anyhow!("{name}: cannot read the file: {e}"))?
+    };
     let open = || {
-        ImageReader::open(path)
-            .map_err(|e| anyhow!("{name}: cannot read the file: {e}"))?
+        ImageReader::new(Cursor::new(&bytes[..]))
             .with_guessed_format()
             .map_err(|e| anyhow!("{name}: cannot read the file: {e}"))
     };
@@ -41,4 +56,16 @@ pub fn load(path: &Path) -> Result<DynamicImage> {
     reader
         .decode()
         .map_err(|e| anyhow!("{name}: the image is truncated or corrupt: {e}"))
+}
+
+/// Encodes an image as PNG bytes.
+///
+/// # Errors
+/// Encoding fails (it does not for an in-memory RGBA image; passed on all the same).
+pub fn encode_png(img: &image::RgbaImage) -> Result<Vec<u8>> {
+    let mut png = Vec::new();
+    DynamicImage::ImageRgba8(img.clone())
+        .write_to(&mut Cursor::new(&mut png), image::ImageFormat::Png)
+        .map_err(|e| anyhow!("encoding a PNG: {e}"))?;
+    Ok(png)
 }

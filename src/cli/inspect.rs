@@ -16,7 +16,7 @@ use crate::vision::value::value_plane;
 
 #[derive(Debug, Args)]
 pub struct InspectArgs {
-    /// The image of the assembly stage now.
+    /// The image of the assembly stage now (PNG; `-` reads standard input).
     pub stage: PathBuf,
     /// The stored image of the correct stage.
     #[arg(long)]

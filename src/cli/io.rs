@@ -88,3 +88,32 @@ pub fn is_broken_pipe(err: &anyhow::Error) -> bool {
             .is_some_and(|e| e.kind() == io::ErrorKind::BrokenPipe)
     })
 }
+
+/// Parses a stage's JSON document: valid JSON first, then the schema (a document of
+/// another kind is named as such, with the stage that writes the right one), then the
+/// fields, with line and column.
+///
+/// # Errors
+/// Not JSON, another schema or none, or fields that do not fit `T`.
+pub fn parse_doc<T: serde::de::DeserializeOwned>(
+    input: &Input,
+    schema: &str,
+    reader: &str,
+    // Where such a document comes from, e.g. "the output of asmplan locate".
+    producer: &str,
+) -> Result<T> {
+    let name = &input.name;
+    let value: serde_json::Value = serde_json::from_str(&input.text)
+        .map_err(|e| anyhow::anyhow!("{name}:{}:{}: not valid JSON: {e}", e.line(), e.column()))?;
+    match value.get("schema").and_then(|s| s.as_str()) {
+        Some(s) if s == schema => {}
+        Some(other) => {
+            anyhow::bail!("{name}: schema is {other:?}, but {reader} reads {schema:?} ({producer})")
+        }
+        None => anyhow::bail!(
+            "{name}: no \"schema\" field; {reader} reads {schema:?} documents ({producer})"
+        ),
+    }
+    serde_json::from_str(&input.text)
+        .map_err(|e| anyhow::anyhow!("{name}:{}:{}: {e}", e.line(), e.column()))
+}

@@ -6,22 +6,24 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{anyhow, bail, Context, Result};
+use base64::Engine as _;
 use clap::Args;
-use image::{Rgba, RgbaImage};
-use imageproc::drawing::{draw_hollow_circle_mut, draw_line_segment_mut};
+use image::RgbaImage;
 
-use super::image_io::load;
-use super::io::{read_input, write_file, write_output};
+use super::image_io::{encode_png, load};
+use super::io::{parse_doc, read_input, write_file, write_output};
+use super::raster::{extension, svg_to_pixmap};
 use super::sequence::Format;
 use super::Exit;
 use crate::vision::calibrate::{Calibration, SCHEMA as CALIB_SCHEMA};
 use crate::vision::locate::{locate, NamedTemplate, PartsDoc, DEFAULT_THRESHOLD};
+use crate::vision::overlay::{overlay_over, overlay_svg};
 use crate::vision::search::Config;
 use crate::vision::value::value_plane;
 
 #[derive(Debug, Args)]
 pub struct LocateArgs {
-    /// The bin image (PNG).
+    /// The bin image (PNG; `-` reads standard input).
     pub scene: PathBuf,
     /// A folder of templates: every .png in it, the part's name is the file stem; an
     /// alpha channel masks the part's shape.
@@ -45,7 +47,7 @@ pub struct LocateArgs {
     /// calib.json from `asmplan calibrate`: adds world x, y (mm) and angle.
     #[arg(long, value_name = "FILE")]
     pub calibration: Option<PathBuf>,
-    /// Draw what was found over the scene (PNG).
+    /// Draw what was found over the scene: a .png, or a .svg with the scene embedded.
     #[arg(long, value_name = "FILE.png")]
     pub overlay: Option<PathBuf>,
     /// Output format: parts.json, or a table like the paper's Table 4.
@@ -104,16 +106,12 @@ fn templates(args: &LocateArgs) -> Result<Vec<(String, PathBuf)>> {
 
 fn load_calibration(path: &Path) -> Result<Calibration> {
     let input = read_input(path)?;
-    let v: serde_json::Value =
-        serde_json::from_str(&input.text).with_context(|| format!("{}: not JSON", input.name))?;
-    let schema = v.get("schema").and_then(|s| s.as_str()).unwrap_or("(none)");
-    if schema != CALIB_SCHEMA {
-        bail!(
-            "{}: schema {schema:?}, expected {CALIB_SCHEMA:?} (from asmplan calibrate)",
-            input.name
-        );
-    }
-    serde_json::from_value(v).with_context(|| format!("{}: not a calibration", input.name))
+    parse_doc(
+        &input,
+        CALIB_SCHEMA,
+        "locate --calibration",
+        "the output of asmplan calibrate",
+    )
 }
 
 /// Runs `asmplan locate`.
@@ -144,7 +142,7 @@ pub fn run(args: &LocateArgs) -> Result<()> {
     let doc = locate(&scene, &named, &cfg, args.threshold, calibration.as_ref())
         .map_err(|e| anyhow!("{}: {e}", args.scene.display()))?;
     let overlay = match &args.overlay {
-        Some(path) => Some((path, draw(&scene_img.to_rgba8(), &doc, &named)?)),
+        Some(path) => Some((path, draw(path, &scene_img.to_rgba8(), &doc)?)),
         None => None,
     };
     let bytes = match args.format {
@@ -164,10 +162,17 @@ pub fn run(args: &LocateArgs) -> Result<()> {
         .iter()
         .filter(|p| !p.found)
         .map(|p| {
-            format!(
-                "{} (best {:.0} < {:.0})",
-                p.name, p.best_score, doc.threshold
-            )
+            if p.suppressed > 0 {
+                format!(
+                    "{} (its best place is taken by a better match of another part)",
+                    p.name
+                )
+            } else {
+                format!(
+                    "{} (best {:.0} < {:.0})",
+                    p.name, p.best_score, doc.threshold
+                )
+            }
         })
         .collect();
     if !missing.is_empty() {
@@ -215,43 +220,42 @@ fn table(doc: &PartsDoc) -> String {
     out
 }
 
-/// The scene with each match's turned rectangle, centre and direction (Fig. 23).
-fn draw(scene: &RgbaImage, doc: &PartsDoc, named: &[NamedTemplate]) -> Result<Vec<u8>> {
-    let mut img = scene.clone();
-    let colour = Rgba([255, 40, 40, 255]);
-    for (p, t) in doc.parts.iter().zip(named) {
-        let (w, h) = (t.plane.width as f64, t.plane.height as f64);
-        for m in &p.matches {
-            let a = m.angle_deg.to_radians();
-            let (c, s) = (a.cos(), a.sin());
-            // Template point p goes to (x, y) + scale·[[cos, sin], [−sin, cos]]·(p − centre).
-            let at = |dx: f64, dy: f64| {
-                (
-                    (m.x + m.scale * (c * dx + s * dy)) as f32,
-                    (m.y + m.scale * (-s * dx + c * dy)) as f32,
-                )
-            };
-            let corners = [
-                at(-w / 2.0, -h / 2.0),
-                at(w / 2.0, -h / 2.0),
-                at(w / 2.0, h / 2.0),
-                at(-w / 2.0, h / 2.0),
-            ];
-            for k in 0..4 {
-                draw_line_segment_mut(&mut img, corners[k], corners[(k + 1) % 4], colour);
-            }
-            draw_line_segment_mut(&mut img, at(0.0, 0.0), at(w / 2.0, 0.0), colour);
-            draw_hollow_circle_mut(
-                &mut img,
-                (m.x.round() as i32, m.y.round() as i32),
-                3,
-                colour,
-            );
+/// The overlay file's bytes: the scene with what was found drawn over it (Fig. 23), as
+/// a PNG, or for a .svg path an SVG with the scene embedded under the vectors.
+///
+/// # Errors
+/// The path ends in neither .png nor .svg, or encoding fails.
+pub(crate) fn draw(path: &Path, scene: &RgbaImage, doc: &PartsDoc) -> Result<Vec<u8>> {
+    match extension(path).as_str() {
+        "svg" => {
+            let data = base64::engine::general_purpose::STANDARD.encode(encode_png(scene)?);
+            Ok(overlay_over(doc, &data).into_bytes())
         }
+        "png" => {
+            let layer = svg_to_pixmap(&overlay_svg(doc))
+                .with_context(|| format!("--overlay {}: rendering", path.display()))?;
+            let mut img = scene.clone();
+            // Source over, the layer premultiplied.
+            for (dst, src) in img.pixels_mut().zip(layer.pixels()) {
+                let a = u32::from(src.alpha());
+                if a == 0 {
+                    continue;
+                }
+                let mix = |s: u8, d: u8| {
+                    (u32::from(s) + (u32::from(d) * (255 - a) + 127) / 255).min(255) as u8
+                };
+                dst.0 = [
+                    mix(src.red(), dst.0[0]),
+                    mix(src.green(), dst.0[1]),
+                    mix(src.blue(), dst.0[2]),
+                    255,
+                ];
+            }
+            encode_png(&img)
+        }
+        _ => bail!(
+            "--overlay {}: the file must end in .png or .svg",
+            path.display()
+        ),
     }
-    let mut png = Vec::new();
-    image::DynamicImage::ImageRgba8(img)
-        .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
-        .context("encoding the overlay")?;
-    Ok(png)
 }

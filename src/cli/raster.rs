@@ -13,12 +13,7 @@ use resvg::{tiny_skia, usvg};
 /// # Errors
 /// Any other extension, or the rendering fails.
 pub fn picture(flag: &str, path: &Path, svg: &str) -> Result<Vec<u8>> {
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or("")
-        .to_ascii_lowercase();
-    match ext.as_str() {
+    match extension(path).as_str() {
         "svg" => Ok(svg.as_bytes().to_vec()),
         "png" => svg_to_png(svg)
             .with_context(|| format!("{flag} {}: rendering the picture", path.display())),
@@ -29,11 +24,29 @@ pub fn picture(flag: &str, path: &Path, svg: &str) -> Result<Vec<u8>> {
     }
 }
 
+/// A path's extension in lower case ("" for none): what kind of picture to write.
+pub fn extension(path: &Path) -> String {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase()
+}
+
 /// Renders SVG text to PNG bytes at its own size.
 ///
 /// # Errors
 /// The SVG does not parse, or the picture is empty.
 pub fn svg_to_png(svg: &str) -> Result<Vec<u8>> {
+    svg_to_pixmap(svg)?
+        .encode_png()
+        .map_err(|e| anyhow!("encoding PNG: {e}"))
+}
+
+/// Renders SVG text at its own size: premultiplied RGBA, transparent where nothing is drawn.
+///
+/// # Errors
+/// The SVG does not parse, or the picture is empty.
+pub fn svg_to_pixmap(svg: &str) -> Result<tiny_skia::Pixmap> {
     let mut opt = usvg::Options::default();
     opt.fontdb_mut().load_system_fonts();
     let tree = usvg::Tree::from_str(svg, &opt).map_err(|e| anyhow!("invalid SVG: {e}"))?;
@@ -41,9 +54,7 @@ pub fn svg_to_png(svg: &str) -> Result<Vec<u8>> {
     let mut pixmap = tiny_skia::Pixmap::new(size.width(), size.height())
         .ok_or_else(|| anyhow!("the chart has no area ({}×{})", size.width(), size.height()))?;
     resvg::render(&tree, tiny_skia::Transform::default(), &mut pixmap.as_mut());
-    pixmap
-        .encode_png()
-        .map_err(|e| anyhow!("encoding PNG: {e}"))
+    Ok(pixmap)
 }
 
 #[cfg(test)]

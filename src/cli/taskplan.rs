@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
 
-use super::io::{read_input, write_output};
+use super::io::{parse_doc, read_input, write_output, Input};
 use super::sequence::Format;
 use crate::rules::Limits;
 use crate::sequence::document::{SequenceDoc, SCHEMA as SEQUENCE_SCHEMA};
@@ -35,7 +35,7 @@ pub struct TaskplanArgs {
 
 pub fn run(args: &TaskplanArgs) -> Result<()> {
     let input = read_input(&args.input)?;
-    let doc = parse_sequence_doc(&input.name, &input.text)?;
+    let doc = parse_sequence_doc(&input)?;
     let sequence = doc.best.sequence.clone();
     if args.emit_facts {
         return write_output(
@@ -70,16 +70,14 @@ pub fn run(args: &TaskplanArgs) -> Result<()> {
 }
 
 /// Read seq.json, checking its schema first and the product after.
-pub fn parse_sequence_doc(name: &str, text: &str) -> Result<SequenceDoc> {
-    let value: serde_json::Value = serde_json::from_str(text)
-        .map_err(|e| anyhow!("{name}:{}:{}: not valid JSON: {e}", e.line(), e.column()))?;
-    match value.get("schema").and_then(|s| s.as_str()) {
-        Some(SEQUENCE_SCHEMA) => {}
-        Some(other) => bail!("{name}: schema is {other:?}, but taskplan reads {SEQUENCE_SCHEMA:?} (the output of asmplan sequence)"),
-        None => bail!("{name}: no \"schema\" field; taskplan reads {SEQUENCE_SCHEMA:?} documents (the output of asmplan sequence)"),
-    }
-    let doc: SequenceDoc = serde_json::from_str(text)
-        .map_err(|e| anyhow!("{name}:{}:{}: {e}", e.line(), e.column()))?;
+pub fn parse_sequence_doc(input: &Input) -> Result<SequenceDoc> {
+    let name = &input.name;
+    let doc: SequenceDoc = parse_doc(
+        input,
+        SEQUENCE_SCHEMA,
+        "taskplan",
+        "the output of asmplan sequence",
+    )?;
     doc.product
         .validate()
         .map_err(|e| anyhow!("{name}: product: {}", e.message))?;

@@ -12,7 +12,7 @@
 //! ≥ 925 and the stages with a part left out ≤ −125; the default threshold, 700, sits
 //! between (`threshold_separates_the_cases`).
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::ncc::{as_template, ncc_at, ncc_map, Sums};
 use super::value::Plane;
@@ -27,7 +27,8 @@ pub const DEFAULT_THRESHOLD: f64 = 700.0;
 pub type Roi = [usize; 4];
 
 /// The inspection's result (the document `inspect --format json` writes).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Inspection {
     pub schema: String,
     /// 1000 × NCC of the worst tile at the best shift: the verdict's score.

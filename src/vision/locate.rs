@@ -6,7 +6,7 @@
 
 use image::DynamicImage;
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::calibrate::Calibration;
 use super::search::{search, Config, Scene, Template};
@@ -24,23 +24,25 @@ pub const SCHEMA: &str = "asmplan/locate/v1";
 pub const DEFAULT_THRESHOLD: f64 = 850.0;
 
 /// One match in parts.json.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct MatchDoc {
     pub x: f64,
     pub y: f64,
     pub angle_deg: f64,
     pub scale: f64,
     pub score: f64,
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(skip_serializing_if = "Option::is_none", default)]
     pub x_mm: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(skip_serializing_if = "Option::is_none", default)]
     pub y_mm: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(skip_serializing_if = "Option::is_none", default)]
     pub angle_world_deg: Option<f64>,
 }
 
 /// One part (template) in parts.json.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct PartDoc {
     pub name: String,
     pub found: bool,
@@ -49,10 +51,19 @@ pub struct PartDoc {
     /// The best score seen, kept or not (1000 × NCC): how far a missing part was.
     pub best_score: f64,
     pub template: [usize; 2],
+    /// Matches above the threshold dropped because a better match of another part sits
+    /// on the same place (see [`suppress_overlaps`]).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub suppressed: usize,
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 /// parts.json (`asmplan/locate/v1`).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct PartsDoc {
     pub schema: String,
     pub scene: [usize; 2],
@@ -139,9 +150,12 @@ pub fn locate(
                     -1000.0
                 },
                 template: [t.plane.width, t.plane.height],
+                suppressed: 0,
             }
         })
         .collect();
+    let mut parts = parts;
+    suppress_overlaps(&mut parts);
     Ok(PartsDoc {
         schema: SCHEMA.into(),
         scene: [scene.width, scene.height],
@@ -152,9 +166,102 @@ pub fn locate(
     })
 }
 
+/// One place holds one part: a match whose centre lies within the inscribed circle of
+/// a better match of another part (the smaller of the two circles) is dropped. Parts
+/// that differ in hue only look alike on the value plane: in the demo's bin the knob's
+/// template scored 877 on the gear, above any threshold that keeps the hard scenes'
+/// parts (810). Matches are taken best first (ties in part and match order), so the
+/// answer does not depend on the order the parts were searched in.
+pub fn suppress_overlaps(parts: &mut [PartDoc]) {
+    let mut all: Vec<(usize, usize)> = parts
+        .iter()
+        .enumerate()
+        .flat_map(|(p, part)| (0..part.matches.len()).map(move |m| (p, m)))
+        .collect();
+    let score = |&(p, m): &(usize, usize)| parts[p].matches[m].score;
+    all.sort_by(|a, b| score(b).total_cmp(&score(a)).then(a.cmp(b)));
+    let radius = |p: usize, m: usize| {
+        let [w, h] = parts[p].template;
+        0.5 * w.min(h) as f64 * parts[p].matches[m].scale
+    };
+    let mut kept: Vec<(usize, f64, f64, f64)> = Vec::new();
+    let mut dropped = Vec::new();
+    for (p, m) in all {
+        let (x, y, r) = (parts[p].matches[m].x, parts[p].matches[m].y, radius(p, m));
+        let taken = kept
+            .iter()
+            .any(|&(q, kx, ky, kr)| q != p && (kx - x).hypot(ky - y) < kr.min(r));
+        if taken {
+            dropped.push((p, m));
+        } else {
+            kept.push((p, x, y, r));
+        }
+    }
+    dropped.sort_unstable_by(|a, b| b.cmp(a));
+    for (p, m) in dropped {
+        parts[p].matches.remove(m);
+        parts[p].suppressed += 1;
+    }
+    for part in parts.iter_mut() {
+        part.found = !part.matches.is_empty();
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn part(name: &str, matches: &[(f64, f64, f64)]) -> PartDoc {
+        PartDoc {
+            name: name.into(),
+            found: !matches.is_empty(),
+            matches: matches
+                .iter()
+                .map(|&(x, y, score)| MatchDoc {
+                    x,
+                    y,
+                    angle_deg: 0.0,
+                    scale: 1.0,
+                    score,
+                    x_mm: None,
+                    y_mm: None,
+                    angle_world_deg: None,
+                })
+                .collect(),
+            best_score: matches.iter().map(|m| m.2).fold(-1000.0, f64::max),
+            template: [60, 40],
+            suppressed: 0,
+        }
+    }
+
+    #[test]
+    fn a_place_taken_by_a_better_match_of_another_part_is_dropped() {
+        // Radius 20 px (half the template's smaller side): 17.5 px apart is the same
+        // place, 25 px apart is not; a part's own second match is never dropped here.
+        let mut parts = vec![
+            part("knob", &[(638.0, 899.0, 973.0), (561.0, 658.0, 877.0)]),
+            part("gear", &[(565.0, 675.0, 990.0)]),
+            part("pin", &[(665.0, 899.0, 900.0), (650.0, 900.0, 860.0)]),
+        ];
+        suppress_overlaps(&mut parts);
+        let at: Vec<Vec<(f64, f64)>> = parts
+            .iter()
+            .map(|p| p.matches.iter().map(|m| (m.x, m.y)).collect())
+            .collect();
+        assert_eq!(at[0], [(638.0, 899.0)]);
+        assert_eq!(at[1], [(565.0, 675.0)]);
+        // (650, 900) is 12 px from the knob's better match; (665, 899) is 27 px away.
+        assert_eq!(at[2], [(665.0, 899.0)]);
+        let counts: Vec<usize> = parts.iter().map(|p| p.suppressed).collect();
+        assert_eq!(counts, [1, 0, 1]);
+        // A part whose only match is taken is not found.
+        let mut parts = vec![
+            part("knob", &[(561.0, 658.0, 877.0)]),
+            part("gear", &[(565.0, 675.0, 990.0)]),
+        ];
+        suppress_overlaps(&mut parts);
+        assert!(!parts[0].found && parts[1].found);
+    }
     use crate::vision::scene::{generate, SceneSpec};
 
     /// The bars on full-size scenes (1296 × 966, eight parts of 60–120 px,

@@ -9,6 +9,7 @@ pub mod calibrate;
 pub mod inspect;
 pub mod locate;
 pub mod ncc;
+pub mod overlay;
 pub mod pyramid;
 pub mod scene;
 pub mod search;

@@ -12,7 +12,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 /// One part's place in a scene, or its absence.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Truth {
     pub name: String,
     pub present: bool,
@@ -35,6 +35,14 @@ pub struct SceneSpec {
     pub absent: usize,
     /// Instances of each present part (the truth lists each).
     pub copies: usize,
+    /// Instances of part k, where given (overrides `copies`).
+    pub pieces: Vec<usize>,
+    /// Parts placed but not drawn: the scene is the one without this list, less these
+    /// parts (everything else, noise included, is identical), as an assembly stage
+    /// with a part missing.
+    pub hidden: Vec<usize>,
+    /// Name of part k, where given (else `part{k+1}`): the template's file stem.
+    pub names: Vec<String>,
     /// Harder: Gaussian-ish blur, noise σ 0.04 instead of 0.015, part brightness ±20 %.
     pub hard: bool,
     pub seed: u64,
@@ -50,6 +58,9 @@ impl Default for SceneSpec {
             scales: [0.85, 1.2],
             absent: 2,
             copies: 1,
+            pieces: Vec::new(),
+            hidden: Vec::new(),
+            names: Vec::new(),
             hard: false,
             seed: 1,
         }
@@ -199,9 +210,17 @@ pub fn generate(spec: &SceneSpec) -> Generated {
             rng.gen_range(spec.sizes[0]..=spec.sizes[1]),
         );
         let tpl = part(&mut rng, k, tw, th);
-        let name = format!("part{}", k + 1);
+        let name = spec
+            .names
+            .get(k)
+            .cloned()
+            .unwrap_or_else(|| format!("part{}", k + 1));
         let present = k >= spec.absent;
-        let copies = if present { spec.copies.max(1) } else { 1 };
+        let copies = if present {
+            spec.pieces.get(k).copied().unwrap_or(spec.copies).max(1)
+        } else {
+            1
+        };
         for _ in 0..copies {
             let scale = rng.gen_range(spec.scales[0]..=spec.scales[1]);
             let angle = rng.gen_range(0.0..360.0f64);
@@ -227,11 +246,13 @@ pub fn generate(spec: &SceneSpec) -> Generated {
                 } else {
                     1.0
                 };
-                paste(&mut canvas, w, h, &tpl, pos, angle, scale, gain);
+                if !spec.hidden.contains(&k) {
+                    paste(&mut canvas, w, h, &tpl, pos, angle, scale, gain);
+                }
             }
             truth.push(Truth {
                 name: name.clone(),
-                present,
+                present: present && !spec.hidden.contains(&k),
                 x: pos[0],
                 y: pos[1],
                 angle_deg: angle,
@@ -256,6 +277,23 @@ pub fn generate(spec: &SceneSpec) -> Generated {
         templates,
         truth,
     }
+}
+
+/// The camera's next picture of the same stage: `img` moved by (dx, dy) pixels (the
+/// fixture is never put back to the pixel; edges repeat), with fresh noise of the easy
+/// scenes' strength. For inspection: a correct stage that is not the reference's bits.
+pub fn reshoot(img: &RgbaImage, dx: i64, dy: i64, seed: u64) -> RgbaImage {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let (w, h) = (i64::from(img.width()), i64::from(img.height()));
+    RgbaImage::from_fn(img.width(), img.height(), |x, y| {
+        let sx = (i64::from(x) - dx).clamp(0, w - 1) as u32;
+        let sy = (i64::from(y) - dy).clamp(0, h - 1) as u32;
+        let p = img.get_pixel(sx, sy).0;
+        let n =
+            0.015 * 255.0 * (rng.gen::<f64>() + rng.gen::<f64>() + rng.gen::<f64>() - 1.5) * 2.0;
+        let c = |i: usize| (f64::from(p[i]) + n).round().clamp(0.0, 255.0) as u8;
+        Rgba([c(0), c(1), c(2), p[3]])
+    })
 }
 
 /// Pastes a part with its centre at `pos`, turned by `angle` (degrees) and scaled, its
@@ -383,5 +421,42 @@ mod tests {
         assert_eq!(a.scene.as_raw(), b.scene.as_raw());
         assert_eq!(a.truth, b.truth);
         assert_ne!(small(6, false).scene.as_raw(), a.scene.as_raw());
+    }
+
+    #[test]
+    fn a_hidden_part_leaves_the_rest_of_the_scene_unchanged() {
+        let spec = SceneSpec {
+            width: 320,
+            height: 240,
+            parts: 3,
+            sizes: [40, 60],
+            absent: 0,
+            pieces: vec![1, 2, 1],
+            names: vec!["base".into(), "screw".into()],
+            seed: 3,
+            ..SceneSpec::default()
+        };
+        let full = generate(&spec);
+        let names: Vec<&str> = full.truth.iter().map(|t| t.name.as_str()).collect();
+        assert_eq!(names, ["base", "screw", "screw", "part3"]);
+        let less = generate(&SceneSpec {
+            hidden: vec![0],
+            ..spec
+        });
+        assert!(!less.truth[0].present && less.truth[1..].iter().all(|t| t.present));
+        // Every pixel away from the hidden part is the same; the part's own are not.
+        let t = &full.truth[0];
+        let (tw, th) = full.templates[0].1.dimensions();
+        let reach = 0.5 * f64::from(tw).hypot(f64::from(th)) * t.scale + 2.0;
+        let mut inside_changed = 0;
+        for (x, y, p) in full.scene.enumerate_pixels() {
+            let q = less.scene.get_pixel(x, y);
+            if (f64::from(x) - t.x).hypot(f64::from(y) - t.y) > reach {
+                assert_eq!(p, q, "pixel {x},{y}");
+            } else if p != q {
+                inside_changed += 1;
+            }
+        }
+        assert!(inside_changed > 500, "{inside_changed}");
     }
 }

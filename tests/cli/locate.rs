@@ -28,6 +28,9 @@ struct Part {
     matches: Vec<Match>,
     best_score: f64,
     template: [usize; 2],
+    #[serde(default)]
+    #[allow(dead_code)]
+    suppressed: usize,
 }
 
 #[derive(Debug, Deserialize)]
@@ -58,7 +61,7 @@ fn scene(dir: &Dir, seed: u64, hard: bool) -> Generated {
 }
 
 /// Generates a scene and writes scene.png and templates/*.png into the folder.
-fn save_scene(dir: &Dir, spec: &SceneSpec) -> Generated {
+pub fn save_scene(dir: &Dir, spec: &SceneSpec) -> Generated {
     let g = generate(spec);
     g.scene.save(dir.path("scene.png")).unwrap();
     std::fs::create_dir_all(dir.path("templates")).unwrap();
@@ -203,6 +206,69 @@ fn a_calibration_adds_world_coordinates_and_the_text_is_table_4() {
         run.stdout
     );
     assert_eq!(&std::fs::read(dir.path("found.png")).unwrap()[1..4], b"PNG");
+    // The overlay: the scene where nothing is drawn, the part's colour (red, the first
+    // part's) on the ring around the found centre.
+    let json = asmplan(
+        &[
+            "locate",
+            "scene.png",
+            "--template",
+            "bracket=templates/part2.png",
+        ],
+        dir.tmp.path(),
+    );
+    let doc: Parts = serde_json::from_str(&json.stdout).unwrap();
+    let m = &doc.parts[0].matches[0];
+    let found = image::open(dir.path("found.png")).unwrap().to_rgba8();
+    let scene = image::open(dir.path("scene.png")).unwrap().to_rgba8();
+    assert_eq!(found.dimensions(), scene.dimensions());
+    let ring = found
+        .get_pixel(m.x.round() as u32 + 4, m.y.round() as u32)
+        .0;
+    assert!(ring[0] > 200 && ring[1] < 90 && ring[2] < 90, "{ring:?}");
+    let far = |x: u32, y: u32| ((x as f64 - m.x).hypot(y as f64 - m.y)) > 120.0;
+    let same = found
+        .enumerate_pixels()
+        .filter(|(x, y, _)| far(*x, *y) && *y > 40)
+        .all(|(x, y, p)| p == scene.get_pixel(x, y));
+    assert!(same, "the overlay changed pixels far from the match");
+    // As SVG: the scene embedded under the vectors and the label.
+    let with_overlay = |overlay: &str, out: &str| {
+        asmplan(
+            &[
+                "locate",
+                "scene.png",
+                "--template",
+                "bracket=templates/part2.png",
+                "--overlay",
+                overlay,
+                "-o",
+                out,
+            ],
+            dir.tmp.path(),
+        )
+    };
+    let run = with_overlay("found.svg", "p.json");
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let svg = std::fs::read_to_string(dir.path("found.svg")).unwrap();
+    assert!(svg.contains("<image width=\"480\" height=\"360\" href=\"data:image/png;base64,"));
+    assert!(
+        svg.contains(&format!(
+            ">bracket {:.1}° {:.0}</text>",
+            m.angle_deg, m.score
+        )),
+        "{svg}"
+    );
+    // Another extension: an error before anything is written.
+    let run = with_overlay("found.gif", "q.json");
+    assert_eq!(run.code, 1);
+    assert!(
+        run.stderr
+            .contains("found.gif: the file must end in .png or .svg"),
+        "{}",
+        run.stderr
+    );
+    assert!(!dir.path("q.json").exists() && !dir.path("found.gif").exists());
 }
 
 #[test]
