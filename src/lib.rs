@@ -4,6 +4,7 @@
 //!
 //! Core modules are pure (typed values in, typed values out); [`cli`] does all I/O.
 
+pub mod bind;
 pub mod cli;
 pub mod gripper;
 pub mod plot;

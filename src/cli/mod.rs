@@ -3,6 +3,7 @@
 //! Exit codes (DESIGN.md): 0 done; 1 input or runtime error; 2 usage error (clap);
 //! 3 a requested part was not found or an inspection failed (later stages).
 
+pub mod bind;
 pub mod calibrate;
 pub mod demo;
 pub mod grasp;
@@ -51,6 +52,8 @@ pub enum Command {
     Locate(locate::LocateArgs),
     /// Compare an assembly stage with its stored correct image (exit 3: part missing).
     Inspect(inspect::InspectArgs),
+    /// Bind the task plan to the located parts and the fixture: the robot program (exit 3: part missing).
+    Bind(bind::BindArgs),
     /// Run CLIPS batch files (constructs and commands) like `clips -f2`.
     Rules(rules::RulesArgs),
     /// Run the stages on the built-in example and write every file into a folder.
@@ -89,6 +92,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Calibrate(args) => calibrate::run(&args),
         Command::Inspect(args) => inspect::run(&args),
         Command::Locate(args) => locate::run(&args),
+        Command::Bind(args) => bind::run(&args),
         Command::Demo(args) => demo::run(&args, cli.quiet),
     }
 }

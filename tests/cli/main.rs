@@ -1,5 +1,6 @@
 //! One integration binary for the command line: a module per stage on a small harness.
 
+mod bind;
 mod calibrate;
 mod clips;
 mod grasp;
