@@ -9,6 +9,7 @@ pub mod cli;
 pub mod gripper;
 pub mod plot;
 pub mod product;
+pub mod report;
 pub mod rules;
 pub mod sequence;
 pub mod spanned;

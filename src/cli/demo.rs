@@ -1,15 +1,27 @@
-//! `asmplan demo`: the stages that exist, run on the built-in examples compiled into
-//! the binary (the paper's 14- and 8-component products, its finger and gripper),
-//! every file written into one folder.
+//! `asmplan demo`: the whole chain on the built-in examples compiled into the binary
+//! (the paper's 14- and 8-component products, a generated bin of the 8 parts, the
+//! four-point calibration, the jig, the finger and the gripper), every file written
+//! into one folder, with report.html over all of them.
 
-use std::path::PathBuf;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
+use anyhow::{anyhow, Context, Result};
 use clap::Args;
+use image::{DynamicImage, RgbaImage};
 
+use super::image_io::encode_png;
 use super::io::write_file;
 use super::sequence::{build, plot, text_summary, Algorithm, Format, SequenceArgs};
-use crate::product::parse_product_toml;
+use crate::bind::{bind, text as bind_text, FixtureDoc};
+use crate::product::{parse_product_toml, Product};
+use crate::taskplan::PlanDoc;
+use crate::vision::calibrate::{fit, parse_points};
+use crate::vision::inspect::{inspect, DEFAULT_THRESHOLD as INSPECT_THRESHOLD};
+use crate::vision::locate::{locate, NamedTemplate, DEFAULT_THRESHOLD};
+use crate::vision::scene::{generate, reshoot, SceneSpec};
+use crate::vision::search::Config;
+use crate::vision::value::value_plane;
 
 /// The paper's 14-component product (Table 1, Fig. 3), as shipped in fixtures/.
 pub const PAPER14: &str = include_str!("../../fixtures/paper14.toml");
@@ -20,6 +32,10 @@ pub const PAPER8: &str = include_str!("../../fixtures/paper8.toml");
 pub const FINGER: &str = include_str!("../../fixtures/finger.toml");
 pub const GRIPPER: &str = include_str!("../../fixtures/gripper.toml");
 pub const GRIPPER_BOX: &str = include_str!("../../fixtures/gripper-box.toml");
+/// The four calibration marks of the camera over the bin.
+pub const POINTS: &str = include_str!("../../fixtures/points.toml");
+/// Where paper8's parts go on the assembly jig.
+pub const FIXTURE8: &str = include_str!("../../fixtures/paper8-fixture.json");
 
 #[derive(Debug, Args)]
 pub struct DemoArgs {
@@ -27,9 +43,56 @@ pub struct DemoArgs {
     #[arg(long, default_value = "asmplan-demo")]
     pub out: PathBuf,
 
-    /// Seed of every run.
+    /// Seed of every run and of the generated images.
     #[arg(long, default_value_t = 7)]
     pub seed: u64,
+
+    /// Do not write report.html.
+    #[arg(long)]
+    pub no_report: bool,
+}
+
+/// Writes the demo's files into one folder, printing what it wrote.
+struct Out<'a> {
+    dir: &'a Path,
+    quiet: bool,
+}
+
+impl Out<'_> {
+    /// A line on stdout (a closed pipe is an error, which `main` treats as the end).
+    fn say(&self, line: &str) -> Result<()> {
+        if !self.quiet {
+            let mut stdout = std::io::stdout().lock();
+            writeln!(stdout, "{line}")?;
+        }
+        Ok(())
+    }
+
+    fn bytes(&self, name: &str, bytes: &[u8]) -> Result<PathBuf> {
+        let path = self.dir.join(name);
+        if let Some(parent) = path.parent() {
+            std::fs::create_dir_all(parent)
+                .with_context(|| format!("{}: cannot create the folder", parent.display()))?;
+        }
+        write_file(&path, bytes)?;
+        self.say(&format!("  wrote {}", path.display()))?;
+        Ok(path)
+    }
+
+    fn json<T: serde::Serialize>(&self, name: &str, doc: &T) -> Result<PathBuf> {
+        let mut v =
+            serde_json::to_vec_pretty(doc).with_context(|| format!("serialising {name}"))?;
+        v.push(b'\n');
+        self.bytes(name, &v)
+    }
+
+    fn png(&self, name: &str, img: &RgbaImage) -> Result<PathBuf> {
+        self.bytes(name, &encode_png(img)?)
+    }
+}
+
+fn parse(name: &str, text: &str) -> Result<Product> {
+    parse_product_toml(text).map_err(|e| anyhow!(e.render(name, text)))
 }
 
 /// Runs the demo.
@@ -39,18 +102,28 @@ pub struct DemoArgs {
 pub fn run(args: &DemoArgs, quiet: bool) -> Result<()> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("{}: cannot create the folder", args.out.display()))?;
-    let product = parse_product_toml(PAPER14)
-        .map_err(|e| anyhow::anyhow!(e.render("paper14.toml", PAPER14)))?;
-    let product_path = args.out.join("paper14.toml");
-    write_file(&product_path, PAPER14.as_bytes())?;
-    let seq_path = args.out.join("seq.json");
-    let plot_path = args.out.join("convergence.svg");
-    let seq_args = SequenceArgs {
-        input: product_path.clone(),
-        algorithm: Algorithm::Sga,
+    let out = Out {
+        dir: &args.out,
+        quiet,
+    };
+    sequence(&out, args.seed)?;
+    let plan = taskplan(&out, args.seed)?;
+    vision(&out, args.seed, &plan)?;
+    grasp(&out)?;
+    if !args.no_report {
+        let path = super::report::write(&args.out)?;
+        out.say(&format!("report    open {} in a browser", path.display()))?;
+    }
+    Ok(())
+}
+
+fn seq_args(input: PathBuf, algorithm: Algorithm, runs: usize, seed: u64) -> SequenceArgs {
+    SequenceArgs {
+        input,
+        algorithm,
         evaluate: None,
-        runs: 10,
-        seed: args.seed,
+        runs,
+        seed,
         population: None,
         crossover: None,
         mutation: None,
@@ -58,72 +131,208 @@ pub fn run(args: &DemoArgs, quiet: bool) -> Result<()> {
         time_limit: None,
         exact_limit: None,
         no_exact: false,
-        compare: Some(Algorithm::SgaPaper),
-        plot: Some(plot_path.clone()),
-        output: Some(seq_path.clone()),
-        format: Format::Json,
-    };
-    let doc = build(&seq_args, product, quiet)?;
-    plot(&doc, &plot_path)?;
-    let png_path = args.out.join("convergence.png");
-    plot(&doc, &png_path)?;
-    let mut json = serde_json::to_vec_pretty(&doc).context("serialising seq.json")?;
-    json.push(b'\n');
-    write_file(&seq_path, &json)?;
-    if !quiet {
-        println!(
-            "sequence  (10 runs of sga vs the paper's sga, seed {})",
-            args.seed
-        );
-        for line in text_summary(&doc).lines() {
-            println!("  {line}");
-        }
-        println!("wrote {}", product_path.display());
-        println!("wrote {}", seq_path.display());
-        println!("wrote {}", plot_path.display());
-        println!("wrote {}", png_path.display());
-    }
-    // The task-level plan of paper8 (Fig. 7, 8) from its best sequence.
-    let paper8 =
-        parse_product_toml(PAPER8).map_err(|e| anyhow::anyhow!(e.render("paper8.toml", PAPER8)))?;
-    let paper8_path = args.out.join("paper8.toml");
-    write_file(&paper8_path, PAPER8.as_bytes())?;
-    let seq8_args = SequenceArgs {
-        input: paper8_path.clone(),
-        runs: 1,
         compare: None,
         plot: None,
-        ..seq_args
+        output: None,
+        format: Format::Json,
+    }
+}
+
+/// paper14: asmplan's SGA against the paper's SGA over 10 runs (Table 2, Fig. 4), and
+/// the paper's plain GA on the same seeds.
+fn sequence(out: &Out, seed: u64) -> Result<()> {
+    out.say(&format!(
+        "sequence  (paper14: 10 runs of sga vs the paper's sga and ga, seed {seed})"
+    ))?;
+    let product_path = out.bytes("paper14.toml", PAPER14.as_bytes())?;
+    let args = SequenceArgs {
+        compare: Some(Algorithm::SgaPaper),
+        ..seq_args(product_path.clone(), Algorithm::Sga, 10, seed)
     };
-    let seq8 = build(&seq8_args, paper8, true)?;
+    let doc = build(&args, parse("paper14.toml", PAPER14)?, true)?;
+    let ga = build(
+        &seq_args(product_path, Algorithm::GaPaper, 10, seed),
+        parse("paper14.toml", PAPER14)?,
+        true,
+    )?;
+    for line in text_summary(&doc).lines() {
+        out.say(&format!("  {line}"))?;
+    }
+    // The plain GA's statistics line, under the two sexual GAs' (Table 2).
+    if let Some(line) = text_summary(&ga).lines().last() {
+        out.say(&format!("  {line}"))?;
+    }
+    out.json("seq.json", &doc)?;
+    for name in ["convergence.svg", "convergence.png"] {
+        let path = out.dir.join(name);
+        plot(&doc, &path)?;
+        out.say(&format!("  wrote {}", path.display()))?;
+    }
+    out.json("seq-ga-paper.json", &ga)?;
+    Ok(())
+}
+
+/// paper8: its best sequence and the task-level plan (Fig. 7, 8).
+fn taskplan(out: &Out, seed: u64) -> Result<PlanDoc> {
+    let path = out.bytes("paper8.toml", PAPER8.as_bytes())?;
+    let seq = build(
+        &seq_args(path, Algorithm::Sga, 1, seed),
+        parse("paper8.toml", PAPER8)?,
+        true,
+    )?;
+    out.json("seq8.json", &seq)?;
     let plan = crate::taskplan::plan(
-        &seq8.product,
-        &seq8.best.sequence,
+        &seq.product,
+        &seq.best.sequence,
         &[],
         crate::rules::Limits::default(),
     )
-    .map_err(|e| anyhow::anyhow!("{e}"))?;
-    let plan_path = args.out.join("plan.json");
-    let mut json = serde_json::to_vec_pretty(&plan).context("serialising plan.json")?;
-    json.push(b'\n');
-    write_file(&plan_path, &json)?;
-    let text_path = args.out.join("plan.txt");
-    write_file(&text_path, plan.text.as_bytes())?;
-    if !quiet {
-        let blocks = plan.steps.iter().filter(|s| s.action == "block").count();
-        println!("taskplan  (paper8, sequence {:?})", seq8.best.sequence);
-        println!(
-            "  {} steps in {blocks} blocks; the first block:",
-            plan.steps.len()
-        );
-        for line in plan.text.lines().take_while(|l| !l.starts_with("block 2")) {
-            println!("    {line}");
-        }
-        println!("wrote {}", paper8_path.display());
-        println!("wrote {}", plan_path.display());
-        println!("wrote {}", text_path.display());
+    .map_err(|e| anyhow!("{e}"))?;
+    let blocks = plan.steps.iter().filter(|s| s.action == "block").count();
+    out.say(&format!(
+        "taskplan  (paper8, sequence {:?})",
+        seq.best.sequence
+    ))?;
+    out.say(&format!(
+        "  {} steps in {blocks} blocks; the first block:",
+        plan.steps.len()
+    ))?;
+    for line in plan.text.lines().take_while(|l| !l.starts_with("block 2")) {
+        out.say(&format!("    {line}"))?;
     }
-    // The gripper: one finger, then the hand on a cylinder and on a cuboid.
+    out.json("plan.json", &plan)?;
+    out.bytes("plan.txt", plan.text.as_bytes())?;
+    Ok(plan)
+}
+
+/// A generated bin of paper8's parts (four screws), located with the four-point
+/// calibration, the plan bound to it, and two assembly stages inspected.
+fn vision(out: &Out, seed: u64, plan: &PlanDoc) -> Result<()> {
+    let product = &plan.product;
+    let names: Vec<String> = product.components.iter().map(|c| c.name.clone()).collect();
+    let pieces: Vec<usize> = product
+        .components
+        .iter()
+        .map(|c| c.count.max(1) as usize)
+        .collect();
+    let max_pieces = pieces.iter().copied().max().unwrap_or(1);
+    let bin = generate(&SceneSpec {
+        parts: names.len(),
+        absent: 0,
+        pieces,
+        names,
+        seed,
+        ..SceneSpec::default()
+    });
+    out.say(&format!(
+        "locate    (a generated {}×{} bin of paper8's {} parts, {} pieces)",
+        bin.scene.width(),
+        bin.scene.height(),
+        bin.templates.len(),
+        bin.truth.len()
+    ))?;
+    out.png("scene.png", &bin.scene)?;
+    out.json("scene-truth.json", &bin.truth)?;
+    for (name, t) in &bin.templates {
+        out.png(&format!("templates/{name}.png"), t)?;
+    }
+    out.bytes("points.toml", POINTS.as_bytes())?;
+    let pairs = parse_points(POINTS).map_err(|e| anyhow!(e.render("points.toml", POINTS)))?;
+    let calib = fit(&pairs).map_err(|e| anyhow!("points.toml: {e}"))?;
+    out.json("calib.json", &calib)?;
+    let named: Vec<NamedTemplate> = bin
+        .templates
+        .iter()
+        .map(|(name, t)| NamedTemplate::from_image(name, &DynamicImage::ImageRgba8(t.clone())))
+        .collect();
+    let cfg = Config {
+        max_matches: max_pieces,
+        ..Config::default()
+    };
+    let scene = value_plane(&DynamicImage::ImageRgba8(bin.scene.clone())).0;
+    let parts = locate(&scene, &named, &cfg, DEFAULT_THRESHOLD, Some(&calib))
+        .map_err(|e| anyhow!("scene.png: {e}"))?;
+    let found: usize = parts.parts.iter().map(|p| p.matches.len()).sum();
+    let missing: Vec<&str> = parts
+        .parts
+        .iter()
+        .filter(|p| !p.found)
+        .map(|p| p.name.as_str())
+        .collect();
+    out.say(&format!(
+        "  {found} matches of {} pieces; missing: {}",
+        bin.truth.len(),
+        if missing.is_empty() {
+            "none".to_string()
+        } else {
+            missing.join(", ")
+        }
+    ))?;
+    out.json("parts.json", &parts)?;
+    out.bytes(
+        "overlay.png",
+        &super::locate::draw(Path::new("overlay.png"), &bin.scene, &parts)?,
+    )?;
+
+    let fixture: FixtureDoc =
+        serde_json::from_str(FIXTURE8).context("the built-in paper8-fixture.json")?;
+    out.bytes("fixture.json", FIXTURE8.as_bytes())?;
+    let program = bind(plan, &parts, Some(&fixture)).map_err(|e| anyhow!("bind: {e}"))?;
+    out.say(&format!(
+        "bind      ({} steps{})",
+        program.steps.len(),
+        program
+            .stopped
+            .as_ref()
+            .map_or(String::new(), |s| format!(", stopped: {}", s.message))
+    ))?;
+    out.json("program.json", &program)?;
+    out.bytes("program.txt", bind_text(&program).as_bytes())?;
+
+    // The stage after block 4 (base, bearing block, shaft, gear), seen by the camera
+    // again a little moved, and the same stage with the gear left out.
+    let stage = |hidden: Vec<usize>| {
+        generate(&SceneSpec {
+            width: 640,
+            height: 480,
+            parts: 4,
+            sizes: [60, 100],
+            absent: 0,
+            names: product
+                .components
+                .iter()
+                .take(4)
+                .map(|c| c.name.clone())
+                .collect(),
+            hidden,
+            seed: seed + 1,
+            ..SceneSpec::default()
+        })
+        .scene
+    };
+    let reference = stage(Vec::new());
+    out.say("inspect   (the stage after block 4: as stored, seen again, and without the gear)")?;
+    out.png("stage-reference.png", &reference)?;
+    let value = |img: &RgbaImage| value_plane(&DynamicImage::ImageRgba8(img.clone())).0;
+    let reference_v = value(&reference);
+    for (name, img) in [
+        ("ok", reshoot(&reference, 3, -2, seed)),
+        ("missing", reshoot(&stage(vec![3]), 3, -2, seed)),
+    ] {
+        out.png(&format!("stage-{name}.png"), &img)?;
+        let r = inspect(&value(&img), &reference_v, None, 8, 64, INSPECT_THRESHOLD)
+            .map_err(|e| anyhow!("stage-{name}.png: {e}"))?;
+        out.say(&format!(
+            "  stage-{name}.png: {} (worst tile {:.0}, threshold {:.0})",
+            r.message, r.score, r.threshold
+        ))?;
+        out.json(&format!("inspect-{name}.json"), &r)?;
+    }
+    Ok(())
+}
+
+/// The gripper: one finger, then the hand on a cylinder and on a cuboid.
+fn grasp(out: &Out) -> Result<()> {
     for (file, text, stem, what) in [
         (
             "finger.toml",
@@ -144,21 +353,17 @@ pub fn run(args: &DemoArgs, quiet: bool) -> Result<()> {
             "the hand on a cuboid (Fig. 16)",
         ),
     ] {
-        let input = args.out.join(file);
-        write_file(&input, text.as_bytes())?;
-        let (summary, paths) = super::grasp::demo(file, text, &args.out, stem)?;
-        if !quiet {
-            println!("grasp     ({what})");
-            for line in summary
-                .lines()
-                .take(if stem == "grasp-finger" { 7 } else { 2 })
-            {
-                println!("  {line}");
-            }
-            println!("wrote {}", input.display());
-            for p in paths {
-                println!("wrote {}", p.display());
-            }
+        out.say(&format!("grasp     ({what})"))?;
+        out.bytes(file, text.as_bytes())?;
+        let (summary, paths) = super::grasp::demo(file, text, out.dir, stem)?;
+        for line in summary
+            .lines()
+            .take(if stem == "grasp-finger" { 7 } else { 2 })
+        {
+            out.say(&format!("  {line}"))?;
+        }
+        for p in paths {
+            out.say(&format!("  wrote {}", p.display()))?;
         }
     }
     Ok(())

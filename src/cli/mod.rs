@@ -12,6 +12,7 @@ pub mod inspect;
 pub mod io;
 pub mod locate;
 pub mod raster;
+pub mod report;
 pub mod rules;
 pub mod sequence;
 pub mod taskplan;
@@ -56,6 +57,8 @@ pub enum Command {
     Bind(bind::BindArgs),
     /// Run CLIPS batch files (constructs and commands) like `clips -f2`.
     Rules(rules::RulesArgs),
+    /// Write DIR/report.html, one self-contained page over the stage outputs in DIR.
+    Report(report::ReportArgs),
     /// Run the stages on the built-in example and write every file into a folder.
     Demo(demo::DemoArgs),
 }
@@ -93,6 +96,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Inspect(args) => inspect::run(&args),
         Command::Locate(args) => locate::run(&args),
         Command::Bind(args) => bind::run(&args),
+        Command::Report(args) => report::run(&args, cli.quiet),
         Command::Demo(args) => demo::run(&args, cli.quiet),
     }
 }

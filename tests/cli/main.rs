@@ -2,6 +2,7 @@
 
 mod bind;
 mod calibrate;
+mod chain;
 mod clips;
 mod grasp;
 mod harness;
