@@ -9,19 +9,22 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::calibrate::Calibration;
-use super::search::{search, Config, Scene, Template};
+use super::search::{coarse_sweep, search_from, Coarse, Config, Found, Scene, Template};
 use super::value::{value_plane, Plane};
 
 pub const SCHEMA: &str = "asmplan/locate/v1";
 
-/// The default threshold (1000 × NCC). On the small generated scenes of
-/// tests/cli/locate.rs present parts score ≥ 898 and absent parts' best places ≤ 593,
-/// and the test checks that 850 separates them. On full-size scenes (1296 × 966, eight
-/// parts; 16 seeds, 6 of them hard: blur, strong noise, ±20 % brightness) the two
-/// ranges touch: a part of a hard scene scored 810, and an absent part's best place on
-/// an easy one 817 (another part of the same shape: the value plane drops
-/// hue). No threshold separates those yet; 850 keeps the false positives out.
-pub const DEFAULT_THRESHOLD: f64 = 850.0;
+/// The default threshold (1000 × NCC), halfway between the score ranges of present
+/// and absent parts on 30 full-size generated scenes (1296 × 966, eight parts, two of
+/// them absent; `make_scene` seeds 1–30, 5, 6, 13–16 and 24–30 hard: blur, strong
+/// noise, ±20 % brightness). Present parts scored at least 810 (hard scenes; 853 on
+/// easy ones) and absent parts' best free places at most 641, once a place holds one
+/// part ([`suppress_overlaps`]): before that, an absent part's best place was another
+/// part of the same shape (817; the value plane drops hue), and no threshold separated
+/// the two. One present part of those scenes (seed 23, part5) is lost by the search
+/// itself, at 651. On the small scenes of tests/cli/locate.rs the ranges are ≥ 898 and
+/// ≤ 593.
+pub const DEFAULT_THRESHOLD: f64 = 725.0;
 
 /// One match in parts.json.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -48,7 +51,9 @@ pub struct PartDoc {
     pub found: bool,
     /// Best first.
     pub matches: Vec<MatchDoc>,
-    /// The best score seen, kept or not (1000 × NCC): how far a missing part was.
+    /// The best score (1000 × NCC) at a place no better match of another part holds,
+    /// kept or not: how far a missing part was (−1000 when every place it matched is
+    /// held by another part).
     pub best_score: f64,
     pub template: [usize; 2],
     /// Matches above the threshold dropped because a better match of another part sits
@@ -112,50 +117,100 @@ pub fn locate(
         }
     }
     let pyramid = Scene::new(scene, cfg.levels);
-    let parts: Vec<PartDoc> = templates
+    let search_cfg = Config {
+        spare: SPARE,
+        ..cfg.clone()
+    };
+    let to_doc = |f: &Found| {
+        let world = calibration.map(|c| {
+            (
+                c.to_world([f.x, f.y]),
+                c.world_angle([f.x, f.y], f.angle_deg),
+            )
+        });
+        MatchDoc {
+            x: f.x,
+            y: f.y,
+            angle_deg: f.angle_deg,
+            scale: f.scale,
+            score: 1000.0 * f.ncc,
+            x_mm: world.map(|w| w.0[0]),
+            y_mm: world.map(|w| w.0[1]),
+            angle_world_deg: world.map(|w| w.1),
+        }
+    };
+    let searched: Vec<(Template, Coarse, Vec<MatchDoc>)> = templates
         .par_iter()
         .map(|t| {
             let tpl = Template::new(&t.plane, t.mask.as_ref(), cfg.levels);
-            let found = search(&pyramid, &tpl, cfg);
-            let best_score = found.first().map_or(f64::NEG_INFINITY, |f| 1000.0 * f.ncc);
-            let matches: Vec<MatchDoc> = found
-                .iter()
-                .filter(|f| 1000.0 * f.ncc >= threshold)
-                .map(|f| {
-                    let world = calibration.map(|c| {
-                        (
-                            c.to_world([f.x, f.y]),
-                            c.world_angle([f.x, f.y], f.angle_deg),
-                        )
-                    });
-                    MatchDoc {
-                        x: f.x,
-                        y: f.y,
-                        angle_deg: f.angle_deg,
-                        scale: f.scale,
-                        score: 1000.0 * f.ncc,
-                        x_mm: world.map(|w| w.0[0]),
-                        y_mm: world.map(|w| w.0[1]),
-                        angle_world_deg: world.map(|w| w.1),
-                    }
-                })
-                .collect();
-            PartDoc {
-                name: t.name.clone(),
-                found: !matches.is_empty(),
-                matches,
-                best_score: if best_score.is_finite() {
-                    best_score
-                } else {
-                    -1000.0
-                },
-                template: [t.plane.width, t.plane.height],
-                suppressed: 0,
-            }
+            let sweep = coarse_sweep(&pyramid, &tpl, &search_cfg);
+            let found = search_from(&pyramid, &tpl, &search_cfg, &sweep, &[]);
+            let matches = found.iter().map(to_doc).collect();
+            (tpl, sweep, matches)
         })
         .collect();
-    let mut parts = parts;
-    suppress_overlaps(&mut parts);
+    let mut parts: Vec<PartDoc> = templates
+        .iter()
+        .zip(&searched)
+        .map(|(t, (_, _, matches))| PartDoc {
+            name: t.name.clone(),
+            found: false,
+            matches: matches.clone(),
+            best_score: -1000.0,
+            template: [t.plane.width, t.plane.height],
+            suppressed: 0,
+        })
+        .collect();
+    // A part whose candidates all lie on other parts (its texture looks like theirs
+    // at the coarse level, so their places outrank its own) is searched again with
+    // those places left out of its coarse peaks.
+    let mut first = parts.clone();
+    suppress_overlaps(&mut first, threshold);
+    let taken = |except: usize| -> Vec<[f64; 3]> {
+        first
+            .iter()
+            .enumerate()
+            .filter(|&(q, _)| q != except)
+            .flat_map(|(_, p)| {
+                let side = p.template[0].min(p.template[1]) as f64;
+                p.matches
+                    .iter()
+                    .filter(|m| m.score >= threshold)
+                    .map(move |m| [m.x, m.y, 0.5 * side * m.scale])
+            })
+            .collect()
+    };
+    let retried: Vec<(usize, Vec<MatchDoc>)> = (0..parts.len())
+        .into_par_iter()
+        .filter(|&k| !first[k].matches.iter().any(|m| m.score >= threshold))
+        .map(|k| {
+            let (tpl, sweep, _) = &searched[k];
+            let found = search_from(&pyramid, tpl, &search_cfg, sweep, &taken(k));
+            (k, found.iter().map(to_doc).collect())
+        })
+        .collect();
+    for (k, more) in retried {
+        let p = &mut parts[k];
+        let r = 0.5 * p.template[0].min(p.template[1]) as f64;
+        for m in more {
+            if p.matches
+                .iter()
+                .all(|o| (o.x - m.x).hypot(o.y - m.y) > r * m.scale)
+            {
+                p.matches.push(m);
+            }
+        }
+        p.matches.sort_by(|a, b| b.score.total_cmp(&a.score));
+    }
+    // Every candidate, kept or not, takes part in one part per place; what is left
+    // gives each part its best score and its matches.
+    suppress_overlaps(&mut parts, threshold);
+    for p in &mut parts {
+        p.best_score = p.matches.first().map_or(-1000.0, |m| m.score);
+        p.matches.retain(|m| m.score >= threshold);
+        p.matches.truncate(cfg.max_matches.max(1));
+        p.found = !p.matches.is_empty();
+    }
     Ok(PartsDoc {
         schema: SCHEMA.into(),
         scene: [scene.width, scene.height],
@@ -166,13 +221,18 @@ pub fn locate(
     })
 }
 
+/// Candidates searched per part beyond the wanted matches: other places, in case the
+/// best one is taken by another part (see [`suppress_overlaps`]).
+const SPARE: usize = 3;
+
 /// One place holds one part: a match whose centre lies within the inscribed circle of
-/// a better match of another part (the smaller of the two circles) is dropped. Parts
+/// a better match of another part (parts in a bin do not lie on each other) is dropped; those
+/// at or above `threshold` are counted in `suppressed`. Parts
 /// that differ in hue only look alike on the value plane: in the demo's bin the knob's
 /// template scored 877 on the gear, above any threshold that keeps the hard scenes'
 /// parts (810). Matches are taken best first (ties in part and match order), so the
 /// answer does not depend on the order the parts were searched in.
-pub fn suppress_overlaps(parts: &mut [PartDoc]) {
+pub fn suppress_overlaps(parts: &mut [PartDoc], threshold: f64) {
     let mut all: Vec<(usize, usize)> = parts
         .iter()
         .enumerate()
@@ -190,7 +250,7 @@ pub fn suppress_overlaps(parts: &mut [PartDoc]) {
         let (x, y, r) = (parts[p].matches[m].x, parts[p].matches[m].y, radius(p, m));
         let taken = kept
             .iter()
-            .any(|&(q, kx, ky, kr)| q != p && (kx - x).hypot(ky - y) < kr.min(r));
+            .any(|&(q, kx, ky, kr)| q != p && (kx - x).hypot(ky - y) < kr);
         if taken {
             dropped.push((p, m));
         } else {
@@ -199,8 +259,10 @@ pub fn suppress_overlaps(parts: &mut [PartDoc]) {
     }
     dropped.sort_unstable_by(|a, b| b.cmp(a));
     for (p, m) in dropped {
-        parts[p].matches.remove(m);
-        parts[p].suppressed += 1;
+        let gone = parts[p].matches.remove(m);
+        if gone.score >= threshold {
+            parts[p].suppressed += 1;
+        }
     }
     for part in parts.iter_mut() {
         part.found = !part.matches.is_empty();
@@ -243,7 +305,7 @@ mod tests {
             part("gear", &[(565.0, 675.0, 990.0)]),
             part("pin", &[(665.0, 899.0, 900.0), (650.0, 900.0, 860.0)]),
         ];
-        suppress_overlaps(&mut parts);
+        suppress_overlaps(&mut parts, 850.0);
         let at: Vec<Vec<(f64, f64)>> = parts
             .iter()
             .map(|p| p.matches.iter().map(|m| (m.x, m.y)).collect())
@@ -259,7 +321,7 @@ mod tests {
             part("knob", &[(561.0, 658.0, 877.0)]),
             part("gear", &[(565.0, 675.0, 990.0)]),
         ];
-        suppress_overlaps(&mut parts);
+        suppress_overlaps(&mut parts, 850.0);
         assert!(!parts[0].found && parts[1].found);
     }
     use crate::vision::scene::{generate, SceneSpec};
@@ -269,7 +331,9 @@ mod tests {
     /// 16 is hard (blur, strong noise, ±20 % brightness).
     #[test]
     fn full_size_scenes_meet_the_accuracy_bars() {
-        for (seed, hard) in [(10, false), (16, true)] {
+        // 6: a hard part scoring 810; 19: an absent part's best place (777) half on
+        // another part.
+        for (seed, hard) in [(10, false), (16, true), (6, true), (19, false)] {
             let g = generate(&SceneSpec {
                 seed,
                 hard,

@@ -35,6 +35,9 @@ pub struct Config {
     pub max_matches: usize,
     /// Coarse candidates kept per wanted match.
     pub candidates_per_match: usize,
+    /// Further candidates returned after the wanted matches (other places, best first,
+    /// from the candidates already refined), so that a caller may drop some.
+    pub spare: usize,
 }
 
 impl Default for Config {
@@ -44,6 +47,7 @@ impl Default for Config {
             scales: [0.8, 1.25],
             max_matches: 1,
             candidates_per_match: 6,
+            spare: 0,
         }
     }
 }
@@ -585,20 +589,70 @@ fn quadratic_peak(g: &[[f64; 3]; 3]) -> (f64, f64) {
     )
 }
 
-/// Finds up to `cfg.max_matches` matches of the template, best first.
-pub fn search(scene: &Scene, t: &Template, cfg: &Config) -> Vec<Found> {
+/// A template's coarse sweep over the scene: its peaks, strongest first (three times
+/// as many as a search takes, so that one that excludes places still has enough), the
+/// angle and scale steps, and where the coarse plane sits in the pyramid.
+pub struct Coarse {
+    level: usize,
+    zoom: f64,
+    peaks: Vec<Cand>,
+    angle_step: f64,
+    scale_step: f64,
+}
+
+/// The coarse sweep: the expensive half of a search, kept so that the template can be
+/// searched again elsewhere ([`search_from`]).
+pub fn coarse_sweep(scene: &Scene, t: &Template, cfg: &Config) -> Coarse {
     let cp = CoarsePlane::new(t, cfg, scene);
+    let keep = 3 * cfg.max_matches.max(1) * COARSE_PEAKS;
+    let (peaks, angle_step, scale_step) = coarse(t, cfg, &cp, keep);
+    Coarse {
+        level: cp.level,
+        zoom: cp.zoom,
+        peaks,
+        angle_step,
+        scale_step,
+    }
+}
+
+/// Finds up to `cfg.max_matches` matches of the template, best first, then up to
+/// `cfg.spare` further candidates.
+pub fn search(scene: &Scene, t: &Template, cfg: &Config) -> Vec<Found> {
+    search_from(scene, t, cfg, &coarse_sweep(scene, t, cfg), &[])
+}
+
+/// [`search`] from a coarse sweep, skipping its peaks inside the `exclude` circles
+/// (full-resolution x, y, radius): places taken by other parts.
+pub fn search_from(
+    scene: &Scene,
+    t: &Template,
+    cfg: &Config,
+    sweep: &Coarse,
+    exclude: &[[f64; 3]],
+) -> Vec<Found> {
     let wanted = cfg.max_matches.max(1);
+    let to_full = sweep.zoom * (1u64 << sweep.level) as f64;
+    let free = |c: &&Cand| {
+        let (x, y) = (c.x * to_full, c.y * to_full);
+        exclude.iter().all(|e| (x - e[0]).hypot(y - e[1]) >= e[2])
+    };
+    let peaks: Vec<Cand> = sweep
+        .peaks
+        .iter()
+        .filter(free)
+        .take(wanted * COARSE_PEAKS)
+        .copied()
+        .collect();
+    let (mut da, mut ds) = (sweep.angle_step, sweep.scale_step);
     // The coarse plane ranks the scene; unless it is a pyramid level itself, its peaks
     // are searched again at the level it was shrunk from.
-    let (peaks, mut da, mut ds) = coarse(t, cfg, &cp, wanted * COARSE_PEAKS);
-    let mut l = cp.level;
-    let mut cands = if cp.zoom > 1.0 {
+    let mut l = sweep.level;
+    let mut cands = if sweep.zoom > 1.0 {
         let moved: Vec<Cand> = peaks
             .iter()
             .map(|c| Cand {
-                x: c.x * cp.zoom,
-                y: c.y * cp.zoom,
+                x: c.x * sweep.zoom,
+                y: c.y * sweep.zoom,
                 ..*c
             })
             .collect();
@@ -662,7 +716,7 @@ pub fn search(scene: &Scene, t: &Template, cfg: &Config) -> Vec<Found> {
             out.push(f);
         }
     }
-    out.truncate(cfg.max_matches.max(1));
+    out.truncate(cfg.max_matches.max(1) + cfg.spare);
     out
 }
 

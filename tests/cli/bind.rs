@@ -142,7 +142,7 @@ fn every_vision_step_gets_the_located_pose_and_the_jig_place() {
                     let w = to_world(&calib, x, y);
                     assert!((w[0] - t["x_mm"].as_f64().unwrap()).abs() < 1e-6, "{t}");
                     assert!((w[1] - t["y_mm"].as_f64().unwrap()).abs() < 1e-6, "{t}");
-                    assert!(t["score"].as_f64().unwrap() >= 850.0, "{t}");
+                    assert!(t["score"].as_f64().unwrap() >= 725.0, "{t}");
                     located += 1;
                 }
             }

@@ -94,7 +94,7 @@ fn every_present_part_is_found_and_the_absent_one_is_missing() {
         assert_eq!(doc.schema, "asmplan/locate/v1");
         assert_eq!(
             (doc.scene, doc.levels, doc.scales, doc.threshold),
-            ([480, 360], 4, [0.8, 1.25], 850.0)
+            ([480, 360], 4, [0.8, 1.25], 725.0)
         );
         assert_eq!(code, 3, "part1 is absent: {stderr}");
         assert!(stderr.contains("No match found: part1"), "{stderr}");
@@ -127,7 +127,7 @@ fn every_present_part_is_found_and_the_absent_one_is_missing() {
         }
     }
     eprintln!("present parts scored ≥ {worst_present:.1}, absent parts' best ≤ {best_absent:.1}");
-    assert!(best_absent < 850.0 && 850.0 < worst_present);
+    assert!(best_absent < 725.0 && 725.0 < worst_present);
 }
 
 #[test]
