@@ -332,8 +332,8 @@ mod tests {
     #[test]
     fn full_size_scenes_meet_the_accuracy_bars() {
         // 6: a hard part scoring 810; 19: an absent part's best place (777) half on
-        // another part.
-        for (seed, hard) in [(10, false), (16, true), (6, true), (19, false)] {
+        // another part; 20: a part that arrived 2° off at full resolution.
+        for (seed, hard) in [(10, false), (16, true), (6, true), (19, false), (20, false)] {
             let g = generate(&SceneSpec {
                 seed,
                 hard,

@@ -702,8 +702,21 @@ pub fn search_from(
         }
         da /= 2.0;
         ds /= 2.0;
+        let lead = cands.iter().map(|c| c.score).fold(f64::MIN, f64::max);
         for c in cands.iter_mut() {
-            *c = refine(t, scene, 0, *c, da, ds, 1);
+            // A pass that moves the angle or the scale is repeated at the same step (a
+            // few times at most, and only for candidates near the lead): halving after
+            // every pass let a pose that arrived 2° off from the coarser levels stop
+            // 1.4° off.
+            let repeats = if c.score >= lead - 0.1 { 4 } else { 1 };
+            for _ in 0..repeats {
+                let next = refine(t, scene, 0, *c, da, ds, 1);
+                let moved = next.angle != c.angle || next.scale != c.scale;
+                *c = next;
+                if !moved {
+                    break;
+                }
+            }
         }
     }
     let mut found: Vec<Found> = cands.iter().map(|c| polish(t, scene, *c, da, ds)).collect();
