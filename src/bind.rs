@@ -273,7 +273,9 @@ pub fn bind(
         if let Some((name, pieces)) = part_of(plan, step) {
             match step.action.as_str() {
                 "locate" => {
-                    let part = find_part(parts, &name).expect("checked above");
+                    // `check` found every part; a missing one here is still an error.
+                    let part = find_part(parts, &name)
+                        .ok_or_else(|| format!("parts.json has no part {name:?}"))?;
                     targets = vision_targets(part, pieces);
                     if targets.len() < pieces {
                         let message = if pieces == 1 && part.suppressed > 0 {
