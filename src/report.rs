@@ -81,12 +81,20 @@ fn esc(s: &str) -> String {
     out
 }
 
-fn figure(p: &Picture) -> String {
+/// The picture as an `<img>` with a data URL.
+fn img(p: &Picture) -> String {
     let data = base64::engine::general_purpose::STANDARD.encode(&p.bytes);
     format!(
-        "<figure><img src=\"data:{};base64,{data}\" alt=\"{}\"><figcaption>{}</figcaption></figure>\n",
+        "<img src=\"data:{};base64,{data}\" alt=\"{}\">",
         p.mime,
-        esc(&p.caption),
+        esc(&p.caption)
+    )
+}
+
+fn figure(p: &Picture) -> String {
+    format!(
+        "<figure>{}<figcaption>{}</figcaption></figure>\n",
+        img(p),
         esc(&p.caption)
     )
 }
@@ -450,12 +458,10 @@ fn vision_section(out: &mut String, s: &Sources) {
                 // The worst tile, in the stage image: the reference's tile moved by the shift.
                 let [tx, ty, tw, th] = d.worst_tile;
                 let pct = |v: f64, of: u32| 100.0 * v / f64::from(of);
-                let data = base64::engine::general_purpose::STANDARD.encode(&p.bytes);
                 let _ = writeln!(
                     out,
-                    "<figure><span class=\"marked\"><img src=\"data:{};base64,{data}\" alt=\"{}\"><span class=\"mark\" style=\"left:{:.2}%;top:{:.2}%;width:{:.2}%;height:{:.2}%\"></span></span><figcaption>{verdict}<br>{detail}</figcaption></figure>",
-                    p.mime,
-                    esc(&p.caption),
+                    "<figure><span class=\"marked\">{}<span class=\"mark\" style=\"left:{:.2}%;top:{:.2}%;width:{:.2}%;height:{:.2}%\"></span></span><figcaption>{verdict}<br>{detail}</figcaption></figure>",
+                    img(p),
                     pct(tx as f64 + d.shift[0] as f64, w),
                     pct(ty as f64 + d.shift[1] as f64, h),
                     pct(tw as f64, w),
