@@ -262,7 +262,14 @@ fn exact_optimum(
     incumbent: Option<&[usize]>,
     limit: usize,
 ) -> (Optimum, Option<Vec<usize>>) {
-    let r = exact::solve(p, incumbent, &ExactConfig { max_states: limit });
+    let r = exact::solve(
+        p,
+        incumbent,
+        &ExactConfig {
+            max_states: limit,
+            ..ExactConfig::default()
+        },
+    );
     let best_infeasible = if r.proven {
         exact::best_infeasible(p, 15)
     } else {

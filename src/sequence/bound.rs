@@ -26,18 +26,15 @@ use super::fitness::Problem;
 pub(crate) struct HybridBound {
     label: Vec<u16>,
     /// Per component: may-precede candidates with the same label, best modified value first.
-    same: Vec<Vec<(f64, u16)>>,
+    same: Vec<Candidates>,
     /// Likewise with another label.
-    cross: Vec<Vec<(f64, u16)>>,
+    cross: Vec<Candidates>,
     pi: Vec<f64>,
-    topo: Vec<usize>,
-    preds: Vec<Vec<usize>>,
+    runs: ChainRuns,
     scratch: RefCell<Scratch>,
 }
 
 struct Scratch {
-    seg: Vec<u8>,
-    row: Vec<u8>,
     best: Vec<u8>,
     losses: Vec<Vec<f64>>,
 }
@@ -47,44 +44,78 @@ fn label_of(p: &Problem, tools: &[u32], c: usize) -> u16 {
     (usize::from(p.direction[c]) * tools.len() + t) as u16
 }
 
-/// Most segments of each colour along any precedence chain within `rest`: a longest-path
-/// pass in topological order over direct precedence edges (dropping chain elements never
-/// adds segments, and an ideal's complement is closed upwards, so such chains stay in
-/// `rest`). `seg` holds n rows of `colours` counts; `row` is a buffer of one row; the
-/// answer, per colour, lands in `best`.
-pub(crate) fn runs_per_colour(
-    topo: &[usize],
-    preds: &[Vec<usize>],
-    colour: &[u16],
-    rest: u128,
-    seg: &mut [u8],
-    row: &mut [u8],
-    best: &mut [u8],
-) {
-    let w = row.len();
-    best.fill(0);
-    for &x in topo {
-        if rest >> x & 1 == 0 {
-            continue;
+/// For each component x and colour, the most segments of that colour along any
+/// precedence chain that starts at x (x < y₁ < y₂ …). Components of one colour that
+/// another colour separates on a chain sit in different runs of any sequence, so the
+/// remaining set R needs at least max over x ∈ R of these runs per colour.
+///
+/// R is always the complement of an order ideal, closed upwards, so every chain from
+/// an x ∈ R stays in R: each row is a fixed property of x, computed once by a longest
+/// path pass in reverse topological order over direct precedence edges (dropping
+/// chain elements never adds segments). Per state, the bound is then a max over rows.
+pub(crate) struct ChainRuns {
+    /// Row width (colours, padded so the max over rows vectorizes).
+    width: usize,
+    rows: Vec<u8>,
+    /// Components with a required predecessor: their rows are dominated by it
+    /// (the chain may start one step lower), so only minimal ones need be read.
+    pred_mask: Vec<u128>,
+}
+
+impl ChainRuns {
+    pub(crate) fn new(p: &Problem, topo: &[usize], colour: &[u16], colours: usize) -> ChainRuns {
+        let width = colours.div_ceil(16).max(1) * 16;
+        let mut rows = vec![0u8; p.n * width];
+        for &x in topo.iter().rev() {
+            let cx = usize::from(colour[x]);
+            let mut row = vec![0u8; width];
+            row[cx] = 1;
+            for &y in &p.succs[x] {
+                let sy = &rows[y * width..(y + 1) * width];
+                let through = sy[cx].saturating_add(u8::from(usize::from(colour[y]) != cx));
+                for (r, &v) in row.iter_mut().zip(sy) {
+                    *r = (*r).max(v);
+                }
+                row[cx] = row[cx].max(through);
+            }
+            rows[x * width..(x + 1) * width].copy_from_slice(&row);
         }
-        let cx = colour[x] as usize;
-        row.fill(0);
-        row[cx] = 1;
-        for &y in &preds[x] {
-            if rest >> y & 1 == 0 {
+        let pred_mask = p
+            .preds
+            .iter()
+            .map(|ps| ps.iter().fold(0u128, |m, &q| m | 1 << q))
+            .collect();
+        ChainRuns {
+            width,
+            rows,
+            pred_mask,
+        }
+    }
+
+    /// Runs needed per colour by the remaining set `rest` (closed upwards), into `best`
+    /// (at least `width` long).
+    pub(crate) fn needed(&self, rest: u128, best: &mut [u8]) {
+        let best = &mut best[..self.width];
+        best.fill(0);
+        let mut r = rest;
+        while r != 0 {
+            let x = r.trailing_zeros() as usize;
+            r &= r - 1;
+            if self.pred_mask[x] & rest != 0 {
                 continue;
             }
-            let sy = &seg[y * w..(y + 1) * w];
-            let through = sy[cx] + u8::from(colour[y] as usize != cx);
-            for (r, &v) in row.iter_mut().zip(sy) {
-                *r = (*r).max(v);
+            let row = &self.rows[x * self.width..(x + 1) * self.width];
+            for (b, &v) in best.iter_mut().zip(row) {
+                *b = (*b).max(v);
             }
-            row[cx] = row[cx].max(through);
         }
-        seg[x * w..(x + 1) * w].copy_from_slice(row);
-        for (b, &v) in best.iter_mut().zip(row.iter()) {
-            *b = (*b).max(v);
-        }
+    }
+
+    /// Σ over colours of [`ChainRuns::needed`].
+    pub(crate) fn total(&self, rest: u128) -> u32 {
+        let mut best = [0u8; 256];
+        self.needed(rest, &mut best);
+        best[..self.width].iter().map(|&v| u32::from(v)).sum()
     }
 }
 
@@ -116,17 +147,17 @@ impl HybridBound {
                 list.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
             }
         }
+        let same = same.iter().map(|l| Candidates::new(l)).collect();
+        let cross = cross.iter().map(|l| Candidates::new(l)).collect();
+        let runs = ChainRuns::new(p, topo, &label, labels);
         HybridBound {
             label,
             same,
             cross,
             pi,
-            topo: topo.to_vec(),
-            preds: p.preds.clone(),
+            runs,
             scratch: RefCell::new(Scratch {
-                seg: vec![0; n * labels],
-                row: vec![0; labels],
-                best: vec![0; labels],
+                best: vec![0; labels.div_ceil(16).max(1) * 16],
                 losses: vec![Vec::new(); labels],
             }),
         }
@@ -138,28 +169,18 @@ impl HybridBound {
             return 0.0;
         }
         let mut guard = self.scratch.borrow_mut();
-        let Scratch {
-            seg,
-            row,
-            best,
-            losses,
-        } = &mut *guard;
+        let Scratch { best, losses } = &mut *guard;
         for l in losses.iter_mut() {
             l.clear();
         }
-        let usable = |q: u16| q as usize == last || rest >> q & 1 == 1;
-        let first = |list: &[(f64, u16)]| {
-            list.iter()
-                .find(|&&(_, q)| usable(q))
-                .map_or(f64::NEG_INFINITY, |&(v, _)| v)
-        };
+        let usable = rest | 1 << last;
         let mut total = 0.0;
         let mut r = rest;
         while r != 0 {
             let c = r.trailing_zeros() as usize;
             r &= r - 1;
-            let vs = first(&self.same[c]);
-            let vc = first(&self.cross[c]);
+            let vs = self.same[c].best(usable);
+            let vc = self.cross[c].best(usable);
             let v = vs.max(vc);
             if v == f64::NEG_INFINITY {
                 // Cannot happen for a reachable state (c has some predecessor in the
@@ -173,7 +194,7 @@ impl HybridBound {
                 v - vc
             });
         }
-        runs_per_colour(&self.topo, &self.preds, &self.label, rest, seg, row, best);
+        self.runs.needed(rest, best);
         let last_label = self.label[last] as usize;
         for (l, list) in losses.iter_mut().enumerate() {
             if list.is_empty() {
@@ -201,6 +222,38 @@ impl HybridBound {
             min_pi = min_pi.min(self.pi[q]);
         }
         total + sum_pi - min_pi
+    }
+}
+
+/// A component's possible predecessors, best value first, with the set of the first k
+/// of them for each k: the best usable one is then a binary search.
+pub(crate) struct Candidates {
+    values: Vec<f64>,
+    /// `prefix[k]`: the components among the first k + 1 candidates.
+    prefix: Vec<u128>,
+}
+
+impl Candidates {
+    /// From (value, component) pairs sorted best first.
+    pub(crate) fn new(sorted: &[(f64, u16)]) -> Candidates {
+        let mut m = 0u128;
+        Candidates {
+            values: sorted.iter().map(|&(v, _)| v).collect(),
+            prefix: sorted
+                .iter()
+                .map(|&(_, q)| {
+                    m |= 1 << q;
+                    m
+                })
+                .collect(),
+        }
+    }
+
+    /// The best value from a component in `usable` (−∞ when none is).
+    #[inline]
+    pub(crate) fn best(&self, usable: u128) -> f64 {
+        let k = self.prefix.partition_point(|&m| m & usable == 0);
+        self.values.get(k).copied().unwrap_or(f64::NEG_INFINITY)
     }
 }
 

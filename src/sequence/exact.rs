@@ -6,26 +6,35 @@
 //! components placed, which is precedence-closed (an order ideal), and on the last one.
 //! The solver is a forward dynamic programme over (ideal, last) states, layer by layer
 //! (|ideal| = 1 … n), merging the states that meet (dominance: of two prefixes with the
-//! same set and the same last component only the better can matter), with branch and
-//! bound: a state is dropped when its score plus an admissible upper bound on what the
-//! remaining components can still add falls below the incumbent (the optimizer's best,
-//! passed in). The bound is the smaller of
+//! same set and the same last component only the better can matter; last components
+//! with the same futures share a class, [`Bounds::last_class`]), with branch and bound:
+//! a state is dropped when its score plus an admissible upper bound on what the
+//! remaining components can still add falls below what is needed. The bound is the
+//! least of three (the first is almost always the least; [`Bounds::remaining`]):
+//! - a Lagrangian in-edge relaxation refined by the runs precedence forces on each
+//!   (direction, tool) label ([`HybridBound`]);
 //! - Σ over remaining c of the best pair score c can get from a component that can still
-//!   precede it — one not yet placed, or the current last one (each remaining component
-//!   is entered exactly once) — and
-//! - − w_d/(n−1)·(directions still to visit, less the current one) − w_t/(n−1)·(tools
-//!   likewise) + w_s/(2(n−1))·Σ over remaining c of its best incoming SM.
+//!   precede it — one not yet placed, or the current last one;
+//! - the direction and tool runs precedence forces ([`ChainRuns`]), with every
+//!   remaining component's best incoming SM.
 //!
-//! Ties (sequences within 1e-9 of the optimum) are counted through the merged states;
-//! the count is exact because no optimal path is ever pruned. At `max_states` the solver
-//! stops before allocating more and reports the incumbent, `proven: false`, and the best
-//! bound over the states it had not finished.
+//! It runs in two modes. First every sequence is searched, keeping each state that can
+//! still reach the incumbent's score (the optimizer's best, passed in), so ties (within
+//! 1e-9 of the optimum) are counted through the merged states — exact because no
+//! optimal path is pruned. When that needs more than `tie_states` states, the search
+//! restarts over canonical sequences only: every run of one label is closed as soon as
+//! it can be ([`Bounds::close`]; some optimal sequence is canonical), and, since every
+//! score lies on a lattice ([`lattice_step`]), only states that can beat the incumbent by
+//! a whole step are kept. That proves the same optimum with far fewer states (a tenth on
+//! generated 30-part products) but counts no ties. At `max_states` the solver stops
+//! before allocating more and reports the incumbent, `proven: false`, and the best bound
+//! over the states it had not finished.
 
 use std::collections::hash_map::Entry;
 
 use rustc_hash::FxHashMap;
 
-use super::bound::{runs_per_colour, HybridBound};
+use super::bound::{ChainRuns, HybridBound};
 use super::fitness::Problem;
 use super::operators::kahn;
 
@@ -36,12 +45,16 @@ pub struct ExactConfig {
     /// about 100 on the frontier with its hash index; the default of 20 million stays
     /// within 4 GB.
     pub max_states: usize,
+    /// Most states the first search, which counts ties, may create before the canonical
+    /// search (no tie count, far fewer states) takes over.
+    pub tie_states: usize,
 }
 
 impl Default for ExactConfig {
     fn default() -> Self {
         ExactConfig {
             max_states: 20_000_000,
+            tie_states: 200_000,
         }
     }
 }
@@ -72,15 +85,17 @@ struct Bounds {
     max_sm_in: Vec<f64>,
     dir_masks: Vec<u128>,
     tool_masks: Vec<u128>,
-    /// Topological order and direct predecessors, for the run-count bound.
-    topo: Vec<usize>,
-    preds: Vec<Vec<usize>>,
-    dir_color: Vec<u16>,
-    tool_color: Vec<u16>,
-    scratch: std::cell::RefCell<(RunBuffers, RunBuffers)>,
+    /// Runs of each direction, and of each tool, that precedence forces.
+    dir_runs: ChainRuns,
+    tool_runs: ChainRuns,
     hybrid: HybridBound,
-    /// Components each one has a stability pair to (as `from`).
+    /// Components each one has a stability pair to (as `from`), and from (as `to`).
     sm_out: Vec<u128>,
+    sm_in: Vec<u128>,
+    /// The components of each (direction, tool) label.
+    label_mask: Vec<u128>,
+    /// Every component.
+    full: u128,
     /// (direction, tool class) of each component, as one number.
     dir_tool: Vec<u16>,
     n: usize,
@@ -128,19 +143,27 @@ impl Bounds {
             .map(|c| tools.binary_search(&p.tool[c]).unwrap_or(0) as u16)
             .collect();
         let hybrid = HybridBound::new(p, &desc, &order);
+        let dir_tool: Vec<u16> = (0..n)
+            .map(|c| {
+                let t = tools.binary_search(&p.tool[c]).unwrap_or(0);
+                (p.direction[c] as usize * tools.len() + t) as u16
+            })
+            .collect();
         Bounds {
             cands,
             max_sm_in,
             dir_masks,
             tool_masks,
-            topo: order,
-            preds: p.preds.clone(),
-            dir_color: p.direction.iter().map(|&d| u16::from(d)).collect(),
-            scratch: std::cell::RefCell::new((
-                RunBuffers::new(n, 6),
-                RunBuffers::new(n, tools.len()),
-            )),
-            tool_color,
+            dir_runs: ChainRuns::new(
+                p,
+                &order,
+                &p.direction
+                    .iter()
+                    .map(|&d| u16::from(d))
+                    .collect::<Vec<_>>(),
+                6,
+            ),
+            tool_runs: ChainRuns::new(p, &order, &tool_color, tools.len()),
             hybrid,
             sm_out: (0..n)
                 .map(|a| {
@@ -149,12 +172,26 @@ impl Bounds {
                         .fold(0u128, |m, b| m | 1 << b)
                 })
                 .collect(),
-            dir_tool: (0..n)
-                .map(|c| {
-                    let t = tools.binary_search(&p.tool[c]).unwrap_or(0);
-                    (p.direction[c] as usize * tools.len() + t) as u16
+            sm_in: (0..n)
+                .map(|b| {
+                    (0..n)
+                        .filter(|&a| p.stab[a * n + b] > 0)
+                        .fold(0u128, |m, a| m | 1 << a)
                 })
                 .collect(),
+            label_mask: (0..6 * tools.len())
+                .map(|l| {
+                    (0..n)
+                        .filter(|&c| usize::from(dir_tool[c]) == l)
+                        .fold(0u128, |m, c| m | 1 << c)
+                })
+                .collect(),
+            full: if n == 128 {
+                u128::MAX
+            } else {
+                (1u128 << n) - 1
+            },
+            dir_tool,
             n,
             w_dir: p.weights.direction / d,
             w_tool: p.weights.tool / d,
@@ -193,60 +230,85 @@ impl Bounds {
         sum
     }
 
-    /// Lower bounds on the number of runs (maximal blocks of one direction, and of one
-    /// tool) the remaining components need: along any precedence chain the components of
-    /// colour d that another colour separates sit in different runs, so colour d needs at
-    /// least as many runs as it has segments along its worst chain, and the total is at
-    /// least the sum over colours ([`runs_per_colour`]).
-    fn runs_needed(&self, rest: u128) -> (u32, u32) {
-        let mut guard = self.scratch.borrow_mut();
-        let count = |colour: &[u16], buf: &mut RunBuffers| {
-            runs_per_colour(
-                &self.topo,
-                &self.preds,
-                colour,
-                rest,
-                &mut buf.seg,
-                &mut buf.row,
-                &mut buf.best,
-            );
-            buf.best.iter().map(|&v| u32::from(v)).sum::<u32>()
-        };
-        let (dirs, tools) = &mut *guard;
-        (count(&self.dir_color, dirs), count(&self.tool_color, tools))
+    /// Closes the run of `tail`'s label after the prefix `set` (which holds `tail`):
+    /// places, while one exists, a component of that label that may come next and has
+    /// no stability pair with anything still to place, provided `tail` has none towards
+    /// what is still to place either; `placed` sees each. The result is the least fixed
+    /// point, so it does not depend on the order.
+    ///
+    /// Why this loses no optimum: take a best completion x₁ x₂ … of the prefix in which
+    /// such an m sits at x_j, j > 1, and move m to the front. Front: (tail, x₁) becomes
+    /// (tail, m)(m, x₁), the same label changes since m has tail's label, and no
+    /// stability term is lost (tail has none towards x₁) or gained. Old place:
+    /// (x_{j−1}, m)(m, x_{j+1}) becomes (x_{j−1}, x_{j+1}), no more changes by the
+    /// triangle inequality of the change count, no stability lost (m has none), some
+    /// maybe gained. Precedence holds (m was ready, its successors come later anyway).
+    /// So some optimal sequence is canonical: every run closed.
+    fn close(
+        &self,
+        mut set: u128,
+        mut tail: usize,
+        pred_mask: &[u128],
+        mut placed: impl FnMut(usize),
+    ) -> (u128, usize) {
+        let label = usize::from(self.dir_tool[tail]);
+        loop {
+            let rest = self.full & !set;
+            if self.sm_out[tail] & rest != 0 {
+                break;
+            }
+            let mut cands = self.label_mask[label] & rest;
+            let mut next = None;
+            while cands != 0 {
+                let c = cands.trailing_zeros() as usize;
+                cands &= cands - 1;
+                if pred_mask[c] & !set == 0 && (self.sm_in[c] | self.sm_out[c]) & rest == 0 {
+                    next = Some(c);
+                    break;
+                }
+            }
+            let Some(c) = next else { break };
+            set |= 1 << c;
+            tail = c;
+            placed(c);
+        }
+        (set, tail)
     }
 
     /// Admissible bound on the pair score still to gain from state (set, last).
-    fn remaining(&self, rest: u128, last: usize, rest_sm: f64) -> f64 {
+    fn remaining(&self, rest: u128, last: usize) -> f64 {
+        self.remaining_unless_below(rest, last, f64::NEG_INFINITY)
+    }
+
+    /// [`Bounds::remaining`], or as soon as one of its bounds falls below `floor`, that
+    /// bound (the caller prunes either way). The Lagrangian bound comes first: it is
+    /// almost always the least.
+    fn remaining_unless_below(&self, rest: u128, last: usize, floor: f64) -> f64 {
         if rest == 0 {
             return 0.0;
         }
+        let hybrid = self.hybrid.bound(rest, last);
+        if hybrid < floor {
+            return hybrid;
+        }
         let in_edges = self.best_available_in(rest, last);
+        if in_edges < floor {
+            return in_edges;
+        }
+        let mut rest_sm = 0.0;
+        let mut r = rest;
+        while r != 0 {
+            rest_sm += self.max_sm_in[r.trailing_zeros() as usize];
+            r &= r - 1;
+        }
         // The first remaining run may continue the last component's run for free.
         let continues = |masks: &[u128]| masks.iter().any(|&m| m & rest != 0 && m >> last & 1 == 1);
-        let (dir_runs, tool_runs) = self.runs_needed(rest);
+        let (dir_runs, tool_runs) = (self.dir_runs.total(rest), self.tool_runs.total(rest));
         let dir_changes = dir_runs - u32::from(continues(&self.dir_masks));
         let tool_changes = tool_runs - u32::from(continues(&self.tool_masks));
-        let b = -self.w_dir * f64::from(dir_changes) - self.w_tool * f64::from(tool_changes)
+        let runs = -self.w_dir * f64::from(dir_changes) - self.w_tool * f64::from(tool_changes)
             + self.w_sm * rest_sm;
-        in_edges.min(b).min(self.hybrid.bound(rest, last))
-    }
-}
-
-/// Work space of one run-count pass.
-struct RunBuffers {
-    seg: Vec<u8>,
-    row: Vec<u8>,
-    best: Vec<u8>,
-}
-
-impl RunBuffers {
-    fn new(n: usize, colours: usize) -> RunBuffers {
-        RunBuffers {
-            seg: vec![0; n * colours],
-            row: vec![0; colours],
-            best: vec![0; colours],
-        }
+        hybrid.min(in_edges).min(runs)
     }
 }
 
@@ -255,14 +317,34 @@ fn topological(p: &Problem) -> Vec<usize> {
     kahn(p, |ready| ready.len() - 1)
 }
 
+/// How the layered search treats sequences that tie.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Mode {
+    /// Every sequence: keep each state that can still reach the incumbent's score, so
+    /// every optimal sequence is found and the ties are counted.
+    AllTies,
+    /// Canonical sequences only (runs closed, see [`Bounds::close`]), keeping only the
+    /// states that can still beat the incumbent by one lattice step: far fewer states,
+    /// the same optimum, no tie count.
+    Canonical,
+}
+
+/// The states of one size |ideal|: filled while smaller layers are expanded, then
+/// expanded in turn.
 struct Layer {
     set: Vec<u128>,
     last: Vec<u16>,
     score: Vec<f64>,
     count: Vec<u64>,
-    parent: Vec<u32>,
-    rest_sm: Vec<f64>,
+    /// The state this one is best reached from: (its layer, its index); `NO_PARENT`
+    /// for a first state.
+    parent: Vec<(u8, u32)>,
+    /// The component that transition placed (before its run was closed).
+    entry: Vec<u16>,
+    index: FxHashMap<(u128, u16), u32>,
 }
+
+const NO_PARENT: (u8, u32) = (u8::MAX, u32::MAX);
 
 impl Layer {
     fn new() -> Layer {
@@ -272,17 +354,231 @@ impl Layer {
             score: Vec::new(),
             count: Vec::new(),
             parent: Vec::new(),
-            rest_sm: Vec::new(),
+            entry: Vec::new(),
+            index: FxHashMap::default(),
         }
     }
 
     fn len(&self) -> usize {
-        self.set.len()
+        self.score.len()
     }
 }
 
+/// A proposed state: the set placed, its last component, the score so far, how many
+/// best paths reach it, where from, and the component that entered.
+struct Arrival {
+    set: u128,
+    tail: usize,
+    score: f64,
+    count: u64,
+    parent: (u8, u32),
+    entry: usize,
+}
+
+/// What one layered search ended with.
+enum Outcome {
+    /// Searched to the end: the best sequence found that the pruning let through (none
+    /// when nothing beats or, with [`Mode::AllTies`], reaches the incumbent) and, with
+    /// [`Mode::AllTies`], how many sequences tie with it.
+    Finished {
+        best: Option<(Vec<usize>, Option<u64>)>,
+        states: usize,
+    },
+    /// Reached the state limit: an upper bound on every sequence not yet ruled out.
+    Limit { bound: f64, states: usize },
+}
+
+/// The layered branch and bound of the module doc, with every state created in
+/// `mode`, pruned against `target` (an additive score), and at most `max_states`.
+struct Search<'a> {
+    p: &'a Problem,
+    bounds: &'a Bounds,
+    pred_mask: &'a [u128],
+    full: u128,
+    mode: Mode,
+    /// A state is kept when its bound reaches this.
+    needed: f64,
+    max_states: usize,
+    states: usize,
+}
+
+impl Search<'_> {
+    /// Adds `a` to its layer, merging with the state of the same (set, class); `Err`
+    /// at the state limit. `layers[0]` is the layer of size `first + 1`.
+    fn offer(&mut self, layers: &mut [Layer], first: usize, a: Arrival) -> Result<(), ()> {
+        let rest = self.full & !a.set;
+        let layer = &mut layers[a.set.count_ones() as usize - 1 - first];
+        match layer
+            .index
+            .entry((a.set, self.bounds.last_class(a.tail, rest)))
+        {
+            Entry::Occupied(e) => {
+                // The state's last component must be the one its best path ends with
+                // (the class may hold several).
+                let j = *e.get() as usize;
+                if a.score > layer.score[j] + EPS {
+                    layer.count[j] = a.count;
+                } else if a.score >= layer.score[j] - EPS {
+                    layer.count[j] = layer.count[j].saturating_add(a.count);
+                }
+                if a.score > layer.score[j] {
+                    layer.score[j] = a.score;
+                    layer.last[j] = a.tail as u16;
+                    layer.parent[j] = a.parent;
+                    layer.entry[j] = a.entry as u16;
+                }
+            }
+            Entry::Vacant(e) => {
+                // The bound depends on (set, class) only: a state kept already needs none.
+                let floor = self.needed - a.score;
+                if self.bounds.remaining_unless_below(rest, a.tail, floor) < floor {
+                    return Ok(());
+                }
+                if self.states >= self.max_states {
+                    return Err(());
+                }
+                self.states += 1;
+                e.insert(layer.score.len() as u32);
+                layer.set.push(a.set);
+                layer.last.push(a.tail as u16);
+                layer.score.push(a.score);
+                layer.count.push(a.count);
+                layer.parent.push(a.parent);
+                layer.entry.push(a.entry as u16);
+            }
+        }
+        Ok(())
+    }
+
+    /// Places `c` after the prefix (`set`, `tail`) and, in canonical mode, closes its run.
+    fn extend(&self, set: u128, c: usize, placed: impl FnMut(usize)) -> (u128, usize) {
+        let set = set | 1 << c;
+        match self.mode {
+            Mode::AllTies => (set, c),
+            Mode::Canonical => self.bounds.close(set, c, self.pred_mask, placed),
+        }
+    }
+
+    /// The best bound over the states not yet expanded (the frontier), in additive
+    /// units: every sequence not ruled out passes through one of them, and each state's
+    /// bound is admissible.
+    fn give_up(&self, frontier: &[&Layer]) -> Outcome {
+        let bound = frontier
+            .iter()
+            .flat_map(|l| {
+                (0..l.len()).map(|k| {
+                    l.score[k]
+                        + self
+                            .bounds
+                            .remaining(self.full & !l.set[k], l.last[k] as usize)
+                })
+            })
+            .fold(f64::NEG_INFINITY, f64::max);
+        Outcome::Limit {
+            bound,
+            states: self.states,
+        }
+    }
+
+    fn run(&mut self) -> Outcome {
+        let n = self.p.n;
+        let mut layers: Vec<Layer> = (0..n).map(|_| Layer::new()).collect();
+        let constant = self.p.constant();
+        for c in 0..n {
+            if self.pred_mask[c] != 0 {
+                continue;
+            }
+            let (set, tail) = self.extend(0, c, |_| {});
+            let arrival = Arrival {
+                set,
+                tail,
+                score: constant + self.p.first(c),
+                count: 1,
+                parent: NO_PARENT,
+                entry: c,
+            };
+            if self.offer(&mut layers, 0, arrival).is_err() {
+                return self.give_up(&layers.iter().collect::<Vec<_>>());
+            }
+        }
+        for depth in 0..n - 1 {
+            let (done, todo) = layers.split_at_mut(depth + 1);
+            let cur = &mut done[depth];
+            // Every arrival to this layer came from a smaller one.
+            cur.index = FxHashMap::default();
+            for k in 0..cur.len() {
+                let (set, last) = (cur.set[k], cur.last[k] as usize);
+                let (g, count) = (cur.score[k], cur.count[k]);
+                let mut avail = self.full & !set;
+                while avail != 0 {
+                    let c = avail.trailing_zeros() as usize;
+                    avail &= avail - 1;
+                    if self.pred_mask[c] & !set != 0 {
+                        continue;
+                    }
+                    let (nset, tail) = self.extend(set, c, |_| {});
+                    let arrival = Arrival {
+                        set: nset,
+                        tail,
+                        score: g + self.p.pair(last, c),
+                        count,
+                        parent: (depth as u8, k as u32),
+                        entry: c,
+                    };
+                    if self.offer(todo, depth + 1, arrival).is_err() {
+                        let frontier: Vec<&Layer> =
+                            std::iter::once(&*cur).chain(todo.iter()).collect();
+                        return self.give_up(&frontier);
+                    }
+                }
+            }
+            cur.set = Vec::new();
+        }
+        let last = &layers[n - 1];
+        let Some(b) =
+            (0..last.len()).reduce(|b, k| if last.score[k] > last.score[b] { k } else { b })
+        else {
+            return Outcome::Finished {
+                best: None,
+                states: self.states,
+            };
+        };
+        let ties = (self.mode == Mode::AllTies).then(|| {
+            let top = last.score[b];
+            (0..last.len())
+                .filter(|&k| last.score[k] >= top - EPS)
+                .fold(0u64, |t, k| t.saturating_add(last.count[k]))
+        });
+        // The entries from the last state back to a first one, then replayed forwards
+        // (each run's closure is a function of the prefix).
+        let mut entries = Vec::new();
+        let (mut layer, mut k) = (n - 1, b);
+        loop {
+            entries.push(layers[layer].entry[k] as usize);
+            let (pl, pk) = layers[layer].parent[k];
+            if (pl, pk) == NO_PARENT {
+                break;
+            }
+            (layer, k) = (pl as usize, pk as usize);
+        }
+        let mut seq = Vec::with_capacity(n);
+        let mut set = 0u128;
+        for &c in entries.iter().rev() {
+            seq.push(c);
+            (set, _) = self.extend(set, c, |x| seq.push(x));
+        }
+        debug_assert_eq!(set, self.full);
+        Outcome::Finished {
+            best: Some((seq, ties)),
+            states: self.states,
+        }
+    }
+}
 /// Proves the best feasible FF of `p`, pruning with `incumbent` (a feasible sequence,
-/// e.g. the optimizer's answer; the better the incumbent, the fewer states).
+/// e.g. the optimizer's answer; the better the incumbent, the fewer states). It first
+/// searches every sequence, counting ties, within a small budget; when that is not
+/// enough it searches canonical sequences only, which proves the same optimum with far
+/// fewer states but cannot count ties.
 pub fn solve(p: &Problem, incumbent: Option<&[usize]>, cfg: &ExactConfig) -> ExactResult {
     let n = p.n;
     let inc_seq = incumbent
@@ -307,176 +603,107 @@ pub fn solve(p: &Problem, incumbent: Option<&[usize]>, cfg: &ExactConfig) -> Exa
         };
     }
     let bounds = Bounds::new(p);
-    let constant = p.constant();
-    // Work in the additive score; `target` is the incumbent's additive score.
+    // Work in the additive score; `target` is the incumbent's.
     let target = inc_seq
         .as_ref()
         .map_or(f64::NEG_INFINITY, |s| p.additive_score(s));
-    let full: u128 = if n == 128 {
-        u128::MAX
-    } else {
-        (1u128 << n) - 1
-    };
     let pred_mask: Vec<u128> = p
         .preds
         .iter()
         .map(|ps| ps.iter().fold(0u128, |m, &q| m | 1 << q))
         .collect();
-    let total_sm: f64 = bounds.max_sm_in.iter().sum();
-    let mut layers: Vec<Layer> = Vec::with_capacity(n);
-    let mut first = Layer::new();
-    for (c, &needs) in pred_mask.iter().enumerate() {
-        if needs != 0 {
-            continue;
+    let step = lattice_step(p);
+    let search = |mode: Mode, max_states: usize| {
+        let needed = match mode {
+            Mode::AllTies => target - EPS,
+            Mode::Canonical => target + (step - EPS).max(EPS),
+        };
+        Search {
+            p,
+            bounds: &bounds,
+            pred_mask: &pred_mask,
+            full: bounds.full,
+            mode,
+            needed,
+            max_states,
+            states: 0,
         }
-        let score = constant + p.first(c);
-        let rest_sm = total_sm - bounds.max_sm_in[c];
-        let ub = score + bounds.remaining(full & !(1 << c), c, rest_sm);
-        if ub < target - EPS {
-            continue;
-        }
-        first.set.push(1 << c);
-        first.last.push(c as u16);
-        first.score.push(score);
-        first.count.push(1);
-        first.parent.push(u32::MAX);
-        first.rest_sm.push(rest_sm);
+        .run()
+    };
+    let mut spent = 0;
+    let mut outcome = search(Mode::AllTies, cfg.max_states.min(cfg.tie_states));
+    if let Outcome::Limit { states, .. } = outcome {
+        spent = states;
+        outcome = search(Mode::Canonical, cfg.max_states);
     }
-    let mut states = first.len();
-    layers.push(first);
-    for _depth in 1..n {
-        let prev = layers.last().expect("the first layer is pushed above");
-        let mut next = Layer::new();
-        let mut index: FxHashMap<(u128, u16), u32> = FxHashMap::default();
-        for k in 0..prev.len() {
-            let set = prev.set[k];
-            let last = prev.last[k] as usize;
-            let g = prev.score[k];
-            let mut avail = full & !set;
-            while avail != 0 {
-                let c = avail.trailing_zeros() as usize;
-                avail &= avail - 1;
-                if pred_mask[c] & !set != 0 {
-                    continue;
-                }
-                let score = g + p.pair(last, c);
-                let nset = set | 1 << c;
-                // The bound depends on (set, last) only: a state already kept needs none.
-                match index.entry((nset, bounds.last_class(c, full & !nset))) {
-                    Entry::Occupied(e) => {
-                        let j = *e.get() as usize;
-                        // The state's last component must be the one its best path ends
-                        // with (the class may hold several).
-                        if score > next.score[j] + EPS {
-                            next.score[j] = score;
-                            next.count[j] = prev.count[k];
-                            next.parent[j] = k as u32;
-                            next.last[j] = c as u16;
-                        } else if score >= next.score[j] - EPS {
-                            next.count[j] = next.count[j].saturating_add(prev.count[k]);
-                            if score > next.score[j] {
-                                next.score[j] = score;
-                                next.parent[j] = k as u32;
-                                next.last[j] = c as u16;
-                            }
-                        }
-                    }
-                    Entry::Vacant(e) => {
-                        let rest_sm = prev.rest_sm[k] - bounds.max_sm_in[c];
-                        let ub = score + bounds.remaining(full & !nset, c, rest_sm);
-                        if ub < target - EPS {
-                            continue;
-                        }
-                        if states >= cfg.max_states {
-                            let bound = frontier_bound(&bounds, prev, full).max(target);
-                            return ExactResult {
-                                sequence: inc_seq,
-                                fitness: inc_fit,
-                                proven: false,
-                                bound: bound.max(inc_fit),
-                                ties: None,
-                                states,
-                                gave_up: Some(format!(
-                                    "stopped at the state limit ({} states, --exact-limit)",
-                                    cfg.max_states
-                                )),
-                            };
-                        }
-                        states += 1;
-                        e.insert(next.len() as u32);
-                        next.set.push(nset);
-                        next.last.push(c as u16);
-                        next.score.push(score);
-                        next.count.push(prev.count[k]);
-                        next.parent.push(k as u32);
-                        next.rest_sm.push(rest_sm);
-                    }
-                }
+    match outcome {
+        Outcome::Finished {
+            best: Some((seq, ties)),
+            states,
+        } => {
+            let fitness = p.fitness(&seq);
+            ExactResult {
+                sequence: Some(seq),
+                fitness,
+                proven: true,
+                bound: fitness,
+                ties,
+                states: spent + states,
+                gave_up: None,
             }
         }
-        drop(index);
-        // Bound data is needed only on the frontier.
-        if let Some(l) = layers.last_mut() {
-            l.rest_sm = Vec::new();
-            l.set = Vec::new();
-        }
-        layers.push(next);
-    }
-    let last = layers.last().expect("n ≥ 1 layers");
-    let mut best: Option<usize> = None;
-    for k in 0..last.len() {
-        if best.is_none_or(|b| last.score[k] > last.score[b]) {
-            best = Some(k);
-        }
-    }
-    let Some(b) = best else {
-        // Everything was pruned: the incumbent is optimal (nothing beats it).
-        return ExactResult {
+        // Everything was pruned: nothing beats the incumbent.
+        Outcome::Finished { best: None, states } => ExactResult {
             fitness: inc_fit,
             bound: inc_fit,
             proven: inc_seq.is_some(),
             sequence: inc_seq,
             ties: None,
-            states,
+            states: spent + states,
             gave_up: None,
-        };
-    };
-    let top = last.score[b];
-    let ties = (0..last.len())
-        .filter(|&k| last.score[k] >= top - EPS)
-        .fold(0u64, |t, k| t.saturating_add(last.count[k]));
-    let mut seq = vec![0usize; n];
-    let mut k = b;
-    for depth in (0..n).rev() {
-        let l = &layers[depth];
-        seq[depth] = l.last[k] as usize;
-        k = l.parent[k] as usize;
-    }
-    let fitness = p.fitness(&seq);
-    ExactResult {
-        sequence: Some(seq),
-        fitness,
-        proven: true,
-        bound: fitness,
-        ties: Some(ties),
-        states,
-        gave_up: None,
+        },
+        Outcome::Limit { bound, states } => ExactResult {
+            sequence: inc_seq,
+            fitness: inc_fit,
+            proven: false,
+            bound: bound.max(inc_fit),
+            ties: None,
+            states: spent + states,
+            gave_up: Some(format!(
+                "stopped at the state limit ({} states, --exact-limit)",
+                cfg.max_states
+            )),
+        },
     }
 }
 
-/// The best bound over the states of the frontier `layer`, in FF units. Every state not
-/// yet finished descends from one of them, and each state's bound is admissible.
-fn frontier_bound(bounds: &Bounds, layer: &Layer, full: u128) -> f64 {
-    (0..layer.len())
-        .map(|k| {
-            layer.score[k]
-                + bounds.remaining(
-                    full & !layer.set[k],
-                    layer.last[k] as usize,
-                    layer.rest_sm[k],
-                )
+/// The step of the lattice every additive score lies on (scores differ by whole
+/// multiples of it), or 0 when the weights admit none: then "beats the incumbent"
+/// can be asked as "reaches the incumbent plus one step". With the default weights
+/// and n components it is 0.05/(n − 1).
+fn lattice_step(p: &Problem) -> f64 {
+    let mut values: Vec<f64> = (0..p.n)
+        .flat_map(|a| (0..p.n).map(move |b| (a, b)))
+        .filter(|&(a, b)| a != b)
+        .map(|(a, b)| p.pair(a, b))
+        .chain([p.weights.base])
+        .map(f64::abs)
+        .filter(|&v| v > 1e-12)
+        .collect();
+    values.sort_by(f64::total_cmp);
+    values.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
+    let Some(&smallest) = values.first() else {
+        return 0.0;
+    };
+    (1..=64)
+        .map(|k| smallest / f64::from(k))
+        .find(|&step| {
+            values.iter().all(|&v| {
+                let q = v / step;
+                (q - q.round()).abs() < 1e-9 * q.max(1.0)
+            })
         })
-        .fold(f64::NEG_INFINITY, f64::max)
+        .unwrap_or(0.0)
 }
 
 /// The best FF of any permutation that violates precedence, for products of up to
@@ -581,6 +808,18 @@ mod tests {
     }
 
     fn random_product(n: usize, rng: &mut impl Rng) -> Product {
+        random_product_with(n, rng, 3, 3, 0.2)
+    }
+
+    /// `labels` directions and `tools` tools drawn at random; each ordered pair is a
+    /// stability pair with probability `sm`.
+    fn random_product_with(
+        n: usize,
+        rng: &mut impl Rng,
+        labels: usize,
+        tools: u32,
+        sm: f64,
+    ) -> Product {
         let mut components = Vec::new();
         for id in 1..=n as u32 {
             let after: Vec<u32> = (1..id).filter(|_| rng.gen_bool(0.25)).collect();
@@ -589,8 +828,8 @@ mod tests {
                 name: format!("c{id}"),
                 kind: Kind::FunctionalPart,
                 count: 1,
-                direction: Direction::ALL[rng.gen_range(0..3)],
-                tool: rng.gen_range(1..4),
+                direction: Direction::ALL[rng.gen_range(0..labels)],
+                tool: rng.gen_range(1..=tools),
                 after,
                 contacts: vec![],
                 thread: false,
@@ -600,7 +839,7 @@ mod tests {
         let mut stability = Vec::new();
         for a in 1..=n as u32 {
             for b in 1..=n as u32 {
-                if a != b && rng.gen_bool(0.2) {
+                if a != b && rng.gen_bool(sm) {
                     let kind = if rng.gen() {
                         Stability::Stable
                     } else {
@@ -669,6 +908,88 @@ mod tests {
         }
     }
 
+    /// The brute-force optimum of `p` (feasible sequences only).
+    fn brute_force(p: &Problem) -> f64 {
+        let mut best = f64::NEG_INFINITY;
+        for_each_permutation(p.n, |s| {
+            if p.is_feasible(s) {
+                best = best.max(p.fitness(s));
+            }
+        });
+        best
+    }
+
+    const CANONICAL: ExactConfig = ExactConfig {
+        max_states: 20_000_000,
+        tie_states: 0,
+    };
+
+    #[test]
+    fn canonical_search_equals_brute_force() {
+        // Few labels and sparse stability pairs, so that runs close often, and the
+        // usual mix; default weights (a lattice) and weights without one.
+        let mut rng = ChaCha8Rng::seed_from_u64(23);
+        for trial in 0..240 {
+            let n = rng.gen_range(1..=8);
+            let mut product = match trial % 3 {
+                0 => random_product_with(n, &mut rng, 2, 2, 0.05),
+                1 => random_product_with(n, &mut rng, 2, 3, 0.15),
+                _ => random_product(n, &mut rng),
+            };
+            if trial % 4 == 3 {
+                product.weights = Weights {
+                    direction: 0.3141,
+                    tool: 0.2718,
+                    base: 0.1414,
+                    stability: 0.5772,
+                };
+            }
+            product.validate().unwrap();
+            let p = Problem::new(&product);
+            let best = brute_force(&p);
+            for incumbent in [None, Some(topological(&p))] {
+                let r = solve(&p, incumbent.as_deref(), &CANONICAL);
+                assert!(r.proven, "trial {trial}");
+                assert_eq!(r.ties, None, "a canonical search counts no ties");
+                assert!(
+                    (r.fitness - best).abs() < 1e-9,
+                    "trial {trial}: {} vs {best}",
+                    r.fitness
+                );
+                let seq = r.sequence.expect("a sequence");
+                assert!(p.is_feasible(&seq), "trial {trial}");
+                assert!((p.fitness(&seq) - best).abs() < 1e-9, "trial {trial}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_lattice_step_divides_every_score_difference() {
+        let p = paper14();
+        let step = lattice_step(&p);
+        assert!((step - 0.05 / 13.0).abs() < 1e-15, "{step}");
+        let mut product =
+            crate::product::parse_product_toml(include_str!("../../fixtures/paper14.toml"))
+                .unwrap();
+        product.weights.stability = 0.123456789;
+        assert_eq!(lattice_step(&Problem::new(&product)), 0.0);
+    }
+
+    #[test]
+    fn a_canonical_search_at_its_limit_keeps_an_admissible_bound() {
+        let p = paper14();
+        let r = solve(
+            &p,
+            None,
+            &ExactConfig {
+                max_states: 40,
+                tie_states: 0,
+            },
+        );
+        assert!(!r.proven && r.gave_up.is_some());
+        assert!(r.bound >= 397.0 / 260.0 - 1e-9, "{}", r.bound);
+    }
+
     #[test]
     fn paper14_optimum_and_ties() {
         let p = paper14();
@@ -700,7 +1021,14 @@ mod tests {
     #[test]
     fn state_limit_gives_up_with_a_bound() {
         let p = paper14();
-        let r = solve(&p, None, &ExactConfig { max_states: 50 });
+        let r = solve(
+            &p,
+            None,
+            &ExactConfig {
+                max_states: 50,
+                ..ExactConfig::default()
+            },
+        );
         assert!(!r.proven);
         assert!(r.gave_up.is_some());
         assert!(

@@ -575,3 +575,49 @@ fn plot_writes_png_and_refuses_other_extensions() {
     assert!(r.stdout.is_empty(), "no document when the plot fails");
     assert!(!gif.exists());
 }
+
+/// The canonical search (runs closed, lattice pruning) against the full one, which
+/// the unit tests check against brute force and tests/cli/reference.rs against CP-SAT,
+/// on generated products too large for brute force.
+#[test]
+fn canonical_exact_search_equals_the_full_search_on_generated_products() {
+    use asmplan::product::parse_product_toml;
+    use asmplan::sequence::exact::{solve, ExactConfig};
+    use asmplan::sequence::sga::SgaConfig;
+    use asmplan::sequence::{run_one, Optimizer, Problem, Unlimited};
+    for (n, seed) in [(22usize, 5u64), (26, 6), (28, 7)] {
+        let text = crate::generator::generate(n, seed);
+        let p = Problem::new(&parse_product_toml(&text).expect("generated products are valid"));
+        let warm = run_one(&p, &Optimizer::Sga(SgaConfig::default()), 1, &Unlimited).best;
+        let full = solve(
+            &p,
+            Some(&warm),
+            &ExactConfig {
+                tie_states: usize::MAX,
+                ..ExactConfig::default()
+            },
+        );
+        let canonical = solve(
+            &p,
+            Some(&warm),
+            &ExactConfig {
+                tie_states: 0,
+                ..ExactConfig::default()
+            },
+        );
+        assert!(full.proven && canonical.proven, "n = {n}");
+        assert!(full.ties.is_some() && canonical.ties.is_none());
+        assert!(
+            (full.fitness - canonical.fitness).abs() < 1e-9,
+            "n = {n}: full {} vs canonical {}",
+            full.fitness,
+            canonical.fitness
+        );
+        assert!(
+            canonical.states * 2 < full.states,
+            "n = {n}: canonical {} states, full {}",
+            canonical.states,
+            full.states
+        );
+    }
+}
