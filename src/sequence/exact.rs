@@ -94,6 +94,11 @@ struct Bounds {
     sm_in: Vec<u128>,
     /// The components of each (direction, tool) label.
     label_mask: Vec<u128>,
+    /// Components with no successor and no stability pair: a run of only these
+    /// unlocks nothing and gains nothing ([`Bounds::deferrable`]).
+    idle_leaves: u128,
+    /// Components with no stability pair to any other (as `from`).
+    no_sm_out: u128,
     /// Every component.
     full: u128,
     /// (direction, tool class) of each component, as one number.
@@ -191,6 +196,15 @@ impl Bounds {
             } else {
                 (1u128 << n) - 1
             },
+            idle_leaves: (0..n)
+                .filter(|&c| {
+                    p.succs[c].is_empty()
+                        && (0..n).all(|q| p.stab[c * n + q] == 0 && p.stab[q * n + c] == 0)
+                })
+                .fold(0u128, |m, c| m | 1 << c),
+            no_sm_out: (0..n)
+                .filter(|&c| (0..n).all(|q| p.stab[c * n + q] == 0))
+                .fold(0u128, |m, c| m | 1 << c),
             dir_tool,
             n,
             w_dir: p.weights.direction / d,
@@ -273,6 +287,18 @@ impl Bounds {
             placed(c);
         }
         (set, tail)
+    }
+
+    /// Whether the run just placed (`placed`, entered after a non-empty prefix, leaving
+    /// `rest`) can wait: it holds only idle leaves, and a component of its label with no
+    /// stability pair out remains. Some optimal canonical sequence has no such run:
+    /// move the run's components to the first later point where [`Bounds::close`] would
+    /// take them (at the latest right after that component). Removing the run costs no
+    /// change (triangle inequality) and no stability term (they have none); appending them
+    /// to a run of their label costs nothing; they are leaves, so nothing else moves, and
+    /// they were ready. The first component keeps its place (B is not at stake).
+    fn deferrable(&self, placed: u128, rest: u128, label: usize) -> bool {
+        placed & !self.idle_leaves == 0 && self.label_mask[label] & rest & self.no_sm_out != 0
     }
 
     /// Admissible bound on the pair score still to gain from state (set, last).
@@ -517,6 +543,15 @@ impl Search<'_> {
                         continue;
                     }
                     let (nset, tail) = self.extend(set, c, |_| {});
+                    if self.mode == Mode::Canonical
+                        && self.bounds.deferrable(
+                            nset & !set,
+                            self.full & !nset,
+                            usize::from(self.bounds.dir_tool[c]),
+                        )
+                    {
+                        continue;
+                    }
                     let arrival = Arrival {
                         set: nset,
                         tail,
@@ -930,7 +965,7 @@ mod tests {
         // usual mix; default weights (a lattice) and weights without one.
         let mut rng = ChaCha8Rng::seed_from_u64(23);
         for trial in 0..240 {
-            let n = rng.gen_range(1..=8);
+            let n = if trial < 24 { 9 } else { rng.gen_range(1..=8) };
             let mut product = match trial % 3 {
                 0 => random_product_with(n, &mut rng, 2, 2, 0.05),
                 1 => random_product_with(n, &mut rng, 2, 3, 0.15),
