@@ -37,6 +37,8 @@ pub(crate) struct HybridBound {
 struct Scratch {
     best: Vec<u8>,
     losses: Vec<Vec<f64>>,
+    /// A child's looked-up-again in-edges, by component.
+    fresh: Vec<Edges>,
 }
 
 fn label_of(p: &Problem, tools: &[u32], c: usize) -> u16 {
@@ -110,13 +112,6 @@ impl ChainRuns {
             }
         }
     }
-
-    /// Σ over colours of [`ChainRuns::needed`].
-    pub(crate) fn total(&self, rest: u128) -> u32 {
-        let mut best = [0u8; 256];
-        self.needed(rest, &mut best);
-        best[..self.width].iter().map(|&v| u32::from(v)).sum()
-    }
 }
 
 impl HybridBound {
@@ -159,53 +154,144 @@ impl HybridBound {
             scratch: RefCell::new(Scratch {
                 best: vec![0; labels.div_ceil(16).max(1) * 16],
                 losses: vec![Vec::new(); labels],
+                fresh: vec![Edges::NONE; n],
             }),
         }
     }
 
     /// Admissible bound on the pair score still to gain from state (rest, last).
     pub(crate) fn bound(&self, rest: u128, last: usize) -> f64 {
-        if rest == 0 {
-            return 0.0;
-        }
-        let mut guard = self.scratch.borrow_mut();
-        let Scratch { best, losses } = &mut *guard;
-        for l in losses.iter_mut() {
-            l.clear();
-        }
+        let mut prepared = Prepared::default();
+        self.prepare(rest, last, &mut prepared);
+        prepared.bound
+    }
+
+    /// Computes state (rest, last)'s in-edge terms into `out`, and its bound; its
+    /// children are then bounded by [`HybridBound::child`] from these.
+    pub(crate) fn prepare(&self, rest: u128, last: usize, out: &mut Prepared) {
+        let n = self.label.len();
+        out.rest = rest;
+        out.last = last;
+        out.edges.clear();
+        out.edges.resize(n, Edges::NONE);
+        out.depends.clear();
+        out.depends.resize(n, 0);
         let usable = rest | 1 << last;
         let mut total = 0.0;
         let mut r = rest;
         while r != 0 {
             let c = r.trailing_zeros() as usize;
             r &= r - 1;
-            let vs = self.same[c].best(usable);
-            let vc = self.cross[c].best(usable);
-            let v = vs.max(vc);
-            if v == f64::NEG_INFINITY {
-                // Cannot happen for a reachable state (c has some predecessor in the
-                // sequence); stay admissible regardless.
-                return f64::INFINITY;
+            let e = Edges {
+                same: self.same[c].best(usable),
+                cross: self.cross[c].best(usable),
+            };
+            for (_, q) in [e.same, e.cross] {
+                if q != NOBODY {
+                    out.depends[usize::from(q)] |= 1 << c;
+                }
             }
-            total += v;
-            losses[self.label[c] as usize].push(if vc == f64::NEG_INFINITY {
-                f64::INFINITY
-            } else {
-                v - vc
-            });
+            total += e.value();
+            out.edges[c] = e;
         }
+        out.total = total;
+        out.bound = self.finish(rest, last, total, |c| out.edges[c]);
+    }
+
+    /// The bound of the child of `prepared`'s state that leaves `rest` and ends with
+    /// `tail`: equal to [`HybridBound::bound`] of it. Only components whose best in-edge
+    /// came from one no longer usable (the parent's last, or one placed before `tail`)
+    /// are looked up again.
+    pub(crate) fn child(&self, prepared: &Prepared, rest: u128, tail: usize) -> f64 {
+        let placed = prepared.rest & !rest;
+        if rest == 0 {
+            return 0.0;
+        }
+        if !prepared.total.is_finite() {
+            return self.bound(rest, tail);
+        }
+        let usable = rest | 1 << tail;
+        let gone = (prepared.rest | 1 << prepared.last) & !usable;
+        let mut affected = 0u128;
+        let mut g = gone;
+        while g != 0 {
+            affected |= prepared.depends[g.trailing_zeros() as usize];
+            g &= g - 1;
+        }
+        affected &= rest;
+        let mut total = prepared.total;
+        let mut p = placed;
+        while p != 0 {
+            total -= prepared.edges[p.trailing_zeros() as usize].value();
+            p &= p - 1;
+        }
+        let mut fresh = std::mem::take(&mut self.scratch.borrow_mut().fresh);
+        let mut a = affected;
+        while a != 0 {
+            let c = a.trailing_zeros() as usize;
+            a &= a - 1;
+            let old = prepared.edges[c];
+            let keep = |(_, q): (f64, u16)| q == NOBODY || gone >> q & 1 == 0;
+            let e = Edges {
+                same: if keep(old.same) {
+                    old.same
+                } else {
+                    self.same[c].best(usable)
+                },
+                cross: if keep(old.cross) {
+                    old.cross
+                } else {
+                    self.cross[c].best(usable)
+                },
+            };
+            total += e.value() - old.value();
+            fresh[c] = e;
+        }
+        let bound = self.finish(rest, tail, total, |c| {
+            if affected >> c & 1 == 1 {
+                fresh[c]
+            } else {
+                prepared.edges[c]
+            }
+        });
+        self.scratch.borrow_mut().fresh = fresh;
+        bound
+    }
+
+    /// The bound from the in-edge sum `total` over `rest`: less the run charges, plus
+    /// the multiplier terms.
+    fn finish(&self, rest: u128, last: usize, total: f64, edges: impl Fn(usize) -> Edges) -> f64 {
+        if rest == 0 {
+            return 0.0;
+        }
+        if total == f64::NEG_INFINITY {
+            // Cannot happen for a reachable state (every c has some predecessor in the
+            // sequence); stay admissible regardless.
+            return f64::INFINITY;
+        }
+        let mut guard = self.scratch.borrow_mut();
+        let Scratch { best, losses, .. } = &mut *guard;
         self.runs.needed(rest, best);
         let last_label = self.label[last] as usize;
+        let forced = |l: usize| usize::from(best[l]).saturating_sub(usize::from(l == last_label));
+        let mut r = rest;
+        while r != 0 {
+            let c = r.trailing_zeros() as usize;
+            r &= r - 1;
+            let l = self.label[c] as usize;
+            if forced(l) > 0 {
+                losses[l].push(edges(c).loss());
+            }
+        }
+        let mut total = total;
         for (l, list) in losses.iter_mut().enumerate() {
             if list.is_empty() {
                 continue;
             }
-            let forced = usize::from(best[l]).saturating_sub(usize::from(l == last_label));
-            if forced == 0 {
-                continue;
-            }
+            let forced = forced(l);
             list.sort_by(f64::total_cmp);
             let charge: f64 = list.iter().take(forced).sum();
+            list.clear();
             if charge.is_infinite() {
                 // A run entered from another label where none may precede: impossible.
                 return f64::NEG_INFINITY;
@@ -225,10 +311,55 @@ impl HybridBound {
     }
 }
 
+/// No component (an empty candidate list).
+const NOBODY: u16 = u16::MAX;
+
+/// A component's best usable in-edges, (modified value, from whom), from its own label
+/// and from another.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Edges {
+    same: (f64, u16),
+    cross: (f64, u16),
+}
+
+impl Edges {
+    const NONE: Edges = Edges {
+        same: (f64::NEG_INFINITY, NOBODY),
+        cross: (f64::NEG_INFINITY, NOBODY),
+    };
+
+    fn value(&self) -> f64 {
+        self.same.0.max(self.cross.0)
+    }
+
+    /// What entering a run of its label from another label costs it.
+    fn loss(&self) -> f64 {
+        if self.cross.0 == f64::NEG_INFINITY {
+            f64::INFINITY
+        } else {
+            self.value() - self.cross.0
+        }
+    }
+}
+
+/// One state's in-edge terms, for bounding its children.
+#[derive(Debug, Default)]
+pub(crate) struct Prepared {
+    rest: u128,
+    last: usize,
+    edges: Vec<Edges>,
+    /// For each q, the components whose best same- or cross-label in-edge is from q.
+    depends: Vec<u128>,
+    total: f64,
+    /// The state's own bound.
+    pub(crate) bound: f64,
+}
+
 /// A component's possible predecessors, best value first, with the set of the first k
 /// of them for each k: the best usable one is then a binary search.
 pub(crate) struct Candidates {
     values: Vec<f64>,
+    who: Vec<u16>,
     /// `prefix[k]`: the components among the first k + 1 candidates.
     prefix: Vec<u128>,
 }
@@ -239,6 +370,7 @@ impl Candidates {
         let mut m = 0u128;
         Candidates {
             values: sorted.iter().map(|&(v, _)| v).collect(),
+            who: sorted.iter().map(|&(_, q)| q).collect(),
             prefix: sorted
                 .iter()
                 .map(|&(_, q)| {
@@ -249,11 +381,15 @@ impl Candidates {
         }
     }
 
-    /// The best value from a component in `usable` (−∞ when none is).
+    /// The best value from a component in `usable`, and that component
+    /// ((−∞, [`NOBODY`]) when none is).
     #[inline]
-    pub(crate) fn best(&self, usable: u128) -> f64 {
+    pub(crate) fn best(&self, usable: u128) -> (f64, u16) {
         let k = self.prefix.partition_point(|&m| m & usable == 0);
-        self.values.get(k).copied().unwrap_or(f64::NEG_INFINITY)
+        match self.values.get(k) {
+            Some(&v) => (v, self.who[k]),
+            None => (f64::NEG_INFINITY, NOBODY),
+        }
     }
 }
 
@@ -295,4 +431,50 @@ fn tune_multipliers(p: &Problem, desc: &[u128]) -> Vec<f64> {
         step *= 0.97;
     }
     best_pi
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sequence::fitness::tests::paper14;
+    use crate::sequence::operators::random_topological;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// The incremental child bound equals the bound computed afresh, for children that
+    /// place one component or a run of several.
+    #[test]
+    fn child_bounds_equal_fresh_ones() {
+        let p = paper14();
+        let n = p.n;
+        let order: Vec<usize> = crate::sequence::operators::kahn(&p, |ready| ready.len() - 1);
+        let mut desc = vec![0u128; n];
+        for &c in order.iter().rev() {
+            for &s in &p.succs[c] {
+                desc[c] |= desc[s] | (1u128 << s);
+            }
+        }
+        let hybrid = HybridBound::new(&p, &desc, &order);
+        let full = (1u128 << n) - 1;
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let mut prepared = Prepared::default();
+        for _ in 0..200 {
+            // A random feasible prefix, then one to three more components of it placed.
+            let seq = random_topological(&p, &mut rng);
+            let cut = rng.gen_range(1..n);
+            let more = rng.gen_range(1..=3).min(n - cut);
+            let set: u128 = seq[..cut].iter().fold(0, |m, &c| m | 1 << c);
+            hybrid.prepare(full & !set, seq[cut - 1], &mut prepared);
+            assert_eq!(prepared.bound, hybrid.bound(full & !set, seq[cut - 1]));
+            let child: u128 = seq[..cut + more].iter().fold(0, |m, &c| m | 1 << c);
+            let tail = seq[cut + more - 1];
+            let fresh = hybrid.bound(full & !child, tail);
+            let incremental = hybrid.child(&prepared, full & !child, tail);
+            assert!(
+                (fresh - incremental).abs() < 1e-12,
+                "{fresh} vs {incremental} after {:?}",
+                &seq[..cut + more]
+            );
+        }
+    }
 }

@@ -9,14 +9,13 @@
 //! same set and the same last component only the better can matter; last components
 //! with the same futures share a class, [`Bounds::last_class`]), with branch and bound:
 //! a state is dropped when its score plus an admissible upper bound on what the
-//! remaining components can still add falls below what is needed. The bound is the
-//! least of three (the first is almost always the least; [`Bounds::remaining`]):
-//! - a Lagrangian in-edge relaxation refined by the runs precedence forces on each
-//!   (direction, tool) label ([`HybridBound`]);
-//! - Σ over remaining c of the best pair score c can get from a component that can still
-//!   precede it — one not yet placed, or the current last one;
-//! - the direction and tool runs precedence forces ([`ChainRuns`]), with every
-//!   remaining component's best incoming SM.
+//! remaining components can still add falls below what is needed. The bound is a
+//! Lagrangian in-edge relaxation refined by the runs precedence forces on each
+//! (direction, tool) label ([`HybridBound`]); a state's children are bounded from its
+//! terms, looking up again only what the placed components change. (Two weaker bounds
+//! that used to be taken with it, the best in-edges without multipliers and the
+//! direction and tool run counts, were the least in under 2 % of states and cost a
+//! fifth of the time.)
 //!
 //! It runs in two modes. First every sequence is searched, keeping each state that can
 //! still reach the incumbent's score (the optimizer's best, passed in), so ties (within
@@ -34,7 +33,7 @@ use std::collections::hash_map::Entry;
 
 use rustc_hash::FxHashMap;
 
-use super::bound::{ChainRuns, HybridBound};
+use super::bound::{HybridBound, Prepared};
 use super::fitness::Problem;
 use super::operators::kahn;
 
@@ -80,14 +79,6 @@ pub struct ExactResult {
 const EPS: f64 = 1e-9;
 
 struct Bounds {
-    /// For each c, the components that may precede it, best pair score first.
-    cands: Vec<Vec<(f64, u16)>>,
-    max_sm_in: Vec<f64>,
-    dir_masks: Vec<u128>,
-    tool_masks: Vec<u128>,
-    /// Runs of each direction, and of each tool, that precedence forces.
-    dir_runs: ChainRuns,
-    tool_runs: ChainRuns,
     hybrid: HybridBound,
     /// Components each one has a stability pair to (as `from`), and from (as `to`).
     sm_out: Vec<u128>,
@@ -104,9 +95,6 @@ struct Bounds {
     /// (direction, tool class) of each component, as one number.
     dir_tool: Vec<u16>,
     n: usize,
-    w_dir: f64,
-    w_tool: f64,
-    w_sm: f64,
 }
 
 impl Bounds {
@@ -120,96 +108,37 @@ impl Bounds {
                 desc[c] |= desc[s] | (1u128 << s);
             }
         }
-        let mut max_sm_in = vec![0.0f64; n];
-        let mut cands = vec![Vec::new(); n];
-        for c in 0..n {
-            for q in 0..n {
-                if q == c || desc[c] >> q & 1 == 1 {
-                    continue;
-                }
-                max_sm_in[c] = max_sm_in[c].max(f64::from(p.stab[q * n + c]));
-                cands[c].push((p.pair(q, c), q as u16));
-            }
-            cands[c].sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
-        }
-        let mut dir_masks = vec![0u128; 6];
         let mut tools: Vec<u32> = p.tool.clone();
         tools.sort_unstable();
         tools.dedup();
-        let mut tool_masks = vec![0u128; tools.len()];
-        for c in 0..n {
-            dir_masks[p.direction[c] as usize] |= 1 << c;
-            let t = tools.binary_search(&p.tool[c]).unwrap_or(0);
-            tool_masks[t] |= 1 << c;
-        }
-        dir_masks.retain(|&m| m != 0);
-        let d = (n.max(2) - 1) as f64;
-        let tool_color: Vec<u16> = (0..n)
-            .map(|c| tools.binary_search(&p.tool[c]).unwrap_or(0) as u16)
-            .collect();
-        let hybrid = HybridBound::new(p, &desc, &order);
         let dir_tool: Vec<u16> = (0..n)
             .map(|c| {
                 let t = tools.binary_search(&p.tool[c]).unwrap_or(0);
                 (p.direction[c] as usize * tools.len() + t) as u16
             })
             .collect();
+        let has_pair = |a: usize, b: usize| p.stab[a * n + b] > 0;
+        let mask_of = |keep: &dyn Fn(usize) -> bool| {
+            (0..n).filter(|&c| keep(c)).fold(0u128, |m, c| m | 1 << c)
+        };
         Bounds {
-            cands,
-            max_sm_in,
-            dir_masks,
-            tool_masks,
-            dir_runs: ChainRuns::new(
-                p,
-                &order,
-                &p.direction
-                    .iter()
-                    .map(|&d| u16::from(d))
-                    .collect::<Vec<_>>(),
-                6,
-            ),
-            tool_runs: ChainRuns::new(p, &order, &tool_color, tools.len()),
-            hybrid,
-            sm_out: (0..n)
-                .map(|a| {
-                    (0..n)
-                        .filter(|&b| p.stab[a * n + b] > 0)
-                        .fold(0u128, |m, b| m | 1 << b)
-                })
-                .collect(),
-            sm_in: (0..n)
-                .map(|b| {
-                    (0..n)
-                        .filter(|&a| p.stab[a * n + b] > 0)
-                        .fold(0u128, |m, a| m | 1 << a)
-                })
-                .collect(),
+            hybrid: HybridBound::new(p, &desc, &order),
+            sm_out: (0..n).map(|a| mask_of(&|b| has_pair(a, b))).collect(),
+            sm_in: (0..n).map(|b| mask_of(&|a| has_pair(a, b))).collect(),
             label_mask: (0..6 * tools.len())
-                .map(|l| {
-                    (0..n)
-                        .filter(|&c| usize::from(dir_tool[c]) == l)
-                        .fold(0u128, |m, c| m | 1 << c)
-                })
+                .map(|l| mask_of(&|c| usize::from(dir_tool[c]) == l))
                 .collect(),
             full: if n == 128 {
                 u128::MAX
             } else {
                 (1u128 << n) - 1
             },
-            idle_leaves: (0..n)
-                .filter(|&c| {
-                    p.succs[c].is_empty()
-                        && (0..n).all(|q| p.stab[c * n + q] == 0 && p.stab[q * n + c] == 0)
-                })
-                .fold(0u128, |m, c| m | 1 << c),
-            no_sm_out: (0..n)
-                .filter(|&c| (0..n).all(|q| p.stab[c * n + q] == 0))
-                .fold(0u128, |m, c| m | 1 << c),
+            idle_leaves: mask_of(&|c| {
+                p.succs[c].is_empty() && (0..n).all(|q| !has_pair(c, q) && !has_pair(q, c))
+            }),
+            no_sm_out: mask_of(&|c| (0..n).all(|q| !has_pair(c, q))),
             dir_tool,
             n,
-            w_dir: p.weights.direction / d,
-            w_tool: p.weights.tool / d,
-            w_sm: p.weights.stability / (2.0 * d),
         }
     }
 
@@ -223,25 +152,6 @@ impl Bounds {
         } else {
             self.n as u16 + self.dir_tool[last]
         }
-    }
-
-    /// Σ over remaining c of the best pair score from a component that can still
-    /// precede it: one still to place, or the current last one.
-    fn best_available_in(&self, rest: u128, last: usize) -> f64 {
-        let mut sum = 0.0;
-        let mut r = rest;
-        while r != 0 {
-            let c = r.trailing_zeros() as usize;
-            r &= r - 1;
-            let list = &self.cands[c];
-            let best = list
-                .iter()
-                .find(|&&(_, q)| q as usize == last || rest >> q & 1 == 1)
-                .or(list.first())
-                .map_or(0.0, |&(v, _)| v);
-            sum += best;
-        }
-        sum
     }
 
     /// Closes the run of `tail`'s label after the prefix `set` (which holds `tail`):
@@ -303,38 +213,7 @@ impl Bounds {
 
     /// Admissible bound on the pair score still to gain from state (set, last).
     fn remaining(&self, rest: u128, last: usize) -> f64 {
-        self.remaining_unless_below(rest, last, f64::NEG_INFINITY)
-    }
-
-    /// [`Bounds::remaining`], or as soon as one of its bounds falls below `floor`, that
-    /// bound (the caller prunes either way). The Lagrangian bound comes first: it is
-    /// almost always the least.
-    fn remaining_unless_below(&self, rest: u128, last: usize, floor: f64) -> f64 {
-        if rest == 0 {
-            return 0.0;
-        }
-        let hybrid = self.hybrid.bound(rest, last);
-        if hybrid < floor {
-            return hybrid;
-        }
-        let in_edges = self.best_available_in(rest, last);
-        if in_edges < floor {
-            return in_edges;
-        }
-        let mut rest_sm = 0.0;
-        let mut r = rest;
-        while r != 0 {
-            rest_sm += self.max_sm_in[r.trailing_zeros() as usize];
-            r &= r - 1;
-        }
-        // The first remaining run may continue the last component's run for free.
-        let continues = |masks: &[u128]| masks.iter().any(|&m| m & rest != 0 && m >> last & 1 == 1);
-        let (dir_runs, tool_runs) = (self.dir_runs.total(rest), self.tool_runs.total(rest));
-        let dir_changes = dir_runs - u32::from(continues(&self.dir_masks));
-        let tool_changes = tool_runs - u32::from(continues(&self.tool_masks));
-        let runs = -self.w_dir * f64::from(dir_changes) - self.w_tool * f64::from(tool_changes)
-            + self.w_sm * rest_sm;
-        hybrid.min(in_edges).min(runs)
+        self.hybrid.bound(rest, last)
     }
 }
 
@@ -430,8 +309,15 @@ struct Search<'a> {
 
 impl Search<'_> {
     /// Adds `a` to its layer, merging with the state of the same (set, class); `Err`
-    /// at the state limit. `layers[0]` is the layer of size `first + 1`.
-    fn offer(&mut self, layers: &mut [Layer], first: usize, a: Arrival) -> Result<(), ()> {
+    /// at the state limit. `layers[0]` is the layer of size `first + 1`; `parent` is
+    /// the prepared bound terms of the state `a` comes from, if any.
+    fn offer(
+        &mut self,
+        layers: &mut [Layer],
+        first: usize,
+        a: Arrival,
+        parent: Option<&Prepared>,
+    ) -> Result<(), ()> {
         let rest = self.full & !a.set;
         let layer = &mut layers[a.set.count_ones() as usize - 1 - first];
         match layer
@@ -456,8 +342,11 @@ impl Search<'_> {
             }
             Entry::Vacant(e) => {
                 // The bound depends on (set, class) only: a state kept already needs none.
-                let floor = self.needed - a.score;
-                if self.bounds.remaining_unless_below(rest, a.tail, floor) < floor {
+                let bound = match parent {
+                    Some(prepared) => self.bounds.hybrid.child(prepared, rest, a.tail),
+                    None => self.bounds.remaining(rest, a.tail),
+                };
+                if a.score + bound < self.needed {
                     return Ok(());
                 }
                 if self.states >= self.max_states {
@@ -523,7 +412,7 @@ impl Search<'_> {
                 parent: NO_PARENT,
                 entry: c,
             };
-            if self.offer(&mut layers, 0, arrival).is_err() {
+            if self.offer(&mut layers, 0, arrival, None).is_err() {
                 return self.give_up(&layers.iter().collect::<Vec<_>>());
             }
         }
@@ -532,9 +421,13 @@ impl Search<'_> {
             let cur = &mut done[depth];
             // Every arrival to this layer came from a smaller one.
             cur.index = FxHashMap::default();
+            let mut prepared = Prepared::default();
             for k in 0..cur.len() {
                 let (set, last) = (cur.set[k], cur.last[k] as usize);
                 let (g, count) = (cur.score[k], cur.count[k]);
+                self.bounds
+                    .hybrid
+                    .prepare(self.full & !set, last, &mut prepared);
                 let mut avail = self.full & !set;
                 while avail != 0 {
                     let c = avail.trailing_zeros() as usize;
@@ -560,7 +453,10 @@ impl Search<'_> {
                         parent: (depth as u8, k as u32),
                         entry: c,
                     };
-                    if self.offer(todo, depth + 1, arrival).is_err() {
+                    if self
+                        .offer(todo, depth + 1, arrival, Some(&prepared))
+                        .is_err()
+                    {
                         let frontier: Vec<&Layer> =
                             std::iter::once(&*cur).chain(todo.iter()).collect();
                         return self.give_up(&frontier);
