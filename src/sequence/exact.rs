@@ -155,15 +155,14 @@ impl Bounds {
     }
 
     /// Closes the run of `tail`'s label after the prefix `set` (which holds `tail`):
-    /// places, while one exists, a component of that label that may come next and has
+    /// places, while one exists, a component m of that label that may come next and has
     /// no stability pair with anything still to place, provided `tail` has none towards
-    /// what is still to place either; `placed` sees each. The result is the least fixed
-    /// point, so it does not depend on the order.
+    /// what is still to place either, but for one towards m itself; `placed` sees each.
     ///
     /// Why this loses no optimum: take a best completion x₁ x₂ … of the prefix in which
     /// such an m sits at x_j, j > 1, and move m to the front. Front: (tail, x₁) becomes
     /// (tail, m)(m, x₁), the same label changes since m has tail's label, and no
-    /// stability term is lost (tail has none towards x₁) or gained. Old place:
+    /// stability term is lost (tail has none towards x₁ ≠ m), one maybe gained. Old place:
     /// (x_{j−1}, m)(m, x_{j+1}) becomes (x_{j−1}, x_{j+1}), no more changes by the
     /// triangle inequality of the change count, no stability lost (m has none), some
     /// maybe gained. Precedence holds (m was ready, its successors come later anyway).
@@ -178,10 +177,17 @@ impl Bounds {
         let label = usize::from(self.dir_tool[tail]);
         loop {
             let rest = self.full & !set;
-            if self.sm_out[tail] & rest != 0 {
+            let tail_pairs = self.sm_out[tail] & rest;
+            if tail_pairs & tail_pairs.wrapping_sub(1) != 0 {
                 break;
             }
-            let mut cands = self.label_mask[label] & rest;
+            // With one pair out of `tail`, only its partner may go next.
+            let partner = if tail_pairs == 0 {
+                u128::MAX
+            } else {
+                tail_pairs
+            };
+            let mut cands = self.label_mask[label] & rest & partner;
             let mut next = None;
             while cands != 0 {
                 let c = cands.trailing_zeros() as usize;
@@ -365,12 +371,22 @@ impl Search<'_> {
         Ok(())
     }
 
-    /// Places `c` after the prefix (`set`, `tail`) and, in canonical mode, closes its run.
-    fn extend(&self, set: u128, c: usize, placed: impl FnMut(usize)) -> (u128, usize) {
+    /// Places `c` after the prefix `set` and, in canonical mode, closes its run: the new
+    /// set, its last component, and the pair scores within the closed run (a stability
+    /// pair the closure completes).
+    fn extend(&self, set: u128, c: usize, mut placed: impl FnMut(usize)) -> (u128, usize, f64) {
         let set = set | 1 << c;
         match self.mode {
-            Mode::AllTies => (set, c),
-            Mode::Canonical => self.bounds.close(set, c, self.pred_mask, placed),
+            Mode::AllTies => (set, c, 0.0),
+            Mode::Canonical => {
+                let (mut prev, mut gain) = (c, 0.0);
+                let (set, tail) = self.bounds.close(set, c, self.pred_mask, |x| {
+                    gain += self.p.pair(prev, x);
+                    prev = x;
+                    placed(x);
+                });
+                (set, tail, gain)
+            }
         }
     }
 
@@ -403,11 +419,11 @@ impl Search<'_> {
             if self.pred_mask[c] != 0 {
                 continue;
             }
-            let (set, tail) = self.extend(0, c, |_| {});
+            let (set, tail, gain) = self.extend(0, c, |_| {});
             let arrival = Arrival {
                 set,
                 tail,
-                score: constant + self.p.first(c),
+                score: constant + self.p.first(c) + gain,
                 count: 1,
                 parent: NO_PARENT,
                 entry: c,
@@ -435,7 +451,7 @@ impl Search<'_> {
                     if self.pred_mask[c] & !set != 0 {
                         continue;
                     }
-                    let (nset, tail) = self.extend(set, c, |_| {});
+                    let (nset, tail, gain) = self.extend(set, c, |_| {});
                     if self.mode == Mode::Canonical
                         && self.bounds.deferrable(
                             nset & !set,
@@ -448,7 +464,7 @@ impl Search<'_> {
                     let arrival = Arrival {
                         set: nset,
                         tail,
-                        score: g + self.p.pair(last, c),
+                        score: g + self.p.pair(last, c) + gain,
                         count,
                         parent: (depth as u8, k as u32),
                         entry: c,
@@ -496,7 +512,7 @@ impl Search<'_> {
         let mut set = 0u128;
         for &c in entries.iter().rev() {
             seq.push(c);
-            (set, _) = self.extend(set, c, |x| seq.push(x));
+            (set, _, _) = self.extend(set, c, |x| seq.push(x));
         }
         debug_assert_eq!(set, self.full);
         Outcome::Finished {
