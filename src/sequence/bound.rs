@@ -1,4 +1,4 @@
-//! The exact solver's strongest bound: a Lagrangian in-edge relaxation refined by the
+//! The exact solver's bound: a Lagrangian in-edge relaxation refined by the
 //! runs that precedence forces on each (direction, tool) label.
 //!
 //! What remains of a sequence after state (ideal, last) is a path through the remaining
@@ -10,11 +10,12 @@
 //!                      ≤ Σ_c max_q (pair(q, c) − π_q) + Σ_q π_q − min_q π_q,
 //!
 //! so the bound is admissible whatever π is; π is tuned once, by subgradient steps on
-//! the whole product, to penalise components that many others would like to follow.
+//! this bound (run charges included) for the whole product, to penalise components
+//! that many others would like to follow.
 //!
 //! The refinement: components with one (direction, tool) label L form runs in the
 //! sequence, and precedence forces at least r_L of them (the most L-segments along any
-//! precedence chain, see [`runs_per_colour`]). Each run but one continuing `last`'s
+//! precedence chain, see [`ChainRuns`]). Each run but one continuing `last`'s
 //! label is entered from another label, so at least r_L components of L take their
 //! in-edge from another label; the bound charges, per label, the r_L smallest losses
 //! (best in-edge value less the best from another label).
@@ -123,7 +124,8 @@ impl HybridBound {
         let label: Vec<u16> = (0..n).map(|c| label_of(p, &tools, c)).collect();
         let labels = 6 * tools.len();
         let may_precede = |q: usize, c: usize| q != c && desc[c] >> q & 1 == 0;
-        let pi = tune_multipliers(p, desc);
+        let runs = ChainRuns::new(p, topo, &label, labels);
+        let pi = tune_multipliers(p, desc, &label, labels, &runs);
         let mut same = vec![Vec::new(); n];
         let mut cross = vec![Vec::new(); n];
         for c in 0..n {
@@ -144,7 +146,6 @@ impl HybridBound {
         }
         let same = same.iter().map(|l| Candidates::new(l)).collect();
         let cross = cross.iter().map(|l| Candidates::new(l)).collect();
-        let runs = ChainRuns::new(p, topo, &label, labels);
         HybridBound {
             label,
             same,
@@ -393,31 +394,77 @@ impl Candidates {
     }
 }
 
-/// Subgradient steps on the whole product: π_q rises when several components would
-/// take their in-edge from q, falls when none would.
-fn tune_multipliers(p: &Problem, desc: &[u128]) -> Vec<f64> {
+/// Subgradient steps on the bound of the whole product, run charges included: π_q
+/// rises when several components take their in-edge from q (a charged component its
+/// in-edge from another label), falls when none does. Tuning on the in-edges alone,
+/// as this did first, left the run charges out of the balance (worse than π = 0);
+/// tuned with them, the bound proves generated 50-part products with a twentieth of
+/// the states.
+fn tune_multipliers(
+    p: &Problem,
+    desc: &[u128],
+    label: &[u16],
+    labels: usize,
+    runs: &ChainRuns,
+) -> Vec<f64> {
     let n = p.n;
+    let full: u128 = if n == 128 {
+        u128::MAX
+    } else {
+        (1u128 << n) - 1
+    };
+    let mut best = vec![0u8; labels.div_ceil(16).max(1) * 16];
+    runs.needed(full, &mut best);
     let mut pi = vec![0.0; n];
     let mut best_pi = pi.clone();
     let mut best_val = f64::INFINITY;
     let mut step = 0.5 * p.weights.direction.max(p.weights.tool).max(1e-3) / (n.max(2) - 1) as f64;
+    // 200 steps of decay 0.97; on generated 50-part products 100–400 steps and decays
+    // of 0.95–0.985 prove with 10 % more or fewer states, no schedule best on all.
     for _ in 0..200 {
         let mut uses = vec![0i32; n];
         let mut val = 0.0;
+        // Per label: (loss, best in-edge from, best cross-label in-edge from, best value).
+        let mut per_label: Vec<Vec<(f64, usize, usize, f64)>> = vec![Vec::new(); labels];
         for (c, &after_c) in desc.iter().enumerate() {
-            let mut best = (f64::NEG_INFINITY, usize::MAX);
+            let mut bs = (f64::NEG_INFINITY, usize::MAX);
+            let mut bc = (f64::NEG_INFINITY, usize::MAX);
             for (q, &pi_q) in pi.iter().enumerate() {
                 if q == c || after_c >> q & 1 == 1 {
                     continue;
                 }
                 let v = p.pair(q, c) - pi_q;
-                if v > best.0 {
-                    best = (v, q);
+                let slot = if label[q] == label[c] {
+                    &mut bs
+                } else {
+                    &mut bc
+                };
+                if v > slot.0 {
+                    *slot = (v, q);
                 }
             }
-            if best.1 != usize::MAX {
-                val += best.0;
-                uses[best.1] += 1;
+            let top = if bs.0 >= bc.0 { bs } else { bc };
+            if top.1 == usize::MAX {
+                continue;
+            }
+            let loss = if bc.1 == usize::MAX {
+                f64::INFINITY
+            } else {
+                top.0 - bc.0
+            };
+            per_label[label[c] as usize].push((loss, top.1, bc.1, top.0));
+        }
+        for (l, list) in per_label.iter_mut().enumerate() {
+            list.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let forced = usize::from(best[l]);
+            for (k, &(loss, top_q, cross_q, v)) in list.iter().enumerate() {
+                if k < forced && loss.is_finite() {
+                    val += v - loss;
+                    uses[cross_q] += 1;
+                } else {
+                    val += v;
+                    uses[top_q] += 1;
+                }
             }
         }
         val += pi.iter().sum::<f64>() - pi.iter().copied().fold(f64::INFINITY, f64::min);
