@@ -1,6 +1,7 @@
 //! Benches of `asmplan sequence`: one run of asmplan's SGA on paper14 against the
 //! paper's SGA and GA in the same run (the bar: a default run under 5 ms), the
-//! exact solver on paper14 and on generated products, and a fitness evaluation.
+//! exact solver on paper14 and on generated 30- and 50-part products (the bar: 50 parts
+//! proven under 20 s), and a fitness evaluation.
 //!
 //! `cargo bench --bench sequence`; ids name the parameters actually passed.
 
@@ -50,7 +51,8 @@ fn exact_solver(c: &mut Criterion) {
     group.bench_function("paper14", |b| {
         b.iter(|| black_box(exact::solve(&p, None, &ExactConfig::default()).fitness))
     });
-    for (n, seed) in [(30usize, 2u64), (30, 3)] {
+    // The 50-part product is the hardest of seeds 1-15 but one (benches/exact-scale.sh).
+    for (n, seed) in [(30usize, 2u64), (30, 3), (50, 1)] {
         let text = generator::generate(n, seed);
         let p = Problem::new(&parse_product_toml(&text).expect("generated products are valid"));
         let warm = run_one(&p, &Optimizer::Sga(SgaConfig::default()), 1, &Unlimited).best;

@@ -42,9 +42,28 @@ struct Scratch {
     fresh: Vec<Edges>,
 }
 
-fn label_of(p: &Problem, tools: &[u32], c: usize) -> u16 {
-    let t = tools.binary_search(&p.tool[c]).unwrap_or(0);
-    (usize::from(p.direction[c]) * tools.len() + t) as u16
+/// Each component's (direction, tool) label as one number below the second result,
+/// the number of labels (6 directions × the distinct tools).
+pub(crate) fn labels(p: &Problem) -> (Vec<u16>, usize) {
+    let mut tools: Vec<u32> = p.tool.clone();
+    tools.sort_unstable();
+    tools.dedup();
+    let label = (0..p.n)
+        .map(|c| {
+            let t = tools.binary_search(&p.tool[c]).unwrap_or(0);
+            (usize::from(p.direction[c]) * tools.len() + t) as u16
+        })
+        .collect();
+    (label, 6 * tools.len())
+}
+
+/// The set of all n components.
+pub(crate) fn all_of(n: usize) -> u128 {
+    if n == 128 {
+        u128::MAX
+    } else {
+        (1u128 << n) - 1
+    }
 }
 
 /// For each component x and colour, the most segments of that colour along any
@@ -118,11 +137,7 @@ impl ChainRuns {
 impl HybridBound {
     pub(crate) fn new(p: &Problem, desc: &[u128], topo: &[usize]) -> HybridBound {
         let n = p.n;
-        let mut tools: Vec<u32> = p.tool.clone();
-        tools.sort_unstable();
-        tools.dedup();
-        let label: Vec<u16> = (0..n).map(|c| label_of(p, &tools, c)).collect();
-        let labels = 6 * tools.len();
+        let (label, labels) = labels(p);
         let may_precede = |q: usize, c: usize| q != c && desc[c] >> q & 1 == 0;
         let runs = ChainRuns::new(p, topo, &label, labels);
         let pi = tune_multipliers(p, desc, &label, labels, &runs);
@@ -408,11 +423,7 @@ fn tune_multipliers(
     runs: &ChainRuns,
 ) -> Vec<f64> {
     let n = p.n;
-    let full: u128 = if n == 128 {
-        u128::MAX
-    } else {
-        (1u128 << n) - 1
-    };
+    let full = all_of(n);
     let mut best = vec![0u8; labels.div_ceil(16).max(1) * 16];
     runs.needed(full, &mut best);
     let mut pi = vec![0.0; n];

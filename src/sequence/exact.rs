@@ -33,7 +33,7 @@ use std::collections::hash_map::Entry;
 
 use rustc_hash::FxHashMap;
 
-use super::bound::{HybridBound, Prepared};
+use super::bound::{all_of, labels, HybridBound, Prepared};
 use super::fitness::Problem;
 use super::operators::kahn;
 
@@ -108,15 +108,7 @@ impl Bounds {
                 desc[c] |= desc[s] | (1u128 << s);
             }
         }
-        let mut tools: Vec<u32> = p.tool.clone();
-        tools.sort_unstable();
-        tools.dedup();
-        let dir_tool: Vec<u16> = (0..n)
-            .map(|c| {
-                let t = tools.binary_search(&p.tool[c]).unwrap_or(0);
-                (p.direction[c] as usize * tools.len() + t) as u16
-            })
-            .collect();
+        let (dir_tool, labels) = labels(p);
         let has_pair = |a: usize, b: usize| p.stab[a * n + b] > 0;
         let mask_of = |keep: &dyn Fn(usize) -> bool| {
             (0..n).filter(|&c| keep(c)).fold(0u128, |m, c| m | 1 << c)
@@ -125,14 +117,10 @@ impl Bounds {
             hybrid: HybridBound::new(p, &desc, &order),
             sm_out: (0..n).map(|a| mask_of(&|b| has_pair(a, b))).collect(),
             sm_in: (0..n).map(|b| mask_of(&|a| has_pair(a, b))).collect(),
-            label_mask: (0..6 * tools.len())
+            label_mask: (0..labels)
                 .map(|l| mask_of(&|c| usize::from(dir_tool[c]) == l))
                 .collect(),
-            full: if n == 128 {
-                u128::MAX
-            } else {
-                (1u128 << n) - 1
-            },
+            full: all_of(n),
             idle_leaves: mask_of(&|c| {
                 p.succs[c].is_empty() && (0..n).all(|q| !has_pair(c, q) && !has_pair(q, c))
             }),
