@@ -379,10 +379,10 @@ impl Search<'_> {
     }
 
     /// The best bound over the states not yet expanded (the frontier), in additive
-    /// units: every sequence not ruled out passes through one of them, and each state's
-    /// bound is admissible.
-    fn give_up(&self, frontier: &[&Layer]) -> Outcome {
-        let bound = frontier
+    /// units: every sequence not ruled out passes through one of them (or through the
+    /// parent of the one not kept), and each state's bound is admissible.
+    fn frontier_bound(&self, frontier: &[&Layer]) -> f64 {
+        frontier
             .iter()
             .flat_map(|l| {
                 (0..l.len()).map(|k| {
@@ -392,11 +392,28 @@ impl Search<'_> {
                             .remaining(self.full & !l.set[k], l.last[k] as usize)
                 })
             })
-            .fold(f64::NEG_INFINITY, f64::max);
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    fn limit(&self, bound: f64) -> Outcome {
         Outcome::Limit {
             bound,
             states: self.states,
         }
+    }
+
+    /// The best bound over every first state (each start component, its run closed).
+    fn first_states_bound(&self) -> f64 {
+        (0..self.p.n)
+            .filter(|&c| self.pred_mask[c] == 0)
+            .map(|c| {
+                let (set, tail, gain) = self.extend(0, c, |_| {});
+                self.p.constant()
+                    + self.p.first(c)
+                    + gain
+                    + self.bounds.remaining(self.full & !set, tail)
+            })
+            .fold(f64::NEG_INFINITY, f64::max)
     }
 
     fn run(&mut self) -> Outcome {
@@ -417,7 +434,9 @@ impl Search<'_> {
                 entry: c,
             };
             if self.offer(&mut layers, 0, arrival, None).is_err() {
-                return self.give_up(&layers.iter().collect::<Vec<_>>());
+                // The first states not kept have no parent to stand for them.
+                let kept = self.frontier_bound(&layers.iter().collect::<Vec<_>>());
+                return self.limit(kept.max(self.first_states_bound()));
             }
         }
         for depth in 0..n - 1 {
@@ -463,7 +482,7 @@ impl Search<'_> {
                     {
                         let frontier: Vec<&Layer> =
                             std::iter::once(&*cur).chain(todo.iter()).collect();
-                        return self.give_up(&frontier);
+                        return self.limit(self.frontier_bound(&frontier));
                     }
                 }
             }
@@ -908,6 +927,34 @@ mod tests {
                 .unwrap();
         product.weights.stability = 0.123456789;
         assert_eq!(lattice_step(&Problem::new(&product)), 0.0);
+    }
+
+    #[test]
+    fn a_limit_of_no_states_still_bounds_the_optimum() {
+        // Several start components, so that the first layer is cut short.
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        for trial in 0..40 {
+            let product = random_product(7, &mut rng);
+            let p = Problem::new(&product);
+            let best = brute_force(&p);
+            for (max_states, tie_states) in [(0, 0), (1, 0), (2, 0), (1, 1), (3, 200)] {
+                let r = solve(
+                    &p,
+                    None,
+                    &ExactConfig {
+                        max_states,
+                        tie_states,
+                    },
+                );
+                if !r.proven {
+                    assert!(
+                        r.bound >= best - 1e-9,
+                        "trial {trial}, limit {max_states}: bound {} < {best}",
+                        r.bound
+                    );
+                }
+            }
+        }
     }
 
     #[test]
