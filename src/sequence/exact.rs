@@ -293,7 +293,6 @@ struct Search<'a> {
     p: &'a Problem,
     bounds: &'a Bounds,
     pred_mask: &'a [u128],
-    full: u128,
     mode: Mode,
     /// A state is kept when its bound reaches this.
     needed: f64,
@@ -312,7 +311,7 @@ impl Search<'_> {
         a: Arrival,
         parent: Option<&Prepared>,
     ) -> Result<(), ()> {
-        let rest = self.full & !a.set;
+        let rest = self.bounds.full & !a.set;
         let layer = &mut layers[a.set.count_ones() as usize - 1 - first];
         match layer
             .index
@@ -389,7 +388,7 @@ impl Search<'_> {
                     l.score[k]
                         + self
                             .bounds
-                            .remaining(self.full & !l.set[k], l.last[k] as usize)
+                            .remaining(self.bounds.full & !l.set[k], l.last[k] as usize)
                 })
             })
             .fold(f64::NEG_INFINITY, f64::max)
@@ -411,7 +410,7 @@ impl Search<'_> {
                 self.p.constant()
                     + self.p.first(c)
                     + gain
-                    + self.bounds.remaining(self.full & !set, tail)
+                    + self.bounds.remaining(self.bounds.full & !set, tail)
             })
             .fold(f64::NEG_INFINITY, f64::max)
     }
@@ -450,8 +449,8 @@ impl Search<'_> {
                 let (g, count) = (cur.score[k], cur.count[k]);
                 self.bounds
                     .hybrid
-                    .prepare(self.full & !set, last, &mut prepared);
-                let mut avail = self.full & !set;
+                    .prepare(self.bounds.full & !set, last, &mut prepared);
+                let mut avail = self.bounds.full & !set;
                 while avail != 0 {
                     let c = avail.trailing_zeros() as usize;
                     avail &= avail - 1;
@@ -462,7 +461,7 @@ impl Search<'_> {
                     if self.mode == Mode::Canonical
                         && self.bounds.deferrable(
                             nset & !set,
-                            self.full & !nset,
+                            self.bounds.full & !nset,
                             usize::from(self.bounds.dir_tool[c]),
                         )
                     {
@@ -521,7 +520,7 @@ impl Search<'_> {
             seq.push(c);
             (set, _, _) = self.extend(set, c, |x| seq.push(x));
         }
-        debug_assert_eq!(set, self.full);
+        debug_assert_eq!(set, self.bounds.full);
         Outcome::Finished {
             best: Some((seq, ties)),
             states: self.states,
@@ -576,7 +575,6 @@ pub fn solve(p: &Problem, incumbent: Option<&[usize]>, cfg: &ExactConfig) -> Exa
             p,
             bounds: &bounds,
             pred_mask: &pred_mask,
-            full: bounds.full,
             mode,
             needed,
             max_states,
