@@ -45,6 +45,16 @@ fn expr_uses_variables(e: &Expr) -> bool {
 pub struct AlphaSpec {
     pub template: usize,
     pub parts: Vec<AlphaPart>,
+    /// The elements its join hashes on (the join's `keys`). CLIPS 6.30
+    /// hashes alpha memories and shares a pattern node only between
+    /// patterns with the same hash expression, so patterns that differ only
+    /// here are different nodes, visited newest first.
+    pub right_hash: Vec<usize>,
+    /// Join-time tests that read only this pattern's own variables
+    /// (`?y&:(> ?y ?x)` with ?x bound in the same pattern, or `(p ?x ?x)`),
+    /// as text with slots counted from the pattern's first. CLIPS tests
+    /// these in the pattern network, so they make the node different.
+    pub own_tests: String,
 }
 
 #[derive(Clone, Debug)]
@@ -98,6 +108,12 @@ pub struct Condition {
     pub tests: Vec<Expr>,
     /// Hash keys: (slot bound on the left, element index of this pattern).
     pub keys: Vec<(usize, usize)>,
+    /// An element that must equal one of several left slots (`?x&?a|?b`):
+    /// (those slots, the element). The right memory is hashed on it after
+    /// `keys`, and a left token looks in one bucket per distinct value, so
+    /// such a join does not test every fact (the left memory is hashed on
+    /// `keys` alone).
+    pub any_key: Option<(Vec<usize>, usize)>,
     /// Slots bound before this join (its left input's layout).
     pub base: usize,
     /// Slots its output tokens carry (base, plus the fact address and the
@@ -278,6 +294,71 @@ pub fn analyse(
     Ok(result)
 }
 
+/// The left slots of `?a|?b|...`, when every alternative is a variable
+/// bound on the left.
+fn left_alternatives(t: &Test, left: usize) -> Option<Vec<usize>> {
+    let Test::Or(alternatives) = t else {
+        return None;
+    };
+    alternatives
+        .iter()
+        .map(|a| match a {
+            Test::Var(s) if *s < left => Some(*s),
+            _ => None,
+        })
+        .collect()
+}
+
+/// The conjuncts of each element's test that read no slot bound before
+/// `left`, with slots renumbered from `left`, as text.
+fn own_tests(elems: &[ElemJoin], left: usize) -> String {
+    let mut text = String::new();
+    for (i, e) in elems.iter().enumerate() {
+        let conjuncts = match &e.test {
+            Some(Test::And(ts)) => ts.as_slice(),
+            Some(t) => std::slice::from_ref(t),
+            None => continue,
+        };
+        for t in conjuncts {
+            let mut slots = Vec::new();
+            test_slots(t, &mut slots);
+            if slots.iter().all(|&s| s >= left) {
+                let mut t = t.clone();
+                shift_test(&mut t, left);
+                text.push_str(&format!("{i}:{t:?};"));
+            }
+        }
+    }
+    without_positions(&text)
+}
+
+/// Renumber the slots a test reads, counting from `by`.
+fn shift_test(t: &mut Test, by: usize) {
+    match t {
+        Test::Literal(_) => {}
+        Test::Var(s) => *s -= by,
+        Test::Predicate(e) | Test::ReturnValue(e) => shift_expr(e, by),
+        Test::Not(t) => shift_test(t, by),
+        Test::And(ts) | Test::Or(ts) => ts.iter_mut().for_each(|t| shift_test(t, by)),
+    }
+}
+
+/// Renumber the slots of a pattern's predicate (only the forms a
+/// predicate can hold; actions never occur there).
+fn shift_expr(e: &mut Expr, by: usize) {
+    match e {
+        Expr::Local(s) | Expr::MultiLocal(s) => *s = s.wrapping_sub(by),
+        Expr::Call(c) => c.args.iter_mut().for_each(|a| shift_expr(a, by)),
+        Expr::If(c, a, b) => {
+            shift_expr(c, by);
+            a.iter_mut()
+                .chain(b.iter_mut())
+                .for_each(|x| shift_expr(x, by));
+        }
+        _ => {}
+    }
+}
+
 /// The left slots a condition reads: in its tests, its test CEs and its keys.
 fn needed_slots(cond: &Condition) -> Vec<usize> {
     let mut slots = Vec::new();
@@ -376,6 +457,7 @@ fn top(scope: &Scope) -> Condition {
         elems: Vec::new(),
         tests: Vec::new(),
         keys: Vec::new(),
+        any_key: None,
         base: scope.names.len(),
         out_len: scope.names.len(),
         needs: Vec::new(),
@@ -547,17 +629,34 @@ fn pattern(ctx: &mut Ctx, scope: &mut Scope, p: &Pattern, kind: CondKind) -> Res
             }?;
             (first < left).then_some((first, i))
         })
-        .collect();
+        .collect::<Vec<_>>();
+    let any_key = elems.iter().enumerate().find_map(|(i, e)| {
+        if keys.iter().any(|&(_, k)| k == i) {
+            return None;
+        }
+        let conjuncts = match &e.test {
+            Some(Test::And(ts)) => ts.as_slice(),
+            Some(t) => std::slice::from_ref(t),
+            None => return None,
+        };
+        conjuncts
+            .iter()
+            .find_map(|t| left_alternatives(t, left))
+            .map(|s| (s, i))
+    });
     Ok(Condition {
         kind,
         alpha: Some(AlphaSpec {
             template: p.template,
             parts,
+            right_hash: keys.iter().map(|&(_, elem)| elem).collect(),
+            own_tests: own_tests(&elems, left),
         }),
         address,
         elems,
         tests: Vec::new(),
         keys,
+        any_key,
         base: left,
         out_len: scope.names.len(),
         needs: Vec::new(),

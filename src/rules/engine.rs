@@ -155,7 +155,7 @@ pub struct Engine {
     firings: u64,
     pub(crate) next_gensym: u64,
     /// A reused buffer for join bindings.
-    pub(crate) scratch: Vec<Value>,
+    pub(crate) scratch: Vec<Vec<Value>>,
     /// `load` echoes definitions; `batch*` and `load*` do not.
     echo: bool,
 }
@@ -445,7 +445,7 @@ impl Engine {
             self.net.joins[last]
                 .children
                 .push(Child::Terminal(rule_id, d));
-            for t in self.live_outputs(last) {
+            for t in self.net.live_outputs(last) {
                 self.activate(rule_id, d, t);
             }
         }
@@ -481,7 +481,7 @@ impl Engine {
                 token,
             },
         );
-        self.net.tokens[token.id as usize].activations.push(key);
+        self.net.add_activation(token, key);
         if self.watch.activations {
             let text = format!(
                 "==> Activation {salience:<6} {}: {}\n",
@@ -550,9 +550,7 @@ impl Engine {
                 break;
             };
             let token = act.token;
-            if let Some(tok) = self.net.tokens.get_mut(token.id as usize) {
-                tok.activations.retain(|k| *k != key);
-            }
+            self.net.remove_activation(token, key);
             fired += 1;
             self.firings += 1;
             if let Some(max) = self.limits.max_firings {
@@ -603,7 +601,7 @@ impl Engine {
         // Partial matches that need no fact go first, then every fact.
         let roots: Vec<usize> = self.net.root_joins().collect();
         for &j in roots.iter().rev() {
-            for t in self.live_outputs(j) {
+            for t in self.net.live_outputs(j) {
                 self.delete_token(t);
             }
             self.net.joins[j].blocker.clear();

@@ -5,13 +5,16 @@
 //! matches first; a partial match arriving from the left pairs with the
 //! oldest facts first; `not` and `exists` activate when they become true.
 
+use std::hash::{Hash, Hasher};
 use std::rc::Rc;
+
+use rustc_hash::FxHasher;
 
 use super::analysis::{AlphaPart, AlphaSpec, CondKind, Condition, Test};
 use super::engine::Engine;
 use super::error::Result;
 use super::facts::Fact;
-use super::network::{Child, EntryId, JoinId, TokRef, ROOT};
+use super::network::{is_live_in, Child, EntryId, JoinId, TokRef, ROOT};
 use super::value::Value;
 
 /// Every way a fact matches an alpha node's constant tests, leftmost and
@@ -182,28 +185,19 @@ impl Engine {
             let entries: Vec<EntryId> = self.net.alphas[a].entries.clone();
             for e in entries {
                 if self.net.entries[e].alive {
-                    let key = self.net.right_key(j, &self.net.entries[e].values);
-                    self.net.joins[j].right.entry(key).or_default().push(e);
+                    let (key, _) = right_keys(&self.net.joins[j].cond, &self.net.entries[e].values);
+                    self.net.joins[j].right.insert(key, e);
                 }
             }
         }
         let lefts = match self.net.joins[j].parent {
             None => vec![ROOT],
-            Some(p) => self.live_outputs(p),
+            Some(p) => self.net.live_outputs(p),
         };
         for t in lefts {
             self.left_activate(j, t)?;
         }
         Ok(())
-    }
-
-    pub(crate) fn live_outputs(&self, j: JoinId) -> Vec<TokRef> {
-        self.net.joins[j]
-            .outputs
-            .iter()
-            .copied()
-            .filter(|&t| self.net.is_live(t))
-            .collect()
     }
 
     /// Send a new fact through the network.
@@ -235,16 +229,24 @@ impl Engine {
             .get_mut(fact as usize)
             .map(std::mem::take)
             .unwrap_or_default();
+        // The entries leave the right memory of each join on their node.
+        let mut keys = Vec::new();
+        for &e in &entries {
+            let entry = &self.net.entries[e];
+            for &j in &self.net.alphas[entry.alpha].joins {
+                let (key, _) = right_keys(&self.net.joins[j].cond, &entry.values);
+                keys.push((j, key));
+            }
+        }
         for &e in &entries {
             self.net.free_entry(e);
         }
-        let tokens = self
-            .net
-            .fact_tokens
-            .get_mut(fact as usize)
-            .map(std::mem::take)
-            .unwrap_or_default();
-        for t in tokens {
+        let net = &mut self.net;
+        for (j, key) in keys {
+            let all = &net.entries;
+            net.joins[j].right.remove_one(key, |&x| all[x].alive);
+        }
+        while let Some(t) = self.net.first_of_fact(fact) {
             self.delete_token(t);
         }
         for &e in &entries {
@@ -255,18 +257,23 @@ impl Engine {
                     continue;
                 };
                 let cond = self.net.joins[j].cond.clone();
-                let mut freed: Vec<TokRef> = list
+                // The tokens it blocks, last blocked first: CLIPS prepends
+                // to an entry's block list. (A token is listed once: it
+                // stays blocked by the entry until one of them goes.)
+                let freed: Vec<TokRef> = list
                     .into_iter()
+                    .rev()
                     .filter(|&t| {
                         self.net.is_live(t) && self.net.joins[j].blocker.get(&t) == Some(&e)
                     })
                     .collect();
-                freed.sort_by_key(|t| std::cmp::Reverse(self.net.tokens[t.id as usize].seq));
-                freed.dedup();
                 for t in freed {
                     self.net.joins[j].blocker.remove(&t);
-                    let key = self.net.left_key(j, t);
-                    match self.find_blocker(j, &cond, t, &key)? {
+                    let mut env = self.take_env();
+                    self.net.fill_left(&cond, t, &mut env);
+                    let blocker = self.find_blocker(j, &cond, &mut env);
+                    self.give_env(env);
+                    match blocker? {
                         Some(b) => self.set_blocker(j, t, b),
                         None if cond.kind == CondKind::Not => self.emit_unary(j, t, &cond)?,
                         None => self.delete_children_at(t, j),
@@ -277,29 +284,26 @@ impl Engine {
         Ok(())
     }
 
-    /// The oldest right entry that matches a left token, if any.
+    /// The oldest right entry that matches a left token, if any; `env`
+    /// holds the token's left slots (see [`Network::fill_left`]).
     fn find_blocker(
         &mut self,
         j: JoinId,
         cond: &Condition,
-        t: TokRef,
-        key: &[Value],
+        env: &mut Vec<Value>,
     ) -> Result<Option<EntryId>> {
-        let mut env = std::mem::take(&mut self.scratch);
-        self.fill_left(cond, t, &mut env);
         let left_len = env.len();
+        let key = left_key(cond, env);
         let mut found = Ok(None);
-        let bucket = self.take_right(j, key);
-        let mut dead = 0;
-        for &e in &bucket {
+        let taken = self.take_candidates(j, cond, key, env);
+        for &e in taken.entries() {
             if !self.net.entries[e].alive {
-                dead += 1;
                 continue;
             }
             let values = self.net.entries[e].values.clone();
             let fact = self.net.entries[e].fact;
             env.truncate(left_len);
-            match self.join_test_on(cond, Some((fact, &values)), &mut env) {
+            match self.join_test_on(cond, Some((fact, &values)), env) {
                 Ok(true) => {
                     found = Ok(Some(e));
                     break;
@@ -311,9 +315,18 @@ impl Engine {
                 }
             }
         }
-        self.restore_right(j, key, bucket, dead);
-        self.scratch = env;
+        env.truncate(left_len);
+        self.restore_candidates(j, key, taken);
         found
+    }
+
+    /// A binding buffer from the pool (matching recurses, so one is not enough).
+    fn take_env(&mut self) -> Vec<Value> {
+        self.scratch.pop().unwrap_or_default()
+    }
+
+    fn give_env(&mut self, env: Vec<Value>) {
+        self.scratch.push(env);
     }
 
     fn set_blocker(&mut self, j: JoinId, t: TokRef, e: EntryId) {
@@ -332,45 +345,53 @@ impl Engine {
         }
     }
 
-    /// The left slots a join reads, gathered from the token chain into
-    /// `env` (other slots stay Void: nothing reads them).
-    fn fill_left(&self, cond: &Condition, t: TokRef, env: &mut Vec<Value>) {
-        env.clear();
-        env.resize(cond.base, Value::Void);
-        for &slot in &cond.needs {
-            env[slot] = self.net.resolve(t, slot);
-        }
-    }
-
     /// A join's right bucket, taken out to be walked in place (oldest
     /// first); matching never adds to the right memory of the join it walks.
-    fn take_right(&mut self, j: JoinId, key: &[Value]) -> Vec<EntryId> {
-        self.net.joins[j]
-            .right
-            .get_mut(key)
-            .map(std::mem::take)
-            .unwrap_or_default()
+    fn take_right(&mut self, j: JoinId, key: u64) -> Vec<EntryId> {
+        self.net.joins[j].right.take(key)
     }
 
-    /// Put a walked right bucket back, dropping dead entries when they are
-    /// more than half of it, and keeping anything added meanwhile.
-    fn restore_right(&mut self, j: JoinId, key: &[Value], mut bucket: Vec<EntryId>, dead: usize) {
-        if bucket.is_empty() {
-            return;
-        }
-        if dead * 2 > bucket.len() {
-            let entries = &self.net.entries;
-            bucket.retain(|&e| entries[e].alive);
-        }
-        match self.net.joins[j].right.get_mut(key) {
-            Some(slot) => {
-                let added = std::mem::replace(slot, bucket);
-                slot.extend(added);
+    /// The right entries a left token may pair with, oldest first, taken
+    /// out of their buckets (one bucket, or one per `any_key` value).
+    fn take_candidates(&mut self, j: JoinId, cond: &Condition, key: u64, env: &[Value]) -> Taken {
+        match probe_keys(cond, env) {
+            None => Taken::One(self.take_right(j, key)),
+            Some(keys) => {
+                let buckets: Vec<(u64, Vec<EntryId>)> = keys
+                    .into_iter()
+                    .map(|k| {
+                        let b = self.take_right(j, k);
+                        (k, b)
+                    })
+                    .collect();
+                // Entry ids grow in insertion order, as each bucket does.
+                let mut merged: Vec<EntryId> = buckets
+                    .iter()
+                    .flat_map(|(_, b)| b.iter().copied())
+                    .collect();
+                merged.sort_unstable();
+                Taken::Many(buckets, merged)
             }
-            None => {
-                self.net.joins[j].right.insert(key.to_vec(), bucket);
+        }
+    }
+
+    fn restore_candidates(&mut self, j: JoinId, key: u64, taken: Taken) {
+        match taken {
+            Taken::One(bucket) => self.restore_right(j, key, bucket),
+            Taken::Many(buckets, _) => {
+                for (k, b) in buckets {
+                    self.restore_right(j, k, b);
+                }
             }
         }
+    }
+
+    fn restore_right(&mut self, j: JoinId, key: u64, bucket: Vec<EntryId>) {
+        let net = &mut self.net;
+        let entries = &net.entries;
+        net.joins[j]
+            .right
+            .restore(key, bucket, |&e| entries[e].alive);
     }
 
     /// Bind and test one pattern's elements against a left token.
@@ -382,7 +403,7 @@ impl Engine {
         entry: Option<(u64, &[Value])>,
         env: &mut Vec<Value>,
     ) -> Result<bool> {
-        self.fill_left(cond, t, env);
+        self.net.fill_left(cond, t, env);
         self.join_test_on(cond, entry, env)
     }
 
@@ -507,29 +528,22 @@ impl Engine {
     fn right_activate(&mut self, j: JoinId, e: EntryId) -> Result<()> {
         let values = self.net.entries[e].values.clone();
         let fact = self.net.entries[e].fact;
-        let key = self.net.right_key(j, &values);
-        self.net.joins[j]
-            .right
-            .entry(key.clone())
-            .or_default()
-            .push(e);
+        let (right_key, key) = right_keys(&self.net.joins[j].cond, &values);
+        self.net.joins[j].right.insert(right_key, e);
         let cond = self.net.joins[j].cond.clone();
-        // The bucket is taken out while it is walked: matching never adds to
-        // the left memory of the join it is walking (see `restore_left`).
+        // The bucket is taken out while it is walked.
         let bucket = if self.net.joins[j].parent.is_none() {
             vec![ROOT]
         } else {
-            match self.net.joins[j].left.get_mut(&key) {
-                Some(b) => std::mem::take(b),
-                None => return Ok(()),
-            }
+            self.net.joins[j].left.take(key)
         };
-        let mut env = std::mem::take(&mut self.scratch);
+        if bucket.is_empty() {
+            return Ok(());
+        }
+        let mut env = self.take_env();
         let mut result = Ok(());
-        let mut dead = 0;
         for &t in bucket.iter().rev() {
             if !self.net.is_live(t) {
-                dead += 1;
                 continue;
             }
             let unary = matches!(cond.kind, CondKind::Not | CondKind::Exists);
@@ -565,56 +579,57 @@ impl Engine {
                 break;
             }
         }
-        self.scratch = env;
+        self.give_env(env);
         if self.net.joins[j].parent.is_some() {
-            self.restore_left(j, key, bucket, dead);
+            let net = &mut self.net;
+            let tokens = &net.tokens;
+            net.joins[j]
+                .left
+                .restore(key, bucket, |t| is_live_in(tokens, *t));
         }
         result
     }
 
-    /// Put a walked left bucket back, dropping dead tokens when they are
-    /// more than half of it, and keeping anything added meanwhile.
-    fn restore_left(&mut self, j: JoinId, key: Vec<Value>, mut bucket: Vec<TokRef>, dead: usize) {
-        if dead * 2 > bucket.len() {
-            let net = &self.net;
-            bucket.retain(|&t| net.is_live(t));
+    pub(crate) fn left_activate(&mut self, j: JoinId, t: TokRef) -> Result<()> {
+        let cond = self.net.joins[j].cond.clone();
+        let mut env = self.take_env();
+        self.net.fill_left(&cond, t, &mut env);
+        let key = left_key(&cond, &env);
+        if self.net.joins[j].parent.is_some() {
+            self.net.joins[j].left.insert(key, t);
         }
-        let slot = self.net.joins[j].left.entry(key).or_default();
-        let added = std::mem::replace(slot, bucket);
-        slot.extend(added);
+        let result = self.left_activate_with(j, &cond, t, key, &mut env);
+        self.give_env(env);
+        result
     }
 
-    pub(crate) fn left_activate(&mut self, j: JoinId, t: TokRef) -> Result<()> {
-        let key = self.net.left_key(j, t);
-        let join = &mut self.net.joins[j];
-        if join.parent.is_some() {
-            let bucket = join.left.entry(key.clone()).or_default();
-            bucket.push(t);
-        }
-        let cond = join.cond.clone();
-        let mut env = Vec::new();
+    fn left_activate_with(
+        &mut self,
+        j: JoinId,
+        cond: &Condition,
+        t: TokRef,
+        key: u64,
+        env: &mut Vec<Value>,
+    ) -> Result<()> {
         match cond.kind {
             CondKind::Top => {
-                if self.join_test(&cond, t, None, &mut env)? {
+                if self.join_test_on(cond, None, env)? {
                     let nt = self.net.new_token(t, j, None, self.net.empty());
                     self.emit(j, nt)?;
                 }
             }
             CondKind::Positive => {
-                let bucket = self.take_right(j, &key);
-                self.fill_left(&cond, t, &mut env);
+                let taken = self.take_candidates(j, cond, key, env);
                 let left_len = env.len();
-                let mut dead = 0;
                 let mut result = Ok(());
-                for &e in &bucket {
+                for &e in taken.entries() {
                     if !self.net.entries[e].alive {
-                        dead += 1;
                         continue;
                     }
                     let values = self.net.entries[e].values.clone();
                     let fact = self.net.entries[e].fact;
                     env.truncate(left_len);
-                    match self.join_test_on(&cond, Some((fact, &values)), &mut env) {
+                    match self.join_test_on(cond, Some((fact, &values)), env) {
                         Ok(true) => {
                             let nt = self.net.new_token(t, j, Some(fact), values);
                             if let Err(err) = self.emit(j, nt) {
@@ -629,16 +644,16 @@ impl Engine {
                         }
                     }
                 }
-                self.restore_right(j, &key, bucket, dead);
+                self.restore_candidates(j, key, taken);
                 result?;
             }
             CondKind::Not | CondKind::Exists => {
-                let blocker = self.find_blocker(j, &cond, t, &key)?;
+                let blocker = self.find_blocker(j, cond, env)?;
                 if let Some(e) = blocker {
                     self.set_blocker(j, t, e);
                 }
                 if blocker.is_none() == (cond.kind == CondKind::Not) {
-                    self.emit_unary(j, t, &cond)?;
+                    self.emit_unary(j, t, cond)?;
                 }
             }
         }
@@ -648,9 +663,11 @@ impl Engine {
     /// A not/exists join passes its left token on (when its tests hold).
     fn emit_unary(&mut self, j: JoinId, t: TokRef, cond: &Condition) -> Result<()> {
         if !cond.tests.is_empty() {
-            let mut env = Vec::new();
-            self.fill_left(cond, t, &mut env);
-            if !self.cond_tests(cond, &mut env)? {
+            let mut env = self.take_env();
+            self.net.fill_left(cond, t, &mut env);
+            let pass = self.cond_tests(cond, &mut env);
+            self.give_env(env);
+            if !pass? {
                 return Ok(());
             }
         }
@@ -674,15 +691,15 @@ impl Engine {
 
     fn delete_children_at(&mut self, t: TokRef, j: JoinId) {
         let children: Vec<TokRef> = if t == ROOT {
-            self.live_outputs(j)
+            self.net.live_outputs(j)
         } else {
-            self.net.tokens[t.id as usize].children.clone()
+            self.net.children(t)
         };
         for c in children {
             if self
                 .net
                 .token(c)
-                .is_some_and(|tok| tok.join == j && tok.parent == t)
+                .is_some_and(|tok| tok.join() == j && tok.parent == t)
             {
                 self.delete_token(c);
             }
@@ -693,26 +710,39 @@ impl Engine {
         if self.net.token(t).is_none() {
             return;
         }
-        let tok = &mut self.net.tokens[t.id as usize];
-        let children = std::mem::take(&mut tok.children);
-        let activations = std::mem::take(&mut tok.activations);
-        for c in children {
+        // Newest child first, as CLIPS keeps children (prepended).
+        while let Some(c) = self.net.last_child(t) {
             self.delete_token(c);
         }
-        // Left buckets of the children joins are cleaned lazily; counts now.
-        let j = self.net.tokens[t.id as usize].join;
+        let activations = self.net.take_activations(t);
+        // The token leaves the left memory of each join below its own; the
+        // bucket is found again from its bindings.
+        let j = self.net.tokens[t.id as usize].join();
+        let mut env = self.take_env();
+        let mut keys = Vec::new();
         for i in 0..self.net.joins[j].children.len() {
             if let Child::Join(c) = self.net.joins[j].children[i] {
+                let cond = &self.net.joins[c].cond;
+                self.net.fill_left(cond, t, &mut env);
+                keys.push((c, left_key(cond, &env)));
                 if !self.net.joins[c].blocker.is_empty() {
                     self.net.joins[c].blocker.remove(&t);
                 }
             }
         }
+        self.give_env(env);
         // The newest rule's activation goes first, as its terminal is visited first.
         for key in activations.into_iter().rev() {
             self.deactivate(key);
         }
         self.net.free_token(t);
+        let net = &mut self.net;
+        for (c, key) in keys {
+            let tokens = &net.tokens;
+            net.joins[c]
+                .left
+                .remove_one(key, |x| is_live_in(tokens, *x));
+        }
     }
 }
 
@@ -744,6 +774,73 @@ fn quick_test(t: &Test, v: &Value, env: &[Value], own: &Own) -> Option<bool> {
             Some(false)
         }
         _ => None,
+    }
+}
+
+/// The key of a left token in a join's memories: a hash of the left
+/// slots the join hashes on (`env` holds them). Memories are bucketed by
+/// the hash alone; a collision only adds candidates, which the join's own
+/// tests (they still hold every equality a key stands for) turn away.
+fn left_key(cond: &Condition, env: &[Value]) -> u64 {
+    let mut h = FxHasher::default();
+    for &(slot, _) in &cond.keys {
+        env[slot].hash(&mut h);
+    }
+    h.finish()
+}
+
+/// The keys of an alpha entry: in the join's right memory (its hashed
+/// elements, then the `any_key` element) and in its left memory (the
+/// hashed elements alone).
+pub(crate) fn right_keys(cond: &Condition, values: &[Value]) -> (u64, u64) {
+    let mut h = FxHasher::default();
+    for &(_, elem) in &cond.keys {
+        values[elem].hash(&mut h);
+    }
+    let left = h.finish();
+    match &cond.any_key {
+        Some((_, elem)) => {
+            values[*elem].hash(&mut h);
+            (h.finish(), left)
+        }
+        None => (left, left),
+    }
+}
+
+/// The right buckets a left token may pair with when the join has an
+/// `any_key`: one per distinct value of its slots.
+fn probe_keys(cond: &Condition, env: &[Value]) -> Option<Vec<u64>> {
+    let (slots, _) = cond.any_key.as_ref()?;
+    let mut h = FxHasher::default();
+    for &(slot, _) in &cond.keys {
+        env[slot].hash(&mut h);
+    }
+    let mut keys: Vec<u64> = slots
+        .iter()
+        .map(|&s| {
+            let mut h = h.clone();
+            env[s].hash(&mut h);
+            h.finish()
+        })
+        .collect();
+    keys.sort_unstable();
+    keys.dedup();
+    Some(keys)
+}
+
+/// Right buckets taken out to be walked.
+enum Taken {
+    One(Vec<EntryId>),
+    /// The buckets by key, and their entries merged, oldest first.
+    Many(Vec<(u64, Vec<EntryId>)>, Vec<EntryId>),
+}
+
+impl Taken {
+    fn entries(&self) -> &[EntryId] {
+        match self {
+            Taken::One(b) => b,
+            Taken::Many(_, merged) => merged,
+        }
     }
 }
 
@@ -779,5 +876,140 @@ impl Own<'_> {
             env.extend_from_slice(self.values);
             self.pushed = true;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::analysis::Test;
+    use super::super::engine::{BufferIo, Engine};
+
+    fn engine(program: &str) -> Engine {
+        let mut e = Engine::new(Box::<BufferIo>::default());
+        e.load_text(program, false).expect("the program loads");
+        e
+    }
+
+    const CHURN: &str = include_str!("../../tests/rules/probes/joins.clp");
+
+    fn conjuncts(t: &Option<Test>) -> Vec<Test> {
+        match t {
+            Some(Test::And(ts)) => ts.clone(),
+            Some(t) => vec![t.clone()],
+            None => Vec::new(),
+        }
+    }
+
+    /// Memories are bucketed by a hash of the keys alone, which is sound
+    /// only because each join still tests every equality a key stands for.
+    #[test]
+    fn every_hashed_equality_is_still_tested_by_its_join() {
+        let e = engine(CHURN);
+        let mut keyed = 0;
+        let mut any = 0;
+        for j in &e.net.joins {
+            let cond = &j.cond;
+            for &(slot, elem) in &cond.keys {
+                keyed += 1;
+                let tests = conjuncts(&cond.elems[elem].test);
+                assert!(matches!(tests.first(), Some(Test::Var(s)) if *s == slot));
+            }
+            if let Some((slots, elem)) = &cond.any_key {
+                any += 1;
+                let tests = conjuncts(&cond.elems[*elem].test);
+                let or = tests.iter().find_map(|t| match t {
+                    Test::Or(alts) => Some(alts.clone()),
+                    _ => None,
+                });
+                let alts: Vec<usize> = or
+                    .expect("the alternatives are tested")
+                    .iter()
+                    .map(|a| match a {
+                        Test::Var(s) => *s,
+                        other => panic!("not a variable: {other:?}"),
+                    })
+                    .collect();
+                assert_eq!(&alts, slots);
+            }
+        }
+        assert!(
+            keyed >= 3 && any >= 3,
+            "{keyed} keyed joins, {any} with any_key"
+        );
+    }
+
+    /// Every bucket of every memory holds a live item, and at most twice
+    /// as many items as are live (or 7).
+    fn check_memories(e: &Engine) {
+        let tokens = &e.net.tokens;
+        for j in &e.net.joins {
+            for items in j.left.items() {
+                let live = items.iter().filter(|&&t| e.net.is_live(t)).count();
+                assert!(
+                    live > 0 && items.len() <= (2 * live).max(7),
+                    "{} for {live}",
+                    items.len()
+                );
+            }
+            for items in j.right.items() {
+                let live = items.iter().filter(|&&x| e.net.entries[x].alive).count();
+                assert!(
+                    live > 0 && items.len() <= (2 * live).max(7),
+                    "{} for {live}",
+                    items.len()
+                );
+            }
+        }
+        let _ = tokens;
+    }
+
+    /// Under asserts, retracts and blocking, the intrusive token lists stay
+    /// consistent and the memories keep only what is live.
+    #[test]
+    fn token_lists_and_memories_stay_consistent_under_churn() {
+        let mut e = engine(CHURN);
+        e.reset().expect("reset");
+        e.net.check_lists();
+        check_memories(&e);
+        for _ in 0..4 {
+            e.run(Some(7)).expect("run");
+            e.net.check_lists();
+            check_memories(&e);
+        }
+        e.run(None).expect("run");
+        e.net.check_lists();
+        check_memories(&e);
+        e.reset().expect("reset again");
+        e.net.check_lists();
+        check_memories(&e);
+        let live = e.net.tokens.iter().skip(1).filter(|t| t.alive).count();
+        assert!(live > 0, "the start facts match again");
+    }
+
+    /// A long run through ever new keys leaves no buckets behind: memory
+    /// is bounded by what is live, not by what ever matched.
+    #[test]
+    fn memories_do_not_grow_with_keys_that_come_and_go() {
+        let mut e = engine(
+            "(defrule step ?c <- (count ?n&:(< ?n 3000)) => (retract ?c) (assert (count (+ ?n 1))))
+             (defrule pair (count ?n) (other ?n) =>)
+             (defrule left-only (count ?n) (not (other ?n)) (count ?m&~?n) =>)
+             (deffacts start (count 0) (other 5))",
+        );
+        e.reset().expect("reset");
+        e.run(None).expect("run");
+        let buckets: usize = e
+            .net
+            .joins
+            .iter()
+            .map(|j| j.left.items().count() + j.right.items().count())
+            .sum();
+        assert!(buckets <= 8, "{buckets} buckets after 3000 keys");
+        assert!(
+            e.net.tokens.len() < 50,
+            "{} token slots",
+            e.net.tokens.len()
+        );
+        check_memories(&e);
     }
 }

@@ -58,34 +58,172 @@ pub struct Join {
     /// Successors in creation order; visited newest first.
     pub children: Vec<Child>,
     /// Tokens of the parent, bucketed by this join's key.
-    pub left: FxHashMap<Vec<Value>, Vec<TokRef>>,
+    pub left: Memory<TokRef>,
     /// Alpha entries, bucketed by this join's key.
-    pub right: FxHashMap<Vec<Value>, Vec<EntryId>>,
+    pub right: Memory<EntryId>,
     /// For not/exists, as CLIPS does it: the one right entry that blocks a
     /// left token (the first match found), and the tokens each entry blocks.
     /// A token is looked at again only when its blocker goes.
     pub blocker: FxHashMap<TokRef, EntryId>,
     pub blocked: FxHashMap<EntryId, Vec<TokRef>>,
-    /// Tokens this join produced, oldest first (lazily cleaned; for priming
-    /// joins and terminals added later).
+    /// Tokens this join produced, oldest first, for joins on the root only
+    /// (lazily cleaned; see [`Network::live_outputs`]).
     pub outputs: Vec<TokRef>,
 }
 
+/// A join's left or right memory: items bucketed by a key hash, each
+/// bucket in insertion order. A bucket counts its live items: one whose
+/// items are all gone is dropped, and one mostly dead is cleaned, so a
+/// memory stays proportional to what is live however many keys come and go.
+#[derive(Debug)]
+pub struct Memory<T> {
+    buckets: FxHashMap<u64, Bucket<T>>,
+}
+
+#[derive(Debug)]
+struct Bucket<T> {
+    items: Vec<T>,
+    live: usize,
+}
+
+impl<T> Default for Memory<T> {
+    fn default() -> Self {
+        Memory {
+            buckets: FxHashMap::default(),
+        }
+    }
+}
+
+impl<T: Copy> Memory<T> {
+    pub fn insert(&mut self, key: u64, item: T) {
+        let b = self.buckets.entry(key).or_insert_with(|| Bucket {
+            items: Vec::new(),
+            live: 0,
+        });
+        b.items.push(item);
+        b.live += 1;
+    }
+
+    /// A bucket's items, taken out to be walked (oldest first) while the
+    /// walk changes the network; give them back with [`Memory::restore`].
+    pub fn take(&mut self, key: u64) -> Vec<T> {
+        self.buckets
+            .get_mut(&key)
+            .map(|b| std::mem::take(&mut b.items))
+            .unwrap_or_default()
+    }
+
+    /// Put walked items back before any added meanwhile, counting (and,
+    /// when they are fewer than half, keeping only) the live ones.
+    pub fn restore(&mut self, key: u64, mut items: Vec<T>, is_live: impl Fn(&T) -> bool) {
+        let added = self
+            .buckets
+            .remove(&key)
+            .map(|b| b.items)
+            .unwrap_or_default();
+        let mut live = items.iter().filter(|t| is_live(t)).count();
+        if live * 2 < items.len() {
+            items.retain(|t| is_live(t));
+        }
+        live += added.iter().filter(|t| is_live(t)).count();
+        items.extend(added);
+        if live > 0 {
+            self.buckets.insert(key, Bucket { items, live });
+        }
+    }
+
+    /// One item of a bucket is gone (it is no longer live).
+    pub fn remove_one(&mut self, key: u64, is_live: impl Fn(&T) -> bool) {
+        let Some(b) = self.buckets.get_mut(&key) else {
+            return;
+        };
+        b.live = b.live.saturating_sub(1);
+        if b.items.is_empty() {
+            return; // being walked: `restore` counts again
+        }
+        if b.live == 0 {
+            self.buckets.remove(&key);
+        } else if b.items.len() >= 8 && b.live * 2 < b.items.len() {
+            b.items.retain(|t| is_live(t));
+        }
+    }
+
+    /// Every item, bucket by bucket (for priming and tests).
+    pub fn items(&self) -> impl Iterator<Item = &[T]> + '_ {
+        self.buckets.values().map(|b| b.items.as_slice())
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.buckets.is_empty()
+    }
+}
+
+/// No token (the end of an intrusive list).
+const NONE: u32 = u32::MAX;
+const NO_FACT: u64 = u64::MAX;
+const NO_ACTIVATION: (i32, u64) = (i32::MIN, u64::MAX);
+
+/// A partial match. Its children and the tokens of one fact are intrusive
+/// doubly linked lists (oldest first), as CLIPS keeps them: no allocation
+/// per token, and unlinking on deletion is O(1).
 #[derive(Debug)]
 pub struct Token {
     pub gen: u32,
+    pub join: u32,
     /// Creation order, for visiting unblocked tokens newest first.
     pub seq: u64,
-    pub alive: bool,
     pub parent: TokRef,
-    pub join: JoinId,
-    pub fact: Option<u64>,
+    fact: u64,
     /// This join's own values (the alpha entry's, shared, not copied);
     /// empty for not/exists/top. Earlier slots live in the parents.
     pub own: Rc<[Value]>,
-    pub children: Vec<TokRef>,
-    /// Agenda keys of this token's activations.
-    pub activations: Vec<(i32, u64)>,
+    /// The agenda key of its first activation; the rare others (rules with
+    /// an identical left-hand side) are in `Network::more_activations`.
+    activation: (i32, u64),
+    first_child: u32,
+    last_child: u32,
+    prev_sibling: u32,
+    next_sibling: u32,
+    prev_of_fact: u32,
+    next_of_fact: u32,
+    pub alive: bool,
+}
+
+impl Token {
+    fn new(
+        gen: u32,
+        seq: u64,
+        parent: TokRef,
+        join: JoinId,
+        fact: Option<u64>,
+        own: Rc<[Value]>,
+    ) -> Token {
+        Token {
+            gen,
+            join: join as u32,
+            seq,
+            parent,
+            fact: fact.unwrap_or(NO_FACT),
+            own,
+            activation: NO_ACTIVATION,
+            first_child: NONE,
+            last_child: NONE,
+            prev_sibling: NONE,
+            next_sibling: NONE,
+            prev_of_fact: NONE,
+            next_of_fact: NONE,
+            alive: true,
+        }
+    }
+
+    /// The fact this token's own pattern matched (None for not/exists/top).
+    pub fn fact(&self) -> Option<u64> {
+        (self.fact != NO_FACT).then_some(self.fact)
+    }
+
+    pub fn join(&self) -> JoinId {
+        self.join as usize
+    }
 }
 
 #[derive(Debug, Default)]
@@ -102,8 +240,9 @@ pub struct Network {
     /// Live alpha entries of each fact.
     /// (Indexed by fact id: ids are dense, and a retraction empties its slot.)
     pub fact_entries: Vec<Vec<EntryId>>,
-    /// Tokens whose own fact is this one (lazily cleaned).
-    pub fact_tokens: Vec<Vec<TokRef>>,
+    /// The first and last token whose own fact is this one.
+    fact_tokens: Vec<(u32, u32)>,
+    more_activations: FxHashMap<u32, Vec<(i32, u64)>>,
     next_seq: u64,
     /// The bindings of freed tokens (one shared allocation).
     empty: Option<Rc<[Value]>>,
@@ -115,17 +254,14 @@ impl Network {
             empty: Some(Rc::from(Vec::new())),
             ..Network::default()
         };
-        net.tokens.push(Token {
-            gen: 0,
-            seq: 0,
-            alive: true,
-            parent: ROOT,
-            join: usize::MAX,
-            fact: None,
-            own: Rc::from(Vec::new()),
-            children: Vec::new(),
-            activations: Vec::new(),
-        });
+        net.tokens.push(Token::new(
+            0,
+            0,
+            ROOT,
+            NONE as usize,
+            None,
+            Rc::from(Vec::new()),
+        ));
         net
     }
 
@@ -182,8 +318,8 @@ impl Network {
             parent,
             alpha,
             children: Vec::new(),
-            left: FxHashMap::default(),
-            right: FxHashMap::default(),
+            left: Memory::default(),
+            right: Memory::default(),
             blocker: FxHashMap::default(),
             blocked: FxHashMap::default(),
             outputs: Vec::new(),
@@ -225,56 +361,180 @@ impl Network {
     ) -> TokRef {
         self.next_seq += 1;
         let seq = self.next_seq;
-        let token = |gen| Token {
-            gen,
-            seq,
-            alive: true,
-            parent,
-            join,
-            fact,
-            own,
-            children: Vec::new(),
-            activations: Vec::new(),
-        };
         let t = match self.free_tokens.pop() {
             Some(id) => {
                 let gen = self.tokens[id as usize].gen.wrapping_add(1);
-                self.tokens[id as usize] = token(gen);
+                self.tokens[id as usize] = Token::new(gen, seq, parent, join, fact, own);
                 TokRef { id, gen }
             }
             None => {
-                self.tokens.push(token(0));
+                self.tokens
+                    .push(Token::new(0, seq, parent, join, fact, own));
                 TokRef {
                     id: (self.tokens.len() - 1) as u32,
                     gen: 0,
                 }
             }
         };
+        let id = t.id;
         if parent != ROOT {
-            let mut children = std::mem::take(&mut self.tokens[parent.id as usize].children);
-            children.push(t);
-            compact_if_due(&mut children, &self.tokens);
-            self.tokens[parent.id as usize].children = children;
+            let last = self.tokens[parent.id as usize].last_child;
+            self.tokens[id as usize].prev_sibling = last;
+            match last {
+                NONE => self.tokens[parent.id as usize].first_child = id,
+                l => self.tokens[l as usize].next_sibling = id,
+            }
+            self.tokens[parent.id as usize].last_child = id;
         }
         if let Some(f) = fact {
             let f = f as usize;
             if self.fact_tokens.len() <= f {
-                self.fact_tokens.resize_with(f + 1, Vec::new);
+                self.fact_tokens.resize(f + 1, (NONE, NONE));
             }
-            let list = &mut self.fact_tokens[f];
-            list.push(t);
-            compact_if_due(list, &self.tokens);
+            let last = self.fact_tokens[f].1;
+            self.tokens[id as usize].prev_of_fact = last;
+            match last {
+                NONE => self.fact_tokens[f].0 = id,
+                l => self.tokens[l as usize].next_of_fact = id,
+            }
+            self.fact_tokens[f].1 = id;
         }
-        let outputs = &mut self.joins[join].outputs;
-        outputs.push(t);
-        compact_if_due(outputs, &self.tokens);
+        if self.joins[join].parent.is_none() {
+            let outputs = &mut self.joins[join].outputs;
+            outputs.push(t);
+            compact_if_due(outputs, &self.tokens);
+        }
         t
     }
 
-    pub fn free_token(&mut self, t: TokRef) {
+    /// A join's live tokens, oldest first. Only joins on the root keep a
+    /// list (a blocked root `not` deletes them all); for the others, which
+    /// are only asked when a rule is added after facts, the tokens are
+    /// scanned.
+    pub fn live_outputs(&self, j: JoinId) -> Vec<TokRef> {
+        if self.joins[j].parent.is_none() {
+            return self.joins[j]
+                .outputs
+                .iter()
+                .copied()
+                .filter(|&t| self.is_live(t))
+                .collect();
+        }
+        let mut out: Vec<(u64, TokRef)> = self
+            .tokens
+            .iter()
+            .enumerate()
+            .filter(|(_, tok)| tok.alive && tok.join() == j)
+            .map(|(id, tok)| {
+                let t = TokRef {
+                    id: id as u32,
+                    gen: tok.gen,
+                };
+                (tok.seq, t)
+            })
+            .collect();
+        out.sort_unstable_by_key(|&(seq, _)| seq);
+        out.into_iter().map(|(_, t)| t).collect()
+    }
+
+    fn live_ref(&self, id: u32) -> Option<TokRef> {
+        (id != NONE).then(|| TokRef {
+            id,
+            gen: self.tokens[id as usize].gen,
+        })
+    }
+
+    /// A token's newest child.
+    pub fn last_child(&self, t: TokRef) -> Option<TokRef> {
+        self.live_ref(self.tokens[t.id as usize].last_child)
+    }
+
+    /// A token's children, oldest first.
+    pub fn children(&self, t: TokRef) -> Vec<TokRef> {
+        let mut out = Vec::new();
+        let mut c = self.tokens[t.id as usize].first_child;
+        while c != NONE {
+            out.push(self.live_ref(c).expect("a linked child"));
+            c = self.tokens[c as usize].next_sibling;
+        }
+        out
+    }
+
+    /// The oldest token whose own fact is this one.
+    pub fn first_of_fact(&self, fact: u64) -> Option<TokRef> {
+        let &(first, _) = self.fact_tokens.get(fact as usize)?;
+        self.live_ref(first)
+    }
+
+    pub fn add_activation(&mut self, t: TokRef, key: (i32, u64)) {
         let tok = &mut self.tokens[t.id as usize];
+        if tok.activation == NO_ACTIVATION {
+            tok.activation = key;
+        } else {
+            self.more_activations.entry(t.id).or_default().push(key);
+        }
+    }
+
+    /// Forget one activation of a token (it fired).
+    pub fn remove_activation(&mut self, t: TokRef, key: (i32, u64)) {
+        let tok = &mut self.tokens[t.id as usize];
+        let more = self.more_activations.get_mut(&t.id);
+        if tok.activation == key {
+            tok.activation = match more {
+                Some(m) if !m.is_empty() => m.remove(0),
+                _ => NO_ACTIVATION,
+            };
+        } else if let Some(m) = more {
+            m.retain(|k| *k != key);
+        }
+    }
+
+    /// A token's activations, oldest first, forgotten.
+    pub fn take_activations(&mut self, t: TokRef) -> Vec<(i32, u64)> {
+        let tok = &mut self.tokens[t.id as usize];
+        if tok.activation == NO_ACTIVATION {
+            return Vec::new();
+        }
+        let mut keys = vec![std::mem::replace(&mut tok.activation, NO_ACTIVATION)];
+        if let Some(more) = self.more_activations.remove(&t.id) {
+            keys.extend(more);
+        }
+        keys
+    }
+
+    /// Unlink a token from its parent and its fact, and free its slot.
+    /// Its children must be gone already.
+    pub fn free_token(&mut self, t: TokRef) {
+        let id = t.id as usize;
+        debug_assert_eq!(self.tokens[id].first_child, NONE);
+        let (parent, prev, next) = {
+            let tok = &self.tokens[id];
+            (tok.parent, tok.prev_sibling, tok.next_sibling)
+        };
+        if parent != ROOT {
+            match prev {
+                NONE => self.tokens[parent.id as usize].first_child = next,
+                p => self.tokens[p as usize].next_sibling = next,
+            }
+            match next {
+                NONE => self.tokens[parent.id as usize].last_child = prev,
+                n => self.tokens[n as usize].prev_sibling = prev,
+            }
+        }
+        if let Some(f) = self.tokens[id].fact() {
+            let (prev, next) = (self.tokens[id].prev_of_fact, self.tokens[id].next_of_fact);
+            let f = f as usize;
+            match prev {
+                NONE => self.fact_tokens[f].0 = next,
+                p => self.tokens[p as usize].next_of_fact = next,
+            }
+            match next {
+                NONE => self.fact_tokens[f].1 = prev,
+                n => self.tokens[n as usize].prev_of_fact = prev,
+            }
+        }
+        let tok = &mut self.tokens[id];
         tok.alive = false;
-        tok.children = Vec::new();
         if let Some(empty) = &self.empty {
             tok.own = empty.clone();
         }
@@ -323,10 +583,10 @@ impl Network {
         let mut cur = t;
         while cur != ROOT {
             let tok = &self.tokens[cur.id as usize];
-            let cond = &self.joins[tok.join].cond;
+            let cond = &self.joins[tok.join()].cond;
             if slot >= cond.base && slot < cond.out_len {
                 return if slot == cond.base {
-                    tok.fact.map_or(Value::Void, Value::Fact)
+                    tok.fact().map_or(Value::Void, Value::Fact)
                 } else {
                     tok.own[slot - cond.base - 1].clone()
                 };
@@ -342,9 +602,9 @@ impl Network {
         let mut cur = t;
         while cur != ROOT {
             let tok = &self.tokens[cur.id as usize];
-            let cond = &self.joins[tok.join].cond;
+            let cond = &self.joins[tok.join()].cond;
             if cond.out_len > cond.base && cond.out_len <= len {
-                frame[cond.base] = tok.fact.map_or(Value::Void, Value::Fact);
+                frame[cond.base] = tok.fact().map_or(Value::Void, Value::Fact);
                 frame[cond.base + 1..cond.out_len].clone_from_slice(&tok.own);
             }
             cur = tok.parent;
@@ -352,23 +612,39 @@ impl Network {
         frame
     }
 
-    /// The key of a token for a join: the values of the left slots it hashes on.
-    pub fn left_key(&self, join: JoinId, t: TokRef) -> Vec<Value> {
-        self.joins[join]
-            .cond
-            .keys
-            .iter()
-            .map(|&(slot, _)| self.resolve(t, slot))
-            .collect()
-    }
-
-    pub fn right_key(&self, join: JoinId, values: &[Value]) -> Vec<Value> {
-        self.joins[join]
-            .cond
-            .keys
-            .iter()
-            .map(|&(_, elem)| values[elem].clone())
-            .collect()
+    /// The left slots a join reads, gathered from the token chain into
+    /// `env` in one walk up it. `env` is `cond.base` long afterwards; slots
+    /// the join does not read may hold anything, as nothing reads them.
+    pub fn fill_left(&self, cond: &Condition, t: TokRef, env: &mut Vec<Value>) {
+        if env.len() < cond.base {
+            env.resize(cond.base, Value::Void);
+        } else {
+            env.truncate(cond.base);
+        }
+        let needs = &cond.needs;
+        let mut i = needs.len();
+        let mut cur = t;
+        while i > 0 && cur != ROOT {
+            let tok = &self.tokens[cur.id as usize];
+            let c = &self.joins[tok.join()].cond;
+            // Slots grow down the chain: the ones at or above this token's
+            // base are its own, or bound nowhere.
+            while i > 0 && needs[i - 1] >= c.base {
+                let slot = needs[i - 1];
+                env[slot] = if slot >= c.out_len {
+                    Value::Void
+                } else if slot == c.base {
+                    tok.fact().map_or(Value::Void, Value::Fact)
+                } else {
+                    tok.own[slot - c.base - 1].clone()
+                };
+                i -= 1;
+            }
+            cur = tok.parent;
+        }
+        for &slot in &needs[..i] {
+            env[slot] = Value::Void;
+        }
     }
 
     /// The fact ids (or None for not/exists/top) of a token, first join first.
@@ -377,9 +653,9 @@ impl Network {
         let mut cur = t;
         while cur != ROOT {
             let tok = &self.tokens[cur.id as usize];
-            let kind = self.joins[tok.join].cond.kind;
+            let kind = self.joins[tok.join()].cond.kind;
             out.push(if kind == CondKind::Positive {
-                tok.fact
+                tok.fact()
             } else {
                 None
             });
@@ -390,6 +666,12 @@ impl Network {
     }
 }
 
+/// Whether a reference names a live token (not a freed or reused slot).
+pub fn is_live_in(tokens: &[Token], t: TokRef) -> bool {
+    let tok = &tokens[t.id as usize];
+    tok.alive && tok.gen == t.gen
+}
+
 /// Drop stale references once a list has doubled since its last cleaning.
 fn compact_if_due(list: &mut Vec<TokRef>, tokens: &[Token]) {
     let n = list.len();
@@ -398,5 +680,50 @@ fn compact_if_due(list: &mut Vec<TokRef>, tokens: &[Token]) {
             let tok = &tokens[t.id as usize];
             tok.alive && tok.gen == t.gen
         });
+    }
+}
+
+#[cfg(test)]
+impl Network {
+    /// Every live token is linked once under its parent and its fact, and
+    /// the lists hold nothing else.
+    pub fn check_lists(&self) {
+        let live = |id: u32| self.tokens[id as usize].alive;
+        let mut seen_child = vec![0u32; self.tokens.len()];
+        let mut seen_fact = vec![0u32; self.tokens.len()];
+        for (id, tok) in self.tokens.iter().enumerate().skip(1) {
+            if !tok.alive {
+                continue;
+            }
+            let mut prev = NONE;
+            let mut c = tok.first_child;
+            while c != NONE {
+                assert!(live(c), "a dead token in a child list");
+                assert_eq!(self.tokens[c as usize].parent.id as usize, id);
+                assert_eq!(self.tokens[c as usize].prev_sibling, prev);
+                seen_child[c as usize] += 1;
+                prev = c;
+                c = self.tokens[c as usize].next_sibling;
+            }
+            assert_eq!(tok.last_child, prev);
+        }
+        for &(first, last) in &self.fact_tokens {
+            let mut prev = NONE;
+            let mut c = first;
+            while c != NONE {
+                assert!(live(c), "a dead token in a fact list");
+                assert_eq!(self.tokens[c as usize].prev_of_fact, prev);
+                seen_fact[c as usize] += 1;
+                prev = c;
+                c = self.tokens[c as usize].next_of_fact;
+            }
+            assert_eq!(last, prev);
+        }
+        for (id, tok) in self.tokens.iter().enumerate().skip(1) {
+            if tok.alive {
+                assert_eq!(seen_child[id], u32::from(tok.parent != ROOT));
+                assert_eq!(seen_fact[id], u32::from(tok.fact().is_some()));
+            }
+        }
     }
 }

@@ -206,6 +206,11 @@ fn probes_print_what_clips_prints() {
                  (assert (b 1) (b 2) (c 1))\n(assert (tp (m 1 \"a\" b 2.5)))\n(run 2)\n(run)\n(unwatch all)\n\
                  (assert (b 1))\n(facts)\n(exit)\n";
     same_bytes(&dir, "watch", batch, "");
+    // Joins on `?x&?a|?b`, pattern nodes told apart by their hash keys and
+    // own-variable tests, block lists and child deletion, under churn.
+    std::fs::copy(format!("{probes}/joins.clp"), dir.path("joins.clp")).expect("copying a probe");
+    let batch = "(load \"joins.clp\")\n(watch activations)\n(reset)\n(run)\n(facts)\n(exit)\n";
+    same_bytes(&dir, "joins", batch, "");
 }
 
 /// `taskplan --format text` equals CLIPS running taskplan.clp on the
