@@ -122,6 +122,8 @@ pub struct Condition {
     /// Left slots its tests and keys read; only these are gathered from the
     /// token chain when the join runs.
     pub needs: Vec<usize>,
+    /// The left slots of its keys alone, ascending.
+    pub key_needs: Vec<usize>,
 }
 
 impl Condition {
@@ -272,6 +274,9 @@ pub fn analyse(
         }
         for cond in &mut conditions {
             cond.needs = needed_slots(cond);
+            cond.key_needs = cond.keys.iter().map(|&(s, _)| s).collect();
+            cond.key_needs.sort_unstable();
+            cond.key_needs.dedup();
         }
         let mut rhs_scope = scope.clone();
         let mut ctx = Ctx {
@@ -461,6 +466,7 @@ fn top(scope: &Scope) -> Condition {
         base: scope.names.len(),
         out_len: scope.names.len(),
         needs: Vec::new(),
+        key_needs: Vec::new(),
     }
 }
 
@@ -660,5 +666,6 @@ fn pattern(ctx: &mut Ctx, scope: &mut Scope, p: &Pattern, kind: CondKind) -> Res
         base: left,
         out_len: scope.names.len(),
         needs: Vec::new(),
+        key_needs: Vec::new(),
     })
 }

@@ -714,35 +714,34 @@ impl Engine {
         while let Some(c) = self.net.last_child(t) {
             self.delete_token(c);
         }
-        let activations = self.net.take_activations(t);
+        let (first, more) = self.net.take_activations(t);
         // The token leaves the left memory of each join below its own; the
         // bucket is found again from its bindings.
         let j = self.net.tokens[t.id as usize].join();
         let mut env = self.take_env();
-        let mut keys = Vec::new();
         for i in 0..self.net.joins[j].children.len() {
             if let Child::Join(c) = self.net.joins[j].children[i] {
-                let cond = &self.net.joins[c].cond;
-                self.net.fill_left(cond, t, &mut env);
-                keys.push((c, left_key(cond, &env)));
-                if !self.net.joins[c].blocker.is_empty() {
-                    self.net.joins[c].blocker.remove(&t);
+                let net = &mut self.net;
+                let cond = &net.joins[c].cond;
+                if !cond.keys.is_empty() {
+                    net.fill_slots(cond.base, &cond.key_needs, t, &mut env);
+                }
+                let key = left_key(cond, &env);
+                let tokens = &net.tokens;
+                let join = &mut net.joins[c];
+                join.left
+                    .remove_one(key, |&x| x != t && is_live_in(tokens, x));
+                if !join.blocker.is_empty() {
+                    join.blocker.remove(&t);
                 }
             }
         }
         self.give_env(env);
         // The newest rule's activation goes first, as its terminal is visited first.
-        for key in activations.into_iter().rev() {
+        for key in more.into_iter().flatten().rev().chain(first) {
             self.deactivate(key);
         }
         self.net.free_token(t);
-        let net = &mut self.net;
-        for (c, key) in keys {
-            let tokens = &net.tokens;
-            net.joins[c]
-                .left
-                .remove_one(key, |x| is_live_in(tokens, *x));
-        }
     }
 }
 

@@ -158,6 +158,9 @@ impl<T: Copy> Memory<T> {
     }
 }
 
+/// An activation's key on the agenda: (salience, creation counter).
+pub type AgendaKey = (i32, u64);
+
 /// No token (the end of an intrusive list).
 const NONE: u32 = u32::MAX;
 const NO_FACT: u64 = u64::MAX;
@@ -489,17 +492,15 @@ impl Network {
         }
     }
 
-    /// A token's activations, oldest first, forgotten.
-    pub fn take_activations(&mut self, t: TokRef) -> Vec<(i32, u64)> {
+    /// A token's activations, forgotten: the first, and any others oldest
+    /// first.
+    pub fn take_activations(&mut self, t: TokRef) -> (Option<AgendaKey>, Option<Vec<AgendaKey>>) {
         let tok = &mut self.tokens[t.id as usize];
         if tok.activation == NO_ACTIVATION {
-            return Vec::new();
+            return (None, None);
         }
-        let mut keys = vec![std::mem::replace(&mut tok.activation, NO_ACTIVATION)];
-        if let Some(more) = self.more_activations.remove(&t.id) {
-            keys.extend(more);
-        }
-        keys
+        let first = std::mem::replace(&mut tok.activation, NO_ACTIVATION);
+        (Some(first), self.more_activations.remove(&t.id))
     }
 
     /// Unlink a token from its parent and its fact, and free its slot.
@@ -616,12 +617,16 @@ impl Network {
     /// `env` in one walk up it. `env` is `cond.base` long afterwards; slots
     /// the join does not read may hold anything, as nothing reads them.
     pub fn fill_left(&self, cond: &Condition, t: TokRef, env: &mut Vec<Value>) {
-        if env.len() < cond.base {
-            env.resize(cond.base, Value::Void);
+        self.fill_slots(cond.base, &cond.needs, t, env);
+    }
+
+    /// As [`Network::fill_left`], for the given slots (ascending) only.
+    pub fn fill_slots(&self, base: usize, needs: &[usize], t: TokRef, env: &mut Vec<Value>) {
+        if env.len() < base {
+            env.resize(base, Value::Void);
         } else {
-            env.truncate(cond.base);
+            env.truncate(base);
         }
-        let needs = &cond.needs;
         let mut i = needs.len();
         let mut cur = t;
         while i > 0 && cur != ROOT {
