@@ -156,6 +156,8 @@ pub struct Engine {
     pub(crate) next_gensym: u64,
     /// A reused buffer for join bindings.
     pub(crate) scratch: Vec<Vec<Value>>,
+    /// Reused lists of right entries to walk.
+    pub(crate) candidate_pool: Vec<Vec<super::network::EntryId>>,
     /// `load` echoes definitions; `batch*` and `load*` do not.
     echo: bool,
 }
@@ -192,6 +194,7 @@ impl Engine {
             firings: 0,
             next_gensym: 0,
             scratch: Vec::new(),
+            candidate_pool: Vec::new(),
             echo: false,
         };
         // CLIPS 6.30 starts (and clears) with (initial-fact) as f-0.

@@ -14,7 +14,7 @@ use super::analysis::{AlphaPart, AlphaSpec, CondKind, Condition, Test};
 use super::engine::Engine;
 use super::error::Result;
 use super::facts::Fact;
-use super::network::{is_live_in, Child, EntryId, JoinId, TokRef, ROOT};
+use super::network::{elems_key, is_live_in, Child, EntryId, JoinId, TokRef, ROOT};
 use super::value::Value;
 
 /// Every way a fact matches an alpha node's constant tests, leftmost and
@@ -182,11 +182,14 @@ impl Engine {
     /// Fill a new join from its inputs (a rule defined after facts exist).
     pub(crate) fn prime_join(&mut self, j: JoinId) -> Result<()> {
         if let Some(a) = self.net.joins[j].alpha {
-            let entries: Vec<EntryId> = self.net.alphas[a].entries.clone();
-            for e in entries {
-                if self.net.entries[e].alive {
-                    let (key, _) = right_keys(&self.net.joins[j].cond, &self.net.entries[e].values);
-                    self.net.joins[j].right.insert(key, e);
+            if self.net.joins[j].cond.any_key.is_some() {
+                let entries: Vec<EntryId> = self.net.alphas[a].entries.clone();
+                for e in entries {
+                    if self.net.entries[e].alive {
+                        let (key, _) =
+                            right_keys(&self.net.joins[j].cond, &self.net.entries[e].values);
+                        self.net.joins[j].right.insert(key, e);
+                    }
                 }
             }
         }
@@ -229,22 +232,35 @@ impl Engine {
             .get_mut(fact as usize)
             .map(std::mem::take)
             .unwrap_or_default();
-        // The entries leave the right memory of each join on their node.
+        // The entries leave their alpha memory, and the memory of each
+        // join on their node that keeps its own.
         let mut keys = Vec::new();
         for &e in &entries {
             let entry = &self.net.entries[e];
-            for &j in &self.net.alphas[entry.alpha].joins {
-                let (key, _) = right_keys(&self.net.joins[j].cond, &entry.values);
-                keys.push((j, key));
+            let alpha = &self.net.alphas[entry.alpha];
+            keys.push((
+                None,
+                entry.alpha,
+                elems_key(&alpha.spec.right_hash, &entry.values),
+            ));
+            for &j in &alpha.joins {
+                if self.net.joins[j].cond.any_key.is_some() {
+                    let (key, _) = right_keys(&self.net.joins[j].cond, &entry.values);
+                    keys.push((Some(j), entry.alpha, key));
+                }
             }
         }
         for &e in &entries {
             self.net.free_entry(e);
         }
         let net = &mut self.net;
-        for (j, key) in keys {
+        for (j, a, key) in keys {
             let all = &net.entries;
-            net.joins[j].right.remove_one(key, |&x| all[x].alive);
+            let memory = match j {
+                Some(j) => &mut net.joins[j].right,
+                None => &mut net.alphas[a].memory,
+            };
+            memory.remove_one(key, |&x| all[x].alive);
         }
         while let Some(t) = self.net.first_of_fact(fact) {
             self.delete_token(t);
@@ -295,8 +311,8 @@ impl Engine {
         let left_len = env.len();
         let key = left_key(cond, env);
         let mut found = Ok(None);
-        let taken = self.take_candidates(j, cond, key, env);
-        for &e in taken.entries() {
+        let taken = self.candidates(j, cond, key, env);
+        for &e in &taken {
             if !self.net.entries[e].alive {
                 continue;
             }
@@ -316,7 +332,7 @@ impl Engine {
             }
         }
         env.truncate(left_len);
-        self.restore_candidates(j, key, taken);
+        self.give_candidates(taken);
         found
     }
 
@@ -345,53 +361,31 @@ impl Engine {
         }
     }
 
-    /// A join's right bucket, taken out to be walked in place (oldest
-    /// first); matching never adds to the right memory of the join it walks.
-    fn take_right(&mut self, j: JoinId, key: u64) -> Vec<EntryId> {
-        self.net.joins[j].right.take(key)
-    }
-
-    /// The right entries a left token may pair with, oldest first, taken
-    /// out of their buckets (one bucket, or one per `any_key` value).
-    fn take_candidates(&mut self, j: JoinId, cond: &Condition, key: u64, env: &[Value]) -> Taken {
+    /// The right entries a left token may pair with, oldest first (one
+    /// bucket of the alpha memory, or of the join's own memory one per
+    /// `any_key` value), copied: matching may add to the memory meanwhile.
+    fn candidates(&mut self, j: JoinId, cond: &Condition, key: u64, env: &[Value]) -> Vec<EntryId> {
+        let mut out = self.candidate_pool.pop().unwrap_or_default();
         match probe_keys(cond, env) {
-            None => Taken::One(self.take_right(j, key)),
-            Some(keys) => {
-                let buckets: Vec<(u64, Vec<EntryId>)> = keys
-                    .into_iter()
-                    .map(|k| {
-                        let b = self.take_right(j, k);
-                        (k, b)
-                    })
-                    .collect();
-                // Entry ids grow in insertion order, as each bucket does.
-                let mut merged: Vec<EntryId> = buckets
-                    .iter()
-                    .flat_map(|(_, b)| b.iter().copied())
-                    .collect();
-                merged.sort_unstable();
-                Taken::Many(buckets, merged)
-            }
-        }
-    }
-
-    fn restore_candidates(&mut self, j: JoinId, key: u64, taken: Taken) {
-        match taken {
-            Taken::One(bucket) => self.restore_right(j, key, bucket),
-            Taken::Many(buckets, _) => {
-                for (k, b) in buckets {
-                    self.restore_right(j, k, b);
+            None => {
+                if let Some(a) = self.net.joins[j].alpha {
+                    self.net.alphas[a].memory.copy_into(key, &mut out);
                 }
             }
+            Some(keys) => {
+                for k in keys {
+                    self.net.joins[j].right.copy_into(k, &mut out);
+                }
+                // Entry ids grow in insertion order, as each bucket does.
+                out.sort_unstable();
+            }
         }
+        out
     }
 
-    fn restore_right(&mut self, j: JoinId, key: u64, bucket: Vec<EntryId>) {
-        let net = &mut self.net;
-        let entries = &net.entries;
-        net.joins[j]
-            .right
-            .restore(key, bucket, |&e| entries[e].alive);
+    fn give_candidates(&mut self, mut list: Vec<EntryId>) {
+        list.clear();
+        self.candidate_pool.push(list);
     }
 
     /// Bind and test one pattern's elements against a left token.
@@ -529,7 +523,9 @@ impl Engine {
         let values = self.net.entries[e].values.clone();
         let fact = self.net.entries[e].fact;
         let (right_key, key) = right_keys(&self.net.joins[j].cond, &values);
-        self.net.joins[j].right.insert(right_key, e);
+        if self.net.joins[j].cond.any_key.is_some() {
+            self.net.joins[j].right.insert(right_key, e);
+        }
         let cond = self.net.joins[j].cond.clone();
         // The bucket is taken out while it is walked.
         let bucket = if self.net.joins[j].parent.is_none() {
@@ -619,10 +615,10 @@ impl Engine {
                 }
             }
             CondKind::Positive => {
-                let taken = self.take_candidates(j, cond, key, env);
+                let taken = self.candidates(j, cond, key, env);
                 let left_len = env.len();
                 let mut result = Ok(());
-                for &e in taken.entries() {
+                for &e in &taken {
                     if !self.net.entries[e].alive {
                         continue;
                     }
@@ -644,7 +640,7 @@ impl Engine {
                         }
                     }
                 }
-                self.restore_candidates(j, key, taken);
+                self.give_candidates(taken);
                 result?;
             }
             CondKind::Not | CondKind::Exists => {
@@ -827,22 +823,6 @@ fn probe_keys(cond: &Condition, env: &[Value]) -> Option<Vec<u64>> {
     Some(keys)
 }
 
-/// Right buckets taken out to be walked.
-enum Taken {
-    One(Vec<EntryId>),
-    /// The buckets by key, and their entries merged, oldest first.
-    Many(Vec<(u64, Vec<EntryId>)>, Vec<EntryId>),
-}
-
-impl Taken {
-    fn entries(&self) -> &[EntryId] {
-        match self {
-            Taken::One(b) => b,
-            Taken::Many(_, merged) => merged,
-        }
-    }
-}
-
 /// The values a join is testing, before they are pushed onto the frame.
 struct Own<'a> {
     base: usize,
@@ -882,6 +862,7 @@ impl Own<'_> {
 mod tests {
     use super::super::analysis::Test;
     use super::super::engine::{BufferIo, Engine};
+    use super::super::network::{EntryId, Memory};
 
     fn engine(program: &str) -> Engine {
         let mut e = Engine::new(Box::<BufferIo>::default());
@@ -940,18 +921,9 @@ mod tests {
     /// Every bucket of every memory holds a live item, and at most twice
     /// as many items as are live (or 7).
     fn check_memories(e: &Engine) {
-        let tokens = &e.net.tokens;
-        for j in &e.net.joins {
-            for items in j.left.items() {
-                let live = items.iter().filter(|&&t| e.net.is_live(t)).count();
-                assert!(
-                    live > 0 && items.len() <= (2 * live).max(7),
-                    "{} for {live}",
-                    items.len()
-                );
-            }
-            for items in j.right.items() {
-                let live = items.iter().filter(|&&x| e.net.entries[x].alive).count();
+        fn check<T: Copy>(memory: &Memory<T>, is_live: impl Fn(T) -> bool) {
+            for items in memory.items() {
+                let live = items.iter().filter(|&&x| is_live(x)).count();
                 assert!(
                     live > 0 && items.len() <= (2 * live).max(7),
                     "{} for {live}",
@@ -959,7 +931,14 @@ mod tests {
                 );
             }
         }
-        let _ = tokens;
+        let entry_live = |x: EntryId| e.net.entries[x].alive;
+        for j in &e.net.joins {
+            check(&j.left, |t| e.net.is_live(t));
+            check(&j.right, entry_live);
+        }
+        for a in &e.net.alphas {
+            check(&a.memory, entry_live);
+        }
     }
 
     /// Under asserts, retracts and blocking, the intrusive token lists stay
@@ -1002,7 +981,12 @@ mod tests {
             .joins
             .iter()
             .map(|j| j.left.items().count() + j.right.items().count())
-            .sum();
+            .sum::<usize>()
+            + e.net
+                .alphas
+                .iter()
+                .map(|a| a.memory.items().count())
+                .sum::<usize>();
         assert!(buckets <= 8, "{buckets} buckets after 3000 keys");
         assert!(
             e.net.tokens.len() < 50,

@@ -5,7 +5,9 @@
 
 use std::rc::Rc;
 
-use rustc_hash::FxHashMap;
+use std::hash::{Hash, Hasher};
+
+use rustc_hash::{FxHashMap, FxHasher};
 
 use super::analysis::{AlphaPart, AlphaSpec, CondKind, Condition};
 use super::value::Value;
@@ -32,6 +34,10 @@ pub struct AlphaNode {
     pub joins: Vec<JoinId>,
     /// Live entries in insertion order (lazily cleaned).
     pub entries: Vec<EntryId>,
+    /// The alpha memory, bucketed by the spec's `right_hash` elements: the
+    /// right memory of every join on this node (all hash alike), as in
+    /// CLIPS. Joins with an `any_key` keep their own as well.
+    pub memory: Memory<EntryId>,
 }
 
 /// One match of an alpha node on a fact: the values of its elements.
@@ -59,7 +65,8 @@ pub struct Join {
     pub children: Vec<Child>,
     /// Tokens of the parent, bucketed by this join's key.
     pub left: Memory<TokRef>,
-    /// Alpha entries, bucketed by this join's key.
+    /// For a join with an `any_key` only: alpha entries, bucketed by its
+    /// keys and then the `any_key` element (others use the alpha memory).
     pub right: Memory<EntryId>,
     /// For not/exists, as CLIPS does it: the one right entry that blocks a
     /// left token (the first match found), and the tokens each entry blocks.
@@ -111,6 +118,13 @@ impl<T: Copy> Memory<T> {
             .get_mut(&key)
             .map(|b| std::mem::take(&mut b.items))
             .unwrap_or_default()
+    }
+
+    /// A bucket's items, oldest first, appended to `out`.
+    pub fn copy_into(&self, key: u64, out: &mut Vec<T>) {
+        if let Some(b) = self.buckets.get(&key) {
+            out.extend_from_slice(&b.items);
+        }
     }
 
     /// Put walked items back before any added meanwhile, counting (and,
@@ -295,6 +309,7 @@ impl Network {
             spec: Rc::new(spec.clone()),
             joins: Vec::new(),
             entries: Vec::new(),
+            memory: Memory::default(),
         });
         self.alpha_by_key.insert(key, id);
         self.alphas_of_template
@@ -549,8 +564,10 @@ impl Network {
             values,
             alive: true,
         };
+        let key = elems_key(&self.alphas[alpha].spec.right_hash, &entry.values);
         self.entries.push(entry);
         let id = self.entries.len() - 1;
+        self.alphas[alpha].memory.insert(key, id);
         let list = &mut self.alphas[alpha].entries;
         list.push(id);
         let n = list.len();
@@ -669,6 +686,18 @@ impl Network {
         out.reverse();
         out
     }
+}
+
+/// The key of a bucket: a hash of the given elements' values, in order.
+/// Memories are bucketed by the hash alone; a collision only adds
+/// candidates, which the join's own tests (they still hold every equality
+/// a key stands for) turn away.
+pub fn elems_key(elems: &[usize], values: &[Value]) -> u64 {
+    let mut h = FxHasher::default();
+    for &e in elems {
+        values[e].hash(&mut h);
+    }
+    h.finish()
 }
 
 /// Whether a reference names a live token (not a freed or reused slot).
