@@ -250,6 +250,10 @@ impl Engine {
                 }
             }
         }
+        // Tokens first: they read their values from the entries.
+        while let Some(t) = self.net.first_of_fact(fact) {
+            self.delete_token(t);
+        }
         for &e in &entries {
             self.net.free_entry(e);
         }
@@ -261,9 +265,6 @@ impl Engine {
                 None => &mut net.alphas[a].memory,
             };
             memory.remove_one(key, |&x| all[x].alive);
-        }
-        while let Some(t) = self.net.first_of_fact(fact) {
-            self.delete_token(t);
         }
         for &e in &entries {
             let a = self.net.entries[e].alpha;
@@ -556,7 +557,7 @@ impl Engine {
             }
             let step = match cond.kind {
                 CondKind::Positive => {
-                    let nt = self.net.new_token(t, j, Some(fact), values.clone());
+                    let nt = self.net.new_token(t, j, Some(e));
                     self.emit(j, nt)
                 }
                 CondKind::Not | CondKind::Exists => {
@@ -610,7 +611,7 @@ impl Engine {
         match cond.kind {
             CondKind::Top => {
                 if self.join_test_on(cond, None, env)? {
-                    let nt = self.net.new_token(t, j, None, self.net.empty());
+                    let nt = self.net.new_token(t, j, None);
                     self.emit(j, nt)?;
                 }
             }
@@ -627,7 +628,7 @@ impl Engine {
                     env.truncate(left_len);
                     match self.join_test_on(cond, Some((fact, &values)), env) {
                         Ok(true) => {
-                            let nt = self.net.new_token(t, j, Some(fact), values);
+                            let nt = self.net.new_token(t, j, Some(e));
                             if let Err(err) = self.emit(j, nt) {
                                 result = Err(err);
                                 break;
@@ -667,7 +668,7 @@ impl Engine {
                 return Ok(());
             }
         }
-        let nt = self.net.new_token(t, j, None, self.net.empty());
+        let nt = self.net.new_token(t, j, None);
         self.emit(j, nt)
     }
 

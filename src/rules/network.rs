@@ -178,6 +178,7 @@ pub type AgendaKey = (i32, u64);
 /// No token (the end of an intrusive list).
 const NONE: u32 = u32::MAX;
 const NO_FACT: u64 = u64::MAX;
+const NO_ENTRY: u32 = u32::MAX;
 const NO_ACTIVATION: (i32, u64) = (i32::MIN, u64::MAX);
 
 /// A partial match. Its children and the tokens of one fact are intrusive
@@ -191,9 +192,9 @@ pub struct Token {
     pub seq: u64,
     pub parent: TokRef,
     fact: u64,
-    /// This join's own values (the alpha entry's, shared, not copied);
-    /// empty for not/exists/top. Earlier slots live in the parents.
-    pub own: Rc<[Value]>,
+    /// The alpha entry whose values are this join's own (NO_ENTRY for
+    /// not/exists/top); earlier slots live in the parents.
+    entry: u32,
     /// The agenda key of its first activation; the rare others (rules with
     /// an identical left-hand side) are in `Network::more_activations`.
     activation: (i32, u64),
@@ -213,7 +214,7 @@ impl Token {
         parent: TokRef,
         join: JoinId,
         fact: Option<u64>,
-        own: Rc<[Value]>,
+        entry: Option<EntryId>,
     ) -> Token {
         Token {
             gen,
@@ -221,7 +222,7 @@ impl Token {
             seq,
             parent,
             fact: fact.unwrap_or(NO_FACT),
-            own,
+            entry: entry.map_or(NO_ENTRY, |e| e as u32),
             activation: NO_ACTIVATION,
             first_child: NONE,
             last_child: NONE,
@@ -261,7 +262,7 @@ pub struct Network {
     fact_tokens: Vec<(u32, u32)>,
     more_activations: FxHashMap<u32, Vec<(i32, u64)>>,
     next_seq: u64,
-    /// The bindings of freed tokens (one shared allocation).
+    /// The values of freed entries (one shared allocation).
     empty: Option<Rc<[Value]>>,
 }
 
@@ -271,14 +272,8 @@ impl Network {
             empty: Some(Rc::from(Vec::new())),
             ..Network::default()
         };
-        net.tokens.push(Token::new(
-            0,
-            0,
-            ROOT,
-            NONE as usize,
-            None,
-            Rc::from(Vec::new()),
-        ));
+        net.tokens
+            .push(Token::new(0, 0, ROOT, NONE as usize, None, None));
         net
     }
 
@@ -370,24 +365,19 @@ impl Network {
         self.token(t).is_some()
     }
 
-    pub fn new_token(
-        &mut self,
-        parent: TokRef,
-        join: JoinId,
-        fact: Option<u64>,
-        own: Rc<[Value]>,
-    ) -> TokRef {
+    pub fn new_token(&mut self, parent: TokRef, join: JoinId, entry: Option<EntryId>) -> TokRef {
+        let fact = entry.map(|e| self.entries[e].fact);
         self.next_seq += 1;
         let seq = self.next_seq;
         let t = match self.free_tokens.pop() {
             Some(id) => {
                 let gen = self.tokens[id as usize].gen.wrapping_add(1);
-                self.tokens[id as usize] = Token::new(gen, seq, parent, join, fact, own);
+                self.tokens[id as usize] = Token::new(gen, seq, parent, join, fact, entry);
                 TokRef { id, gen }
             }
             None => {
                 self.tokens
-                    .push(Token::new(0, seq, parent, join, fact, own));
+                    .push(Token::new(0, seq, parent, join, fact, entry));
                 TokRef {
                     id: (self.tokens.len() - 1) as u32,
                     gen: 0,
@@ -549,11 +539,7 @@ impl Network {
                 n => self.tokens[n as usize].prev_of_fact = prev,
             }
         }
-        let tok = &mut self.tokens[id];
-        tok.alive = false;
-        if let Some(empty) = &self.empty {
-            tok.own = empty.clone();
-        }
+        self.tokens[id].alive = false;
         self.free_tokens.push(t.id);
     }
 
@@ -585,15 +571,23 @@ impl Network {
 
     /// Mark an entry dead; buckets that hold it drop it lazily. Entry ids
     /// are never reused, so a stale id in a bucket is always recognised.
+    /// Its tokens must be gone: they read their values from it.
     pub fn free_entry(&mut self, id: EntryId) {
         self.entries[id].alive = false;
-        // Tokens hold their own reference to the values.
         self.entries[id].values = self.empty();
     }
 
     /// A shared empty value list.
     pub fn empty(&self) -> Rc<[Value]> {
         self.empty.clone().unwrap_or_else(|| Rc::from(Vec::new()))
+    }
+
+    /// A token's own values: its entry's (none for not/exists/top).
+    fn own(&self, tok: &Token) -> &[Value] {
+        match tok.entry {
+            NO_ENTRY => &[],
+            e => &self.entries[e as usize].values,
+        }
     }
 
     /// The value of a slot for a token: found in the join that bound it.
@@ -606,7 +600,7 @@ impl Network {
                 return if slot == cond.base {
                     tok.fact().map_or(Value::Void, Value::Fact)
                 } else {
-                    tok.own[slot - cond.base - 1].clone()
+                    self.own(tok)[slot - cond.base - 1].clone()
                 };
             }
             cur = tok.parent;
@@ -623,7 +617,7 @@ impl Network {
             let cond = &self.joins[tok.join()].cond;
             if cond.out_len > cond.base && cond.out_len <= len {
                 frame[cond.base] = tok.fact().map_or(Value::Void, Value::Fact);
-                frame[cond.base + 1..cond.out_len].clone_from_slice(&tok.own);
+                frame[cond.base + 1..cond.out_len].clone_from_slice(self.own(tok));
             }
             cur = tok.parent;
         }
@@ -658,7 +652,7 @@ impl Network {
                 } else if slot == c.base {
                     tok.fact().map_or(Value::Void, Value::Fact)
                 } else {
-                    tok.own[slot - c.base - 1].clone()
+                    self.own(tok)[slot - c.base - 1].clone()
                 };
                 i -= 1;
             }
