@@ -1,5 +1,7 @@
-//! The rule engine on the task-plan workload (benches/workload.rs) and on
-//! the embedded knowledge base for paper14.
+//! The rule engine on the task-plan workload (benches/workload.rs), on
+//! the embedded knowledge base for paper14, and on Debian's CLIPS example
+//! programs when `clips-common` is installed (benches/compare-clips.sh
+//! times the same programs as whole processes against CLIPS itself).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 
@@ -35,5 +37,66 @@ fn bench_taskplan(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench_workload, bench_taskplan);
+const EXAMPLES: &str = "/usr/share/doc/clips-common/examples";
+
+/// An example file's text (Debian gzips most of them).
+fn example(path: &str) -> Option<String> {
+    let plain = format!("{EXAMPLES}/{path}");
+    if let Ok(text) = std::fs::read_to_string(&plain) {
+        return Some(text);
+    }
+    let out = std::process::Command::new("gzip")
+        .args(["-dc", &format!("{plain}.gz")])
+        .output()
+        .ok()?;
+    out.status
+        .success()
+        .then(|| String::from_utf8_lossy(&out.stdout).into_owned())
+}
+
+fn bench_examples(c: &mut Criterion) {
+    let sudoku = |puzzle: &str| {
+        let files = [
+            "sudoku/sudoku.clp".to_string(),
+            "sudoku/solve.clp".to_string(),
+            "sudoku/output-simple.clp".to_string(),
+            format!("sudoku/puzzles/{puzzle}.clp"),
+        ];
+        (format!("sudoku-{puzzle}"), files.to_vec())
+    };
+    let programs = [
+        ("zebra".to_string(), vec!["zebra.clp".to_string()]),
+        ("wordgame".to_string(), vec!["wordgame.clp".to_string()]),
+        ("mab".to_string(), vec!["mab.clp".to_string()]),
+        sudoku("grid3x3-p1"),
+        sudoku("grid3x3-p18"),
+    ];
+    let mut group = c.benchmark_group("rules/clips-examples");
+    group.sample_size(10);
+    for (name, files) in programs {
+        let Some(texts) = files.iter().map(|f| example(f)).collect::<Option<Vec<_>>>() else {
+            eprintln!("rules/clips-examples/{name}: SKIPPED, {EXAMPLES} (clips-common) is missing");
+            continue;
+        };
+        let batch: String = files
+            .iter()
+            .map(|f| format!("(load \"{f}\")\n"))
+            .chain(["(reset)\n(run)\n".to_string()])
+            .collect();
+        group.bench_function(&name, |b| {
+            b.iter(|| {
+                let io = BufferIo {
+                    files: files.iter().cloned().zip(texts.iter().cloned()).collect(),
+                    ..BufferIo::default()
+                };
+                let mut engine = Engine::new(Box::new(io));
+                engine.batch(&batch).expect("the example runs");
+                engine.firings()
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_workload, bench_taskplan, bench_examples);
 criterion_main!(benches);

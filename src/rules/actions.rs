@@ -317,7 +317,7 @@ impl Engine {
 /// dispatch; None sends the call to the builtin (floats mixed with
 /// integers, overflow, wrong types and their errors).
 #[inline]
-fn fast_op(op: Op, a: &Value, b: &Value) -> Option<Value> {
+pub(crate) fn fast_op(op: Op, a: &Value, b: &Value) -> Option<Value> {
     match op {
         Op::Eq => return Some(Value::bool(a == b)),
         Op::Neq => return Some(Value::bool(a != b)),

@@ -10,11 +10,13 @@ use std::rc::Rc;
 
 use rustc_hash::FxHasher;
 
+use super::actions::fast_op;
 use super::analysis::{AlphaPart, AlphaSpec, CondKind, Condition, Test};
 use super::engine::Engine;
 use super::error::Result;
 use super::facts::Fact;
 use super::network::{elems_key, is_live_in, Child, EntryId, JoinId, TokRef, ROOT};
+use super::parser::Expr;
 use super::value::Value;
 
 /// Every way a fact matches an alpha node's constant tests, leftmost and
@@ -457,10 +459,13 @@ impl Engine {
                 Some(x) => *v == *x,
                 None => *v == Value::Fact(own.fact),
             },
-            Test::Predicate(e) => {
-                own.push(env);
-                self.eval(e, env)?.is_true()
-            }
+            Test::Predicate(e) => match quick_predicate(e, env, own) {
+                Some(pass) => pass,
+                None => {
+                    own.push(env);
+                    self.eval(e, env)?.is_true()
+                }
+            },
             Test::ReturnValue(e) => {
                 own.push(env);
                 *v == self.eval(e, env)?
@@ -822,6 +827,25 @@ fn probe_keys(cond: &Condition, env: &[Value]) -> Option<Vec<u64>> {
     keys.sort_unstable();
     keys.dedup();
     Some(keys)
+}
+
+/// A predicate that is one comparison or arithmetic test of two variables
+/// or constants (`:(< ?a ?b)`), decided on the values in place, without
+/// copying the pattern's values onto the frame; None otherwise.
+fn quick_predicate(e: &Expr, env: &[Value], own: &Own) -> Option<bool> {
+    let Expr::Call(call) = e else {
+        return None;
+    };
+    let op = call.op?;
+    let arg = |a: &'_ Expr| -> Option<Value> {
+        match a {
+            Expr::Const(v) => Some(v.clone()),
+            Expr::Local(s) => own.get(*s, env).cloned(),
+            _ => None,
+        }
+    };
+    let (a, b) = (arg(&call.args[0])?, arg(&call.args[1])?);
+    fast_op(op, &a, &b).map(|v| v.is_true())
 }
 
 /// The values a join is testing, before they are pushed onto the frame.

@@ -52,3 +52,9 @@
    ?p <- (pair ?x ?y&:(>= ?y ?x))
    =>
    (retract ?p))
+(defrule compare-in-place
+   (declare (salience 5))
+   (cell (id ?i&:(> ?i 1.5)) (v ?v&:(neq ?v a)) (row ?r&:(<= ?r 1)))
+   (pair ?a&:(< ?a ?i) ?b&:(<> ?b ?a))
+   =>
+   (printout t "compare " ?i " " ?v " " ?r " " ?a " " ?b crlf))
