@@ -5,12 +5,15 @@
 # the ratio (asmplan / CLIPS), each the median of ROUNDS runs (default 5;
 # the workloads run once, as CLIPS takes about six minutes at N = 10000).
 #
-#   cargo build --release --examples && benches/compare-clips.sh [ROUNDS]
+#   cargo build --release --examples && benches/compare-clips.sh [ROUNDS] [PATTERN]
 #
+# PATTERN (a shell glob, default '*') picks programs by name, for example
+# 'sudoku-*' or '[!w]*' (all but the workloads).
 # Needs Debian's clips and clips-common. Outputs are also compared byte for
 # byte; a difference is reported and fails the script.
 set -euo pipefail
 rounds=${1:-5}
+pattern=${2:-*}
 root=$(cd "$(dirname "$0")/.." && pwd)
 asmplan=${ASMPLAN:-$root/target/release/asmplan}
 workload=$root/target/release/examples/workload
@@ -48,6 +51,8 @@ median() { printf '%s\n' "$@" | sort -n | awk '{v[NR]=$1} END {print v[int((NR+1
 status=0
 printf '%-22s %10s %10s %7s\n' program "CLIPS s" "asmplan s" ratio
 for p in "${programs[@]}"; do
+  # shellcheck disable=SC2254
+  case $p in $pattern) ;; *) continue ;; esac
   c=(); a=()
   n=$rounds
   case $p in workload-*) n=1 ;; esac # CLIPS needs minutes at N = 10000

@@ -319,10 +319,17 @@ impl Engine {
             if !self.net.entries[e].alive {
                 continue;
             }
-            let values = self.net.entries[e].values.clone();
-            let fact = self.net.entries[e].fact;
             env.truncate(left_len);
-            match self.join_test_on(cond, Some((fact, &values)), env) {
+            let entry = &self.net.entries[e];
+            let pass = match quick_join_test(cond, entry.fact, &entry.values, env) {
+                Some(pass) => Ok(pass),
+                None => {
+                    let values = entry.values.clone();
+                    let fact = entry.fact;
+                    self.join_test_on(cond, Some((fact, &values)), env)
+                }
+            };
+            match pass {
                 Ok(true) => {
                     found = Ok(Some(e));
                     break;
@@ -628,10 +635,17 @@ impl Engine {
                     if !self.net.entries[e].alive {
                         continue;
                     }
-                    let values = self.net.entries[e].values.clone();
-                    let fact = self.net.entries[e].fact;
                     env.truncate(left_len);
-                    match self.join_test_on(cond, Some((fact, &values)), env) {
+                    let entry = &self.net.entries[e];
+                    let pass = match quick_join_test(cond, entry.fact, &entry.values, env) {
+                        Some(pass) => Ok(pass),
+                        None => {
+                            let values = entry.values.clone();
+                            let fact = entry.fact;
+                            self.join_test_on(cond, Some((fact, &values)), env)
+                        }
+                    };
+                    match pass {
                         Ok(true) => {
                             let nt = self.net.new_token(t, j, Some(e));
                             if let Err(err) = self.emit(j, nt) {
@@ -753,6 +767,7 @@ impl Engine {
 fn quick_test(t: &Test, v: &Value, env: &[Value], own: &Own) -> Option<bool> {
     match t {
         Test::Literal(c) => Some(v == c),
+        Test::Predicate(e) => quick_predicate(e, env, own),
         Test::Var(s) => Some(match own.get(*s, env) {
             Some(x) => v == x,
             None => *v == Value::Fact(own.fact),
@@ -827,6 +842,30 @@ fn probe_keys(cond: &Condition, env: &[Value]) -> Option<Vec<u64>> {
     keys.sort_unstable();
     keys.dedup();
     Some(keys)
+}
+
+/// A whole join test decided without the evaluator, reading the entry's
+/// values in place; None when some test needs it (the caller then runs
+/// [`Engine::join_test_on`], and the tests done here are pure).
+fn quick_join_test(cond: &Condition, fact: u64, values: &[Value], env: &[Value]) -> Option<bool> {
+    if matches!(cond.kind, CondKind::Positive | CondKind::Top) && !cond.tests.is_empty() {
+        return None;
+    }
+    let own = Own {
+        base: env.len(),
+        address: cond.address.is_some(),
+        fact,
+        values,
+        pushed: false,
+    };
+    for (el, v) in cond.elems.iter().zip(values.iter()) {
+        if let Some(t) = &el.test {
+            if !quick_test(t, v, env, &own)? {
+                return Some(false);
+            }
+        }
+    }
+    Some(true)
 }
 
 /// A predicate that is one comparison or arithmetic test of two variables
