@@ -83,10 +83,15 @@ impl std::error::Error for Exit {}
 /// # Errors
 /// Any input or runtime error, with its context chain.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
-    // A global pool may only be built once per process; tests call `run` repeatedly.
-    let _ = rayon::ThreadPoolBuilder::new()
-        .num_threads(cli.threads)
-        .build_global();
+    // A global pool may only be built once per process; tests call `run`
+    // repeatedly. Building one starts its threads, so the default (one per
+    // core) is left to rayon, which starts them on first use: single-threaded
+    // commands such as `rules` then start no threads at all.
+    if cli.threads != 0 {
+        let _ = rayon::ThreadPoolBuilder::new()
+            .num_threads(cli.threads)
+            .build_global();
+    }
     match cli.command {
         Command::Sequence(args) => sequence::run(&args, cli.quiet),
         Command::Taskplan(args) => taskplan::run(&args),
