@@ -871,20 +871,20 @@ fn quick_join_test(cond: &Condition, fact: u64, values: &[Value], env: &[Value])
 /// A predicate that is one comparison or arithmetic test of two variables
 /// or constants (`:(< ?a ?b)`), decided on the values in place, without
 /// copying the pattern's values onto the frame; None otherwise.
-fn quick_predicate(e: &Expr, env: &[Value], own: &Own) -> Option<bool> {
+fn quick_predicate<'a>(e: &'a Expr, env: &'a [Value], own: &'a Own) -> Option<bool> {
     let Expr::Call(call) = e else {
         return None;
     };
     let op = call.op?;
-    let arg = |a: &'_ Expr| -> Option<Value> {
+    let arg = |a: &'a Expr| -> Option<&'a Value> {
         match a {
-            Expr::Const(v) => Some(v.clone()),
-            Expr::Local(s) => own.get(*s, env).cloned(),
+            Expr::Const(v) => Some(v),
+            Expr::Local(s) => own.get(*s, env),
             _ => None,
         }
     };
     let (a, b) = (arg(&call.args[0])?, arg(&call.args[1])?);
-    fast_op(op, &a, &b).map(|v| v.is_true())
+    fast_op(op, a, b).map(|v| v.is_true())
 }
 
 /// The values a join is testing, before they are pushed onto the frame.
