@@ -162,13 +162,10 @@ impl<T: Copy> Memory<T> {
         }
     }
 
-    /// Every item, bucket by bucket (for priming and tests).
+    /// Every item, bucket by bucket.
+    #[cfg(test)]
     pub fn items(&self) -> impl Iterator<Item = &[T]> + '_ {
         self.buckets.values().map(|b| b.items.as_slice())
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.buckets.is_empty()
     }
 }
 
@@ -179,7 +176,7 @@ pub type AgendaKey = (i32, u64);
 const NONE: u32 = u32::MAX;
 const NO_FACT: u64 = u64::MAX;
 const NO_ENTRY: u32 = u32::MAX;
-const NO_ACTIVATION: (i32, u64) = (i32::MIN, u64::MAX);
+const NO_ACTIVATION: AgendaKey = (i32::MIN, u64::MAX);
 
 /// A partial match. Its children and the tokens of one fact are intrusive
 /// doubly linked lists (oldest first), as CLIPS keeps them: no allocation
@@ -197,7 +194,7 @@ pub struct Token {
     entry: u32,
     /// The agenda key of its first activation; the rare others (rules with
     /// an identical left-hand side) are in `Network::more_activations`.
-    activation: (i32, u64),
+    activation: AgendaKey,
     first_child: u32,
     last_child: u32,
     prev_sibling: u32,
@@ -260,7 +257,7 @@ pub struct Network {
     pub fact_entries: Vec<Vec<EntryId>>,
     /// The first and last token whose own fact is this one.
     fact_tokens: Vec<(u32, u32)>,
-    more_activations: FxHashMap<u32, Vec<(i32, u64)>>,
+    more_activations: FxHashMap<u32, Vec<AgendaKey>>,
     next_seq: u64,
     /// The values of freed entries (one shared allocation).
     empty: Option<Rc<[Value]>>,
@@ -474,7 +471,7 @@ impl Network {
         self.live_ref(first)
     }
 
-    pub fn add_activation(&mut self, t: TokRef, key: (i32, u64)) {
+    pub fn add_activation(&mut self, t: TokRef, key: AgendaKey) {
         let tok = &mut self.tokens[t.id as usize];
         if tok.activation == NO_ACTIVATION {
             tok.activation = key;
@@ -484,7 +481,7 @@ impl Network {
     }
 
     /// Forget one activation of a token (it fired).
-    pub fn remove_activation(&mut self, t: TokRef, key: (i32, u64)) {
+    pub fn remove_activation(&mut self, t: TokRef, key: AgendaKey) {
         let tok = &mut self.tokens[t.id as usize];
         let more = self.more_activations.get_mut(&t.id);
         if tok.activation == key {
@@ -569,9 +566,10 @@ impl Network {
         id
     }
 
-    /// Mark an entry dead; buckets that hold it drop it lazily. Entry ids
-    /// are never reused, so a stale id in a bucket is always recognised.
-    /// Its tokens must be gone: they read their values from it.
+    /// Mark an entry dead (the caller takes it out of the memories, which
+    /// clean a bucket once it is mostly dead). Entry ids are never reused,
+    /// so a stale id in a bucket is always recognised. Its tokens must be
+    /// gone: they read their values from it.
     pub fn free_entry(&mut self, id: EntryId) {
         self.entries[id].alive = false;
         self.entries[id].values = self.empty();
@@ -588,24 +586,6 @@ impl Network {
             NO_ENTRY => &[],
             e => &self.entries[e as usize].values,
         }
-    }
-
-    /// The value of a slot for a token: found in the join that bound it.
-    pub fn resolve(&self, t: TokRef, slot: usize) -> Value {
-        let mut cur = t;
-        while cur != ROOT {
-            let tok = &self.tokens[cur.id as usize];
-            let cond = &self.joins[tok.join()].cond;
-            if slot >= cond.base && slot < cond.out_len {
-                return if slot == cond.base {
-                    tok.fact().map_or(Value::Void, Value::Fact)
-                } else {
-                    self.own(tok)[slot - cond.base - 1].clone()
-                };
-            }
-            cur = tok.parent;
-        }
-        Value::Void
     }
 
     /// Every slot of a token, as the right-hand side sees them.
