@@ -320,16 +320,7 @@ impl Engine {
                 continue;
             }
             env.truncate(left_len);
-            let entry = &self.net.entries[e];
-            let pass = match quick_join_test(cond, entry.fact, &entry.values, env) {
-                Some(pass) => Ok(pass),
-                None => {
-                    let values = entry.values.clone();
-                    let fact = entry.fact;
-                    self.join_test_on(cond, Some((fact, &values)), env)
-                }
-            };
-            match pass {
+            match self.test_entry(cond, e, env) {
                 Ok(true) => {
                     found = Ok(Some(e));
                     break;
@@ -344,6 +335,17 @@ impl Engine {
         env.truncate(left_len);
         self.give_candidates(taken);
         found
+    }
+
+    /// A join's test of one right entry against the left slots in `env`:
+    /// in place when no test needs the evaluator, else on a frame.
+    fn test_entry(&mut self, cond: &Condition, e: EntryId, env: &mut Vec<Value>) -> Result<bool> {
+        let entry = &self.net.entries[e];
+        if let Some(pass) = quick_join_test(cond, entry.fact, &entry.values, env) {
+            return Ok(pass);
+        }
+        let (fact, values) = (entry.fact, entry.values.clone());
+        self.join_test_on(cond, Some((fact, &values)), env)
     }
 
     /// A binding buffer from the pool (matching recurses, so one is not enough).
@@ -636,16 +638,7 @@ impl Engine {
                         continue;
                     }
                     env.truncate(left_len);
-                    let entry = &self.net.entries[e];
-                    let pass = match quick_join_test(cond, entry.fact, &entry.values, env) {
-                        Some(pass) => Ok(pass),
-                        None => {
-                            let values = entry.values.clone();
-                            let fact = entry.fact;
-                            self.join_test_on(cond, Some((fact, &values)), env)
-                        }
-                    };
-                    match pass {
+                    match self.test_entry(cond, e, env) {
                         Ok(true) => {
                             let nt = self.net.new_token(t, j, Some(e));
                             if let Err(err) = self.emit(j, nt) {
