@@ -352,7 +352,7 @@ fn shift_test(t: &mut Test, by: usize) {
 /// predicate can hold; actions never occur there).
 fn shift_expr(e: &mut Expr, by: usize) {
     match e {
-        Expr::Local(s) | Expr::MultiLocal(s) => *s = s.wrapping_sub(by),
+        Expr::Local(s) | Expr::MultiLocal(s) => *s -= by,
         Expr::Call(c) => c.args.iter_mut().for_each(|a| shift_expr(a, by)),
         Expr::If(c, a, b) => {
             shift_expr(c, by);

@@ -156,8 +156,9 @@ pub struct Engine {
     pub(crate) next_gensym: u64,
     /// A reused buffer for join bindings.
     pub(crate) scratch: Vec<Vec<Value>>,
-    /// Reused lists of right entries to walk.
+    /// Reused lists of right entries and of left tokens to walk.
     pub(crate) candidate_pool: Vec<Vec<super::network::EntryId>>,
+    pub(crate) token_pool: Vec<Vec<TokRef>>,
     /// `load` echoes definitions; `batch*` and `load*` do not.
     echo: bool,
 }
@@ -195,6 +196,7 @@ impl Engine {
             next_gensym: 0,
             scratch: Vec::new(),
             candidate_pool: Vec::new(),
+            token_pool: Vec::new(),
             echo: false,
         };
         // CLIPS 6.30 starts (and clears) with (initial-fact) as f-0.

@@ -542,14 +542,11 @@ impl Engine {
             self.net.joins[j].right.insert(right_key, e);
         }
         let cond = self.net.joins[j].cond.clone();
-        // The bucket is taken out while it is walked.
-        let bucket = if self.net.joins[j].parent.is_none() {
-            vec![ROOT]
+        let mut bucket = self.token_pool.pop().unwrap_or_default();
+        if self.net.joins[j].parent.is_none() {
+            bucket.push(ROOT);
         } else {
-            self.net.joins[j].left.take(key)
-        };
-        if bucket.is_empty() {
-            return Ok(());
+            self.net.joins[j].left.copy_into(key, &mut bucket);
         }
         let mut env = self.take_env();
         let mut result = Ok(());
@@ -591,13 +588,8 @@ impl Engine {
             }
         }
         self.give_env(env);
-        if self.net.joins[j].parent.is_some() {
-            let net = &mut self.net;
-            let tokens = &net.tokens;
-            net.joins[j]
-                .left
-                .restore(key, bucket, |t| is_live_in(tokens, *t));
-        }
+        bucket.clear();
+        self.token_pool.push(bucket);
         result
     }
 

@@ -111,38 +111,11 @@ impl<T: Copy> Memory<T> {
         b.live += 1;
     }
 
-    /// A bucket's items, taken out to be walked (oldest first) while the
-    /// walk changes the network; give them back with [`Memory::restore`].
-    pub fn take(&mut self, key: u64) -> Vec<T> {
-        self.buckets
-            .get_mut(&key)
-            .map(|b| std::mem::take(&mut b.items))
-            .unwrap_or_default()
-    }
-
-    /// A bucket's items, oldest first, appended to `out`.
+    /// A bucket's items, oldest first, appended to `out`: walks copy them,
+    /// as matching may change the memory meanwhile.
     pub fn copy_into(&self, key: u64, out: &mut Vec<T>) {
         if let Some(b) = self.buckets.get(&key) {
             out.extend_from_slice(&b.items);
-        }
-    }
-
-    /// Put walked items back before any added meanwhile, counting (and,
-    /// when they are fewer than half, keeping only) the live ones.
-    pub fn restore(&mut self, key: u64, mut items: Vec<T>, is_live: impl Fn(&T) -> bool) {
-        let added = self
-            .buckets
-            .remove(&key)
-            .map(|b| b.items)
-            .unwrap_or_default();
-        let mut live = items.iter().filter(|t| is_live(t)).count();
-        if live * 2 < items.len() {
-            items.retain(|t| is_live(t));
-        }
-        live += added.iter().filter(|t| is_live(t)).count();
-        items.extend(added);
-        if live > 0 {
-            self.buckets.insert(key, Bucket { items, live });
         }
     }
 
@@ -151,10 +124,7 @@ impl<T: Copy> Memory<T> {
         let Some(b) = self.buckets.get_mut(&key) else {
             return;
         };
-        b.live = b.live.saturating_sub(1);
-        if b.items.is_empty() {
-            return; // being walked: `restore` counts again
-        }
+        b.live -= 1;
         if b.live == 0 {
             self.buckets.remove(&key);
         } else if b.items.len() >= 8 && b.live * 2 < b.items.len() {
@@ -185,7 +155,8 @@ const NO_ACTIVATION: AgendaKey = (i32::MIN, u64::MAX);
 pub struct Token {
     pub gen: u32,
     pub join: u32,
-    /// Creation order, for visiting unblocked tokens newest first.
+    /// Creation order, for listing a join's tokens oldest first
+    /// ([`Network::live_outputs`]).
     pub seq: u64,
     pub parent: TokRef,
     fact: u64,
