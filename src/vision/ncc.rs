@@ -254,9 +254,30 @@ fn numerator_at(t: &Rendered, scene: &Plane, x: usize, y: usize) -> f64 {
         .map(|&(r, x0, x1)| {
             let srow = &scene.row(y + r)[x + x0..x + x1];
             let trow = &t.t[r * t.width + x0..r * t.width + x1];
-            f64::from(srow.iter().zip(trow).map(|(a, b)| a * b).sum::<f32>())
+            f64::from(dot(srow, trow))
         })
         .sum()
+}
+
+/// Σ a·b in eight interleaved partial sums, which vectorize (a single running sum
+/// must add in order, one product at a time): the refinement scores a few positions
+/// per rendering, each through here.
+#[inline(always)]
+fn dot(a: &[f32], b: &[f32]) -> f32 {
+    let mut acc = [0.0f32; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let tail: f32 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (u, v) in ca.zip(cb) {
+        for i in 0..8 {
+            acc[i] += u[i] * v[i];
+        }
+    }
+    acc.iter().sum::<f32>() + tail
 }
 
 /// NCC with the rendering's top-left corner at scene pixel (x, y); the rendering must fit.

@@ -17,6 +17,7 @@
 //! 0.8°, 1.3 %) at a sixteenth of the renderings.
 
 use std::borrow::Cow;
+use std::collections::VecDeque;
 
 use rayon::prelude::*;
 
@@ -465,17 +466,66 @@ fn best_position(
     best
 }
 
+/// A template's renderings at the poses its refinement tried last, so that a pose is
+/// rendered once: every pass tries its centre pose again, a repeated pass most of its
+/// neighbours, and [`polish`] the poses of the last pass. Renderings are most of the
+/// refinement's time (a full-resolution one is 10,000–20,000 bilinear samples).
+struct Renders<'t> {
+    template: &'t Template,
+    /// (level, angle bits, scale bits, rendering), oldest first.
+    kept: VecDeque<(usize, u64, u64, Option<Rendered>)>,
+}
+
+impl<'t> Renders<'t> {
+    /// Enough for every pose of one pass over the candidates of a single wanted match
+    /// ([`prune`] keeps four, five poses each) with room to spare; a few megabytes at
+    /// full resolution. More candidates only render more.
+    const KEEP: usize = 48;
+
+    fn new(template: &'t Template) -> Renders<'t> {
+        Renders {
+            template,
+            kept: VecDeque::with_capacity(Self::KEEP),
+        }
+    }
+
+    /// The template at level l, angle (degrees) and scale; None as [`render`] gives it.
+    fn get(&mut self, l: usize, angle: f64, scale: f64) -> Option<&Rendered> {
+        let key = (l, angle.to_bits(), scale.to_bits());
+        let at = match self.kept.iter().position(|e| (e.0, e.1, e.2) == key) {
+            Some(i) => i,
+            None => {
+                if self.kept.len() == Self::KEEP {
+                    self.kept.pop_front();
+                }
+                let r = self.template.render(l, angle, scale);
+                self.kept.push_back((key.0, key.1, key.2, r));
+                self.kept.len() - 1
+            }
+        };
+        self.kept[at].3.as_ref()
+    }
+}
+
 /// One refinement pass at level l: position ±reach for the current angle and scale, then
 /// the angle ±da and the scale ×e^(±ds), each kept when it scores better.
-fn refine(t: &Template, scene: &Scene, l: usize, c: Cand, da: f64, ds: f64, reach: i64) -> Cand {
+fn refine(
+    renders: &mut Renders,
+    scene: &Scene,
+    l: usize,
+    c: Cand,
+    da: f64,
+    ds: f64,
+    reach: i64,
+) -> Cand {
     let (plane, sums) = (&scene.levels[l], &scene.sums[l]);
     let mut best: Option<Cand> = None;
     let (cx, cy) = (c.x.round() as i64, c.y.round() as i64);
-    let try_pose = |best: &mut Option<Cand>, angle: f64, scale: f64| {
-        let Some(r) = t.render(l, angle, scale) else {
+    let mut try_pose = |best: &mut Option<Cand>, angle: f64, scale: f64| {
+        let Some(r) = renders.get(l, angle, scale) else {
             return;
         };
-        if let Some((x, y, v)) = best_position(&r, plane, sums, cx, cy, reach) {
+        if let Some((x, y, v)) = best_position(r, plane, sums, cx, cy, reach) {
             if best.is_none_or(|b| v > b.score) {
                 *best = Some(Cand {
                     x: x as f64,
@@ -501,14 +551,15 @@ fn refine(t: &Template, scene: &Scene, l: usize, c: Cand, da: f64, ds: f64, reac
 }
 
 /// Sub-pixel position, sub-step angle and scale at full resolution by parabolas.
-fn polish(t: &Template, scene: &Scene, c: Cand, da: f64, ds: f64) -> Found {
+fn polish(renders: &mut Renders, scene: &Scene, c: Cand, da: f64, ds: f64) -> Found {
     let (plane, sums) = (&scene.levels[0], &scene.sums[0]);
     let (mut cx, mut cy) = (c.x as i64, c.y as i64);
     let mut angle = c.angle;
     let mut scale = c.scale;
-    let at = |a: f64, sc: f64| {
-        t.render(0, a, sc)
-            .and_then(|r| score_at(&r, plane, sums, cx, cy))
+    let mut at = |a: f64, sc: f64| {
+        renders
+            .get(0, a, sc)
+            .and_then(|r| score_at(r, plane, sums, cx, cy))
     };
     if let (Some(a), Some(b)) = (at(c.angle - da, c.scale), at(c.angle + da, c.scale)) {
         angle += da * parabola_peak(a, c.score, b);
@@ -524,12 +575,12 @@ fn polish(t: &Template, scene: &Scene, c: Cand, da: f64, ds: f64) -> Found {
     // The position last, at the polished pose: a part's texture is not centred on
     // its centre, so a change of scale moves where the scores peak.
     let (mut x, mut y, mut ncc) = (c.x, c.y, c.score);
-    if let Some(r) = t.render(0, angle, scale) {
+    if let Some(r) = renders.get(0, angle, scale) {
         let grid = |cx: i64, cy: i64| -> Option<[[f64; 3]; 3]> {
             let mut g = [[0.0; 3]; 3];
             for (j, row) in g.iter_mut().enumerate() {
                 for (i, v) in row.iter_mut().enumerate() {
-                    *v = score_at(&r, plane, sums, cx + i as i64 - 1, cy + j as i64 - 1)?;
+                    *v = score_at(r, plane, sums, cx + i as i64 - 1, cy + j as i64 - 1)?;
                 }
             }
             Some(g)
@@ -667,6 +718,7 @@ pub fn search_from(
     // Each candidate turned half round too: at coarse sizes a part's texture can look
     // alike both ways, and the coarse plane picked the wrong one (seen on a 90 × 70
     // part, off by 180° and scoring 730 instead of 970).
+    let mut renders = Renders::new(t);
     let flipped: Vec<Cand> = cands
         .iter()
         .map(|c| {
@@ -674,7 +726,7 @@ pub fn search_from(
                 angle: c.angle + 180.0,
                 ..*c
             };
-            refine(t, scene, l, turned, da, ds, 2)
+            refine(&mut renders, scene, l, turned, da, ds, 2)
         })
         .collect();
     cands.extend(flipped);
@@ -689,7 +741,7 @@ pub fn search_from(
                 y: c.y * 2.0,
                 ..*c
             };
-            *c = refine(t, scene, l, moved, da, ds, 2);
+            *c = refine(&mut renders, scene, l, moved, da, ds, 2);
         }
         prune(&mut cands, cfg.max_matches);
     }
@@ -710,7 +762,7 @@ pub fn search_from(
             // 1.4° off.
             let repeats = if c.score >= lead - 0.1 { 4 } else { 1 };
             for _ in 0..repeats {
-                let next = refine(t, scene, 0, *c, da, ds, 1);
+                let next = refine(&mut renders, scene, 0, *c, da, ds, 1);
                 let moved = next.angle != c.angle || next.scale != c.scale;
                 *c = next;
                 if !moved {
@@ -719,7 +771,10 @@ pub fn search_from(
             }
         }
     }
-    let mut found: Vec<Found> = cands.iter().map(|c| polish(t, scene, *c, da, ds)).collect();
+    let mut found: Vec<Found> = cands
+        .iter()
+        .map(|c| polish(&mut renders, scene, *c, da, ds))
+        .collect();
     found.sort_by(|a, b| b.ncc.total_cmp(&a.ncc));
     // Two candidates that converged on one part: keep the better.
     let r = 0.5 * t.radius(0);
