@@ -17,14 +17,7 @@ use super::value::Plane;
 /// Bilinear sample at (x, y), which must lie in [0, w − 1] × [0, h − 1].
 #[inline(always)]
 pub(crate) fn bilinear(p: &Plane, x: f64, y: f64) -> f32 {
-    debug_assert!(x >= 0.0 && y >= 0.0);
-    // Truncation is the floor here (x, y ≥ 0), without a call to libm's floor.
-    let (x0, y0) = (x as usize, y as usize);
-    let (x1, y1) = ((x0 + 1).min(p.width - 1), (y0 + 1).min(p.height - 1));
-    let (fx, fy) = ((x - x0 as f64) as f32, (y - y0 as f64) as f32);
-    let top = p.at(x0, y0) * (1.0 - fx) + p.at(x1, y0) * fx;
-    let bottom = p.at(x0, y1) * (1.0 - fx) + p.at(x1, y1) * fx;
-    top * (1.0 - fy) + bottom * fy
+    Bilinear::new(p, x, y).sample(p)
 }
 
 /// A template rendered at one angle and scale, ready to correlate.
@@ -86,8 +79,11 @@ pub fn render(
     let (ox, oy) = ((-min_x - 0.5 - 1e-9).ceil(), (-min_y - 0.5 - 1e-9).ceil());
     let width = (ox + max_x - 0.5 + 1e-9).floor() as usize + 1;
     let height = (oy + max_y - 0.5 + 1e-9).floor() as usize + 1;
+    // The values go straight into the rendering's buffer and become deviations from
+    // the mean below; the mask is kept as its row runs.
     let mut vals = vec![0.0f32; width * height];
-    let mut on = vec![false; width * height];
+    let mut runs = Vec::new();
+    let (mut n, mut total) = (0usize, 0.0f64);
     let inv = 1.0 / scale;
     // The columns of row qy whose source can lie on the template: px and py are linear
     // in qx, so solve for the interval, widened by a pixel (the test below decides).
@@ -112,71 +108,98 @@ pub fn render(
         }
         let first = lo.max(0.0).ceil() as usize;
         let last = (hi.min((width - 1) as f64).floor().max(-1.0) + 1.0) as usize;
-        for qx in first..last.max(first) {
+        let (first, last) = (first, last.max(first));
+        let row = &mut vals[qy * width + first..qy * width + last];
+        let mut run_start = None;
+        for (qx, out) in (first..last).zip(row) {
             let dx = (qx as f64 - ox) * inv;
             let px = centre[0] + c * dx - s * dy;
             let py = centre[1] + s * dx + c * dy;
-            if px < -0.5 || py < -0.5 || px > w - 0.5 || py > h - 0.5 {
-                continue;
-            }
-            let (px, py) = (px.clamp(0.0, w - 1.0), py.clamp(0.0, h - 1.0));
-            if let Some(m) = mask {
-                if bilinear(m, px, py) < 0.5 {
-                    continue;
+            let on = px >= -0.5 && py >= -0.5 && px <= w - 0.5 && py <= h - 0.5 && {
+                let (px, py) = (px.clamp(0.0, w - 1.0), py.clamp(0.0, h - 1.0));
+                let at = Bilinear::new(src, px, py);
+                let on = mask.is_none_or(|m| at.sample(m) >= 0.5);
+                if on {
+                    let v = at.sample(src);
+                    *out = v;
+                    total += f64::from(v);
+                    n += 1;
                 }
+                on
+            };
+            match (on, run_start) {
+                (true, None) => run_start = Some(qx),
+                (false, Some(a)) => {
+                    runs.push((qy, a, qx));
+                    run_start = None;
+                }
+                _ => {}
             }
-            vals[qy * width + qx] = bilinear(src, px, py);
-            on[qy * width + qx] = true;
+        }
+        if let Some(a) = run_start {
+            runs.push((qy, a, last));
         }
     }
-    prepared(width, height, &vals, &on, [ox, oy])
+    centred(width, height, vals, runs, n, total, [ox, oy])
 }
 
-/// A plane as it is (no rotation, no resampling, every pixel on the mask), ready to
-/// correlate: inspection compares images pixel for pixel.
-pub fn as_template(p: &Plane) -> Option<Rendered> {
-    let on = vec![true; p.data.len()];
-    let centre = [(p.width as f64 - 1.0) / 2.0, (p.height as f64 - 1.0) / 2.0];
-    prepared(p.width, p.height, &p.data, &on, centre)
+/// Where a bilinear sample at (x, y) reads and how it weighs the four pixels; (x, y)
+/// must lie in [0, w − 1] × [0, h − 1]. Shared by planes of one size (a template and
+/// its mask).
+struct Bilinear {
+    at: [usize; 4],
+    fx: f32,
+    fy: f32,
 }
 
-/// Zero mean over the mask, the mask's row runs and the norm.
-fn prepared(
+impl Bilinear {
+    #[inline(always)]
+    fn new(p: &Plane, x: f64, y: f64) -> Bilinear {
+        debug_assert!(x >= 0.0 && y >= 0.0);
+        // Truncation is the floor here (x, y ≥ 0), without a call to libm's floor.
+        let (x0, y0) = (x as usize, y as usize);
+        let (x1, y1) = ((x0 + 1).min(p.width - 1), (y0 + 1).min(p.height - 1));
+        let (fx, fy) = ((x - x0 as f64) as f32, (y - y0 as f64) as f32);
+        let w = p.width;
+        Bilinear {
+            at: [y0 * w + x0, y0 * w + x1, y1 * w + x0, y1 * w + x1],
+            fx,
+            fy,
+        }
+    }
+
+    #[inline(always)]
+    fn sample(&self, p: &Plane) -> f32 {
+        let d = &p.data;
+        let (fx, fy) = (self.fx, self.fy);
+        let top = d[self.at[0]] * (1.0 - fx) + d[self.at[1]] * fx;
+        let bottom = d[self.at[2]] * (1.0 - fx) + d[self.at[3]] * fx;
+        top * (1.0 - fy) + bottom * fy
+    }
+}
+
+/// The rendering from its values (zero off the mask), the mask's row runs, its pixel
+/// count and the values' sum: T′ = T − T̄ on the mask and its norm. None when fewer
+/// than 9 pixels are on the mask or the values are flat there.
+fn centred(
     width: usize,
     height: usize,
-    vals: &[f32],
-    on: &[bool],
+    mut t: Vec<f32>,
+    runs: Vec<(usize, usize, usize)>,
+    n: usize,
+    total: f64,
     centre: [f64; 2],
 ) -> Option<Rendered> {
-    let n = on.iter().filter(|&&b| b).count();
     if n < 9 {
         return None;
     }
-    let mean = vals
-        .iter()
-        .zip(on)
-        .filter(|(_, &b)| b)
-        .map(|(&v, _)| f64::from(v))
-        .sum::<f64>()
-        / n as f64;
-    let mut t = vec![0.0f32; width * height];
+    let mean = total / n as f64;
     let mut norm2 = 0.0;
-    let mut runs = Vec::new();
-    for y in 0..height {
-        let mut x = 0;
-        while x < width {
-            if !on[y * width + x] {
-                x += 1;
-                continue;
-            }
-            let start = x;
-            while x < width && on[y * width + x] {
-                let d = f64::from(vals[y * width + x]) - mean;
-                t[y * width + x] = d as f32;
-                norm2 += d * d;
-                x += 1;
-            }
-            runs.push((y, start, x));
+    for &(y, a, b) in &runs {
+        for v in &mut t[y * width + a..y * width + b] {
+            let d = f64::from(*v) - mean;
+            *v = d as f32;
+            norm2 += d * d;
         }
     }
     if norm2 < 1e-9 {
@@ -191,6 +214,23 @@ fn prepared(
         norm: norm2.sqrt(),
         centre,
     })
+}
+
+/// A plane as it is (no rotation, no resampling, every pixel on the mask), ready to
+/// correlate: inspection compares images pixel for pixel.
+pub fn as_template(p: &Plane) -> Option<Rendered> {
+    let centre = [(p.width as f64 - 1.0) / 2.0, (p.height as f64 - 1.0) / 2.0];
+    let runs = (0..p.height).map(|y| (y, 0, p.width)).collect();
+    let total = p.data.iter().map(|&v| f64::from(v)).sum();
+    centred(
+        p.width,
+        p.height,
+        p.data.clone(),
+        runs,
+        p.data.len(),
+        total,
+        centre,
+    )
 }
 
 /// Per-row prefix sums of a scene and of its square (f64: the variance is a difference).
@@ -221,6 +261,145 @@ impl Sums {
                 }
             });
         Sums { stride, s1, s2 }
+    }
+}
+
+/// Per-row prefix sums of a plane less its mean, and of that squared, in f32: the
+/// coarse sweep's sums, whose loads were the larger half of its time in f64. The
+/// variance under a mask is the same for the shifted values, and the numerator needs
+/// no shift (Σ T′ = 0). Shifted, a prefix stays within the row's width times the
+/// largest departure from the mean, so on a 324-pixel row the sums under a mask are
+/// good to about 1e-4 of a textured window's Σ (S − S̄)², and the NCC to a few
+/// 1e-5; the sweep only ranks, and every pose it keeps is scored again in f64.
+#[derive(Debug, Clone)]
+pub struct RankSums {
+    stride: usize,
+    s1: Vec<f32>,
+    s2: Vec<f32>,
+}
+
+impl RankSums {
+    pub fn new(p: &Plane) -> RankSums {
+        let stride = p.width + 1;
+        let mean = p.data.iter().map(|&v| f64::from(v)).sum::<f64>() / p.data.len().max(1) as f64;
+        let mut s1 = vec![0.0; stride * p.height];
+        let mut s2 = vec![0.0; stride * p.height];
+        for (y, (r1, r2)) in s1.chunks_mut(stride).zip(s2.chunks_mut(stride)).enumerate() {
+            // Summed in f64, stored rounded: the rounding does not accumulate.
+            let (mut a, mut b) = (0.0f64, 0.0f64);
+            for (x, &v) in p.row(y).iter().enumerate() {
+                let v = f64::from(v) - mean;
+                a += v;
+                b += v * v;
+                r1[x + 1] = a as f32;
+                r2[x + 1] = b as f32;
+            }
+        }
+        RankSums { stride, s1, s2 }
+    }
+}
+
+/// Positions whose f32 mask sums one pass over the runs accumulates together.
+const RANK_BLOCK: usize = 32;
+
+/// As [`masked_sums_block`] for [`RankSums`]: the sums of the shifted S and S² under
+/// the mask for the RANK_BLOCK positions (x .. x + RANK_BLOCK, y).
+fn rank_sums_block(
+    t: &Rendered,
+    sums: &RankSums,
+    x: usize,
+    y: usize,
+) -> ([f32; RANK_BLOCK], [f32; RANK_BLOCK]) {
+    let (mut s1, mut s2) = ([0.0; RANK_BLOCK], [0.0; RANK_BLOCK]);
+    for &(r, x0, x1) in &t.runs {
+        let base = (y + r) * sums.stride + x;
+        let (a0, a1) = (
+            &sums.s1[base + x0..][..RANK_BLOCK],
+            &sums.s1[base + x1..][..RANK_BLOCK],
+        );
+        let (b0, b1) = (
+            &sums.s2[base + x0..][..RANK_BLOCK],
+            &sums.s2[base + x1..][..RANK_BLOCK],
+        );
+        for i in 0..RANK_BLOCK {
+            s1[i] += a1[i] - a0[i];
+            s2[i] += b1[i] - b0[i];
+        }
+    }
+    (s1, s2)
+}
+
+/// The same sums one position at a time.
+fn rank_sums(t: &Rendered, sums: &RankSums, x: usize, y: usize) -> (f32, f32) {
+    let (mut a, mut b) = (0.0, 0.0);
+    for &(r, x0, x1) in &t.runs {
+        let base = (y + r) * sums.stride + x;
+        a += sums.s1[base + x1] - sums.s1[base + x0];
+        b += sums.s2[base + x1] - sums.s2[base + x0];
+    }
+    (a, b)
+}
+
+/// [`rank_sums_block`] with the fastest kernel this CPU has.
+#[inline(always)]
+fn rank_sums_block_fast(
+    t: &Rendered,
+    sums: &RankSums,
+    x: usize,
+    y: usize,
+) -> ([f32; RANK_BLOCK], [f32; RANK_BLOCK]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if avx512::available() {
+            // SAFETY: AVX-512F is present (checked).
+            return unsafe { avx512::rank_sums_block(t, sums, x, y) };
+        }
+        if avx2::available() {
+            // SAFETY: AVX2 is present (checked).
+            return unsafe { avx2::rank_sums_block(t, sums, x, y) };
+        }
+    }
+    rank_sums_block(t, sums, x, y)
+}
+
+/// [`ncc_map_into`] with [`RankSums`]: the coarse sweep's map.
+#[multiversion(targets("x86_64+avx2"))]
+pub fn rank_map_into(
+    t: &Rendered,
+    scene: &Plane,
+    sums: &RankSums,
+    xs: std::ops::Range<usize>,
+    ys: std::ops::Range<usize>,
+    out: &mut Vec<f32>,
+) {
+    let nx = xs.len();
+    out.clear();
+    out.resize(nx * ys.len(), 0.0);
+    let mut num = vec![0.0f64; nx];
+    let (mut s1, mut s2) = (vec![0.0f32; nx], vec![0.0f32; nx]);
+    for (row, y) in out.chunks_exact_mut(nx.max(1)).zip(ys) {
+        numerators_row(t, scene, xs.start, y, &mut num);
+        if nx < RANK_BLOCK {
+            for i in 0..nx {
+                (s1[i], s2[i]) = rank_sums(t, sums, xs.start + i, y);
+            }
+        } else {
+            // Whole blocks, then one more ending at the last position.
+            let mut start = 0;
+            loop {
+                let at = start.min(nx - RANK_BLOCK);
+                let (a, b) = rank_sums_block_fast(t, sums, xs.start + at, y);
+                s1[at..at + RANK_BLOCK].copy_from_slice(&a);
+                s2[at..at + RANK_BLOCK].copy_from_slice(&b);
+                if at + RANK_BLOCK == nx {
+                    break;
+                }
+                start += RANK_BLOCK;
+            }
+        }
+        for (((o, &n), &a), &b) in row.iter_mut().zip(&num).zip(&s1).zip(&s2) {
+            *o = finish(t, n, f64::from(a), f64::from(b)) as f32;
+        }
     }
 }
 
@@ -332,12 +511,60 @@ fn numerators_block(t: &Rendered, scene: &Plane, x: usize, y: usize) -> [f64; BL
 /// which halves its speed on every CPU made since 2013.
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
-    use super::{Plane, Rendered, Sums, BLOCK, SUMS_BLOCK};
+    use super::{Plane, RankSums, Rendered, Sums, BLOCK, RANK_BLOCK, SUMS_BLOCK};
     use std::arch::x86_64::{
-        __m256, __m256d, _mm256_add_pd, _mm256_fmadd_ps, _mm256_loadu_pd, _mm256_loadu_ps,
-        _mm256_set1_ps, _mm256_setzero_pd, _mm256_setzero_ps, _mm256_storeu_pd, _mm256_storeu_ps,
-        _mm256_sub_pd,
+        __m256, __m256d, _mm256_add_pd, _mm256_add_ps, _mm256_fmadd_ps, _mm256_loadu_pd,
+        _mm256_loadu_ps, _mm256_set1_ps, _mm256_setzero_pd, _mm256_setzero_ps, _mm256_storeu_pd,
+        _mm256_storeu_ps, _mm256_sub_pd, _mm256_sub_ps,
     };
+
+    /// As [`super::rank_sums_block`], bit for bit.
+    #[target_feature(enable = "avx2")]
+    pub fn rank_sums_block(
+        t: &Rendered,
+        sums: &RankSums,
+        x: usize,
+        y: usize,
+    ) -> ([f32; RANK_BLOCK], [f32; RANK_BLOCK]) {
+        const LANES: usize = RANK_BLOCK / 8;
+        let mut a: [__m256; LANES] = [_mm256_setzero_ps(); LANES];
+        let mut b: [__m256; LANES] = [_mm256_setzero_ps(); LANES];
+        for &(r, x0, x1) in &t.runs {
+            let base = (y + r) * sums.stride + x;
+            let (a0, a1) = (
+                &sums.s1[base + x0..][..RANK_BLOCK],
+                &sums.s1[base + x1..][..RANK_BLOCK],
+            );
+            let (b0, b1) = (
+                &sums.s2[base + x0..][..RANK_BLOCK],
+                &sums.s2[base + x1..][..RANK_BLOCK],
+            );
+            for i in 0..LANES {
+                // SAFETY: each slice holds RANK_BLOCK = 8 · LANES values (checked above).
+                unsafe {
+                    let d1 = _mm256_sub_ps(
+                        _mm256_loadu_ps(a1[8 * i..].as_ptr()),
+                        _mm256_loadu_ps(a0[8 * i..].as_ptr()),
+                    );
+                    a[i] = _mm256_add_ps(a[i], d1);
+                    let d2 = _mm256_sub_ps(
+                        _mm256_loadu_ps(b1[8 * i..].as_ptr()),
+                        _mm256_loadu_ps(b0[8 * i..].as_ptr()),
+                    );
+                    b[i] = _mm256_add_ps(b[i], d2);
+                }
+            }
+        }
+        let (mut s1, mut s2) = ([0.0; RANK_BLOCK], [0.0; RANK_BLOCK]);
+        for i in 0..LANES {
+            // SAFETY: the arrays hold RANK_BLOCK = 8 · LANES values.
+            unsafe {
+                _mm256_storeu_ps(s1[8 * i..].as_mut_ptr(), a[i]);
+                _mm256_storeu_ps(s2[8 * i..].as_mut_ptr(), b[i]);
+            }
+        }
+        (s1, s2)
+    }
 
     /// As [`super::masked_sums_block`], bit for bit: each lane adds its runs in order.
     #[target_feature(enable = "avx2")]
@@ -436,11 +663,11 @@ mod avx2 {
 /// instructions of [`avx2`] for the same lanes.
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
-    use super::{Plane, Rendered, Sums, BLOCK, SUMS_BLOCK};
+    use super::{Plane, RankSums, Rendered, Sums, BLOCK, RANK_BLOCK, SUMS_BLOCK};
     use std::arch::x86_64::{
-        __m512, __m512d, _mm512_add_pd, _mm512_fmadd_ps, _mm512_loadu_pd, _mm512_loadu_ps,
-        _mm512_set1_ps, _mm512_setzero_pd, _mm512_setzero_ps, _mm512_storeu_pd, _mm512_storeu_ps,
-        _mm512_sub_pd,
+        __m512, __m512d, _mm512_add_pd, _mm512_add_ps, _mm512_fmadd_ps, _mm512_loadu_pd,
+        _mm512_loadu_ps, _mm512_set1_ps, _mm512_setzero_pd, _mm512_setzero_ps, _mm512_storeu_pd,
+        _mm512_storeu_ps, _mm512_sub_pd, _mm512_sub_ps,
     };
 
     /// Whether this CPU can run these kernels (detected once, then cached).
@@ -485,6 +712,54 @@ mod avx512 {
         }
         flush(&mut total, &mut acc);
         total
+    }
+
+    /// As [`super::rank_sums_block`], bit for bit.
+    #[target_feature(enable = "avx512f")]
+    pub fn rank_sums_block(
+        t: &Rendered,
+        sums: &RankSums,
+        x: usize,
+        y: usize,
+    ) -> ([f32; RANK_BLOCK], [f32; RANK_BLOCK]) {
+        const LANES: usize = RANK_BLOCK / 16;
+        let mut a: [__m512; LANES] = [_mm512_setzero_ps(); LANES];
+        let mut b: [__m512; LANES] = [_mm512_setzero_ps(); LANES];
+        for &(r, x0, x1) in &t.runs {
+            let base = (y + r) * sums.stride + x;
+            let (a0, a1) = (
+                &sums.s1[base + x0..][..RANK_BLOCK],
+                &sums.s1[base + x1..][..RANK_BLOCK],
+            );
+            let (b0, b1) = (
+                &sums.s2[base + x0..][..RANK_BLOCK],
+                &sums.s2[base + x1..][..RANK_BLOCK],
+            );
+            for i in 0..LANES {
+                // SAFETY: each slice holds RANK_BLOCK = 16 · LANES values (checked above).
+                unsafe {
+                    let d1 = _mm512_sub_ps(
+                        _mm512_loadu_ps(a1[16 * i..].as_ptr()),
+                        _mm512_loadu_ps(a0[16 * i..].as_ptr()),
+                    );
+                    a[i] = _mm512_add_ps(a[i], d1);
+                    let d2 = _mm512_sub_ps(
+                        _mm512_loadu_ps(b1[16 * i..].as_ptr()),
+                        _mm512_loadu_ps(b0[16 * i..].as_ptr()),
+                    );
+                    b[i] = _mm512_add_ps(b[i], d2);
+                }
+            }
+        }
+        let (mut s1, mut s2) = ([0.0; RANK_BLOCK], [0.0; RANK_BLOCK]);
+        for i in 0..LANES {
+            // SAFETY: the arrays hold RANK_BLOCK = 16 · LANES values.
+            unsafe {
+                _mm512_storeu_ps(s1[16 * i..].as_mut_ptr(), a[i]);
+                _mm512_storeu_ps(s2[16 * i..].as_mut_ptr(), b[i]);
+            }
+        }
+        (s1, s2)
     }
 
     /// As [`super::masked_sums_block`], bit for bit.
@@ -754,18 +1029,22 @@ pub(crate) mod tests {
             let scene = texture(128, 40, seed);
             let tpl = texture(13, 9, seed + 1);
             let r = render(&tpl, None, [6.0, 4.0], angle, 1.1).unwrap();
-            let sums = Sums::new(&scene);
+            let (sums, ranks) = (Sums::new(&scene), RankSums::new(&scene));
             for (x, y) in [(0, 0), (128 - r.width - BLOCK + 1, 40 - r.height)] {
                 let (num, ms) = (numerators_block(&r, &scene, x, y), masked_sums_block(&r, &sums, x, y));
+                let rx = x.min(128 - r.width - RANK_BLOCK + 1);
+                let rs = rank_sums_block(&r, &ranks, rx, y);
                 if avx2::available() {
                     // SAFETY: AVX2 is present (checked).
                     prop_assert_eq!(unsafe { avx2::numerators_block(&r, &scene, x, y) }, num);
                     prop_assert_eq!(unsafe { avx2::masked_sums_block(&r, &sums, x, y) }, ms);
+                    prop_assert_eq!(unsafe { avx2::rank_sums_block(&r, &ranks, rx, y) }, rs);
                 }
                 if avx512::available() {
                     // SAFETY: AVX-512F is present (checked).
                     prop_assert_eq!(unsafe { avx512::numerators_block(&r, &scene, x, y) }, num);
                     prop_assert_eq!(unsafe { avx512::masked_sums_block(&r, &sums, x, y) }, ms);
+                    prop_assert_eq!(unsafe { avx512::rank_sums_block(&r, &ranks, rx, y) }, rs);
                 }
             }
         }
@@ -784,6 +1063,26 @@ pub(crate) mod tests {
                 let want = brute(&r, &scene, x, y);
                 prop_assert!((f64::from(map[y * nx + x]) - want).abs() < 1e-4, "map {} vs {want}", map[y * nx + x]);
                 prop_assert!((ncc_at(&r, &scene, &sums, x, y) - want).abs() < 1e-4);
+            }
+        }
+
+        #[test]
+        fn the_ranking_map_agrees_with_the_definition_under_a_gradient(seed in 0u32..1000, angle in 0.0f64..std::f64::consts::TAU) {
+            // A bright, faint, lit-from-one-side scene, 324 pixels wide as a coarse plane
+            // is: the f32 prefix sums of the ranking map must still give the NCC to 1e-4
+            // (unshifted, they miss by more than 5e-4 here).
+            let mut scene = texture(324, 40, seed);
+            for (i, v) in scene.data.iter_mut().enumerate() {
+                *v = 0.8 + 0.03 * *v + 0.15 * (i % 324) as f32 / 324.0;
+            }
+            let tpl = texture(17, 14, seed + 1);
+            let r = render(&tpl, None, [8.0, 6.5], angle, 1.0).unwrap();
+            let (nx, ny) = (324 - r.width + 1, 40 - r.height + 1);
+            let mut map = Vec::new();
+            rank_map_into(&r, &scene, &RankSums::new(&scene), 0..nx, 0..ny, &mut map);
+            for &(x, y) in &[(0, 0), (nx - 1, ny - 1), (nx / 2, ny / 3), (nx - 7, 1)] {
+                let want = brute(&r, &scene, x, y);
+                prop_assert!((f64::from(map[y * nx + x]) - want).abs() < 1e-4, "map {} vs {want}", map[y * nx + x]);
             }
         }
     }

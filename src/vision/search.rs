@@ -21,7 +21,7 @@ use std::collections::VecDeque;
 
 use rayon::prelude::*;
 
-use super::ncc::{ncc_at, ncc_map_into, render, Rendered, Sums, BLOCK};
+use super::ncc::{ncc_at, ncc_map_into, rank_map_into, render, RankSums, Rendered, Sums, BLOCK};
 use super::pyramid::{down_masked, pyramid, shrink, shrink_blur_masked};
 use super::value::Plane;
 
@@ -155,7 +155,7 @@ struct CoarsePlane<'a> {
     zoom: f64,
     /// Borrowed from the pyramids when the level is searched as it is.
     plane: Cow<'a, Plane>,
-    sums: Cow<'a, Sums>,
+    sums: RankSums,
     template: Cow<'a, Plane>,
     mask: Option<Cow<'a, Plane>>,
 }
@@ -182,7 +182,7 @@ impl<'a> CoarsePlane<'a> {
                 level,
                 zoom: 1.0,
                 plane: Cow::Borrowed(&scene.levels[level]),
-                sums: Cow::Borrowed(&scene.sums[level]),
+                sums: RankSums::new(&scene.levels[level]),
                 template: Cow::Borrowed(tv),
                 mask: tm.as_ref().map(Cow::Borrowed),
             };
@@ -190,12 +190,12 @@ impl<'a> CoarsePlane<'a> {
         let full = tm.clone().unwrap_or_else(|| full_mask(tv));
         let (template, mask) = shrink_blur_masked(tv, &full, zoom);
         let plane = shrink(&scene.levels[level], zoom);
-        let sums = Sums::new(&plane);
+        let sums = RankSums::new(&plane);
         CoarsePlane {
             level,
             zoom,
             plane: Cow::Owned(plane),
-            sums: Cow::Owned(sums),
+            sums,
             template: Cow::Owned(template),
             mask: Some(Cow::Owned(mask)),
         }
@@ -287,58 +287,58 @@ fn coarse(t: &Template, cfg: &Config, cp: &CoarsePlane, keep: usize) -> (Vec<Can
     let poses: Vec<(u32, u32)> = (0..n_scales as u32)
         .flat_map(|k| (0..n_angles as u32).map(move |j| (k, j)))
         .collect();
-    let fresh = || vec![(f32::MIN, u32::MAX, u32::MAX); w * h];
-    let better = |a: &(f32, u32, u32), b: &(f32, u32, u32)| {
-        a.0 > b.0 || (a.0 == b.0 && (a.2, a.1) < (b.2, b.1))
-    };
-    let best = poses
+    // The best score and pose (k · 2¹⁶ + j, so that the first pose in (scale, angle)
+    // order is the lowest) at each centre pixel, in two planes: the update vectorizes.
+    let fresh = || (vec![f32::MIN; w * h], vec![u32::MAX; w * h]);
+    let (best, pose) = poses
         .par_iter()
         .fold(
             || (fresh(), Vec::new()),
-            |(mut best, mut map), &(k, j)| {
+            |((mut best, mut pose), mut map), &(k, j)| {
                 let scale = cfg.scales[0] * (scale_step * f64::from(k)).exp();
                 let Some(rend) = cp.render(t, f64::from(j) * angle_step, scale) else {
-                    return (best, map);
+                    return ((best, pose), map);
                 };
                 if rend.width > w || rend.height > h {
-                    return (best, map);
+                    return ((best, pose), map);
                 }
                 let (nx, ny) = (w - rend.width + 1, h - rend.height + 1);
-                ncc_map_into(&rend, plane, sums, 0..nx, 0..ny, &mut map);
+                rank_map_into(&rend, plane, sums, 0..nx, 0..ny, &mut map);
                 let (ox, oy) = (rend.centre[0] as usize, rend.centre[1] as usize);
-                for y in 0..ny {
-                    for x in 0..nx {
-                        let s = map[y * nx + x];
-                        let b = &mut best[(y + oy) * w + x + ox];
-                        if s > b.0 {
-                            *b = (s, j, k);
-                        }
+                let code = k << 16 | j;
+                for (y, row) in map.chunks_exact(nx).enumerate() {
+                    let at = (y + oy) * w + ox;
+                    let targets = best[at..at + nx].iter_mut().zip(&mut pose[at..at + nx]);
+                    for ((b, p), &s) in targets.zip(row) {
+                        let up = s > *b;
+                        *b = if up { s } else { *b };
+                        *p = if up { code } else { *p };
                     }
                 }
-                (best, map)
+                ((best, pose), map)
             },
         )
-        .map(|(best, _)| best)
-        .reduce_with(|mut a, b| {
-            for (x, y) in a.iter_mut().zip(&b) {
-                if better(y, x) {
-                    *x = *y;
+        .map(|(maps, _)| maps)
+        .reduce_with(|(mut a, mut pa), (b, pb)| {
+            for (((x, px), y), py) in a.iter_mut().zip(&mut pa).zip(&b).zip(&pb) {
+                if *y > *x || (*y == *x && *py < *px) {
+                    (*x, *px) = (*y, *py);
                 }
             }
-            a
+            (a, pa)
         })
         .unwrap_or_else(fresh);
     // Peaks: the local maxima (3 × 3), the strongest first, each suppressing its
     // neighbourhood.
     let is_peak = |i: usize| {
         let (x, y) = (i % w, i / w);
-        let v = best[i].0;
+        let v = best[i];
         v > 0.0
             && (y.saturating_sub(1)..(y + 2).min(h))
-                .all(|yy| (x.saturating_sub(1)..(x + 2).min(w)).all(|xx| best[yy * w + xx].0 <= v))
+                .all(|yy| (x.saturating_sub(1)..(x + 2).min(w)).all(|xx| best[yy * w + xx] <= v))
     };
     let mut order: Vec<usize> = (0..w * h).filter(|&i| is_peak(i)).collect();
-    order.sort_by(|&a, &b| best[b].0.total_cmp(&best[a].0).then(a.cmp(&b)));
+    order.sort_by(|&a, &b| best[b].total_cmp(&best[a]).then(a.cmp(&b)));
     let min_d2 = (0.75 * r).powi(2);
     let mut out: Vec<Cand> = Vec::new();
     for i in order {
@@ -352,7 +352,7 @@ fn coarse(t: &Template, cfg: &Config, cp: &CoarsePlane, keep: usize) -> (Vec<Can
         {
             continue;
         }
-        let (s, j, k) = best[i];
+        let (s, j, k) = (best[i], pose[i] & 0xffff, pose[i] >> 16);
         out.push(Cand {
             x,
             y,
