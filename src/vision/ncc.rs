@@ -362,22 +362,23 @@ fn rank_sums_block_fast(
     rank_sums_block(t, sums, x, y)
 }
 
-/// [`ncc_map_into`] with [`RankSums`]: the coarse sweep's map.
+/// The coarse sweep's map: the NCC with [`RankSums`] at every top-left corner (x, y),
+/// x in `xs`, y in `ys`, handed to `each` a row at a time (y, scores), so that it
+/// stays in the cache while the sweep takes what it keeps.
 #[multiversion(targets("x86_64+avx2"))]
-pub fn rank_map_into(
+pub fn rank_rows(
     t: &Rendered,
     scene: &Plane,
     sums: &RankSums,
     xs: std::ops::Range<usize>,
     ys: std::ops::Range<usize>,
-    out: &mut Vec<f32>,
+    each: &mut dyn FnMut(usize, &[f32]),
 ) {
     let nx = xs.len();
-    out.clear();
-    out.resize(nx * ys.len(), 0.0);
+    let mut row = vec![0.0f32; nx];
     let mut num = vec![0.0f64; nx];
     let (mut s1, mut s2) = (vec![0.0f32; nx], vec![0.0f32; nx]);
-    for (row, y) in out.chunks_exact_mut(nx.max(1)).zip(ys) {
+    for y in ys {
         numerators_row(t, scene, xs.start, y, &mut num);
         if nx < RANK_BLOCK {
             for i in 0..nx {
@@ -400,6 +401,7 @@ pub fn rank_map_into(
         for (((o, &n), &a), &b) in row.iter_mut().zip(&num).zip(&s1).zip(&s2) {
             *o = finish(t, n, f64::from(a), f64::from(b)) as f32;
         }
+        each(y, &row);
     }
 }
 
@@ -1079,7 +1081,7 @@ pub(crate) mod tests {
             let r = render(&tpl, None, [8.0, 6.5], angle, 1.0).unwrap();
             let (nx, ny) = (324 - r.width + 1, 40 - r.height + 1);
             let mut map = Vec::new();
-            rank_map_into(&r, &scene, &RankSums::new(&scene), 0..nx, 0..ny, &mut map);
+            rank_rows(&r, &scene, &RankSums::new(&scene), 0..nx, 0..ny, &mut |_, row| map.extend_from_slice(row));
             for &(x, y) in &[(0, 0), (nx - 1, ny - 1), (nx / 2, ny / 3), (nx - 7, 1)] {
                 let want = brute(&r, &scene, x, y);
                 prop_assert!((f64::from(map[y * nx + x]) - want).abs() < 1e-4, "map {} vs {want}", map[y * nx + x]);

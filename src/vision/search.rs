@@ -21,7 +21,7 @@ use std::collections::VecDeque;
 
 use rayon::prelude::*;
 
-use super::ncc::{ncc_at, ncc_map_into, rank_map_into, render, RankSums, Rendered, Sums, BLOCK};
+use super::ncc::{ncc_at, ncc_map_into, rank_rows, render, RankSums, Rendered, Sums, BLOCK};
 use super::pyramid::{down_masked, pyramid, shrink, shrink_blur_masked};
 use super::value::Plane;
 
@@ -292,33 +292,28 @@ fn coarse(t: &Template, cfg: &Config, cp: &CoarsePlane, keep: usize) -> (Vec<Can
     let fresh = || (vec![f32::MIN; w * h], vec![u32::MAX; w * h]);
     let (best, pose) = poses
         .par_iter()
-        .fold(
-            || (fresh(), Vec::new()),
-            |((mut best, mut pose), mut map), &(k, j)| {
-                let scale = cfg.scales[0] * (scale_step * f64::from(k)).exp();
-                let Some(rend) = cp.render(t, f64::from(j) * angle_step, scale) else {
-                    return ((best, pose), map);
-                };
-                if rend.width > w || rend.height > h {
-                    return ((best, pose), map);
+        .fold(fresh, |(mut best, mut pose), &(k, j)| {
+            let scale = cfg.scales[0] * (scale_step * f64::from(k)).exp();
+            let Some(rend) = cp.render(t, f64::from(j) * angle_step, scale) else {
+                return (best, pose);
+            };
+            if rend.width > w || rend.height > h {
+                return (best, pose);
+            }
+            let (nx, ny) = (w - rend.width + 1, h - rend.height + 1);
+            let (ox, oy) = (rend.centre[0] as usize, rend.centre[1] as usize);
+            let code = k << 16 | j;
+            rank_rows(&rend, plane, sums, 0..nx, 0..ny, &mut |y, row| {
+                let at = (y + oy) * w + ox;
+                let targets = best[at..at + nx].iter_mut().zip(&mut pose[at..at + nx]);
+                for ((b, p), &s) in targets.zip(row) {
+                    let up = s > *b;
+                    *b = if up { s } else { *b };
+                    *p = if up { code } else { *p };
                 }
-                let (nx, ny) = (w - rend.width + 1, h - rend.height + 1);
-                rank_map_into(&rend, plane, sums, 0..nx, 0..ny, &mut map);
-                let (ox, oy) = (rend.centre[0] as usize, rend.centre[1] as usize);
-                let code = k << 16 | j;
-                for (y, row) in map.chunks_exact(nx).enumerate() {
-                    let at = (y + oy) * w + ox;
-                    let targets = best[at..at + nx].iter_mut().zip(&mut pose[at..at + nx]);
-                    for ((b, p), &s) in targets.zip(row) {
-                        let up = s > *b;
-                        *b = if up { s } else { *b };
-                        *p = if up { code } else { *p };
-                    }
-                }
-                ((best, pose), map)
-            },
-        )
-        .map(|(maps, _)| maps)
+            });
+            (best, pose)
+        })
         .reduce_with(|(mut a, mut pa), (b, pb)| {
             for (((x, px), y), py) in a.iter_mut().zip(&mut pa).zip(&b).zip(&pb) {
                 if *y > *x || (*y == *x && *py < *px) {
