@@ -379,7 +379,7 @@ pub fn rank_rows(
     let mut num = vec![0.0f64; nx];
     let (mut s1, mut s2) = (vec![0.0f32; nx], vec![0.0f32; nx]);
     for y in ys {
-        numerators_row(t, scene, xs.start, y, &mut num);
+        numerators_row::<false>(t, scene, xs.start, y, &mut num);
         if nx < RANK_BLOCK {
             for i in 0..nx {
                 (s1[i], s2[i]) = rank_sums(t, sums, xs.start + i, y);
@@ -476,17 +476,23 @@ pub const BLOCK: usize = 64;
 
 /// Σ T′ S for the BLOCK positions whose top-left corners are (x .. x + BLOCK, y):
 /// f32 fused multiply-adds (one rounding each, `mul_add`) within a template row,
-/// summed into f64 row by row, since a large region (inspection) would otherwise lose
-/// digits. Each lane adds its products in template order, so the SIMD kernels give
+/// summed into f64 row by row (`BY_ROW`), since a large region (inspection) would
+/// otherwise lose digits; the coarse sweep's small renderings add in f32 throughout,
+/// which leaves out a tenth of its time (the flushes). Each lane adds its products in template order, so the SIMD kernels give
 /// the same bits. Fused, the kernel takes 10 % less of the coarse sweep than a
 /// multiply and an add; without FMA hardware `mul_add` is a slow library call, but
 /// every x86-64 CPU with AVX2 has it (and that kernel is the one used).
-fn numerators_block(t: &Rendered, scene: &Plane, x: usize, y: usize) -> [f64; BLOCK] {
+fn numerators_block<const BY_ROW: bool>(
+    t: &Rendered,
+    scene: &Plane,
+    x: usize,
+    y: usize,
+) -> [f64; BLOCK] {
     let mut total = [0.0f64; BLOCK];
     let mut acc = [0.0f32; BLOCK];
     let mut last_row = usize::MAX;
     for &(r, x0, x1) in &t.runs {
-        if r != last_row {
+        if BY_ROW && r != last_row {
             for (tot, a) in total.iter_mut().zip(acc.iter_mut()) {
                 *tot += f64::from(*a);
                 *a = 0.0;
@@ -623,7 +629,12 @@ mod avx2 {
 
     /// As [`super::numerators_block`], bit for bit.
     #[target_feature(enable = "avx2,fma")]
-    pub fn numerators_block(t: &Rendered, scene: &Plane, x: usize, y: usize) -> [f64; BLOCK] {
+    pub fn numerators_block<const BY_ROW: bool>(
+        t: &Rendered,
+        scene: &Plane,
+        x: usize,
+        y: usize,
+    ) -> [f64; BLOCK] {
         const LANES: usize = BLOCK / 8;
         let mut total = [0.0f64; BLOCK];
         let mut acc: [__m256; LANES] = [_mm256_setzero_ps(); LANES];
@@ -640,7 +651,7 @@ mod avx2 {
         };
         let mut last_row = usize::MAX;
         for &(r, x0, x1) in &t.runs {
-            if r != last_row {
+            if BY_ROW && r != last_row {
                 flush(&mut total, &mut acc);
                 last_row = r;
             }
@@ -679,7 +690,12 @@ mod avx512 {
 
     /// As [`super::numerators_block`], bit for bit.
     #[target_feature(enable = "avx512f")]
-    pub fn numerators_block(t: &Rendered, scene: &Plane, x: usize, y: usize) -> [f64; BLOCK] {
+    pub fn numerators_block<const BY_ROW: bool>(
+        t: &Rendered,
+        scene: &Plane,
+        x: usize,
+        y: usize,
+    ) -> [f64; BLOCK] {
         const LANES: usize = BLOCK / 16;
         let mut total = [0.0f64; BLOCK];
         let mut acc: [__m512; LANES] = [_mm512_setzero_ps(); LANES];
@@ -696,7 +712,7 @@ mod avx512 {
         };
         let mut last_row = usize::MAX;
         for &(r, x0, x1) in &t.runs {
-            if r != last_row {
+            if BY_ROW && r != last_row {
                 flush(&mut total, &mut acc);
                 last_row = r;
             }
@@ -815,24 +831,35 @@ mod avx512 {
 
 /// The numerators of BLOCK positions with the fastest kernel this CPU has.
 #[inline(always)]
-fn numerators_block_fast(t: &Rendered, scene: &Plane, x: usize, y: usize) -> [f64; BLOCK] {
+fn numerators_block_fast<const BY_ROW: bool>(
+    t: &Rendered,
+    scene: &Plane,
+    x: usize,
+    y: usize,
+) -> [f64; BLOCK] {
     #[cfg(target_arch = "x86_64")]
     {
         if avx512::available() {
             // SAFETY: AVX-512F is present (checked).
-            return unsafe { avx512::numerators_block(t, scene, x, y) };
+            return unsafe { avx512::numerators_block::<BY_ROW>(t, scene, x, y) };
         }
         if avx2::available() {
             // SAFETY: AVX2 is present (checked).
-            return unsafe { avx2::numerators_block(t, scene, x, y) };
+            return unsafe { avx2::numerators_block::<BY_ROW>(t, scene, x, y) };
         }
     }
-    numerators_block(t, scene, x, y)
+    numerators_block::<BY_ROW>(t, scene, x, y)
 }
 
 /// Σ T′ S for the positions (x .. x + num.len(), y), written into `num`.
 #[inline(always)]
-fn numerators_row(t: &Rendered, scene: &Plane, x: usize, y: usize, num: &mut [f64]) {
+fn numerators_row<const BY_ROW: bool>(
+    t: &Rendered,
+    scene: &Plane,
+    x: usize,
+    y: usize,
+    num: &mut [f64],
+) {
     let n = num.len();
     if n < BLOCK {
         for (i, v) in num.iter_mut().enumerate() {
@@ -845,7 +872,7 @@ fn numerators_row(t: &Rendered, scene: &Plane, x: usize, y: usize, num: &mut [f6
     let mut start = 0;
     loop {
         let s = start.min(n - BLOCK);
-        num[s..s + BLOCK].copy_from_slice(&numerators_block_fast(t, scene, x + s, y));
+        num[s..s + BLOCK].copy_from_slice(&numerators_block_fast::<BY_ROW>(t, scene, x + s, y));
         if s + BLOCK == n {
             break;
         }
@@ -950,7 +977,7 @@ pub fn ncc_map_into(
     let mut num = vec![0.0f64; nx];
     let (mut s1, mut s2) = (vec![0.0f64; nx], vec![0.0f64; nx]);
     for (row, y) in out.chunks_exact_mut(nx.max(1)).zip(ys) {
-        numerators_row(t, scene, xs.start, y, &mut num);
+        numerators_row::<true>(t, scene, xs.start, y, &mut num);
         masked_sums_row(t, sums, xs.start, y, &mut s1, &mut s2);
         // A loop of its own, so the square roots and divisions vectorize too.
         for (((o, &n), &a), &b) in row.iter_mut().zip(&num).zip(&s1).zip(&s2) {
@@ -1033,18 +1060,21 @@ pub(crate) mod tests {
             let r = render(&tpl, None, [6.0, 4.0], angle, 1.1).unwrap();
             let (sums, ranks) = (Sums::new(&scene), RankSums::new(&scene));
             for (x, y) in [(0, 0), (128 - r.width - BLOCK + 1, 40 - r.height)] {
-                let (num, ms) = (numerators_block(&r, &scene, x, y), masked_sums_block(&r, &sums, x, y));
+                let (num, ms) = (numerators_block::<true>(&r, &scene, x, y), masked_sums_block(&r, &sums, x, y));
+                let whole = numerators_block::<false>(&r, &scene, x, y);
                 let rx = x.min(128 - r.width - RANK_BLOCK + 1);
                 let rs = rank_sums_block(&r, &ranks, rx, y);
                 if avx2::available() {
                     // SAFETY: AVX2 is present (checked).
-                    prop_assert_eq!(unsafe { avx2::numerators_block(&r, &scene, x, y) }, num);
+                    prop_assert_eq!(unsafe { avx2::numerators_block::<true>(&r, &scene, x, y) }, num);
+                    prop_assert_eq!(unsafe { avx2::numerators_block::<false>(&r, &scene, x, y) }, whole);
                     prop_assert_eq!(unsafe { avx2::masked_sums_block(&r, &sums, x, y) }, ms);
                     prop_assert_eq!(unsafe { avx2::rank_sums_block(&r, &ranks, rx, y) }, rs);
                 }
                 if avx512::available() {
                     // SAFETY: AVX-512F is present (checked).
-                    prop_assert_eq!(unsafe { avx512::numerators_block(&r, &scene, x, y) }, num);
+                    prop_assert_eq!(unsafe { avx512::numerators_block::<true>(&r, &scene, x, y) }, num);
+                    prop_assert_eq!(unsafe { avx512::numerators_block::<false>(&r, &scene, x, y) }, whole);
                     prop_assert_eq!(unsafe { avx512::masked_sums_block(&r, &sums, x, y) }, ms);
                     prop_assert_eq!(unsafe { avx512::rank_sums_block(&r, &ranks, rx, y) }, rs);
                 }
