@@ -482,14 +482,14 @@ pub const BLOCK: usize = 64;
 /// the same bits. Fused, the kernel takes 10 % less of the coarse sweep than a
 /// multiply and an add; without FMA hardware `mul_add` is a slow library call, but
 /// every x86-64 CPU with AVX2 has it (and that kernel is the one used).
-fn numerators_block<const BY_ROW: bool>(
+fn numerators_block<const BY_ROW: bool, const N: usize>(
     t: &Rendered,
     scene: &Plane,
     x: usize,
     y: usize,
-) -> [f64; BLOCK] {
-    let mut total = [0.0f64; BLOCK];
-    let mut acc = [0.0f32; BLOCK];
+) -> [f64; N] {
+    let mut total = [0.0f64; N];
+    let mut acc = [0.0f32; N];
     let mut last_row = usize::MAX;
     for &(r, x0, x1) in &t.runs {
         if BY_ROW && r != last_row {
@@ -503,7 +503,7 @@ fn numerators_block<const BY_ROW: bool>(
         let trow = &t.t[r * t.width..(r + 1) * t.width];
         for c in x0..x1 {
             let coef = trow[c];
-            for (a, s) in acc.iter_mut().zip(&srow[c..c + BLOCK]) {
+            for (a, s) in acc.iter_mut().zip(&srow[c..c + N]) {
                 *a = coef.mul_add(*s, *a);
             }
         }
@@ -629,18 +629,20 @@ mod avx2 {
 
     /// As [`super::numerators_block`], bit for bit.
     #[target_feature(enable = "avx2,fma")]
-    pub fn numerators_block<const BY_ROW: bool>(
+    pub fn numerators_block<const BY_ROW: bool, const N: usize>(
         t: &Rendered,
         scene: &Plane,
         x: usize,
         y: usize,
-    ) -> [f64; BLOCK] {
-        const LANES: usize = BLOCK / 8;
-        let mut total = [0.0f64; BLOCK];
-        let mut acc: [__m256; LANES] = [_mm256_setzero_ps(); LANES];
-        let flush = |total: &mut [f64; BLOCK], acc: &mut [__m256; LANES]| {
-            let mut lanes = [0.0f32; BLOCK];
-            for (i, a) in acc.iter_mut().enumerate() {
+    ) -> [f64; N] {
+        // Registers for the widest block; a narrower one uses the first N / 8.
+        let lanes_used = N / 8;
+        debug_assert!(N.is_multiple_of(8) && N <= BLOCK);
+        let mut total = [0.0f64; N];
+        let mut acc: [__m256; BLOCK / 8] = [_mm256_setzero_ps(); BLOCK / 8];
+        let flush = |total: &mut [f64; N], acc: &mut [__m256; BLOCK / 8]| {
+            let mut lanes = [0.0f32; N];
+            for (i, a) in acc.iter_mut().enumerate().take(lanes_used) {
                 // SAFETY: `lanes[8 * i..]` holds at least 8 floats.
                 unsafe { _mm256_storeu_ps(lanes[8 * i..].as_mut_ptr(), *a) };
                 *a = _mm256_setzero_ps();
@@ -659,9 +661,9 @@ mod avx2 {
             let trow = &t.t[r * t.width..(r + 1) * t.width];
             for c in x0..x1 {
                 let coef = _mm256_set1_ps(trow[c]);
-                let s = &srow[c..c + BLOCK];
-                for (i, a) in acc.iter_mut().enumerate() {
-                    // SAFETY: `s` holds BLOCK = 8 · LANES floats (checked by the slice).
+                let s = &srow[c..c + N];
+                for (i, a) in acc.iter_mut().enumerate().take(lanes_used) {
+                    // SAFETY: `s` holds N ≥ 8 · (i + 1) floats (checked by the slice).
                     let v = unsafe { _mm256_loadu_ps(s[8 * i..].as_ptr()) };
                     *a = _mm256_fmadd_ps(coef, v, *a);
                 }
@@ -690,18 +692,20 @@ mod avx512 {
 
     /// As [`super::numerators_block`], bit for bit.
     #[target_feature(enable = "avx512f")]
-    pub fn numerators_block<const BY_ROW: bool>(
+    pub fn numerators_block<const BY_ROW: bool, const N: usize>(
         t: &Rendered,
         scene: &Plane,
         x: usize,
         y: usize,
-    ) -> [f64; BLOCK] {
-        const LANES: usize = BLOCK / 16;
-        let mut total = [0.0f64; BLOCK];
-        let mut acc: [__m512; LANES] = [_mm512_setzero_ps(); LANES];
-        let flush = |total: &mut [f64; BLOCK], acc: &mut [__m512; LANES]| {
-            let mut lanes = [0.0f32; BLOCK];
-            for (i, a) in acc.iter_mut().enumerate() {
+    ) -> [f64; N] {
+        // Registers for the widest block; a narrower one uses the first N / 16.
+        let lanes_used = N / 16;
+        debug_assert!(N.is_multiple_of(16) && N <= BLOCK);
+        let mut total = [0.0f64; N];
+        let mut acc: [__m512; BLOCK / 16] = [_mm512_setzero_ps(); BLOCK / 16];
+        let flush = |total: &mut [f64; N], acc: &mut [__m512; BLOCK / 16]| {
+            let mut lanes = [0.0f32; N];
+            for (i, a) in acc.iter_mut().enumerate().take(lanes_used) {
                 // SAFETY: `lanes[16 * i..]` holds at least 16 floats.
                 unsafe { _mm512_storeu_ps(lanes[16 * i..].as_mut_ptr(), *a) };
                 *a = _mm512_setzero_ps();
@@ -720,9 +724,9 @@ mod avx512 {
             let trow = &t.t[r * t.width..(r + 1) * t.width];
             for c in x0..x1 {
                 let coef = _mm512_set1_ps(trow[c]);
-                let s = &srow[c..c + BLOCK];
-                for (i, a) in acc.iter_mut().enumerate() {
-                    // SAFETY: `s` holds BLOCK = 16 · LANES floats (checked by the slice).
+                let s = &srow[c..c + N];
+                for (i, a) in acc.iter_mut().enumerate().take(lanes_used) {
+                    // SAFETY: `s` holds N ≥ 16 · (i + 1) floats (checked by the slice).
                     let v = unsafe { _mm512_loadu_ps(s[16 * i..].as_ptr()) };
                     *a = _mm512_fmadd_ps(coef, v, *a);
                 }
@@ -829,26 +833,27 @@ mod avx512 {
     }
 }
 
-/// The numerators of BLOCK positions with the fastest kernel this CPU has.
+/// The numerators of N positions (BLOCK or NARROW) with the fastest kernel this CPU
+/// has.
 #[inline(always)]
-fn numerators_block_fast<const BY_ROW: bool>(
+fn numerators_block_fast<const BY_ROW: bool, const N: usize>(
     t: &Rendered,
     scene: &Plane,
     x: usize,
     y: usize,
-) -> [f64; BLOCK] {
+) -> [f64; N] {
     #[cfg(target_arch = "x86_64")]
     {
         if avx512::available() {
             // SAFETY: AVX-512F is present (checked).
-            return unsafe { avx512::numerators_block::<BY_ROW>(t, scene, x, y) };
+            return unsafe { avx512::numerators_block::<BY_ROW, N>(t, scene, x, y) };
         }
         if avx2::available() {
             // SAFETY: AVX2 is present (checked).
-            return unsafe { avx2::numerators_block::<BY_ROW>(t, scene, x, y) };
+            return unsafe { avx2::numerators_block::<BY_ROW, N>(t, scene, x, y) };
         }
     }
-    numerators_block::<BY_ROW>(t, scene, x, y)
+    numerators_block::<BY_ROW, N>(t, scene, x, y)
 }
 
 /// Σ T′ S for the positions (x .. x + num.len(), y), written into `num`.
@@ -861,24 +866,50 @@ fn numerators_row<const BY_ROW: bool>(
     num: &mut [f64],
 ) {
     let n = num.len();
-    if n < BLOCK {
+    if n >= BLOCK {
+        blocks::<BLOCK>(n, |s| {
+            num[s..s + BLOCK].copy_from_slice(&numerators_block_fast::<BY_ROW, BLOCK>(
+                t,
+                scene,
+                x + s,
+                y,
+            ))
+        });
+    } else if n >= NARROW {
+        blocks::<NARROW>(n, |s| {
+            num[s..s + NARROW].copy_from_slice(&numerators_block_fast::<BY_ROW, NARROW>(
+                t,
+                scene,
+                x + s,
+                y,
+            ))
+        });
+    } else {
         for (i, v) in num.iter_mut().enumerate() {
             *v = numerator_at(t, scene, x + i, y);
         }
-        return;
-    }
-    // Whole blocks, then one more ending at the last position (overlapping the one
-    // before: the same values are written twice).
-    let mut start = 0;
-    loop {
-        let s = start.min(n - BLOCK);
-        num[s..s + BLOCK].copy_from_slice(&numerators_block_fast::<BY_ROW>(t, scene, x + s, y));
-        if s + BLOCK == n {
-            break;
-        }
-        start += BLOCK;
     }
 }
+
+/// Calls `each` with the start of every block of N positions that covers 0..n (n ≥ N):
+/// whole blocks, then one more ending at the last position (overlapping the one
+/// before: the same values are written twice).
+#[inline(always)]
+fn blocks<const N: usize>(n: usize, mut each: impl FnMut(usize)) {
+    let mut start = 0;
+    loop {
+        let s = start.min(n - N);
+        each(s);
+        if s + N == n {
+            break;
+        }
+        start += N;
+    }
+}
+
+/// The narrower numerator block, one AVX-512 register: windows a few positions
+/// across (the rescan of coarse peaks) cost a quarter of a [`BLOCK`].
+pub const NARROW: usize = 16;
 
 /// Positions whose mask sums one pass over the runs accumulates together (two sums of
 /// 16 f64 fill 8 of the 16 AVX2 registers).
@@ -1060,21 +1091,26 @@ pub(crate) mod tests {
             let r = render(&tpl, None, [6.0, 4.0], angle, 1.1).unwrap();
             let (sums, ranks) = (Sums::new(&scene), RankSums::new(&scene));
             for (x, y) in [(0, 0), (128 - r.width - BLOCK + 1, 40 - r.height)] {
-                let (num, ms) = (numerators_block::<true>(&r, &scene, x, y), masked_sums_block(&r, &sums, x, y));
-                let whole = numerators_block::<false>(&r, &scene, x, y);
+                let (num, ms) = (numerators_block::<true, BLOCK>(&r, &scene, x, y), masked_sums_block(&r, &sums, x, y));
+                let whole = numerators_block::<false, BLOCK>(&r, &scene, x, y);
+                let narrow = numerators_block::<true, NARROW>(&r, &scene, x, y);
+                // The narrow block is the wide one's first lanes, bit for bit.
+                prop_assert_eq!(&narrow[..], &num[..NARROW]);
                 let rx = x.min(128 - r.width - RANK_BLOCK + 1);
                 let rs = rank_sums_block(&r, &ranks, rx, y);
                 if avx2::available() {
                     // SAFETY: AVX2 is present (checked).
-                    prop_assert_eq!(unsafe { avx2::numerators_block::<true>(&r, &scene, x, y) }, num);
-                    prop_assert_eq!(unsafe { avx2::numerators_block::<false>(&r, &scene, x, y) }, whole);
+                    prop_assert_eq!(unsafe { avx2::numerators_block::<true, BLOCK>(&r, &scene, x, y) }, num);
+                    prop_assert_eq!(unsafe { avx2::numerators_block::<false, BLOCK>(&r, &scene, x, y) }, whole);
+                    prop_assert_eq!(unsafe { avx2::numerators_block::<true, NARROW>(&r, &scene, x, y) }, narrow);
                     prop_assert_eq!(unsafe { avx2::masked_sums_block(&r, &sums, x, y) }, ms);
                     prop_assert_eq!(unsafe { avx2::rank_sums_block(&r, &ranks, rx, y) }, rs);
                 }
                 if avx512::available() {
                     // SAFETY: AVX-512F is present (checked).
-                    prop_assert_eq!(unsafe { avx512::numerators_block::<true>(&r, &scene, x, y) }, num);
-                    prop_assert_eq!(unsafe { avx512::numerators_block::<false>(&r, &scene, x, y) }, whole);
+                    prop_assert_eq!(unsafe { avx512::numerators_block::<true, BLOCK>(&r, &scene, x, y) }, num);
+                    prop_assert_eq!(unsafe { avx512::numerators_block::<false, BLOCK>(&r, &scene, x, y) }, whole);
+                    prop_assert_eq!(unsafe { avx512::numerators_block::<true, NARROW>(&r, &scene, x, y) }, narrow);
                     prop_assert_eq!(unsafe { avx512::masked_sums_block(&r, &sums, x, y) }, ms);
                     prop_assert_eq!(unsafe { avx512::rank_sums_block(&r, &ranks, rx, y) }, rs);
                 }

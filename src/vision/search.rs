@@ -21,7 +21,7 @@ use std::collections::VecDeque;
 
 use rayon::prelude::*;
 
-use super::ncc::{ncc_at, ncc_map_into, rank_rows, render, RankSums, Rendered, Sums, BLOCK};
+use super::ncc::{ncc_at, ncc_map_into, rank_rows, render, RankSums, Rendered, Sums, NARROW};
 use super::pyramid::{down_masked, pyramid, shrink, shrink_blur_masked};
 use super::value::Plane;
 
@@ -403,9 +403,10 @@ fn rescan(
                 );
                 let (ox, oy) = (rend.centre[0] as i64, rend.centre[1] as i64);
                 let (cx, cy) = (p.x.round() as i64 - ox, p.y.round() as i64 - oy);
-                // A window one kernel block across: wider than ±reach costs nothing,
-                // as the block kernel scores BLOCK positions at once.
-                let half = (BLOCK as i64 / 2).max(reach);
+                // A window one narrow kernel block across: wider than ±reach costs
+                // nothing, as the kernel scores NARROW positions at once (a full
+                // BLOCK cost four times as much for the ±2 columns wanted).
+                let half = (NARROW as i64 / 2).max(reach);
                 let x0 = (cx - half).clamp(0, (nx - 2 * half).max(0));
                 let x1 = (x0 + 2 * half).min(nx);
                 let (y0, y1) = ((cy - reach).max(0), (cy + reach + 1).min(ny));
