@@ -378,6 +378,7 @@ pub fn rank_rows(
     let mut row = vec![0.0f32; nx];
     let mut num = vec![0.0f64; nx];
     let (mut s1, mut s2) = (vec![0.0f32; nx], vec![0.0f32; nx]);
+    let (n_pixels, norm) = (t.n as f32, t.norm as f32);
     for y in ys {
         numerators_row::<false>(t, scene, xs.start, y, &mut num);
         if nx < RANK_BLOCK {
@@ -399,7 +400,7 @@ pub fn rank_rows(
             }
         }
         for (((o, &n), &a), &b) in row.iter_mut().zip(&num).zip(&s1).zip(&s2) {
-            *o = finish(t, n, f64::from(a), f64::from(b)) as f32;
+            *o = rank_finish(n as f32, a, b, n_pixels, norm);
         }
         each(y, &row);
     }
@@ -411,6 +412,21 @@ fn finish(t: &Rendered, num: f64, sum1: f64, sum2: f64) -> f64 {
     let var = sum2 - sum1 * sum1 / t.n;
     let ncc = (num / (t.norm * var.max(0.0).sqrt())).clamp(-1.0, 1.0);
     if var <= 1e-10 * t.n {
+        0.0
+    } else {
+        ncc
+    }
+}
+
+/// [`finish`] in f32 for the ranking map: twice the lanes for its square roots and
+/// divisions. Its sums are f32 already ([`RankSums`]), and at f32's resolution a
+/// window is flat (NCC 0) when its pixels' deviation is under 1/1000, a quarter of
+/// an 8-bit grey level.
+#[inline(always)]
+fn rank_finish(num: f32, sum1: f32, sum2: f32, n: f32, norm: f32) -> f32 {
+    let var = sum2 - sum1 * sum1 / n;
+    let ncc = (num / (norm * var.max(0.0).sqrt())).clamp(-1.0, 1.0);
+    if var <= 1e-6 * n {
         0.0
     } else {
         ncc
