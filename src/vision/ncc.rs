@@ -87,17 +87,7 @@ pub fn render(
     let inv = 1.0 / scale;
     // The columns of row qy whose source can lie on the template: px and py are linear
     // in qx, so solve for the interval, widened by a pixel (the test below decides).
-    let span = |base: f64, slope: f64, hi: f64| -> (f64, f64) {
-        if slope.abs() < 1e-12 {
-            return if (-0.5..=hi).contains(&base) {
-                (f64::NEG_INFINITY, f64::INFINITY)
-            } else {
-                (1.0, 0.0)
-            };
-        }
-        let (a, b) = ((-0.5 - base) / slope, (hi - base) / slope);
-        (a.min(b), a.max(b))
-    };
+    let span = |base: f64, slope: f64, hi: f64| interval(base, slope, -0.5, hi);
     for qy in 0..height {
         let dy = (qy as f64 - oy) * inv;
         let (ax, bx) = span(centre[0] - c * ox * inv - s * dy, c * inv, w - 0.5);
@@ -109,38 +99,99 @@ pub fn render(
         let first = lo.max(0.0).ceil() as usize;
         let last = (hi.min((width - 1) as f64).floor().max(-1.0) + 1.0) as usize;
         let (first, last) = (first, last.max(first));
-        let row = &mut vals[qy * width + first..qy * width + last];
+        // px and py are affine in qx. Where both lie inside [0, w − 1) × [0, h − 1),
+        // every pixel is on the template and its four neighbours exist: no clamps
+        // and no range tests there (the fine stage of the bench scene takes a tenth
+        // less). The ends of the row take the general path.
+        let (px0, pxs) = (centre[0] - c * ox * inv - s * dy, c * inv);
+        let (py0, pys) = (centre[1] - s * ox * inv + c * dy, s * inv);
+        // A margin keeps rounding in px0 + pxs · qx from stepping outside.
+        let (ix, jx) = interval(px0, pxs, 1e-9, w - 1.0 - 1e-9);
+        let (iy, jy) = interval(py0, pys, 1e-9, h - 1.0 - 1e-9);
+        let a = ix.max(iy).max(first as f64).ceil().min(last as f64) as usize;
+        let b = (jx.min(jy).floor() + 1.0).clamp(a as f64, last as f64) as usize;
+        let row_runs = runs.len();
+        let mut on_row = |qx: usize, on: bool, run_start: &mut Option<usize>| match (on, *run_start)
+        {
+            (true, None) => *run_start = Some(qx),
+            (false, Some(a)) => {
+                runs.push((qy, a, qx));
+                *run_start = None;
+            }
+            _ => {}
+        };
         let mut run_start = None;
-        for (qx, out) in (first..last).zip(row) {
+        let row = &mut vals[qy * width..(qy + 1) * width];
+        let general = |qx: usize, out: &mut f32| {
             let dx = (qx as f64 - ox) * inv;
             let px = centre[0] + c * dx - s * dy;
             let py = centre[1] + s * dx + c * dy;
-            let on = px >= -0.5 && py >= -0.5 && px <= w - 0.5 && py <= h - 0.5 && {
+            px >= -0.5 && py >= -0.5 && px <= w - 0.5 && py <= h - 0.5 && {
                 let (px, py) = (px.clamp(0.0, w - 1.0), py.clamp(0.0, h - 1.0));
                 let at = Bilinear::new(src, px, py);
                 let on = mask.is_none_or(|m| at.sample(m) >= 0.5);
                 if on {
-                    let v = at.sample(src);
-                    *out = v;
-                    total += f64::from(v);
-                    n += 1;
+                    *out = at.sample(src);
                 }
                 on
-            };
-            match (on, run_start) {
-                (true, None) => run_start = Some(qx),
-                (false, Some(a)) => {
-                    runs.push((qy, a, qx));
-                    run_start = None;
-                }
-                _ => {}
             }
+        };
+        for (qx, out) in (first..a).zip(&mut row[first..a]) {
+            let on = general(qx, out);
+            on_row(qx, on, &mut run_start);
+        }
+        for (qx, out) in (a..b).zip(&mut row[a..b]) {
+            let (px, py) = (px0 + pxs * qx as f64, py0 + pys * qx as f64);
+            let on = sample_inside(src, mask, px, py, out);
+            on_row(qx, on, &mut run_start);
+        }
+        for (qx, out) in (b..last).zip(&mut row[b..last]) {
+            let on = general(qx, out);
+            on_row(qx, on, &mut run_start);
         }
         if let Some(a) = run_start {
             runs.push((qy, a, last));
         }
+        for &(_, a, b) in &runs[row_runs..] {
+            n += b - a;
+            total += row[a..b].iter().map(|&v| f64::from(v)).sum::<f64>();
+        }
     }
     centred(width, height, vals, runs, n, total, [ox, oy])
+}
+
+/// The real interval of q where lo ≤ base + slope · q ≤ hi (empty as (1, 0)).
+fn interval(base: f64, slope: f64, lo: f64, hi: f64) -> (f64, f64) {
+    if slope.abs() < 1e-12 {
+        return if (lo..=hi).contains(&base) {
+            (f64::NEG_INFINITY, f64::INFINITY)
+        } else {
+            (1.0, 0.0)
+        };
+    }
+    let (a, b) = ((lo - base) / slope, (hi - base) / slope);
+    (a.min(b), a.max(b))
+}
+
+/// The bilinear sample at (x, y) strictly inside [0, w − 1) × [0, h − 1) of the
+/// template, written to `out` when it is on the mask; whether it is.
+#[inline(always)]
+fn sample_inside(src: &Plane, mask: Option<&Plane>, x: f64, y: f64, out: &mut f32) -> bool {
+    let (x0, y0) = (x as usize, y as usize);
+    let (fx, fy) = ((x - x0 as f64) as f32, (y - y0 as f64) as f32);
+    let at = y0 * src.width + x0;
+    let w = src.width;
+    let sample = |d: &[f32]| {
+        let (top, bottom) = (&d[at..at + 2], &d[at + w..at + w + 2]);
+        let t = top[0] * (1.0 - fx) + top[1] * fx;
+        let b = bottom[0] * (1.0 - fx) + bottom[1] * fx;
+        t * (1.0 - fy) + b * fy
+    };
+    let on = mask.is_none_or(|m| sample(&m.data) >= 0.5);
+    if on {
+        *out = sample(&src.data);
+    }
+    on
 }
 
 /// Where a bilinear sample at (x, y) reads and how it weighs the four pixels; (x, y)
@@ -1135,6 +1186,47 @@ pub(crate) mod tests {
     }
 
     proptest! {
+        #[test]
+        fn a_rendering_samples_where_the_pose_says(seed in 0u32..1000, angle in 0.0f64..std::f64::consts::TAU, scale in 0.6f64..1.4) {
+            // Every pixel of the rendering against the pose's inverse map, sampled by
+            // `bilinear` with the range test and clamps of the definition: the fast
+            // interior path must agree with it (a pixel whose mask sample is within
+            // rounding of ½ may go either way).
+            let tpl = texture(23, 17, seed);
+            let mut mask = Plane::new(23, 17);
+            for (i, m) in mask.data.iter_mut().enumerate() {
+                let (x, y) = ((i % 23) as f64 - 11.0, (i / 23) as f64 - 8.0);
+                *m = f32::from(u8::from(x * x / 121.0 + y * y / 64.0 <= 1.0));
+            }
+            let centre = [11.0, 8.0];
+            let r = render(&tpl, Some(&mask), centre, angle, scale).unwrap();
+            let (c, s) = (angle.cos(), angle.sin());
+            let mut on = vec![false; r.width * r.height];
+            for &(y, a, b) in &r.runs {
+                on[y * r.width + a..y * r.width + b].fill(true);
+            }
+            let mut first: Option<(f32, f32)> = None;
+            for qy in 0..r.height {
+                for qx in 0..r.width {
+                    let (dx, dy) = ((qx as f64 - r.centre[0]) / scale, (qy as f64 - r.centre[1]) / scale);
+                    let (px, py) = (centre[0] + c * dx - s * dy, centre[1] + s * dx + c * dy);
+                    let inside = px >= -0.5 && py >= -0.5 && px <= 22.5 && py <= 16.5;
+                    let (px, py) = (px.clamp(0.0, 22.0), py.clamp(0.0, 16.0));
+                    let m = if inside { bilinear(&mask, px, py) } else { 0.0 };
+                    let i = qy * r.width + qx;
+                    if (m - 0.5).abs() > 1e-5 {
+                        prop_assert_eq!(on[i], m >= 0.5, "pixel ({}, {})", qx, qy);
+                    }
+                    if on[i] && (m - 0.5).abs() > 1e-5 {
+                        let want = bilinear(&tpl, px, py);
+                        // T′ is T less the mean: compare differences from the first pixel.
+                        let (t0, w0) = *first.get_or_insert((r.t[i], want));
+                        prop_assert!(((r.t[i] - t0) - (want - w0)).abs() < 1e-5);
+                    }
+                }
+            }
+        }
+
         #[test]
         fn map_and_point_agree_with_the_definition(seed in 0u32..1000, angle in 0.0f64..std::f64::consts::TAU, scale in 0.7f64..1.3) {
             let scene = texture(48, 40, seed);
