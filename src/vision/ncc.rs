@@ -96,7 +96,7 @@ pub fn render(
         if lo > hi {
             continue;
         }
-        let first = lo.max(0.0).ceil() as usize;
+        let first = (lo.max(0.0).ceil() as usize).min(width);
         let last = (hi.min((width - 1) as f64).floor().max(-1.0) + 1.0) as usize;
         let (first, last) = (first, last.max(first));
         // px and py are affine in qx. Where both lie inside [0, w − 1) × [0, h − 1),
@@ -1136,6 +1136,18 @@ pub(crate) mod tests {
         let sums = Sums::new(&scene);
         assert!((ncc_at(&r, &scene, &sums, 12, 8) - 1.0).abs() < 1e-6);
         assert!(ncc_at(&r, &scene, &sums, 13, 8) < 0.5);
+    }
+
+    #[test]
+    fn a_nearly_unturned_rendering_keeps_its_rows_in_range() {
+        // At 0.35° a row's span of source columns starts past the rendering's last
+        // column; the rendering sliced its row from there and panicked.
+        let tpl = texture(13, 9, 1);
+        let r = render(&tpl, None, [6.0, 4.0], 0.006078229719138861, 1.1).unwrap();
+        assert!(r
+            .runs
+            .iter()
+            .all(|&(y, a, b)| y < r.height && a < b && b <= r.width));
     }
 
     #[test]
