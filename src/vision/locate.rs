@@ -21,9 +21,9 @@ pub const SCHEMA: &str = "asmplan/locate/v1";
 /// easy ones) and absent parts' best free places at most 641, once a place holds one
 /// part ([`suppress_overlaps`]): before that, an absent part's best place was another
 /// part of the same shape (817; the value plane drops hue), and no threshold separated
-/// the two. One present part of those scenes (seed 23, part5) is lost by the search
-/// itself, at 651. On the small scenes of tests/cli/locate.rs the ranges are ≥ 898 and
-/// ≤ 593.
+/// the two. Every present part of those scenes is found (since the coarse plane is
+/// never under size: seed 23's part5, at 981, was lost at 651 before). On the small
+/// scenes of tests/cli/locate.rs the ranges are ≥ 898 and ≤ 593.
 pub const DEFAULT_THRESHOLD: f64 = 725.0;
 
 /// One match in parts.json.

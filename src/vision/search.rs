@@ -169,13 +169,13 @@ impl<'a> CoarsePlane<'a> {
         let small = t.width.min(t.height) as f64 * cfg.scales[0];
         // Level-0 pixels per coarse pixel, within the pyramid.
         let factor = (small / MIN_COARSE_PX).clamp(1.0, f64::from(1u32 << deepest));
-        let mut level = (factor.log2().floor() as usize).min(deepest);
-        let mut zoom = factor / f64::from(1u32 << level);
-        // Within 5 % of the next level: that level as it is (a little under size).
-        if zoom * MIN_ZOOM > 2.0 && level < deepest {
-            level += 1;
-            zoom = 1.0;
-        }
+        // Never the next level as it is when the template would be under size there:
+        // seed 23's part 5 (67 × 103 px) was 13.4 px across on level 2, and its coarse
+        // peak converged 16 px off; shrunk from level 1 (and rescanned there) it is
+        // found, and seeds 1–30 keep every part. The cost: level-1 rescans for such
+        // templates, about a tenth of the bench scene's time.
+        let level = (factor.log2().floor() as usize).min(deepest);
+        let zoom = factor / f64::from(1u32 << level);
         let (tv, tm) = &t.levels[level];
         if zoom < MIN_ZOOM {
             return CoarsePlane {

@@ -130,6 +130,31 @@ fn every_present_part_is_found_and_the_absent_one_is_missing() {
     assert!(best_absent < 725.0 && 725.0 < worst_present);
 }
 
+/// Seed 23 at full size: part5 (67 × 103 px) was 13.4 px across on the coarse plane
+/// the search used to choose for it, and converged 16 px off at 651.
+#[test]
+fn a_full_size_scene_whose_small_part_was_lost_is_located() {
+    let dir = Dir::new();
+    let g = save_scene(
+        &dir,
+        &SceneSpec {
+            seed: 23,
+            ..SceneSpec::default()
+        },
+    );
+    let (_, doc, stderr) = run_locate(&dir, &[]);
+    for (p, t) in doc.parts.iter().zip(&g.truth) {
+        assert_eq!(p.found, t.present, "{}: {stderr}", p.name);
+        if let Some(m) = p.matches.first() {
+            let (dp, da) = (
+                (m.x - t.x).hypot(m.y - t.y),
+                angle_error(m.angle_deg, t.angle_deg),
+            );
+            assert!(dp <= 0.5 && da <= 1.0, "{}: {dp:.3} px, {da:.3}°", p.name);
+        }
+    }
+}
+
 #[test]
 fn the_thread_count_does_not_change_parts_json() {
     // Templates and the coarse sweep of each run in parallel; both merge in order.
