@@ -603,8 +603,22 @@ fn polish(renders: &mut Renders, scene: &Scene, c: Cand, da: f64, ds: f64) -> Fo
             (cx, cy, g) = (cx + bi as i64 - 1, cy + bj as i64 - 1, moved);
         }
         if let Some(g) = g {
-            let (dx, dy) = quadratic_peak(&g);
+            let (mut dx, mut dy) = quadratic_peak(&g);
             (x, y, ncc) = (cx as f64 + dx, cy as f64 + dy, g[1][1].max(c.score));
+            // A vertex at the edge of the centre pixel (the fit's clamp) lies nearer
+            // the neighbour: fit again around it, and keep that vertex if it falls
+            // inside. Hard seed 24's part8 stopped at a clamped −0.5, 0.52 px off.
+            let step = |d: f64| if d.abs() >= 0.5 { d.signum() as i64 } else { 0 };
+            let (sx, sy) = (step(dx), step(dy));
+            if (sx, sy) != (0, 0) {
+                if let Some(h) = grid(cx + sx, cy + sy) {
+                    (dx, dy) = quadratic_peak(&h);
+                    if dx.abs() < 0.5 && dy.abs() < 0.5 {
+                        let (nx, ny) = ((cx + sx) as f64 + dx, (cy + sy) as f64 + dy);
+                        (x, y, ncc) = (nx, ny, ncc.max(h[1][1]));
+                    }
+                }
+            }
         }
     }
     Found {

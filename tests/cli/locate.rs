@@ -130,27 +130,34 @@ fn every_present_part_is_found_and_the_absent_one_is_missing() {
     assert!(best_absent < 725.0 && 725.0 < worst_present);
 }
 
-/// Seed 23 at full size: part5 (67 × 103 px) was 13.4 px across on the coarse plane
-/// the search used to choose for it, and converged 16 px off at 651.
+/// Two full-size scenes that each had one part outside the bars: seed 23's part5
+/// (67 × 103 px) was 13.4 px across on the coarse plane the search chose for it, and
+/// converged 16 px off at 651; hard seed 24's part8 stopped 0.52 px off, at the clamp
+/// of its sub-pixel fit.
 #[test]
-fn a_full_size_scene_whose_small_part_was_lost_is_located() {
-    let dir = Dir::new();
-    let g = save_scene(
-        &dir,
-        &SceneSpec {
-            seed: 23,
-            ..SceneSpec::default()
-        },
-    );
-    let (_, doc, stderr) = run_locate(&dir, &[]);
-    for (p, t) in doc.parts.iter().zip(&g.truth) {
-        assert_eq!(p.found, t.present, "{}: {stderr}", p.name);
-        if let Some(m) = p.matches.first() {
-            let (dp, da) = (
-                (m.x - t.x).hypot(m.y - t.y),
-                angle_error(m.angle_deg, t.angle_deg),
-            );
-            assert!(dp <= 0.5 && da <= 1.0, "{}: {dp:.3} px, {da:.3}°", p.name);
+fn full_size_scenes_that_had_a_part_off_are_within_the_bars() {
+    for (seed, hard) in [(23, false), (24, true)] {
+        let dir = Dir::new();
+        let g = save_scene(
+            &dir,
+            &SceneSpec {
+                seed,
+                hard,
+                ..SceneSpec::default()
+            },
+        );
+        let (_, doc, stderr) = run_locate(&dir, &[]);
+        for (p, t) in doc.parts.iter().zip(&g.truth) {
+            assert_eq!(p.found, t.present, "seed {seed} {}: {stderr}", p.name);
+            if let Some(m) = p.matches.first() {
+                let dp = (m.x - t.x).hypot(m.y - t.y);
+                let da = angle_error(m.angle_deg, t.angle_deg);
+                assert!(
+                    dp <= 0.5 && da <= 1.0,
+                    "seed {seed} {}: {dp:.3} px, {da:.3}°",
+                    p.name
+                );
+            }
         }
     }
 }
