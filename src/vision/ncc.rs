@@ -437,18 +437,11 @@ pub fn rank_rows(
                 (s1[i], s2[i]) = rank_sums(t, sums, xs.start + i, y);
             }
         } else {
-            // Whole blocks, then one more ending at the last position.
-            let mut start = 0;
-            loop {
-                let at = start.min(nx - RANK_BLOCK);
+            blocks::<RANK_BLOCK>(nx, |at| {
                 let (a, b) = rank_sums_block_fast(t, sums, xs.start + at, y);
                 s1[at..at + RANK_BLOCK].copy_from_slice(&a);
                 s2[at..at + RANK_BLOCK].copy_from_slice(&b);
-                if at + RANK_BLOCK == nx {
-                    break;
-                }
-                start += RANK_BLOCK;
-            }
+            });
         }
         for (((o, &n), &a), &b) in row.iter_mut().zip(&num).zip(&s1).zip(&s2) {
             *o = rank_finish(n as f32, a, b, n_pixels, norm);
@@ -1018,28 +1011,33 @@ fn masked_sums_row(t: &Rendered, sums: &Sums, x: usize, y: usize, s1: &mut [f64]
         }
         return;
     }
-    let mut start = 0;
-    loop {
-        let s = start.min(n - SUMS_BLOCK);
-        #[cfg(target_arch = "x86_64")]
-        let (a, b) = if avx512::available() {
-            // SAFETY: AVX-512F is present (checked).
-            unsafe { avx512::masked_sums_block(t, sums, x + s, y) }
-        } else if avx2::available() {
-            // SAFETY: AVX2 is present (checked).
-            unsafe { avx2::masked_sums_block(t, sums, x + s, y) }
-        } else {
-            masked_sums_block(t, sums, x + s, y)
-        };
-        #[cfg(not(target_arch = "x86_64"))]
-        let (a, b) = masked_sums_block(t, sums, x + s, y);
+    blocks::<SUMS_BLOCK>(n, |s| {
+        let (a, b) = masked_sums_block_fast(t, sums, x + s, y);
         s1[s..s + SUMS_BLOCK].copy_from_slice(&a);
         s2[s..s + SUMS_BLOCK].copy_from_slice(&b);
-        if s + SUMS_BLOCK == n {
-            break;
+    });
+}
+
+/// [`masked_sums_block`] with the fastest kernel this CPU has.
+#[inline(always)]
+fn masked_sums_block_fast(
+    t: &Rendered,
+    sums: &Sums,
+    x: usize,
+    y: usize,
+) -> ([f64; SUMS_BLOCK], [f64; SUMS_BLOCK]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if avx512::available() {
+            // SAFETY: AVX-512F is present (checked).
+            return unsafe { avx512::masked_sums_block(t, sums, x, y) };
         }
-        start += SUMS_BLOCK;
+        if avx2::available() {
+            // SAFETY: AVX2 is present (checked).
+            return unsafe { avx2::masked_sums_block(t, sums, x, y) };
+        }
     }
+    masked_sums_block(t, sums, x, y)
 }
 
 /// NCC at every top-left corner (x, y) with x in `xs`, y in `ys` (the rendering must
