@@ -538,8 +538,8 @@ pub const BLOCK: usize = 64;
 /// f32 fused multiply-adds (one rounding each, `mul_add`) within a template row,
 /// summed into f64 row by row (`BY_ROW`), since a large region (inspection) would
 /// otherwise lose digits; the coarse sweep's small renderings add in f32 throughout,
-/// which leaves out a tenth of its time (the flushes). Each lane adds its products in template order, so the SIMD kernels give
-/// the same bits. Fused, the kernel takes 10 % less of the coarse sweep than a
+/// which leaves out a tenth of its time (the flushes). Each lane adds its products in
+/// template order, so the SIMD kernels give the same bits. Fused, the kernel takes 10 % less of the coarse sweep than a
 /// multiply and an add; without FMA hardware `mul_add` is a slow library call, but
 /// every x86-64 CPU with AVX2 has it (and that kernel is the one used).
 fn numerators_block<const BY_ROW: bool, const N: usize>(
@@ -574,6 +574,56 @@ fn numerators_block<const BY_ROW: bool, const N: usize>(
     total
 }
 
+/// One SIMD kernel of the mask sums ([`masked_sums_block`], [`rank_sums_block`]) for
+/// one instruction set: `$width` lanes of `$vec` per register, each lane adding its
+/// runs in order, so every kernel gives the portable bits.
+#[cfg(target_arch = "x86_64")]
+macro_rules! mask_sums_kernel {
+    ($(#[$doc:meta])* $name:ident, $feature:literal, $sums:ty, $elem:ty, $block:ident,
+     $vec:ty, $width:literal, $zero:ident, $load:ident, $sub:ident, $add:ident,
+     $store:ident) => {
+        $(#[$doc])*
+        #[target_feature(enable = $feature)]
+        pub fn $name(
+            t: &Rendered,
+            sums: &$sums,
+            x: usize,
+            y: usize,
+        ) -> ([$elem; $block], [$elem; $block]) {
+            const LANES: usize = $block / $width;
+            let mut a: [$vec; LANES] = [$zero(); LANES];
+            let mut b: [$vec; LANES] = [$zero(); LANES];
+            for &(r, x0, x1) in &t.runs {
+                let base = (y + r) * sums.stride + x;
+                let a0 = &sums.s1[base + x0..][..$block];
+                let a1 = &sums.s1[base + x1..][..$block];
+                let b0 = &sums.s2[base + x0..][..$block];
+                let b1 = &sums.s2[base + x1..][..$block];
+                for i in 0..LANES {
+                    // SAFETY: each slice holds $block = $width · LANES values (checked above).
+                    unsafe {
+                        let (u, v) = (a1[$width * i..].as_ptr(), a0[$width * i..].as_ptr());
+                        let d1 = $sub($load(u), $load(v));
+                        a[i] = $add(a[i], d1);
+                        let (u, v) = (b1[$width * i..].as_ptr(), b0[$width * i..].as_ptr());
+                        let d2 = $sub($load(u), $load(v));
+                        b[i] = $add(b[i], d2);
+                    }
+                }
+            }
+            let (mut s1, mut s2) = ([0.0; $block], [0.0; $block]);
+            for i in 0..LANES {
+                // SAFETY: the arrays hold $block = $width · LANES values.
+                unsafe {
+                    $store(s1[$width * i..].as_mut_ptr(), a[i]);
+                    $store(s2[$width * i..].as_mut_ptr(), b[i]);
+                }
+            }
+            (s1, s2)
+        }
+    };
+}
+
 /// The numerator kernel in 256-bit registers: LLVM's cost model for generic x86-64
 /// keeps the portable loop in 128-bit ones (unaligned 32-byte loads count as slow),
 /// which halves its speed on every CPU made since 2013.
@@ -586,101 +636,17 @@ mod avx2 {
         _mm256_storeu_ps, _mm256_sub_pd, _mm256_sub_ps,
     };
 
-    /// As [`super::rank_sums_block`], bit for bit.
-    #[target_feature(enable = "avx2")]
-    pub fn rank_sums_block(
-        t: &Rendered,
-        sums: &RankSums,
-        x: usize,
-        y: usize,
-    ) -> ([f32; RANK_BLOCK], [f32; RANK_BLOCK]) {
-        const LANES: usize = RANK_BLOCK / 8;
-        let mut a: [__m256; LANES] = [_mm256_setzero_ps(); LANES];
-        let mut b: [__m256; LANES] = [_mm256_setzero_ps(); LANES];
-        for &(r, x0, x1) in &t.runs {
-            let base = (y + r) * sums.stride + x;
-            let (a0, a1) = (
-                &sums.s1[base + x0..][..RANK_BLOCK],
-                &sums.s1[base + x1..][..RANK_BLOCK],
-            );
-            let (b0, b1) = (
-                &sums.s2[base + x0..][..RANK_BLOCK],
-                &sums.s2[base + x1..][..RANK_BLOCK],
-            );
-            for i in 0..LANES {
-                // SAFETY: each slice holds RANK_BLOCK = 8 · LANES values (checked above).
-                unsafe {
-                    let d1 = _mm256_sub_ps(
-                        _mm256_loadu_ps(a1[8 * i..].as_ptr()),
-                        _mm256_loadu_ps(a0[8 * i..].as_ptr()),
-                    );
-                    a[i] = _mm256_add_ps(a[i], d1);
-                    let d2 = _mm256_sub_ps(
-                        _mm256_loadu_ps(b1[8 * i..].as_ptr()),
-                        _mm256_loadu_ps(b0[8 * i..].as_ptr()),
-                    );
-                    b[i] = _mm256_add_ps(b[i], d2);
-                }
-            }
-        }
-        let (mut s1, mut s2) = ([0.0; RANK_BLOCK], [0.0; RANK_BLOCK]);
-        for i in 0..LANES {
-            // SAFETY: the arrays hold RANK_BLOCK = 8 · LANES values.
-            unsafe {
-                _mm256_storeu_ps(s1[8 * i..].as_mut_ptr(), a[i]);
-                _mm256_storeu_ps(s2[8 * i..].as_mut_ptr(), b[i]);
-            }
-        }
-        (s1, s2)
-    }
+    mask_sums_kernel!(
+        /// As [`super::rank_sums_block`], bit for bit.
+        rank_sums_block, "avx2", RankSums, f32, RANK_BLOCK, __m256, 8,
+        _mm256_setzero_ps, _mm256_loadu_ps, _mm256_sub_ps, _mm256_add_ps, _mm256_storeu_ps
+    );
 
-    /// As [`super::masked_sums_block`], bit for bit: each lane adds its runs in order.
-    #[target_feature(enable = "avx2")]
-    pub fn masked_sums_block(
-        t: &Rendered,
-        sums: &Sums,
-        x: usize,
-        y: usize,
-    ) -> ([f64; SUMS_BLOCK], [f64; SUMS_BLOCK]) {
-        const LANES: usize = SUMS_BLOCK / 4;
-        let mut a: [__m256d; LANES] = [_mm256_setzero_pd(); LANES];
-        let mut b: [__m256d; LANES] = [_mm256_setzero_pd(); LANES];
-        for &(r, x0, x1) in &t.runs {
-            let base = (y + r) * sums.stride + x;
-            let (a0, a1) = (
-                &sums.s1[base + x0..][..SUMS_BLOCK],
-                &sums.s1[base + x1..][..SUMS_BLOCK],
-            );
-            let (b0, b1) = (
-                &sums.s2[base + x0..][..SUMS_BLOCK],
-                &sums.s2[base + x1..][..SUMS_BLOCK],
-            );
-            for i in 0..LANES {
-                // SAFETY: each slice holds SUMS_BLOCK = 4 · LANES values (checked above).
-                unsafe {
-                    let d1 = _mm256_sub_pd(
-                        _mm256_loadu_pd(a1[4 * i..].as_ptr()),
-                        _mm256_loadu_pd(a0[4 * i..].as_ptr()),
-                    );
-                    a[i] = _mm256_add_pd(a[i], d1);
-                    let d2 = _mm256_sub_pd(
-                        _mm256_loadu_pd(b1[4 * i..].as_ptr()),
-                        _mm256_loadu_pd(b0[4 * i..].as_ptr()),
-                    );
-                    b[i] = _mm256_add_pd(b[i], d2);
-                }
-            }
-        }
-        let (mut s1, mut s2) = ([0.0; SUMS_BLOCK], [0.0; SUMS_BLOCK]);
-        for i in 0..LANES {
-            // SAFETY: the arrays hold SUMS_BLOCK = 4 · LANES values.
-            unsafe {
-                _mm256_storeu_pd(s1[4 * i..].as_mut_ptr(), a[i]);
-                _mm256_storeu_pd(s2[4 * i..].as_mut_ptr(), b[i]);
-            }
-        }
-        (s1, s2)
-    }
+    mask_sums_kernel!(
+        /// As [`super::masked_sums_block`], bit for bit: each lane adds its runs in order.
+        masked_sums_block, "avx2", Sums, f64, SUMS_BLOCK, __m256d, 4,
+        _mm256_setzero_pd, _mm256_loadu_pd, _mm256_sub_pd, _mm256_add_pd, _mm256_storeu_pd
+    );
 
     /// Whether this CPU can run these kernels (detected once, then cached).
     pub fn available() -> bool {
@@ -796,101 +762,17 @@ mod avx512 {
         total
     }
 
-    /// As [`super::rank_sums_block`], bit for bit.
-    #[target_feature(enable = "avx512f")]
-    pub fn rank_sums_block(
-        t: &Rendered,
-        sums: &RankSums,
-        x: usize,
-        y: usize,
-    ) -> ([f32; RANK_BLOCK], [f32; RANK_BLOCK]) {
-        const LANES: usize = RANK_BLOCK / 16;
-        let mut a: [__m512; LANES] = [_mm512_setzero_ps(); LANES];
-        let mut b: [__m512; LANES] = [_mm512_setzero_ps(); LANES];
-        for &(r, x0, x1) in &t.runs {
-            let base = (y + r) * sums.stride + x;
-            let (a0, a1) = (
-                &sums.s1[base + x0..][..RANK_BLOCK],
-                &sums.s1[base + x1..][..RANK_BLOCK],
-            );
-            let (b0, b1) = (
-                &sums.s2[base + x0..][..RANK_BLOCK],
-                &sums.s2[base + x1..][..RANK_BLOCK],
-            );
-            for i in 0..LANES {
-                // SAFETY: each slice holds RANK_BLOCK = 16 · LANES values (checked above).
-                unsafe {
-                    let d1 = _mm512_sub_ps(
-                        _mm512_loadu_ps(a1[16 * i..].as_ptr()),
-                        _mm512_loadu_ps(a0[16 * i..].as_ptr()),
-                    );
-                    a[i] = _mm512_add_ps(a[i], d1);
-                    let d2 = _mm512_sub_ps(
-                        _mm512_loadu_ps(b1[16 * i..].as_ptr()),
-                        _mm512_loadu_ps(b0[16 * i..].as_ptr()),
-                    );
-                    b[i] = _mm512_add_ps(b[i], d2);
-                }
-            }
-        }
-        let (mut s1, mut s2) = ([0.0; RANK_BLOCK], [0.0; RANK_BLOCK]);
-        for i in 0..LANES {
-            // SAFETY: the arrays hold RANK_BLOCK = 16 · LANES values.
-            unsafe {
-                _mm512_storeu_ps(s1[16 * i..].as_mut_ptr(), a[i]);
-                _mm512_storeu_ps(s2[16 * i..].as_mut_ptr(), b[i]);
-            }
-        }
-        (s1, s2)
-    }
+    mask_sums_kernel!(
+        /// As [`super::rank_sums_block`], bit for bit.
+        rank_sums_block, "avx512f", RankSums, f32, RANK_BLOCK, __m512, 16,
+        _mm512_setzero_ps, _mm512_loadu_ps, _mm512_sub_ps, _mm512_add_ps, _mm512_storeu_ps
+    );
 
-    /// As [`super::masked_sums_block`], bit for bit.
-    #[target_feature(enable = "avx512f")]
-    pub fn masked_sums_block(
-        t: &Rendered,
-        sums: &Sums,
-        x: usize,
-        y: usize,
-    ) -> ([f64; SUMS_BLOCK], [f64; SUMS_BLOCK]) {
-        const LANES: usize = SUMS_BLOCK / 8;
-        let mut a: [__m512d; LANES] = [_mm512_setzero_pd(); LANES];
-        let mut b: [__m512d; LANES] = [_mm512_setzero_pd(); LANES];
-        for &(r, x0, x1) in &t.runs {
-            let base = (y + r) * sums.stride + x;
-            let (a0, a1) = (
-                &sums.s1[base + x0..][..SUMS_BLOCK],
-                &sums.s1[base + x1..][..SUMS_BLOCK],
-            );
-            let (b0, b1) = (
-                &sums.s2[base + x0..][..SUMS_BLOCK],
-                &sums.s2[base + x1..][..SUMS_BLOCK],
-            );
-            for i in 0..LANES {
-                // SAFETY: each slice holds SUMS_BLOCK = 8 · LANES values (checked above).
-                unsafe {
-                    let d1 = _mm512_sub_pd(
-                        _mm512_loadu_pd(a1[8 * i..].as_ptr()),
-                        _mm512_loadu_pd(a0[8 * i..].as_ptr()),
-                    );
-                    a[i] = _mm512_add_pd(a[i], d1);
-                    let d2 = _mm512_sub_pd(
-                        _mm512_loadu_pd(b1[8 * i..].as_ptr()),
-                        _mm512_loadu_pd(b0[8 * i..].as_ptr()),
-                    );
-                    b[i] = _mm512_add_pd(b[i], d2);
-                }
-            }
-        }
-        let (mut s1, mut s2) = ([0.0; SUMS_BLOCK], [0.0; SUMS_BLOCK]);
-        for i in 0..LANES {
-            // SAFETY: the arrays hold SUMS_BLOCK = 8 · LANES values.
-            unsafe {
-                _mm512_storeu_pd(s1[8 * i..].as_mut_ptr(), a[i]);
-                _mm512_storeu_pd(s2[8 * i..].as_mut_ptr(), b[i]);
-            }
-        }
-        (s1, s2)
-    }
+    mask_sums_kernel!(
+        /// As [`super::masked_sums_block`], bit for bit.
+        masked_sums_block, "avx512f", Sums, f64, SUMS_BLOCK, __m512d, 8,
+        _mm512_setzero_pd, _mm512_loadu_pd, _mm512_sub_pd, _mm512_add_pd, _mm512_storeu_pd
+    );
 }
 
 /// The numerators of N positions (BLOCK or NARROW) with the fastest kernel this CPU
