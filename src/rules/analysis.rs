@@ -160,6 +160,9 @@ pub fn without_positions(text: &str) -> String {
 #[derive(Clone, Debug)]
 pub struct Disjunct {
     pub conditions: Vec<Condition>,
+    /// The condition whose partial matches logically support what the rule
+    /// asserts: the last of the `(logical ...)` CEs.
+    pub logical: Option<usize>,
     pub scope: Scope,
     pub rhs: Vec<Expr>,
 }
@@ -198,11 +201,25 @@ pub fn analyse(
     rule: &parser::RuleAst,
 ) -> Result<Vec<Disjunct>> {
     let mut result = Vec::new();
-    for ces in disjuncts(&rule.lhs)? {
+    // The logical CEs expanded apart, so each disjunct knows how many of its CEs
+    // they are (the product is in the order `disjuncts` gives the whole LHS).
+    let (logical, rest) = rule.lhs.split_at(rule.logical);
+    let heads = disjuncts(logical)?;
+    let tails = disjuncts(rest)?;
+    let expanded = heads.iter().flat_map(|h| {
+        tails
+            .iter()
+            .map(move |t| (h.len(), h.iter().chain(t).cloned().collect::<Vec<Ce>>()))
+    });
+    for (n_logical, ces) in expanded {
         let mut scope = Scope::default();
         let mut conditions: Vec<Condition> = Vec::new();
+        let mut logical_at = None;
         let what = format!("the RHS of defrule {}", rule.name);
-        for ce in &ces {
+        for (i, ce) in ces.iter().enumerate() {
+            if i == n_logical && n_logical > 0 {
+                logical_at = conditions.len().checked_sub(1);
+            }
             let mut ctx = Ctx {
                 templates,
                 functions,
@@ -272,6 +289,9 @@ pub fn analyse(
         if conditions.is_empty() {
             conditions.push(top(&scope));
         }
+        if n_logical > 0 && n_logical == ces.len() {
+            logical_at = Some(conditions.len() - 1);
+        }
         for cond in &mut conditions {
             cond.needs = needed_slots(cond);
             cond.key_needs = cond.keys.iter().map(|&(s, _)| s).collect();
@@ -292,6 +312,7 @@ pub fn analyse(
             .collect::<Result<Vec<_>>>()?;
         result.push(Disjunct {
             conditions,
+            logical: logical_at,
             scope: rhs_scope,
             rhs,
         });

@@ -13,6 +13,7 @@ use super::analysis::{self, CondKind, Disjunct};
 use super::error::{Result, RuleError};
 use super::facts::{Fact, FactText, Templates};
 use super::lexer::{read_all, Sexp};
+use super::modules::split_name;
 use super::network::{Child, Network, TokRef, ROOT};
 use super::parser::{self, Ctx, Expr, FactSpec, Scope};
 use super::value::Value;
@@ -100,14 +101,19 @@ pub struct Watch {
     pub rules: bool,
     pub activations: bool,
     pub compilations: bool,
+    pub focus: bool,
 }
 
 pub struct Rule {
     pub name: Rc<str>,
+    pub module: usize,
+    pub auto_focus: bool,
     pub salience: i32,
     pub disjuncts: Vec<Disjunct>,
     /// The last join of each disjunct (its terminal hangs there).
     pub last_joins: Vec<usize>,
+    /// The join of each disjunct's last logical CE, if it has any.
+    pub logical_joins: Vec<Option<usize>>,
 }
 
 pub struct Function {
@@ -134,7 +140,8 @@ pub struct Engine {
     pub agenda: Agenda,
     pub rules: Vec<Rule>,
     rule_ids: FxHashMap<Rc<str>, usize>,
-    deffacts: Vec<(Rc<str>, Vec<FactSpec>)>,
+    /// (name, module, facts), in definition order.
+    deffacts: Vec<(Rc<str>, usize, Vec<FactSpec>)>,
     pub functions: FxHashMap<Rc<str>, Rc<Function>>,
     globals: Vec<(Rc<str>, Expr)>,
     pub(crate) global_values: FxHashMap<Rc<str>, Value>,
@@ -161,6 +168,20 @@ pub struct Engine {
     pub(crate) token_pool: Vec<Vec<TokRef>>,
     /// `load` echoes definitions; `batch*` and `load*` do not.
     echo: bool,
+    /// The focus stack, top last ([`super::focus`]).
+    pub(crate) focus: Vec<usize>,
+    /// Set by `return` in a rule's RHS: the rule's module loses the focus.
+    pub(crate) rule_returned: bool,
+    /// Truth maintenance ([`super::logical`]): the partial match that supports
+    /// what the firing rule asserts, each supported fact's supports, each
+    /// supporting partial match's facts (newest first), and the facts that lost
+    /// their last support, to be retracted (last lost first, as CLIPS does).
+    pub(crate) logical_bind: Option<TokRef>,
+    pub(crate) support: FxHashMap<u64, Vec<TokRef>>,
+    pub(crate) dependents: FxHashMap<TokRef, Vec<u64>>,
+    pub(crate) unsupported: Vec<u64>,
+    pub(crate) forcing_retractions: bool,
+    initial_fact: usize,
 }
 
 impl Engine {
@@ -198,9 +219,18 @@ impl Engine {
             candidate_pool: Vec::new(),
             token_pool: Vec::new(),
             echo: false,
+            focus: vec![0],
+            rule_returned: false,
+            logical_bind: None,
+            support: FxHashMap::default(),
+            dependents: FxHashMap::default(),
+            unsupported: Vec::new(),
+            forcing_retractions: false,
+            initial_fact: 0,
         };
         // CLIPS 6.30 starts (and clears) with (initial-fact) as f-0.
         let id = engine.templates.implied("initial-fact").expect("new");
+        engine.initial_fact = id;
         engine
             .assert_fact(id, vec![Value::multi(Vec::new())])
             .expect("initial fact");
@@ -224,7 +254,14 @@ impl Engine {
     /// Assert a fact; None when an equal fact exists (duplication off).
     pub fn assert_fact(&mut self, template: usize, fields: Vec<Value>) -> Result<Option<u64>> {
         let fields: Rc<[Value]> = Rc::from(fields);
-        if !self.fact_duplication && self.fact_ids.contains_key(&(template, fields.clone())) {
+        if !self.fact_duplication {
+            if let Some(&existing) = self.fact_ids.get(&(template, fields.clone())) {
+                self.support_existing(existing);
+                return Ok(None);
+            }
+        }
+        // A fact whose logical support went away earlier in the RHS is not asserted.
+        if self.logical_bind.is_some_and(|t| !self.net.is_live(t)) {
             return Ok(None);
         }
         if self.facts.len() >= self.limits.max_facts {
@@ -249,7 +286,11 @@ impl Engine {
         }
         self.fact_ids.entry((template, fields)).or_insert(id);
         self.facts.insert(id, fact.clone());
+        if let Some(t) = self.logical_bind {
+            self.add_support(id, t);
+        }
         self.match_assert(&fact)?;
+        self.force_logical_retractions()?;
         Ok(Some(id))
     }
 
@@ -266,7 +307,9 @@ impl Engine {
         if self.fact_ids.get(&key) == Some(&id) {
             self.fact_ids.remove(&key);
         }
+        self.drop_support(id);
         self.match_retract(id)?;
+        self.force_logical_retractions()?;
         Ok(true)
     }
 
@@ -394,7 +437,7 @@ impl Engine {
                 }
             }
         };
-        let name: Rc<str> = Rc::from(ast.name.as_str());
+        let name: Rc<str> = Rc::from(split_name(&ast.name).1);
         let redefining = self.rule_ids.contains_key(&name);
         if let Some(&old) = self.rule_ids.get(&name) {
             self.remove_rule(old);
@@ -402,12 +445,14 @@ impl Engine {
         let rule_id = self.rules.len();
         let mut marks = String::new();
         let mut last_joins = Vec::new();
+        let mut logical_joins = Vec::new();
         for (d, disjunct) in disjuncts.iter().enumerate() {
             if d > 0 {
                 marks.push('\n');
             }
             let mut parent = None;
-            for cond in &disjunct.conditions {
+            let mut logical_join = None;
+            for (c, cond) in disjunct.conditions.iter().enumerate() {
                 let alpha = match &cond.alpha {
                     Some(spec) => {
                         let (a, new, widened) = self.net.alpha(spec);
@@ -428,17 +473,24 @@ impl Engine {
                 } else if !bare_top {
                     marks.push_str("=j");
                 }
+                if disjunct.logical == Some(c) {
+                    logical_join = Some(j);
+                }
                 parent = Some(j);
             }
+            logical_joins.push(logical_join);
             let last = parent.expect("a disjunct has a condition");
             marks.push_str("+j");
             last_joins.push(last);
         }
         self.rules.push(Rule {
             name: name.clone(),
+            module: self.templates.current,
+            auto_focus: ast.auto_focus,
             salience,
             disjuncts,
             last_joins: last_joins.clone(),
+            logical_joins,
         });
         self.rule_ids.insert(name.clone(), rule_id);
         if self.echo && self.watch.compilations {
@@ -477,8 +529,12 @@ impl Engine {
     }
 
     pub(crate) fn activate(&mut self, rule: usize, disjunct: usize, token: TokRef) {
-        let salience = self.rules[rule].salience;
+        let (salience, module) = (self.rules[rule].salience, self.rules[rule].module);
+        if self.rules[rule].auto_focus {
+            self.focus_on(module);
+        }
         let key = self.agenda.add(
+            module,
             salience,
             Activation {
                 rule,
@@ -550,12 +606,21 @@ impl Engine {
     pub fn run(&mut self, limit: Option<i64>) -> Result<u64> {
         self.halted = false;
         let mut fired = 0u64;
+        if self.focus.is_empty() {
+            self.focus_on(0);
+        }
         while limit.is_none_or(|l| l < 0 || (fired as i64) < l) && !self.halted {
-            let Some((key, act)) = self.agenda.pop() else {
+            // The module with the focus fires; an empty agenda gives the focus back.
+            let Some(&module) = self.focus.last() else {
                 break;
+            };
+            let Some((key, act)) = self.agenda.pop(module) else {
+                self.pop_focus();
+                continue;
             };
             let token = act.token;
             self.net.remove_activation(token, key);
+            self.templates.current = module;
             fired += 1;
             self.firings += 1;
             if let Some(max) = self.limits.max_firings {
@@ -580,6 +645,8 @@ impl Engine {
             let disjunct = &rule.disjuncts[act.disjunct];
             let rhs = disjunct.rhs.clone();
             let last = rule.last_joins[act.disjunct];
+            let logical =
+                rule.logical_joins[act.disjunct].and_then(|j| self.net.ancestor_of(token, j));
             let len = disjunct
                 .scope
                 .names
@@ -587,17 +654,26 @@ impl Engine {
                 .max(self.net.joins[last].cond.out_len);
             let mut frame = self.net.frame(token, len);
             let name = rule.name.clone();
+            let saved_bind = std::mem::replace(&mut self.logical_bind, logical);
+            self.rule_returned = false;
+            let mut result = Ok(());
             for e in &rhs {
-                self.eval(e, &mut frame).map_err(|e| {
+                if let Err(e) = self.eval(e, &mut frame) {
                     let mut e = e;
                     e.message = format!("{} (while firing defrule {name})", e.message);
-                    e
-                })?;
+                    result = Err(e);
+                    break;
+                }
                 if self.halted || self.returning.is_some() {
                     break;
                 }
             }
+            self.logical_bind = saved_bind;
             self.returning = None;
+            result?;
+            if std::mem::take(&mut self.rule_returned) {
+                self.remove_focus(self.rules[act.rule].module);
+            }
         }
         Ok(fired)
     }
@@ -612,11 +688,15 @@ impl Engine {
             self.net.joins[j].blocker.clear();
             self.net.joins[j].blocked.clear();
         }
+        self.reset_focus();
         let ids: Vec<u64> = self.facts.keys().copied().collect();
         for id in ids {
             self.retract_fact(id)?;
         }
         self.agenda.clear();
+        self.support.clear();
+        self.dependents.clear();
+        self.unsupported.clear();
         self.next_fact = 0;
         let globals = self.globals.clone();
         for (name, e) in globals {
@@ -626,25 +706,32 @@ impl Engine {
         for &j in roots.iter().rev() {
             self.left_activate(j, ROOT)?;
         }
-        let id = self.templates.implied("initial-fact")?;
-        self.assert_fact(id, vec![Value::multi(Vec::new())])?;
-        let deffacts = self.deffacts.clone();
-        for (_, specs) in deffacts {
+        self.assert_fact(self.initial_fact, vec![Value::multi(Vec::new())])?;
+        // Module by module, each module's deffacts in definition order.
+        let mut deffacts = self.deffacts.clone();
+        deffacts.sort_by_key(|d| d.1);
+        for (_, _, specs) in deffacts {
             for spec in specs {
                 let (t, fields) = self.build_fact(&spec, &mut Vec::new())?;
                 self.assert_fact(t, fields)?;
             }
         }
+        self.templates.current = 0;
         Ok(())
     }
 
     /// `(facts)`: every fact and the count.
     pub fn print_facts(&mut self) {
         let mut text = String::new();
+        let mut n = 0;
         for fact in self.facts.values() {
+            // Only the facts of templates the current module sees.
+            if !self.templates.is_visible(fact.template) {
+                continue;
+            }
+            n += 1;
             text.push_str(&format!("f-{:<5} {}\n", fact.id, self.fact_text(fact)));
         }
-        let n = self.facts.len();
         text.push_str(&format!(
             "For a total of {n} fact{}.\n",
             if n == 1 { "" } else { "s" }
@@ -742,17 +829,18 @@ impl Engine {
                         "rules" => self.watch.rules = on,
                         "activations" => self.watch.activations = on,
                         "compilations" => self.watch.compilations = on,
+                        "focus" => self.watch.focus = on,
                         "all" => {
                             self.watch = Watch {
                                 facts: on,
                                 rules: on,
                                 activations: on,
                                 compilations: on,
+                                focus: on,
                             };
                         }
-                        "statistics" | "focus" | "globals" | "deffunctions"
-                        | "generic-functions" | "methods" | "instances" | "slots" | "messages"
-                        | "message-handlers" => {}
+                        "statistics" | "globals" | "deffunctions" | "generic-functions"
+                        | "methods" | "instances" | "slots" | "messages" | "message-handlers" => {}
                         other => {
                             return Err(RuleError::new(
                                 "ARGACCES2",
@@ -823,10 +911,17 @@ impl Engine {
             .and_then(Sexp::symbol)
             .unwrap_or("")
             .to_string();
+        // `M::name` defines the construct in M, which becomes the current module.
+        let (module, bare) = split_name(&name);
+        if let (Some(m), false) = (module, matches!(head, "defmodule" | "defglobal")) {
+            self.enter_module(m, pos)?;
+        }
+        let name = bare.to_string();
         match head {
             "deftemplate" => {
-                let template = parser::deftemplate(items, pos)?;
-                if let Some(id) = self.templates.get(&template.name) {
+                let mut template = parser::deftemplate(items, pos)?;
+                template.name = Rc::from(name.as_str());
+                if let Some(id) = self.templates.own(&template.name) {
                     if self.facts.values().any(|f| f.template == id)
                         || self.net.alphas_of_template.contains_key(&id)
                     {
@@ -857,16 +952,18 @@ impl Engine {
                         .collect::<Result<Vec<_>>>()
                 })?;
                 let name: Rc<str> = Rc::from(name.as_str());
-                self.deffacts.retain(|(n, _)| *n != name);
-                self.deffacts.push((name.clone(), specs));
+                let module = self.templates.current;
+                self.deffacts.retain(|(n, m, _)| *n != name || *m != module);
+                self.deffacts.push((name.clone(), module, specs));
                 self.echo_definition("deffacts", &name);
             }
             "defrule" => self.define_rule(items, pos)?,
             "deffunction" => self.define_function(items, pos)?,
             "defglobal" => {
                 let mut i = 1;
-                if items.get(1).and_then(Sexp::symbol).is_some() {
-                    i = 2; // a module name
+                if let Some(m) = items.get(1).and_then(Sexp::symbol) {
+                    self.enter_module(m, pos)?;
+                    i = 2;
                 }
                 while i < items.len() {
                     let name = match &items[i] {
@@ -900,19 +997,19 @@ impl Engine {
                     i += 3;
                 }
             }
-            "defmodule" if name == "MAIN" => {}
+            "defmodule" => self.define_module(items, pos)?,
             _ => {
                 return Err(RuleError::at(
                     pos,
                     "",
-                    format!("{head} is outside asmplan's CLIPS subset (no COOL, no modules yet)"),
+                    format!("{head} is outside asmplan's CLIPS subset (no COOL)"),
                 ))
             }
         }
         Ok(())
     }
 
-    fn echo_definition(&mut self, kind: &str, name: &str) {
+    pub(crate) fn echo_definition(&mut self, kind: &str, name: &str) {
         if self.echo && self.watch.compilations {
             self.io
                 .write("wdialog", &format!("Defining {kind}: {name}\n"));
@@ -923,6 +1020,7 @@ impl Engine {
         let name = items.get(1).and_then(Sexp::symbol).ok_or_else(|| {
             RuleError::at(pos, "PRNTUTIL2", "Syntax Error: deffunction needs a name")
         })?;
+        let name = split_name(name).1;
         let mut at = 2;
         if matches!(
             items.get(at),

@@ -5,6 +5,7 @@ use std::fmt;
 use std::rc::Rc;
 
 use super::error::{Result, RuleError};
+use super::modules::{split_name, Kind, Module};
 use super::parser::Expr;
 use super::value::Value;
 
@@ -130,6 +131,8 @@ pub struct Template {
     pub slots: Vec<SlotDef>,
     /// An ordered fact's template: one unnamed multislot.
     pub implied: bool,
+    /// The module that owns it.
+    pub module: usize,
 }
 
 impl Template {
@@ -138,6 +141,7 @@ impl Template {
             name: Rc::from(name),
             slots: vec![SlotDef::new("implied", true)],
             implied: true,
+            module: 0,
         }
     }
     pub fn slot(&self, name: &str) -> Option<usize> {
@@ -196,18 +200,64 @@ impl fmt::Display for FactText<'_> {
     }
 }
 
-/// Every template by name, in definition order; ordered facts create their
-/// implied template on first use.
-#[derive(Clone, Debug, Default)]
+/// Every template, in definition order, and the modules that own them; names
+/// resolve from the current module ([`super::modules`]). Ordered facts create
+/// their implied template, in the current module, on first use.
+#[derive(Clone, Debug)]
 pub struct Templates {
     pub list: Vec<Template>,
-    by_name: rustc_hash::FxHashMap<Rc<str>, usize>,
+    by_name: rustc_hash::FxHashMap<(usize, Rc<str>), usize>,
+    pub modules: Vec<Module>,
+    /// The module constructs are defined in and names resolve from.
+    pub current: usize,
+}
+
+impl Default for Templates {
+    fn default() -> Templates {
+        Templates {
+            list: Vec::new(),
+            by_name: Default::default(),
+            modules: vec![Module::new("MAIN")],
+            current: 0,
+        }
+    }
 }
 
 impl Templates {
+    /// The template a name means in the current module: its own, or one it
+    /// imports (`M::name` names M's).
     pub fn get(&self, name: &str) -> Option<usize> {
-        self.by_name.get(name).copied()
+        match split_name(name) {
+            (Some(m), n) => {
+                let m = self.module(m)?;
+                self.by_name.get(&(m, Rc::from(n))).copied()
+            }
+            (None, n) => self.visible(self.current, n, 0),
+        }
     }
+
+    fn visible(&self, module: usize, name: &str, depth: usize) -> Option<usize> {
+        if let Some(&id) = self.by_name.get(&(module, Rc::from(name))) {
+            return Some(id);
+        }
+        if depth > self.modules.len() {
+            return None;
+        }
+        self.modules[module]
+            .sources(Kind::Template, name)
+            .filter(|&m| self.modules[m].exports(Kind::Template, name))
+            .find_map(|m| self.visible(m, name, depth + 1))
+    }
+
+    pub fn module(&self, name: &str) -> Option<usize> {
+        self.modules.iter().position(|m| &*m.name == name)
+    }
+
+    /// Whether facts of a template are listed by `(facts)` in the current module.
+    pub fn is_visible(&self, template: usize) -> bool {
+        self.get(&self.list[template].name) == Some(template)
+    }
+
     /// The template of an ordered fact `(name ...)`, created if new.
     pub fn implied(&mut self, name: &str) -> Result<usize> {
         match self.get(name) {
@@ -216,23 +266,37 @@ impl Templates {
                 "",
                 format!("{name} is a deftemplate; use (slot value) pairs, not ordered fields"),
             )),
-            None => Ok(self.add(Template::implied(name))),
+            None => {
+                let (_, bare) = split_name(name);
+                Ok(self.add(Template::implied(bare)))
+            }
         }
     }
-    pub fn add(&mut self, template: Template) -> usize {
+
+    /// Add a template to the current module.
+    pub fn add(&mut self, mut template: Template) -> usize {
         let id = self.list.len();
-        self.by_name.insert(template.name.clone(), id);
+        template.module = self.current;
+        self.by_name
+            .insert((self.current, template.name.clone()), id);
         self.list.push(template);
         id
     }
-    /// Replace a template in place (redefinition keeps its id).
-    pub fn define(&mut self, template: Template) -> usize {
-        match self.get(&template.name) {
-            Some(id) => {
+
+    /// Define a template in the current module; a redefinition keeps its id.
+    pub fn define(&mut self, mut template: Template) -> usize {
+        match self.by_name.get(&(self.current, template.name.clone())) {
+            Some(&id) => {
+                template.module = self.current;
                 self.list[id] = template;
                 id
             }
             None => self.add(template),
         }
+    }
+
+    /// The id of a template of the current module itself (not an imported one).
+    pub fn own(&self, name: &str) -> Option<usize> {
+        self.by_name.get(&(self.current, Rc::from(name))).copied()
     }
 }

@@ -103,6 +103,9 @@ const NAMES: &[&str] = &[
     "pop-focus",
     "list-focus-stack",
     "clear-focus-stack",
+    "get-focus-stack",
+    "get-current-module",
+    "set-current-module",
     "agenda",
     "run",
     "reset",
@@ -342,17 +345,12 @@ impl Engine {
             "nth$" | "nth" => {
                 count(name, a, 2, Some(2))?;
                 let i = int(name, &a[0])?;
+                // Out of range is nil in CLIPS 6.30, not an error (wine.clp relies on it).
                 let items = a[1].fields();
-                if i < 1 || i as usize > items.len() {
-                    return Err(RuleError::new(
-                        "MULTIFUN1",
-                        format!(
-                            "Multifield index {i} out of range 1..{} in function {name}",
-                            items.len()
-                        ),
-                    ));
-                }
-                items[i as usize - 1].clone()
+                let at = usize::try_from(i).ok().and_then(|i| i.checked_sub(1));
+                at.and_then(|i| items.get(i))
+                    .cloned()
+                    .unwrap_or_else(|| Value::sym("nil"))
             }
             "length$" | "length" => {
                 count(name, a, 1, Some(1))?;
@@ -642,14 +640,66 @@ impl Engine {
             }
             "return" => {
                 self.returning = Some(a.first().cloned().unwrap_or(Value::Void));
+                // Outside a deffunction, `return` ends the rule and its module's focus.
+                if self.depth == 0 {
+                    self.rule_returned = true;
+                }
                 Value::Void
             }
             "break" => {
                 self.returning = Some(Value::Void);
                 Value::Void
             }
-            "focus" | "pop-focus" | "clear-focus-stack" | "list-focus-stack" => Value::bool(true),
-            "get-focus" => Value::sym("MAIN"),
+            "focus" => {
+                count(name, a, 1, None)?;
+                let modules = a
+                    .iter()
+                    .map(|m| self.find_module(&text(name, m)?))
+                    .collect::<Result<Vec<_>>>()?;
+                // (focus A B) leaves A on top.
+                for &m in modules.iter().rev() {
+                    self.focus_on(m);
+                }
+                Value::bool(true)
+            }
+            "pop-focus" => match self.pop_focus() {
+                Some(m) => Value::sym(&self.templates.modules[m].name),
+                None => Value::bool(false),
+            },
+            "clear-focus-stack" => {
+                self.clear_focus();
+                Value::Void
+            }
+            "list-focus-stack" => {
+                let names: Vec<String> = self
+                    .focus
+                    .iter()
+                    .rev()
+                    .map(|&m| format!("{}\n", self.templates.modules[m].name))
+                    .collect();
+                self.io.write("wdisplay", &names.concat());
+                Value::Void
+            }
+            "get-focus-stack" => Value::multi(
+                self.focus
+                    .iter()
+                    .rev()
+                    .map(|&m| Value::sym(&self.templates.modules[m].name))
+                    .collect(),
+            ),
+            "get-focus" => match self.focus.last() {
+                Some(&m) => Value::sym(&self.templates.modules[m].name),
+                None => Value::bool(false),
+            },
+            "get-current-module" => {
+                Value::sym(&self.templates.modules[self.templates.current].name)
+            }
+            "set-current-module" => {
+                count(name, a, 1, Some(1))?;
+                let old = Value::sym(&self.templates.modules[self.templates.current].name);
+                self.templates.current = self.find_module(&text(name, &a[0])?)?;
+                old
+            }
             "set-fact-duplication" => {
                 let old = self.fact_duplication;
                 self.fact_duplication = a.first().is_some_and(Value::is_true);
@@ -678,9 +728,10 @@ impl Engine {
             }
             "agenda" => {
                 let mut s = String::new();
+                // The current module's agenda; nothing at all when it is empty.
                 let lines: Vec<String> = self
                     .agenda
-                    .iter()
+                    .of(self.templates.current)
                     .map(|(k, act)| {
                         format!(
                             "{:<6} {}: {}\n",
@@ -693,11 +744,13 @@ impl Engine {
                 for l in &lines {
                     s.push_str(l);
                 }
-                s.push_str(&format!(
-                    "For a total of {} activation{}.\n",
-                    lines.len(),
-                    if lines.len() == 1 { "" } else { "s" }
-                ));
+                if !lines.is_empty() {
+                    s.push_str(&format!(
+                        "For a total of {} activation{}.\n",
+                        lines.len(),
+                        if lines.len() == 1 { "" } else { "s" }
+                    ));
+                }
                 self.route("t", &s)?;
                 Value::Void
             }

@@ -252,10 +252,17 @@ impl Engine {
                 }
             }
         }
-        // Tokens first: they read their values from the entries.
-        while let Some(t) = self.net.first_of_fact(fact) {
-            self.delete_token(t);
+        // Tokens first: they read their values from the entries. Entry by entry
+        // (CLIPS walks the fact's pattern matches), each entry's newest first.
+        for &e in entries.iter().rev() {
+            for t in self.net.tokens_of_entry(fact, e) {
+                self.delete_token(t);
+            }
         }
+        debug_assert!(
+            !self.net.has_tokens(fact),
+            "every token of the fact is gone"
+        );
         for &e in &entries {
             self.net.free_entry(e);
         }
@@ -741,6 +748,9 @@ impl Engine {
         // The newest rule's activation goes first, as its terminal is visited first.
         for key in more.into_iter().flatten().rev().chain(first) {
             self.deactivate(key);
+        }
+        if !self.dependents.is_empty() {
+            self.token_gone(t);
         }
         self.net.free_token(t);
     }

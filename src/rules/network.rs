@@ -329,6 +329,18 @@ impl Network {
         (tok.alive && tok.gen == t.gen).then_some(tok)
     }
 
+    /// The token's ancestor made by join `j` (itself included), if any.
+    pub fn ancestor_of(&self, mut t: TokRef, j: JoinId) -> Option<TokRef> {
+        while t != ROOT {
+            let tok = self.token(t)?;
+            if tok.join() == j {
+                return Some(t);
+            }
+            t = tok.parent;
+        }
+        None
+    }
+
     pub fn is_live(&self, t: TokRef) -> bool {
         self.token(t).is_some()
     }
@@ -436,10 +448,27 @@ impl Network {
         out
     }
 
-    /// The oldest token whose own fact is this one.
-    pub fn first_of_fact(&self, fact: u64) -> Option<TokRef> {
-        let &(first, _) = self.fact_tokens.get(fact as usize)?;
-        self.live_ref(first)
+    pub fn has_tokens(&self, fact: u64) -> bool {
+        self.fact_tokens
+            .get(fact as usize)
+            .is_some_and(|&(first, _)| first != NONE)
+    }
+
+    /// The tokens whose own values are this alpha entry's, newest first: the
+    /// order CLIPS deletes an alpha match's children in (it prepends them).
+    pub fn tokens_of_entry(&self, fact: u64, entry: EntryId) -> Vec<TokRef> {
+        let mut out = Vec::new();
+        let Some(&(_, mut at)) = self.fact_tokens.get(fact as usize) else {
+            return out;
+        };
+        while at != NONE {
+            let tok = &self.tokens[at as usize];
+            if tok.entry == entry as u32 {
+                out.extend(self.live_ref(at));
+            }
+            at = tok.prev_of_fact;
+        }
+        out
     }
 
     pub fn add_activation(&mut self, t: TokRef, key: AgendaKey) {

@@ -451,6 +451,8 @@ pub struct RuleAst {
     pub salience: Option<Sexp>,
     pub auto_focus: bool,
     pub lhs: Vec<Ce>,
+    /// How many CEs at the start of `lhs` were inside `(logical ...)`.
+    pub logical: usize,
     pub rhs: Vec<Sexp>,
     pub pos: Pos,
 }
@@ -588,6 +590,7 @@ pub fn deftemplate(form: &[Sexp], pos: Pos) -> Result<Template> {
         name: Rc::from(name),
         slots,
         implied: false,
+        module: 0,
     })
 }
 
@@ -629,13 +632,41 @@ pub fn defrule(templates: &mut Templates, form: &[Sexp], pos: Pos) -> Result<Rul
             )
         })?
         + at;
+    // Truth maintenance: the facts this rule asserts last only as long as the
+    // partial match of its `(logical ...)` CEs, which come first (as in CLIPS).
+    let mut body = &form[at..arrow];
     let mut lhs = Vec::new();
+    while let Some(f) = body.first().filter(|f| f.head() == Some("logical")) {
+        let inner = &f.list().expect("a list")[1..];
+        if inner.is_empty() {
+            return Err(syntax(f.pos(), "logical (it takes conditional elements)"));
+        }
+        lhs.extend(ces(templates, inner)?);
+        body = &body[1..];
+    }
+    let logical = lhs.len();
+    lhs.extend(ces(templates, body)?);
+    Ok(RuleAst {
+        name,
+        comment,
+        salience,
+        auto_focus,
+        lhs,
+        logical,
+        rhs: form[arrow + 1..].to_vec(),
+        pos,
+    })
+}
+
+/// A list of CEs, each perhaps bound to a fact address (`?f <- (pattern)`).
+fn ces(templates: &mut Templates, forms: &[Sexp]) -> Result<Vec<Ce>> {
+    let mut out = Vec::new();
     let mut pending_address: Option<(String, Pos)> = None;
-    let mut i = at;
-    while i < arrow {
-        let f = &form[i];
+    let mut i = 0;
+    while i < forms.len() {
+        let f = &forms[i];
         if let Sexp::Atom(Atom::Var(v), p) = f {
-            if form.get(i + 1).and_then(Sexp::symbol) == Some("<-") {
+            if forms.get(i + 1).and_then(Sexp::symbol) == Some("<-") {
                 pending_address = Some((v.clone(), *p));
                 i += 2;
                 continue;
@@ -655,18 +686,13 @@ pub fn defrule(templates: &mut Templates, form: &[Sexp], pos: Pos) -> Result<Rul
                 }
             }
         }
-        lhs.push(ce);
+        out.push(ce);
         i += 1;
     }
-    Ok(RuleAst {
-        name,
-        comment,
-        salience,
-        auto_focus,
-        lhs,
-        rhs: form[arrow + 1..].to_vec(),
-        pos,
-    })
+    if let Some((_, p)) = pending_address {
+        return Err(syntax(p, "defrule (a variable before a pattern needs <-)"));
+    }
+    Ok(out)
 }
 
 fn conditional(templates: &mut Templates, form: &Sexp) -> Result<Ce> {
@@ -688,7 +714,11 @@ fn conditional(templates: &mut Templates, form: &Sexp) -> Result<Ce> {
         Some("and") => Ok(Ce::And(several(templates)?)),
         Some("or") => Ok(Ce::Or(several(templates)?)),
         Some("test") if items.len() == 2 => Ok(Ce::Test(items[1].clone())),
-        Some("logical") => Ok(Ce::And(several(templates)?)),
+        Some("logical") => Err(RuleError::at(
+            form.pos(),
+            "RULELHS1",
+            "The logical CE must be at the top level of the LHS, before the other CEs",
+        )),
         Some("forall") => {
             // (forall A B...) = (not (and A (not (and B...))))
             let mut inner = several(templates)?;

@@ -211,6 +211,84 @@ fn probes_print_what_clips_prints() {
     std::fs::copy(format!("{probes}/joins.clp"), dir.path("joins.clp")).expect("copying a probe");
     let batch = "(load \"joins.clp\")\n(watch activations)\n(reset)\n(run)\n(facts)\n(exit)\n";
     same_bytes(&dir, "joins", batch, "");
+    // The order a retraction deletes partial matches in.
+    std::fs::copy(
+        format!("{probes}/retract-order.clp"),
+        dir.path("retract-order.clp"),
+    )
+    .expect("copying a probe");
+    let batch = "(load \"retract-order.clp\")\n(watch activations)\n(assert (c))\n\
+                 (assert (a 1) (b 1) (a 2) (b 2))\n(retract 2)\n(retract 3)\n(assert (b 1))\n\
+                 (retract 1)\n(exit)\n";
+    same_bytes(&dir, "retract-order", batch, "");
+}
+
+/// Modules and the focus stack under `watch focus`, and truth maintenance
+/// under `watch facts`: what CLIPS prints, byte for byte.
+#[test]
+fn modules_focus_and_logical_probes_print_what_clips_prints() {
+    if !have_clips() {
+        return;
+    }
+    let dir = Dir::new();
+    let probes = format!("{}/tests/rules/probes", env!("CARGO_MANIFEST_DIR"));
+    for name in ["modules", "focus", "logical"] {
+        std::fs::copy(
+            format!("{probes}/{name}.clp"),
+            dir.path(&format!("{name}.clp")),
+        )
+        .expect("copying a probe");
+    }
+    let watch = "(watch focus)\n(watch facts)\n(watch activations)\n(watch rules)\n";
+    let batch = format!(
+        "(load \"modules.clp\")\n(get-current-module)\n{watch}(reset)\n(facts)\n(list-focus-stack)\n\
+         (run)\n(list-focus-stack)\n(set-current-module A)\n(facts)\n(set-current-module B)\n(facts)\n\
+         (assert (z 1))\n(facts)\n(agenda)\n(run)\n(exit)\n"
+    );
+    same_bytes(&dir, "modules", &batch, "");
+    let batch = "(load \"focus.clp\")\n(printout t (get-current-module) crlf)\n(watch focus)\n(watch facts)\n\
+                 (reset)\n(printout t (get-current-module) crlf)\n(run 1)\n(printout t (get-current-module) crlf)\n\
+                 (list-focus-stack)\n(run)\n(printout t \"cur \" (get-current-module) crlf)\n\
+                 (printout t \"focus \" (get-focus) crlf)\n(focus A)\n(focus A)\n(list-focus-stack)\n\
+                 (clear-focus-stack)\n(printout t \"focus \" (get-focus) crlf)\n(exit)\n";
+    same_bytes(&dir, "focus", batch, "");
+    let steps = "(reset)\n(run)\n(facts)\n(assert (blocker))\n(facts)\n(retract 2)\n(facts)\n\
+                 (assert (said b))\n(run)\n(retract 3)\n(facts)\n(assert (fragile))\n(run)\n(facts)\n\
+                 (modify 4 (size 40))\n(run)\n(facts)\n(modify 16 (size 1))\n(facts)\n(assert (big c))\n\
+                 (assert (item (name c) (size 50)))\n(run)\n(facts)\n(retract 13)\n(facts)\n(retract 23)\n\
+                 (facts)\n(retract 22)\n(facts)\n(exit)\n";
+    let batch = format!("(load \"logical.clp\")\n{watch}{steps}");
+    same_bytes(&dir, "logical", &batch, "");
+}
+
+/// The Debian examples that need modules, focus and `logical`: dilemma1 and
+/// cam run as they are; wine and animal answer their questions from stdin.
+#[test]
+fn dilemma1_cam_wine_and_animal_print_what_clips_prints() {
+    if !have_clips() {
+        return;
+    }
+    let dir = examples();
+    for name in ["dilemma1", "cam"] {
+        same_bytes(&dir, name, &load_reset_run(&format!("{name}.clp")), "");
+    }
+    let wine = load_reset_run("wine.clp");
+    same_bytes(
+        &dir,
+        "wine-red",
+        &wine,
+        "medium\nred\nfull\nstrong\nyes\nspicy\nmeat\n",
+    );
+    same_bytes(
+        &dir,
+        "wine-white",
+        &wine,
+        "sweet\nwhite\nlight\ndelicate\nno\npoultry\nyes\n",
+    );
+    let animal = load_reset_run("animal.clp");
+    same_bytes(&dir, "animal-shark", &animal, "yes\nno\nyes\nno\n");
+    same_bytes(&dir, "animal-penguin", &animal, "yes\nyes\nno\nyes\nno\n");
+    same_bytes(&dir, "animal-leech", &animal, "no\nyes\nno\nyes\n");
 }
 
 /// `taskplan --format text` equals CLIPS running taskplan.clp on the

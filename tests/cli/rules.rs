@@ -190,3 +190,47 @@ fn taskplan_json_steps_follow_the_text_and_rules_can_be_added() {
     assert_eq!(run.code, 0, "{}", run.stderr);
     assert_eq!(run.stdout.matches("inspect the stage by vision").count(), 8);
 }
+
+#[test]
+fn bad_modules_and_logical_ces_name_the_place() {
+    let dir = Dir::new();
+    let cases = [
+        (
+            "(defmodule A (import B ?ALL))\n",
+            "1:14:",
+            "Unable to find defmodule B",
+        ),
+        (
+            "(defrule r (a) (logical (b)) => (assert (c)))\n",
+            "1:16:",
+            "logical CE must be at the top level of the LHS, before the other CEs",
+        ),
+        (
+            "(defrule NOPE::r => )\n",
+            "1:1:",
+            "module NOPE does not exist",
+        ),
+        (
+            "(defrule r => (focus NOWHERE))\n(reset)\n(run)\n",
+            "",
+            "module NOWHERE does not exist",
+        ),
+        (
+            "(defmodule A)\n(defmodule A)\n",
+            "2:1:",
+            "Cannot redefine defmodule A",
+        ),
+    ];
+    for (text, place, message) in cases {
+        dir.write("bad.clp", text);
+        let run = asmplan(&["rules", "bad.clp"], &dir.path(""));
+        assert_eq!(run.code, 1, "{text}: {}", run.stderr);
+        assert!(
+            run.stderr.contains(&format!("bad.clp:{place}")),
+            "{text}: {}",
+            run.stderr
+        );
+        assert!(run.stderr.contains(message), "{text}: {}", run.stderr);
+        assert!(!run.stderr.contains("panicked"));
+    }
+}

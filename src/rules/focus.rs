@@ -1,0 +1,136 @@
+//! The focus stack (CLIPS engine.c): the module on top fires its agenda; when
+//! that agenda is empty the module is popped. `focus` pushes (a module already
+//! on top is not pushed again), auto-focus rules push their module when they are
+//! activated, `return` in a rule's RHS removes the rule's module, and `reset`
+//! leaves MAIN alone on the stack. The current module follows the top. With
+//! `(watch focus)` every change prints as CLIPS prints it.
+
+use super::engine::Engine;
+use super::error::{Pos, Result, RuleError};
+use super::lexer::Sexp;
+use super::modules::parse_defmodule;
+
+impl Engine {
+    fn module_name(&self, module: usize) -> &str {
+        &self.templates.modules[module].name
+    }
+
+    fn trace_focus(&mut self, text: String) {
+        if self.watch.focus {
+            self.io.write("wtrace", &text);
+        }
+    }
+
+    /// Push a module onto the focus stack, unless it is on top already.
+    pub(crate) fn focus_on(&mut self, module: usize) {
+        self.templates.current = module;
+        if self.focus.last() == Some(&module) {
+            return;
+        }
+        let text = match self.focus.last() {
+            Some(&top) => format!(
+                "==> Focus {} from {}\n",
+                self.module_name(module),
+                self.module_name(top)
+            ),
+            None => format!("==> Focus {}\n", self.module_name(module)),
+        };
+        self.trace_focus(text);
+        self.focus.push(module);
+    }
+
+    /// Pop the top of the focus stack; the module popped.
+    pub(crate) fn pop_focus(&mut self) -> Option<usize> {
+        let module = self.focus.pop()?;
+        let text = match self.focus.last() {
+            Some(&top) => format!(
+                "<== Focus {} to {}\n",
+                self.module_name(module),
+                self.module_name(top)
+            ),
+            None => format!("<== Focus {}\n", self.module_name(module)),
+        };
+        self.trace_focus(text);
+        if let Some(&top) = self.focus.last() {
+            self.templates.current = top;
+        }
+        Some(module)
+    }
+
+    /// Take a module's topmost entry off the focus stack (`return` in a RHS).
+    pub(crate) fn remove_focus(&mut self, module: usize) {
+        let Some(at) = self.focus.iter().rposition(|&m| m == module) else {
+            return;
+        };
+        if at + 1 == self.focus.len() {
+            self.pop_focus();
+        } else {
+            self.focus.remove(at);
+            let text = format!("<== Focus {}\n", self.module_name(module));
+            self.trace_focus(text);
+        }
+    }
+
+    /// `reset` and `clear-focus-stack`: empty the stack, top first.
+    pub(crate) fn clear_focus(&mut self) {
+        while self.pop_focus().is_some() {}
+    }
+
+    /// `reset`: the stack holds MAIN alone (auto-focus rules that the reset
+    /// activates push theirs on it; the reset ends with MAIN current).
+    pub(crate) fn reset_focus(&mut self) {
+        self.clear_focus();
+        self.focus_on(0);
+    }
+
+    /// The module a name means, or CLIPS's error for an unknown one.
+    pub(crate) fn find_module(&self, name: &str) -> Result<usize> {
+        self.templates.module(name).ok_or_else(|| {
+            RuleError::new(
+                "MODULDEF1",
+                format!("The module {name} does not exist (define it with defmodule first)"),
+            )
+        })
+    }
+
+    /// Make a module the current one (a construct named `M::x`, `set-current-module`).
+    pub(crate) fn enter_module(&mut self, name: &str, pos: Pos) -> Result<()> {
+        let m = self.find_module(name).map_err(|e| e.or_at(pos))?;
+        self.templates.current = m;
+        Ok(())
+    }
+
+    /// `(defmodule ...)`: MAIN may be given its exports once (CLIPS warns that it
+    /// redefines it); any other name is new. The module becomes the current one.
+    pub(crate) fn define_module(&mut self, items: &[Sexp], pos: Pos) -> Result<()> {
+        let templates = &self.templates;
+        let module = parse_defmodule(items, pos, &|n| templates.module(n))?;
+        match self.templates.module(&module.name) {
+            Some(0) => {
+                self.io.write(
+                    "wwarning",
+                    "\n[CSTRCPSR1] WARNING: Redefining defmodule: MAIN\n",
+                );
+                self.templates.modules[0] = module;
+                self.templates.current = 0;
+            }
+            Some(_) => {
+                return Err(RuleError::at(
+                    pos,
+                    "CSTRCPSR4",
+                    format!(
+                        "Cannot redefine defmodule {} while it is in use",
+                        module.name
+                    ),
+                ))
+            }
+            None => {
+                let name = module.name.clone();
+                self.templates.modules.push(module);
+                self.templates.current = self.templates.modules.len() - 1;
+                self.echo_definition("defmodule", &name);
+            }
+        }
+        Ok(())
+    }
+}
