@@ -39,6 +39,10 @@ add wordgame "$(lrr wordgame.clp)"
 add mab "$(lrr mab.clp)"
 add auto "$(lrr auto.clp)" 'no\nyes\nno\nyes\nno\nno\nno\nyes\n'
 add stove "$(lrr stove.clp)" '1\ny\nn\ny\nn\ny\nn\ny\nn\ny\nn\n'
+add dilemma1 "$(lrr dilemma1.clp)"
+add cam "$(lrr cam.clp)"
+add wine "$(lrr wine.clp)" 'medium\nred\nfull\nstrong\nyes\nspicy\nmeat\n'
+add animal "$(lrr animal.clp)" 'yes\nyes\nno\nyes\nno\n'
 add sudoku-grid3x3-p1 "$(sudoku grid3x3-p1)"
 add sudoku-grid3x3-p18 "$(sudoku grid3x3-p18)"
 add sudoku-grid4x4-p17 "$(sudoku grid4x4-p17)"

@@ -54,6 +54,9 @@ fn example(path: &str) -> Option<String> {
         .then(|| String::from_utf8_lossy(&out.stdout).into_owned())
 }
 
+/// Every program of the README's compatibility table, in process, with the
+/// scripted answers the CLIPS comparison uses (benches/compare-clips.sh times
+/// the same programs as whole processes next to CLIPS).
 fn bench_examples(c: &mut Criterion) {
     let sudoku = |puzzle: &str| {
         let files = [
@@ -62,18 +65,28 @@ fn bench_examples(c: &mut Criterion) {
             "sudoku/output-simple.clp".to_string(),
             format!("sudoku/puzzles/{puzzle}.clp"),
         ];
-        (format!("sudoku-{puzzle}"), files.to_vec())
+        (format!("sudoku-{puzzle}"), files.to_vec(), "")
+    };
+    let one = |name: &str, answers: &'static str| {
+        (name.to_string(), vec![format!("{name}.clp")], answers)
     };
     let programs = [
-        ("zebra".to_string(), vec!["zebra.clp".to_string()]),
-        ("wordgame".to_string(), vec!["wordgame.clp".to_string()]),
-        ("mab".to_string(), vec!["mab.clp".to_string()]),
+        one("zebra", ""),
+        one("wordgame", ""),
+        one("mab", ""),
+        one("auto", "no\nyes\nno\nyes\nno\nno\nno\nyes\n"),
+        one("stove", "1\ny\nn\ny\nn\ny\nn\ny\nn\ny\nn\n"),
+        one("dilemma1", ""),
+        one("cam", ""),
+        one("wine", "medium\nred\nfull\nstrong\nyes\nspicy\nmeat\n"),
+        one("animal", "yes\nyes\nno\nyes\nno\n"),
         sudoku("grid3x3-p1"),
         sudoku("grid3x3-p18"),
+        sudoku("grid4x4-p17"),
     ];
     let mut group = c.benchmark_group("rules/clips-examples");
     group.sample_size(10);
-    for (name, files) in programs {
+    for (name, files, answers) in programs {
         let Some(texts) = files.iter().map(|f| example(f)).collect::<Option<Vec<_>>>() else {
             eprintln!("rules/clips-examples/{name}: SKIPPED, {EXAMPLES} (clips-common) is missing");
             continue;
@@ -87,6 +100,7 @@ fn bench_examples(c: &mut Criterion) {
             b.iter(|| {
                 let io = BufferIo {
                     files: files.iter().cloned().zip(texts.iter().cloned()).collect(),
+                    input: answers.lines().map(str::to_string).collect(),
                     ..BufferIo::default()
                 };
                 let mut engine = Engine::new(Box::new(io));

@@ -10,7 +10,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use clap::Args;
 
-use crate::rules::{Engine, Flow, Io, Limits};
+use crate::rules::{BufferIo, Engine, Flow, Io, Limits};
 
 #[derive(Debug, Args)]
 pub struct RulesArgs {
@@ -120,5 +120,12 @@ pub fn run(args: &RulesArgs) -> Result<()> {
             break;
         }
     }
+    // The process ends here: flush the output, and leave the network to the OS
+    // rather than free it token by token (a few percent of a short program).
+    drop(std::mem::replace(
+        &mut engine.io,
+        Box::new(BufferIo::default()),
+    ));
+    std::mem::forget(engine);
     Ok(())
 }

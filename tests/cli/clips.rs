@@ -259,6 +259,16 @@ fn modules_focus_and_logical_probes_print_what_clips_prints() {
                  (facts)\n(retract 22)\n(facts)\n(exit)\n";
     let batch = format!("(load \"logical.clp\")\n{watch}{steps}");
     same_bytes(&dir, "logical", &batch, "");
+    // Module-owned defglobals, deffunction scope, switch, loop-for-count ranges,
+    // format to nil, fact duplication, default-dynamic.
+    std::fs::copy(
+        format!("{probes}/constructs.clp"),
+        dir.path("constructs.clp"),
+    )
+    .expect("copying a probe");
+    let batch = "(load \"constructs.clp\")\n(watch facts)\n(reset)\n(run)\n(facts)\n\
+                 (printout t ?*count* crlf)\n(reset)\n(printout t ?*count* crlf)\n(exit)\n";
+    same_bytes(&dir, "constructs", batch, "");
 }
 
 /// The Debian examples that need modules, focus and `logical`: dilemma1 and
