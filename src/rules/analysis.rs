@@ -164,7 +164,8 @@ pub struct Disjunct {
     /// asserts: the last of the `(logical ...)` CEs.
     pub logical: Option<usize>,
     pub scope: Scope,
-    pub rhs: Vec<Expr>,
+    /// Shared, so firing the rule does not copy its actions.
+    pub rhs: std::rc::Rc<[Expr]>,
 }
 
 /// Expand `or` (and flatten `and`) into a list of CE lists.
@@ -309,7 +310,7 @@ pub fn analyse(
             .rhs
             .iter()
             .map(|f| parser::expr(&mut ctx, &mut rhs_scope, f))
-            .collect::<Result<Vec<_>>>()?;
+            .collect::<Result<std::rc::Rc<[Expr]>>>()?;
         result.push(Disjunct {
             conditions,
             logical: logical_at,

@@ -657,7 +657,7 @@ impl Engine {
             let saved_bind = std::mem::replace(&mut self.logical_bind, logical);
             self.rule_returned = false;
             let mut result = Ok(());
-            for e in &rhs {
+            for e in rhs.iter() {
                 if let Err(e) = self.eval(e, &mut frame) {
                     let mut e = e;
                     e.message = format!("{} (while firing defrule {name})", e.message);
