@@ -6,7 +6,7 @@
 use std::collections::BTreeMap;
 use std::rc::Rc;
 
-use rustc_hash::FxHashMap;
+use rustc_hash::{FxHashMap, FxHashSet};
 
 use super::agenda::{Activation, Agenda};
 use super::analysis::{self, CondKind, Disjunct};
@@ -168,6 +168,8 @@ pub struct Engine {
     pub(crate) token_pool: Vec<Vec<TokRef>>,
     /// `load` echoes definitions; `batch*` and `load*` do not.
     echo: bool,
+    /// `load` printed construct marks (compilations unwatched) and owes a newline.
+    marks_printed: bool,
     /// The focus stack, top last ([`super::focus`]).
     pub(crate) focus: Vec<usize>,
     /// Set by `return` in a rule's RHS: the rule's module loses the focus.
@@ -219,6 +221,7 @@ impl Engine {
             candidate_pool: Vec::new(),
             token_pool: Vec::new(),
             echo: false,
+            marks_printed: false,
             focus: vec![0],
             rule_returned: false,
             logical_bind: None,
@@ -493,11 +496,7 @@ impl Engine {
             logical_joins,
         });
         self.rule_ids.insert(name.clone(), rule_id);
-        if self.echo && self.watch.compilations {
-            let verb = if redefining { "Redefining" } else { "Defining" };
-            self.io
-                .write("wdialog", &format!("{verb} defrule: {name} {marks}\n"));
-        }
+        self.echo_construct("defrule", &name, redefining, &format!(" {marks}"));
         for (d, &last) in last_joins.iter().enumerate() {
             self.net.joins[last]
                 .children
@@ -526,6 +525,26 @@ impl Engine {
         }
         let name = self.rules[rule].name.clone();
         self.rule_ids.remove(&name);
+        // The joins only this rule used go with it.
+        let chain = |net: &Network, last: usize, set: &mut FxHashSet<usize>| {
+            let mut j = Some(last);
+            while let Some(at) = j {
+                set.insert(at);
+                j = net.joins[at].parent;
+            }
+        };
+        let mut retired = FxHashSet::default();
+        for &last in &self.rules[rule].last_joins {
+            chain(&self.net, last, &mut retired);
+        }
+        let mut used = FxHashSet::default();
+        for &r in self.rule_ids.values() {
+            for &last in &self.rules[r].last_joins {
+                chain(&self.net, last, &mut used);
+            }
+        }
+        retired.retain(|j| !used.contains(j));
+        self.net.retire_joins(&retired);
     }
 
     pub(crate) fn activate(&mut self, rule: usize, disjunct: usize, token: TokRef) {
@@ -775,6 +794,9 @@ impl Engine {
             Ok(())
         })();
         self.echo = saved;
+        if std::mem::take(&mut self.marks_printed) {
+            self.io.write("wdialog", "\n");
+        }
         result
     }
 
@@ -801,9 +823,12 @@ impl Engine {
                     let io = std::mem::replace(&mut self.io, Box::new(BufferIo::default()));
                     let limits = self.limits.clone();
                     let out_dir = self.out_dir.take();
+                    let watch = self.watch;
                     *self = Engine::new(io);
+                    // What is watched survives a clear, as in CLIPS.
                     self.limits = limits;
                     self.out_dir = out_dir;
+                    self.watch = watch;
                 }
                 "run" => {
                     let limit = match items.get(1) {
@@ -932,8 +957,9 @@ impl Engine {
                         ));
                     }
                 }
+                let redefining = self.templates.own(&template.name).is_some();
                 self.templates.define(template);
-                self.echo_definition("deftemplate", &name);
+                self.echo_construct("deftemplate", &name, redefining, "");
             }
             "deffacts" => {
                 let mut scope = Scope::default();
@@ -953,9 +979,11 @@ impl Engine {
                 })?;
                 let name: Rc<str> = Rc::from(name.as_str());
                 let module = self.templates.current;
+                let before = self.deffacts.len();
                 self.deffacts.retain(|(n, m, _)| *n != name || *m != module);
+                let redefining = self.deffacts.len() < before;
                 self.deffacts.push((name.clone(), module, specs));
-                self.echo_definition("deffacts", &name);
+                self.echo_construct("deffacts", &name, redefining, "");
             }
             "defrule" => self.define_rule(items, pos)?,
             "deffunction" => self.define_function(items, pos)?,
@@ -991,9 +1019,11 @@ impl Engine {
                     let v = self.eval(&e, &mut Vec::new())?;
                     let name: Rc<str> = Rc::from(name.as_str());
                     self.global_values.insert(name.clone(), v);
+                    let before = self.globals.len();
                     self.globals.retain(|(n, _)| *n != name);
+                    let redefining = self.globals.len() < before;
                     self.globals.push((name.clone(), e));
-                    self.echo_definition("defglobal", &name);
+                    self.echo_construct("defglobal", &name, redefining, "");
                     i += 3;
                 }
             }
@@ -1010,9 +1040,32 @@ impl Engine {
     }
 
     pub(crate) fn echo_definition(&mut self, kind: &str, name: &str) {
-        if self.echo && self.watch.compilations {
-            self.io
-                .write("wdialog", &format!("Defining {kind}: {name}\n"));
+        self.echo_construct(kind, name, false, "");
+    }
+
+    /// `load`'s trace of one construct; a redefinition is CLIPS's warning.
+    /// `marks` follows a defrule's name (its joins, `+j` new and `=j` shared).
+    pub(crate) fn echo_construct(&mut self, kind: &str, name: &str, redefining: bool, marks: &str) {
+        if self.echo && !self.watch.compilations {
+            // Unwatched, `load` prints one character per construct, and a newline
+            // after the file.
+            let mark = match kind {
+                "defrule" => "*",
+                "deftemplate" => "%",
+                "deffacts" => "$",
+                "deffunction" => "!",
+                "defglobal" => ":",
+                _ => "+",
+            };
+            self.io.write("wdialog", mark);
+            self.marks_printed = true;
+        } else if self.echo {
+            let text = if redefining {
+                format!("\n[CSTRCPSR1] WARNING: Redefining {kind}: {name}{marks}\n")
+            } else {
+                format!("Defining {kind}: {name}{marks}\n")
+            };
+            self.io.write("wdialog", &text);
         }
     }
 
@@ -1057,6 +1110,7 @@ impl Engine {
         }
         let required = scope.names.len() - usize::from(rest);
         let name_rc: Rc<str> = Rc::from(name);
+        let redefining = self.functions.contains_key(&name_rc);
         // Declare first, so the body may call itself.
         self.functions.insert(
             name_rc.clone(),
@@ -1091,7 +1145,7 @@ impl Engine {
                 body,
             }),
         );
-        self.echo_definition("deffunction", name);
+        self.echo_construct("deffunction", name, redefining, "");
         Ok(())
     }
 }

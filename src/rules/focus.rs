@@ -107,10 +107,7 @@ impl Engine {
         let module = parse_defmodule(items, pos, &|n| templates.module(n))?;
         match self.templates.module(&module.name) {
             Some(0) => {
-                self.io.write(
-                    "wwarning",
-                    "\n[CSTRCPSR1] WARNING: Redefining defmodule: MAIN\n",
-                );
+                self.echo_construct("defmodule", "MAIN", true, "");
                 self.templates.modules[0] = module;
                 self.templates.current = 0;
             }

@@ -7,7 +7,7 @@ use std::rc::Rc;
 
 use std::hash::{Hash, Hasher};
 
-use rustc_hash::{FxHashMap, FxHasher};
+use rustc_hash::{FxHashMap, FxHashSet, FxHasher};
 
 use super::analysis::{AlphaPart, AlphaSpec, CondKind, Condition};
 use super::value::Value;
@@ -316,6 +316,13 @@ impl Network {
     }
 
     /// Joins whose left input is the root token, in creation order.
+    /// Joins no rule uses any more (their rule was redefined or removed) are
+    /// not shared again: CLIPS deletes them, so the new definition builds its
+    /// own (`+j`, not `=j`, in the load trace).
+    pub fn retire_joins(&mut self, retired: &FxHashSet<JoinId>) {
+        self.join_by_key.retain(|_, j| !retired.contains(j));
+    }
+
     pub fn root_joins(&self) -> impl DoubleEndedIterator<Item = JoinId> + '_ {
         self.joins
             .iter()

@@ -269,6 +269,13 @@ fn modules_focus_and_logical_probes_print_what_clips_prints() {
     let batch = "(load \"constructs.clp\")\n(watch facts)\n(reset)\n(run)\n(facts)\n\
                  (printout t ?*count* crlf)\n(reset)\n(printout t ?*count* crlf)\n(exit)\n";
     same_bytes(&dir, "constructs", batch, "");
+    // Redefinitions warn; with compilations unwatched, load prints a mark per construct.
+    std::fs::copy(format!("{probes}/redefine.clp"), dir.path("redefine.clp"))
+        .expect("copying a probe");
+    let batch =
+        "(load \"redefine.clp\")\n(unwatch compilations)\n(load \"redefine.clp\")\n(clear)\n\
+                 (load \"modules.clp\")\n(exit)\n";
+    same_bytes(&dir, "redefine", batch, "");
 }
 
 /// The Debian examples that need modules, focus and `logical`: dilemma1 and
@@ -299,6 +306,24 @@ fn dilemma1_cam_wine_and_animal_print_what_clips_prints() {
     same_bytes(&dir, "animal-shark", &animal, "yes\nno\nyes\nno\n");
     same_bytes(&dir, "animal-penguin", &animal, "yes\nyes\nno\nyes\nno\n");
     same_bytes(&dir, "animal-leech", &animal, "no\nyes\nno\nyes\n");
+}
+
+/// The other Debian examples without COOL, with scripted answers (rpc is left
+/// out: it plays with `(set-strategy random)`).
+#[test]
+fn usedcar_ttt_nematode_and_rx7_with_scripted_answers() {
+    if !have_clips() {
+        return;
+    }
+    let dir = examples();
+    let ones = "1\n".repeat(200);
+    same_bytes(&dir, "usedcar", &load_reset_run("usedcar.clp"), &ones);
+    let moves = "1\n1\n2\n2\n3\n1\n1\n3\n2\n1\n3\n3\n1\n2\n2\n3\nno\n";
+    same_bytes(&dir, "ttt", &load_reset_run("ttt.clp"), moves);
+    let answers = format!("yes\nyes\npresent\n{}", "yes\n".repeat(40));
+    same_bytes(&dir, "nematode", &load_reset_run("nematode.clp"), &answers);
+    let answers = format!("1\n{}7\n", "no\n".repeat(30));
+    same_bytes(&dir, "rx7", &load_reset_run("rx7.clp"), &answers);
 }
 
 /// `taskplan --format text` equals CLIPS running taskplan.clp on the

@@ -1,0 +1,11 @@
+;; Redefinitions: CLIPS warns, and a redefined rule builds its joins afresh.
+(defrule a (x) =>)
+(defrule a (x) =>)
+(deftemplate t (slot a))
+(deftemplate t (slot a))
+(deffacts f (x))
+(deffacts f (x))
+(deffunction g ())
+(deffunction g ())
+(defglobal ?*a* = 1)
+(defglobal ?*a* = 1)
