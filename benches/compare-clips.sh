@@ -43,6 +43,10 @@ add dilemma1 "$(lrr dilemma1.clp)"
 add cam "$(lrr cam.clp)"
 add wine "$(lrr wine.clp)" 'medium\nred\nfull\nstrong\nyes\nspicy\nmeat\n'
 add animal "$(lrr animal.clp)" 'yes\nyes\nno\nyes\nno\n'
+add usedcar "$(lrr usedcar.clp)" "$(printf '1\\n%.0s' $(seq 200))"
+add ttt "$(lrr ttt.clp)" '1\n1\n2\n2\n3\n1\n1\n3\n2\n1\n3\n3\n1\n2\n2\n3\nno\n'
+add nematode "$(lrr nematode.clp)" "yes\nyes\npresent\n$(printf 'yes\\n%.0s' $(seq 40))"
+add rx7 "$(lrr rx7.clp)" "1\n$(printf 'no\\n%.0s' $(seq 30))7\n"
 add sudoku-grid3x3-p1 "$(sudoku grid3x3-p1)"
 add sudoku-grid3x3-p18 "$(sudoku grid3x3-p18)"
 add sudoku-grid4x4-p17 "$(sudoku grid4x4-p17)"

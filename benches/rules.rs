@@ -54,6 +54,11 @@ fn example(path: &str) -> Option<String> {
         .then(|| String::from_utf8_lossy(&out.stdout).into_owned())
 }
 
+/// Scripted answers (as in tests/cli/clips.rs and benches/compare-clips.sh).
+const USEDCAR: &str = "1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n1\n";
+const NEMATODE: &str = "yes\nyes\npresent\nyes\nyes\nyes\nyes\nyes\nyes\nyes\nyes\nyes\nyes\n";
+const RX7: &str = "1\nno\nno\nno\nno\nno\nno\nno\nno\nno\nno\nno\nno\n7\n";
+
 /// Every program of the README's compatibility table, in process, with the
 /// scripted answers the CLIPS comparison uses (benches/compare-clips.sh times
 /// the same programs as whole processes next to CLIPS).
@@ -80,6 +85,13 @@ fn bench_examples(c: &mut Criterion) {
         one("cam", ""),
         one("wine", "medium\nred\nfull\nstrong\nyes\nspicy\nmeat\n"),
         one("animal", "yes\nyes\nno\nyes\nno\n"),
+        one("usedcar", USEDCAR),
+        one(
+            "ttt",
+            "1\n1\n2\n2\n3\n1\n1\n3\n2\n1\n3\n3\n1\n2\n2\n3\nno\n",
+        ),
+        one("nematode", NEMATODE),
+        one("rx7", RX7),
         sudoku("grid3x3-p1"),
         sudoku("grid3x3-p18"),
         sudoku("grid4x4-p17"),
