@@ -35,19 +35,42 @@ impl Plane {
 pub fn value_plane(img: &DynamicImage) -> (Plane, Option<Plane>) {
     let (w, h) = img.dimensions();
     let (w, h) = (w as usize, h as usize);
-    let rgba = img.to_rgba8();
-    let mut v = Plane::new(w, h);
-    let mut mask = Plane::new(w, h);
-    let mut opaque = true;
-    for (k, p) in rgba.pixels().enumerate() {
-        let [r, g, b, a] = p.0;
-        v.data[k] = f32::from(r.max(g).max(b)) / 255.0;
-        let on = a >= 128;
-        mask.data[k] = if on { 1.0 } else { 0.0 };
-        opaque &= on;
+    let value = |r: u8, g: u8, b: u8| f32::from(r.max(g).max(b)) / 255.0;
+    // 8-bit RGB and RGBA are read in place (a scene is 1.3 Mpx: converting it to
+    // RGBA first and filling a mask it does not need took longer than reading it).
+    let rgba = match img {
+        DynamicImage::ImageRgb8(rgb) => {
+            let data = rgb
+                .as_raw()
+                .chunks_exact(3)
+                .map(|p| value(p[0], p[1], p[2]));
+            return (plane(w, h, data.collect()), None);
+        }
+        DynamicImage::ImageRgba8(rgba) => std::borrow::Cow::Borrowed(rgba),
+        other => std::borrow::Cow::Owned(other.to_rgba8()),
+    };
+    let raw = rgba.as_raw();
+    let v = raw
+        .chunks_exact(4)
+        .map(|p| value(p[0], p[1], p[2]))
+        .collect();
+    let opaque = raw.chunks_exact(4).all(|p| p[3] >= 128);
+    let mask = (img.color().has_alpha() && !opaque).then(|| {
+        let on = raw
+            .chunks_exact(4)
+            .map(|p| if p[3] >= 128 { 1.0 } else { 0.0 });
+        plane(w, h, on.collect())
+    });
+    (plane(w, h, v), mask)
+}
+
+fn plane(width: usize, height: usize, data: Vec<f32>) -> Plane {
+    debug_assert_eq!(data.len(), width * height);
+    Plane {
+        width,
+        height,
+        data,
     }
-    let has_alpha = img.color().has_alpha();
-    (v, (has_alpha && !opaque).then_some(mask))
 }
 
 #[cfg(test)]
@@ -63,6 +86,18 @@ mod tests {
         let (v, mask) = value_plane(&DynamicImage::ImageRgb8(img));
         assert_eq!(v.data, [200.0 / 255.0, 1.0]);
         assert!(mask.is_none());
+    }
+
+    #[test]
+    fn grey_and_opaque_images_read_as_rgba_do() {
+        let grey = DynamicImage::ImageLuma8(image::GrayImage::from_raw(2, 1, vec![0, 51]).unwrap());
+        let (v, mask) = value_plane(&grey);
+        assert_eq!(v.data, [0.0, 0.2]);
+        assert!(mask.is_none());
+        let opaque = RgbaImage::from_raw(1, 1, vec![9, 8, 7, 200]).unwrap();
+        let (v, mask) = value_plane(&DynamicImage::ImageRgba8(opaque));
+        assert_eq!(v.data, [9.0 / 255.0]);
+        assert!(mask.is_none(), "alpha 200 everywhere is no mask");
     }
 
     #[test]
