@@ -266,10 +266,17 @@ impl Templates {
                 "",
                 format!("{name} is a deftemplate; use (slot value) pairs, not ordered fields"),
             )),
-            None => {
-                let (_, bare) = split_name(name);
-                Ok(self.add(Template::implied(bare)))
-            }
+            None => match split_name(name) {
+                // `M::name` names a template that must exist in M.
+                (Some(m), bare) => Err(RuleError::new(
+                    "PRNTUTIL1",
+                    match self.module(m) {
+                        None => format!("Unable to find defmodule {m}"),
+                        Some(_) => format!("Unable to find deftemplate {bare} in module {m}"),
+                    },
+                )),
+                (None, bare) => Ok(self.add(Template::implied(bare))),
+            },
         }
     }
 

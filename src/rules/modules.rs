@@ -218,6 +218,9 @@ mod tests {
         // MAIN does not export `private`; a qualified name still names it.
         assert_eq!(t.get("private"), None);
         assert_eq!(t.get("MAIN::private"), Some(private));
+        // A qualified name must exist: no implied template is made for it.
+        assert!(t.implied("MAIN::nothing").is_err());
+        assert!(t.implied("NOPE::nothing").is_err());
         // An ordered fact unknown in B gets its own implied template there.
         let local = t.implied("private").unwrap();
         assert_ne!(local, private);
