@@ -15,10 +15,18 @@ impl Engine {
         &self.templates.modules[module].name
     }
 
-    fn trace_focus(&mut self, text: String) {
-        if self.watch.focus {
-            self.io.write("wtrace", &text);
+    /// Under `(watch focus)`: `==> Focus A from B`, `<== Focus A to B`, or the
+    /// same without the other module.
+    fn trace_focus(&mut self, arrow: &str, module: usize, word: &str, other: Option<usize>) {
+        if !self.watch.focus {
+            return;
         }
+        let name = self.module_name(module);
+        let text = match other {
+            Some(o) => format!("{arrow} Focus {name} {word} {}\n", self.module_name(o)),
+            None => format!("{arrow} Focus {name}\n"),
+        };
+        self.io.write("wtrace", &text);
     }
 
     /// Push a module onto the focus stack, unless it is on top already.
@@ -27,30 +35,14 @@ impl Engine {
         if self.focus.last() == Some(&module) {
             return;
         }
-        let text = match self.focus.last() {
-            Some(&top) => format!(
-                "==> Focus {} from {}\n",
-                self.module_name(module),
-                self.module_name(top)
-            ),
-            None => format!("==> Focus {}\n", self.module_name(module)),
-        };
-        self.trace_focus(text);
+        self.trace_focus("==>", module, "from", self.focus.last().copied());
         self.focus.push(module);
     }
 
     /// Pop the top of the focus stack; the module popped.
     pub(crate) fn pop_focus(&mut self) -> Option<usize> {
         let module = self.focus.pop()?;
-        let text = match self.focus.last() {
-            Some(&top) => format!(
-                "<== Focus {} to {}\n",
-                self.module_name(module),
-                self.module_name(top)
-            ),
-            None => format!("<== Focus {}\n", self.module_name(module)),
-        };
-        self.trace_focus(text);
+        self.trace_focus("<==", module, "to", self.focus.last().copied());
         if let Some(&top) = self.focus.last() {
             self.templates.current = top;
         }
@@ -66,8 +58,7 @@ impl Engine {
             self.pop_focus();
         } else {
             self.focus.remove(at);
-            let text = format!("<== Focus {}\n", self.module_name(module));
-            self.trace_focus(text);
+            self.trace_focus("<==", module, "to", None);
         }
     }
 

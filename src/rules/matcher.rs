@@ -253,9 +253,11 @@ impl Engine {
             }
         }
         // Tokens first: they read their values from the entries. Entry by entry
-        // (CLIPS walks the fact's pattern matches), each entry's newest first.
+        // (CLIPS walks the fact's pattern matches, newest first), and each entry's
+        // newest token first, as CLIPS prepends an alpha match's children.
+        let tokens = self.net.tokens_of_fact(fact);
         for &e in entries.iter().rev() {
-            for t in self.net.tokens_of_entry(fact, e) {
+            for &(_, t) in tokens.iter().filter(|&&(en, _)| en == e) {
                 self.delete_token(t);
             }
         }

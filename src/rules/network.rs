@@ -461,18 +461,15 @@ impl Network {
             .is_some_and(|&(first, _)| first != NONE)
     }
 
-    /// The tokens whose own values are this alpha entry's, newest first: the
-    /// order CLIPS deletes an alpha match's children in (it prepends them).
-    pub fn tokens_of_entry(&self, fact: u64, entry: EntryId) -> Vec<TokRef> {
+    /// The tokens whose own fact this is, newest first, each with its alpha entry.
+    pub fn tokens_of_fact(&self, fact: u64) -> Vec<(EntryId, TokRef)> {
         let mut out = Vec::new();
         let Some(&(_, mut at)) = self.fact_tokens.get(fact as usize) else {
             return out;
         };
         while at != NONE {
             let tok = &self.tokens[at as usize];
-            if tok.entry == entry as u32 {
-                out.extend(self.live_ref(at));
-            }
+            out.extend(self.live_ref(at).map(|t| (tok.entry as EntryId, t)));
             at = tok.prev_of_fact;
         }
         out
