@@ -9,10 +9,16 @@ use super::engine::Engine;
 use super::error::{Pos, Result, RuleError};
 use super::lexer::Sexp;
 use super::modules::parse_defmodule;
+use super::value::Value;
 
 impl Engine {
     fn module_name(&self, module: usize) -> &str {
         &self.templates.modules[module].name
+    }
+
+    /// A module's name as a symbol (what the focus functions return).
+    pub(crate) fn module_symbol(&self, module: usize) -> Value {
+        Value::sym(self.module_name(module))
     }
 
     /// Under `(watch focus)`: `==> Focus A from B`, `<== Focus A to B`, or the

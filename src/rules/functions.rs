@@ -663,7 +663,7 @@ impl Engine {
                 Value::bool(true)
             }
             "pop-focus" => match self.pop_focus() {
-                Some(m) => Value::sym(&self.templates.modules[m].name),
+                Some(m) => self.module_symbol(m),
                 None => Value::bool(false),
             },
             "clear-focus-stack" => {
@@ -684,19 +684,17 @@ impl Engine {
                 self.focus
                     .iter()
                     .rev()
-                    .map(|&m| Value::sym(&self.templates.modules[m].name))
+                    .map(|&m| self.module_symbol(m))
                     .collect(),
             ),
             "get-focus" => match self.focus.last() {
-                Some(&m) => Value::sym(&self.templates.modules[m].name),
+                Some(&m) => self.module_symbol(m),
                 None => Value::bool(false),
             },
-            "get-current-module" => {
-                Value::sym(&self.templates.modules[self.templates.current].name)
-            }
+            "get-current-module" => self.module_symbol(self.templates.current),
             "set-current-module" => {
                 count(name, a, 1, Some(1))?;
-                let old = Value::sym(&self.templates.modules[self.templates.current].name);
+                let old = self.module_symbol(self.templates.current);
                 self.templates.current = self.find_module(&text(name, &a[0])?)?;
                 old
             }
