@@ -391,6 +391,26 @@ fn rank_sums(t: &Rendered, sums: &RankSums, x: usize, y: usize) -> (f32, f32) {
     (a, b)
 }
 
+/// Calls a kernel with the fastest instruction set this CPU has: the AVX-512
+/// module's, else the AVX2 module's, else the portable one (all give the same
+/// bits; a proptest checks it). Used as the whole body of a `*_fast` function.
+macro_rules! fastest {
+    ($kernel:ident $(::<$($g:ident),*>)? ($($arg:expr),*)) => {{
+        #[cfg(target_arch = "x86_64")]
+        {
+            if avx512::available() {
+                // SAFETY: AVX-512F is present (checked).
+                return unsafe { avx512::$kernel$(::<$($g),*>)?($($arg),*) };
+            }
+            if avx2::available() {
+                // SAFETY: AVX2 is present (checked).
+                return unsafe { avx2::$kernel$(::<$($g),*>)?($($arg),*) };
+            }
+        }
+        $kernel$(::<$($g),*>)?($($arg),*)
+    }};
+}
+
 /// [`rank_sums_block`] with the fastest kernel this CPU has.
 #[inline(always)]
 fn rank_sums_block_fast(
@@ -399,18 +419,7 @@ fn rank_sums_block_fast(
     x: usize,
     y: usize,
 ) -> ([f32; RANK_BLOCK], [f32; RANK_BLOCK]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if avx512::available() {
-            // SAFETY: AVX-512F is present (checked).
-            return unsafe { avx512::rank_sums_block(t, sums, x, y) };
-        }
-        if avx2::available() {
-            // SAFETY: AVX2 is present (checked).
-            return unsafe { avx2::rank_sums_block(t, sums, x, y) };
-        }
-    }
-    rank_sums_block(t, sums, x, y)
+    fastest!(rank_sums_block(t, sums, x, y))
 }
 
 /// The coarse sweep's map: the NCC with [`RankSums`] at every top-left corner (x, y),
@@ -784,18 +793,7 @@ fn numerators_block_fast<const BY_ROW: bool, const N: usize>(
     x: usize,
     y: usize,
 ) -> [f64; N] {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if avx512::available() {
-            // SAFETY: AVX-512F is present (checked).
-            return unsafe { avx512::numerators_block::<BY_ROW, N>(t, scene, x, y) };
-        }
-        if avx2::available() {
-            // SAFETY: AVX2 is present (checked).
-            return unsafe { avx2::numerators_block::<BY_ROW, N>(t, scene, x, y) };
-        }
-    }
-    numerators_block::<BY_ROW, N>(t, scene, x, y)
+    fastest!(numerators_block::<BY_ROW, N>(t, scene, x, y))
 }
 
 /// Σ T′ S for the positions (x .. x + num.len(), y), written into `num`.
@@ -908,18 +906,7 @@ fn masked_sums_block_fast(
     x: usize,
     y: usize,
 ) -> ([f64; SUMS_BLOCK], [f64; SUMS_BLOCK]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if avx512::available() {
-            // SAFETY: AVX-512F is present (checked).
-            return unsafe { avx512::masked_sums_block(t, sums, x, y) };
-        }
-        if avx2::available() {
-            // SAFETY: AVX2 is present (checked).
-            return unsafe { avx2::masked_sums_block(t, sums, x, y) };
-        }
-    }
-    masked_sums_block(t, sums, x, y)
+    fastest!(masked_sums_block(t, sums, x, y))
 }
 
 /// NCC at every top-left corner (x, y) with x in `xs`, y in `ys` (the rendering must
