@@ -183,6 +183,20 @@ fn sudoku_4x4_p17() {
     sudoku("grid4x4-p17");
 }
 
+/// A fresh folder holding the named probes of tests/rules/probes.
+fn probes(names: &[&str]) -> Dir {
+    let dir = Dir::new();
+    let from = format!("{}/tests/rules/probes", env!("CARGO_MANIFEST_DIR"));
+    for name in names {
+        std::fs::copy(
+            format!("{from}/{name}.clp"),
+            dir.path(&format!("{name}.clp")),
+        )
+        .expect("copying a probe");
+    }
+    dir
+}
+
 /// Small programs for the orders the issue names: join sharing, newest
 /// join first, multifield matches, not/exists, watch lines, printing.
 #[test]
@@ -190,33 +204,20 @@ fn probes_print_what_clips_prints() {
     if !have_clips() {
         return;
     }
-    let dir = Dir::new();
-    let probes = format!("{}/tests/rules/probes", env!("CARGO_MANIFEST_DIR"));
+    let dir = probes(&["sharing", "functions", "watch", "joins", "retract-order"]);
     for name in ["sharing", "functions"] {
-        std::fs::copy(
-            format!("{probes}/{name}.clp"),
-            dir.path(&format!("{name}.clp")),
-        )
-        .expect("copying a probe");
         let batch = format!("(load \"{name}.clp\")\n(reset)\n(facts)\n(run)\n(exit)\n");
         same_bytes(&dir, name, &batch, "");
     }
-    std::fs::copy(format!("{probes}/watch.clp"), dir.path("watch.clp")).expect("copying a probe");
     let batch = "(load \"watch.clp\")\n(watch facts)\n(watch activations)\n(watch rules)\n(reset)\n\
                  (assert (b 1) (b 2) (c 1))\n(assert (tp (m 1 \"a\" b 2.5)))\n(run 2)\n(run)\n(unwatch all)\n\
                  (assert (b 1))\n(facts)\n(exit)\n";
     same_bytes(&dir, "watch", batch, "");
     // Joins on `?x&?a|?b`, pattern nodes told apart by their hash keys and
     // own-variable tests, block lists and child deletion, under churn.
-    std::fs::copy(format!("{probes}/joins.clp"), dir.path("joins.clp")).expect("copying a probe");
     let batch = "(load \"joins.clp\")\n(watch activations)\n(reset)\n(run)\n(facts)\n(exit)\n";
     same_bytes(&dir, "joins", batch, "");
     // The order a retraction deletes partial matches in.
-    std::fs::copy(
-        format!("{probes}/retract-order.clp"),
-        dir.path("retract-order.clp"),
-    )
-    .expect("copying a probe");
     let batch = "(load \"retract-order.clp\")\n(watch activations)\n(assert (c))\n\
                  (assert (a 1) (b 1) (a 2) (b 2))\n(retract 2)\n(retract 3)\n(assert (b 1))\n\
                  (retract 1)\n(exit)\n";
@@ -230,15 +231,7 @@ fn modules_focus_and_logical_probes_print_what_clips_prints() {
     if !have_clips() {
         return;
     }
-    let dir = Dir::new();
-    let probes = format!("{}/tests/rules/probes", env!("CARGO_MANIFEST_DIR"));
-    for name in ["modules", "focus", "logical"] {
-        std::fs::copy(
-            format!("{probes}/{name}.clp"),
-            dir.path(&format!("{name}.clp")),
-        )
-        .expect("copying a probe");
-    }
+    let dir = probes(&["modules", "focus", "logical", "constructs", "redefine"]);
     let watch = "(watch focus)\n(watch facts)\n(watch activations)\n(watch rules)\n";
     let batch = format!(
         "(load \"modules.clp\")\n(get-current-module)\n{watch}(reset)\n(facts)\n(list-focus-stack)\n\
@@ -261,17 +254,10 @@ fn modules_focus_and_logical_probes_print_what_clips_prints() {
     same_bytes(&dir, "logical", &batch, "");
     // Module-owned defglobals, deffunction scope, switch, loop-for-count ranges,
     // format to nil, fact duplication, default-dynamic.
-    std::fs::copy(
-        format!("{probes}/constructs.clp"),
-        dir.path("constructs.clp"),
-    )
-    .expect("copying a probe");
     let batch = "(load \"constructs.clp\")\n(watch facts)\n(reset)\n(run)\n(facts)\n\
                  (printout t ?*count* crlf)\n(reset)\n(printout t ?*count* crlf)\n(exit)\n";
     same_bytes(&dir, "constructs", batch, "");
     // Redefinitions warn; with compilations unwatched, load prints a mark per construct.
-    std::fs::copy(format!("{probes}/redefine.clp"), dir.path("redefine.clp"))
-        .expect("copying a probe");
     let batch =
         "(load \"redefine.clp\")\n(unwatch compilations)\n(load \"redefine.clp\")\n(clear)\n\
                  (load \"modules.clp\")\n(exit)\n";
