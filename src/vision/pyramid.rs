@@ -3,6 +3,8 @@
 //! BORDER_REFLECT_101) and keeps every second pixel, so level-l pixel i sits on level-0
 //! pixel 2^l · i — as OpenCV's pyrDown.
 
+use rayon::prelude::*;
+
 use super::ncc::bilinear;
 use super::value::Plane;
 
@@ -23,31 +25,37 @@ pub fn down(p: &Plane) -> Plane {
     let (w, h) = (p.width, p.height);
     let (ow, oh) = (w.div_ceil(2), h.div_ceil(2));
     const K: [f32; 5] = [1.0 / 16.0, 4.0 / 16.0, 6.0 / 16.0, 4.0 / 16.0, 1.0 / 16.0];
-    // Horizontal pass at the kept columns, then vertical at the kept rows.
+    // Horizontal pass at the kept columns, then vertical at the kept rows; rows in
+    // parallel (the scene's first step is 1.3 Mpx that every search waits for).
     let mut tmp = Plane::new(ow, h);
-    for y in 0..h {
-        let row = p.row(y);
-        for ox in 0..ow {
-            let c = 2 * ox as isize;
-            let mut acc = 0.0;
-            for (k, wk) in K.iter().enumerate() {
-                acc += wk * row[reflect(c + k as isize - 2, w)];
+    tmp.data
+        .par_chunks_mut(ow)
+        .zip(p.data.par_chunks(w))
+        .for_each(|(out, row)| {
+            for (ox, o) in out.iter_mut().enumerate() {
+                let c = 2 * ox as isize;
+                let mut acc = 0.0;
+                for (k, wk) in K.iter().enumerate() {
+                    acc += wk * row[reflect(c + k as isize - 2, w)];
+                }
+                *o = acc;
             }
-            tmp.data[y * ow + ox] = acc;
-        }
-    }
+        });
     let mut out = Plane::new(ow, oh);
-    for oy in 0..oh {
-        let c = 2 * oy as isize;
-        let rows: [usize; 5] = std::array::from_fn(|k| reflect(c + k as isize - 2, h));
-        for ox in 0..ow {
-            let mut acc = 0.0;
-            for (k, wk) in K.iter().enumerate() {
-                acc += wk * tmp.data[rows[k] * ow + ox];
+    out.data
+        .par_chunks_mut(ow)
+        .enumerate()
+        .for_each(|(oy, out)| {
+            let c = 2 * oy as isize;
+            let rows: [usize; 5] = std::array::from_fn(|k| reflect(c + k as isize - 2, h));
+            for (ox, o) in out.iter_mut().enumerate() {
+                let mut acc = 0.0;
+                for (k, wk) in K.iter().enumerate() {
+                    acc += wk * tmp.data[rows[k] * ow + ox];
+                }
+                *o = acc;
             }
-            out.data[oy * ow + ox] = acc;
-        }
-    }
+        });
     out
 }
 
@@ -110,31 +118,25 @@ fn shrink_kernel(zoom: f64) -> Vec<f32> {
 /// Shrinks a plane by `zoom` ∈ (1, 2]: blurred by `shrink_kernel` (borders as in
 /// [`down`]), then sampled every `zoom` pixels, so new pixel i sits on old pixel
 /// zoom · i. Between pyramid levels it gives each template a coarse plane of its own
-/// size: the coarse search's cost falls with the fifth power of the size (positions,
-/// template pixels and angles).
+/// size: the coarse search's cost falls with the third power of the size (positions,
+/// rows of the mask and angles).
 pub fn shrink(p: &Plane, zoom: f64) -> Plane {
     let k = shrink_kernel(zoom);
-    let r = (k.len() / 2) as isize;
     let (w, h) = (p.width, p.height);
     let mut tmp = Plane::new(w, h);
-    for y in 0..h {
-        let row = p.row(y);
-        for x in 0..w {
-            tmp.data[y * w + x] = k
-                .iter()
-                .enumerate()
-                .map(|(j, kj)| kj * row[reflect(x as isize + j as isize - r, w)])
-                .sum();
-        }
+    for (out, row) in tmp.data.chunks_exact_mut(w).zip(p.data.chunks_exact(w)) {
+        convolve_row(row, &k, out);
     }
     let mut blurred = Plane::new(w, h);
-    for y in 0..h {
-        for x in 0..w {
-            blurred.data[y * w + x] = k
-                .iter()
-                .enumerate()
-                .map(|(j, kj)| kj * tmp.data[reflect(y as isize + j as isize - r, h) * w + x])
-                .sum();
+    let r = (k.len() / 2) as isize;
+    for (y, out) in blurred.data.chunks_exact_mut(w).enumerate() {
+        // Tap by tap over the whole row, which vectorizes; each pixel still adds its
+        // taps in order, from zero.
+        for (j, &kj) in k.iter().enumerate() {
+            let src = &tmp.data[reflect(y as isize + j as isize - r, h) * w..][..w];
+            for (o, &v) in out.iter_mut().zip(src) {
+                *o += kj * v;
+            }
         }
     }
     let ow = ((w - 1) as f64 / zoom).floor() as usize + 1;
@@ -146,6 +148,34 @@ pub fn shrink(p: &Plane, zoom: f64) -> Plane {
         }
     }
     out
+}
+
+/// One row convolved with the centred kernel `k`, borders reflected as in [`down`]:
+/// each pixel adds its taps in order, from zero; the reflection only near the ends.
+fn convolve_row(row: &[f32], k: &[f32], out: &mut [f32]) {
+    let (w, r) = (row.len(), k.len() / 2);
+    let tap = |x: usize| -> f32 {
+        k.iter()
+            .enumerate()
+            .map(|(j, kj)| kj * row[reflect(x as isize + j as isize - r as isize, w)])
+            .sum()
+    };
+    if w <= 2 * r {
+        for (x, o) in out.iter_mut().enumerate() {
+            *o = tap(x);
+        }
+        return;
+    }
+    for x in (0..r).chain(w - r..w) {
+        out[x] = tap(x);
+    }
+    let inner = &mut out[r..w - r];
+    inner.fill(0.0);
+    for (j, &kj) in k.iter().enumerate() {
+        for (o, &v) in inner.iter_mut().zip(&row[j..]) {
+            *o += kj * v;
+        }
+    }
 }
 
 /// A template and its mask blurred for shrinking by `zoom`, by normalized convolution
