@@ -9,6 +9,7 @@ use anyhow::{anyhow, bail, Context, Result};
 use base64::Engine as _;
 use clap::Args;
 use image::RgbaImage;
+use rayon::prelude::*;
 
 use super::image_io::{encode_png, load};
 use super::io::{parse_doc, read_input, write_file, write_output};
@@ -119,12 +120,20 @@ fn load_calibration(path: &Path) -> Result<Calibration> {
 /// # Errors
 /// Unreadable inputs; `Exit` with code 3 when a part is not found.
 pub fn run(args: &LocateArgs) -> Result<()> {
-    let scene_img = load(&args.scene)?;
-    let scene = value_plane(&scene_img).0;
-    let mut named = Vec::new();
-    for (name, path) in templates(args)? {
-        named.push(NamedTemplate::from_image(&name, &load(&path)?));
-    }
+    // The scene and the templates decode on different threads (each decoder is
+    // serial); the first error in argument order is the one reported.
+    let (scene, named) = rayon::join(
+        || load(&args.scene).map(|img| (value_plane(&img).0, img)),
+        || {
+            let loaded: Vec<Result<NamedTemplate>> = templates(args)?
+                .into_par_iter()
+                .map(|(name, path)| Ok(NamedTemplate::from_image(&name, &load(&path)?)))
+                .collect();
+            loaded.into_iter().collect::<Result<Vec<_>>>()
+        },
+    );
+    let (scene, scene_img) = scene?;
+    let named = named?;
     let calibration = args
         .calibration
         .as_deref()
