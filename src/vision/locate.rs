@@ -116,11 +116,22 @@ pub fn locate(
             ));
         }
     }
-    let pyramid = Scene::new(scene, cfg.levels);
     let search_cfg = Config {
         spare: SPARE,
         ..cfg.clone()
     };
+    // Every template's coarse sweep first (while the scene's sums are made), then
+    // every fine search: the first phase needs only the pyramid.
+    let (pyramid, swept) = Scene::build(scene, cfg.levels, |levels| {
+        templates
+            .par_iter()
+            .map(|t| {
+                let tpl = Template::new(&t.plane, t.mask.as_ref(), cfg.levels);
+                let sweep = coarse_sweep(levels, &tpl, &search_cfg);
+                (tpl, sweep)
+            })
+            .collect::<Vec<_>>()
+    });
     let to_doc = |f: &Found| {
         let world = calibration.map(|c| {
             (
@@ -139,11 +150,9 @@ pub fn locate(
             angle_world_deg: world.map(|w| w.1),
         }
     };
-    let searched: Vec<(Template, Coarse, Vec<MatchDoc>)> = templates
-        .par_iter()
-        .map(|t| {
-            let tpl = Template::new(&t.plane, t.mask.as_ref(), cfg.levels);
-            let sweep = coarse_sweep(&pyramid, &tpl, &search_cfg);
+    let searched: Vec<(Template, Coarse, Vec<MatchDoc>)> = swept
+        .into_par_iter()
+        .map(|(tpl, sweep)| {
             let found = search_from(&pyramid, &tpl, &search_cfg, &sweep, &[]);
             let matches = found.iter().map(to_doc).collect();
             (tpl, sweep, matches)

@@ -13,4 +13,5 @@ pub mod overlay;
 pub mod pyramid;
 pub mod scene;
 pub mod search;
+pub mod spectral;
 pub mod value;

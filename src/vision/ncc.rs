@@ -82,6 +82,7 @@ pub fn render(
     // The values go straight into the rendering's buffer and become deviations from
     // the mean below; the mask is kept as its row runs.
     let mut vals = vec![0.0f32; width * height];
+    let mut on = vec![false; width];
     let mut runs = Vec::new();
     let (mut n, mut total) = (0usize, 0.0f64);
     let inv = 1.0 / scale;
@@ -111,16 +112,6 @@ pub fn render(
         let a = ix.max(iy).max(first as f64).ceil().min(last as f64) as usize;
         let b = (jx.min(jy).floor() + 1.0).clamp(a as f64, last as f64) as usize;
         let row_runs = runs.len();
-        let mut on_row = |qx: usize, on: bool, run_start: &mut Option<usize>| match (on, *run_start)
-        {
-            (true, None) => *run_start = Some(qx),
-            (false, Some(a)) => {
-                runs.push((qy, a, qx));
-                *run_start = None;
-            }
-            _ => {}
-        };
-        let mut run_start = None;
         let row = &mut vals[qy * width..(qy + 1) * width];
         let general = |qx: usize, out: &mut f32| {
             let dx = (qx as f64 - ox) * inv;
@@ -136,18 +127,29 @@ pub fn render(
                 on
             }
         };
-        for (qx, out) in (first..a).zip(&mut row[first..a]) {
-            let on = general(qx, out);
-            on_row(qx, on, &mut run_start);
+        let flags = &mut on[..width];
+        for qx in (first..a).chain(b..last) {
+            flags[qx] = general(qx, &mut row[qx]);
         }
-        for (qx, out) in (a..b).zip(&mut row[a..b]) {
-            let (px, py) = (px0 + pxs * qx as f64, py0 + pys * qx as f64);
-            let on = sample_inside(src, mask, px, py, out);
-            on_row(qx, on, &mut run_start);
-        }
-        for (qx, out) in (b..last).zip(&mut row[b..last]) {
-            let on = general(qx, out);
-            on_row(qx, on, &mut run_start);
+        sample_inside_row(
+            src,
+            mask,
+            (px0, pxs),
+            (py0, pys),
+            a,
+            &mut row[a..b],
+            &mut flags[a..b],
+        );
+        let mut run_start = None;
+        for (qx, &f) in flags.iter().enumerate().take(last).skip(first) {
+            match (f, run_start) {
+                (true, None) => run_start = Some(qx),
+                (false, Some(a)) => {
+                    runs.push((qy, a, qx));
+                    run_start = None;
+                }
+                _ => {}
+            }
         }
         if let Some(a) = run_start {
             runs.push((qy, a, last));
@@ -171,6 +173,35 @@ fn interval(base: f64, slope: f64, lo: f64, hi: f64) -> (f64, f64) {
     }
     let (a, b) = ((lo - base) / slope, (hi - base) / slope);
     (a.min(b), a.max(b))
+}
+
+/// The bilinear samples at (x, y) = (x0 + xs · q, y0 + ys · q) for q = first, first + 1,
+/// …, each strictly inside [0, w − 1) × [0, h − 1) of the template: the value into
+/// `out` (0 off the mask) and whether it is on the mask into `on`. The arithmetic is
+/// [`Bilinear`]'s, step for step; the AVX2 kernel does eight samples at a time with
+/// gathers (the refinement's renderings were a fifth of the search) and gives the
+/// same bits.
+fn sample_inside_row(
+    src: &Plane,
+    mask: Option<&Plane>,
+    xs: (f64, f64),
+    ys: (f64, f64),
+    first: usize,
+    out: &mut [f32],
+    on: &mut [bool],
+) {
+    assert!(mask.is_none_or(|m| m.data.len() == src.data.len()) && out.len() == on.len());
+    let mut done = 0;
+    #[cfg(target_arch = "x86_64")]
+    if avx2::available() {
+        // SAFETY: AVX2 and FMA are present (checked).
+        done = unsafe { avx2::sample_inside_row(src, mask, xs, ys, first, out, on) };
+    }
+    for i in done..out.len() {
+        let q = (first + i) as f64;
+        let (x, y) = (xs.0 + xs.1 * q, ys.0 + ys.1 * q);
+        on[i] = sample_inside(src, mask, x, y, &mut out[i]);
+    }
 }
 
 /// The bilinear sample at (x, y) strictly inside [0, w − 1) × [0, h − 1) of the
@@ -423,39 +454,38 @@ fn rank_sums_block_fast(
 }
 
 /// The coarse sweep's map: the NCC with [`RankSums`] at every top-left corner (x, y),
-/// x in `xs`, y in `ys`, handed to `each` a row at a time (y, scores), so that it
-/// stays in the cache while the sweep takes what it keeps.
+/// x < `nx`, y < `ny`, from the numerators (rows of `stride` values, as
+/// [`super::spectral::Spectrum::correlate`] gives them), handed to `each` a block at a
+/// time (x, y, scores of x, x + 1, …) while it is in registers. Blocks cover each row;
+/// the last one may overlap the one before (its positions are handed over twice).
 #[multiversion(targets("x86_64+avx2"))]
 pub fn rank_rows(
     t: &Rendered,
-    scene: &Plane,
+    (nums, stride): (&[f32], usize),
     sums: &RankSums,
-    xs: std::ops::Range<usize>,
-    ys: std::ops::Range<usize>,
-    each: &mut dyn FnMut(usize, &[f32]),
+    nx: usize,
+    ny: usize,
+    each: &mut dyn FnMut(usize, usize, &[f32]),
 ) {
-    let nx = xs.len();
-    let mut row = vec![0.0f32; nx];
-    let mut num = vec![0.0f64; nx];
-    let (mut s1, mut s2) = (vec![0.0f32; nx], vec![0.0f32; nx]);
     let (n_pixels, norm) = (t.n as f32, t.norm as f32);
-    for y in ys {
-        numerators_row::<false>(t, scene, xs.start, y, &mut num);
+    let mut out = [0.0f32; RANK_BLOCK];
+    for y in 0..ny {
+        let num = &nums[y * stride..][..nx];
         if nx < RANK_BLOCK {
-            for i in 0..nx {
-                (s1[i], s2[i]) = rank_sums(t, sums, xs.start + i, y);
+            for (x, o) in out.iter_mut().enumerate().take(nx) {
+                let (a, b) = rank_sums(t, sums, x, y);
+                *o = rank_finish(num[x], a, b, n_pixels, norm);
             }
-        } else {
-            blocks::<RANK_BLOCK>(nx, |at| {
-                let (a, b) = rank_sums_block_fast(t, sums, xs.start + at, y);
-                s1[at..at + RANK_BLOCK].copy_from_slice(&a);
-                s2[at..at + RANK_BLOCK].copy_from_slice(&b);
-            });
+            each(0, y, &out[..nx]);
+            continue;
         }
-        for (((o, &n), &a), &b) in row.iter_mut().zip(&num).zip(&s1).zip(&s2) {
-            *o = rank_finish(n as f32, a, b, n_pixels, norm);
-        }
-        each(y, &row);
+        blocks::<RANK_BLOCK>(nx, |at| {
+            let (a, b) = rank_sums_block_fast(t, sums, at, y);
+            for (i, o) in out.iter_mut().enumerate() {
+                *o = rank_finish(num[at + i], a[i], b[i], n_pixels, norm);
+            }
+            each(at, y, &out);
+        });
     }
 }
 
@@ -543,41 +573,44 @@ pub fn ncc_at(t: &Rendered, scene: &Plane, sums: &Sums, x: usize, y: usize) -> f
 /// is as long as the template), and AVX-512 gained nothing over AVX2.
 pub const BLOCK: usize = 64;
 
-/// Σ T′ S for the BLOCK positions whose top-left corners are (x .. x + BLOCK, y):
-/// f32 fused multiply-adds (one rounding each, `mul_add`) within a template row,
-/// summed into f64 row by row (`BY_ROW`), since a large region (inspection) would
-/// otherwise lose digits; the coarse sweep's small renderings add in f32 throughout,
-/// which leaves out a tenth of its time (the flushes). Each lane adds its products in
-/// template order, so the SIMD kernels give the same bits. Fused, the kernel takes 10 % less of the coarse sweep than a
-/// multiply and an add; without FMA hardware `mul_add` is a slow library call, but
-/// every x86-64 CPU with AVX2 has it (and that kernel is the one used).
-fn numerators_block<const BY_ROW: bool, const N: usize>(
+/// Σ T′ S for the N positions whose top-left corners are (x .. x + N, y + dy), for each
+/// of R rows dy: f32 fused multiply-adds (one rounding each, `mul_add`) within a
+/// template row, summed into f64 row by row, since a large region (inspection) would
+/// otherwise lose digits. Each lane adds its products in template order, so the SIMD
+/// kernels give the same bits, and so does any R for a row. Fused, the kernel takes
+/// 10 % less than a multiply and an add; without FMA hardware `mul_add` is a slow
+/// library call, but every x86-64 CPU with AVX2 has it (and that kernel is the one
+/// used). R > 1 is for narrow windows (see [`NARROW`]): one register per row is one
+/// chain of dependent adds, and R rows at once keep R chains going.
+fn numerators_block<const N: usize, const R: usize>(
     t: &Rendered,
     scene: &Plane,
     x: usize,
     y: usize,
-) -> [f64; N] {
-    let mut total = [0.0f64; N];
-    let mut acc = [0.0f32; N];
+) -> [[f64; N]; R] {
+    let mut total = [[0.0f64; N]; R];
+    let mut acc = [[0.0f32; N]; R];
     let mut last_row = usize::MAX;
     for &(r, x0, x1) in &t.runs {
-        if BY_ROW && r != last_row {
-            for (tot, a) in total.iter_mut().zip(acc.iter_mut()) {
+        if r != last_row {
+            for (tot, a) in total.iter_mut().flatten().zip(acc.iter_mut().flatten()) {
                 *tot += f64::from(*a);
                 *a = 0.0;
             }
             last_row = r;
         }
-        let srow = &scene.row(y + r)[x..];
         let trow = &t.t[r * t.width..(r + 1) * t.width];
-        for c in x0..x1 {
-            let coef = trow[c];
-            for (a, s) in acc.iter_mut().zip(&srow[c..c + N]) {
-                *a = coef.mul_add(*s, *a);
+        for (dy, acc) in acc.iter_mut().enumerate() {
+            let srow = &scene.row(y + dy + r)[x..];
+            for c in x0..x1 {
+                let coef = trow[c];
+                for (a, s) in acc.iter_mut().zip(&srow[c..c + N]) {
+                    *a = coef.mul_add(*s, *a);
+                }
             }
         }
     }
-    for (tot, a) in total.iter_mut().zip(&acc) {
+    for (tot, a) in total.iter_mut().flatten().zip(acc.iter().flatten()) {
         *tot += f64::from(*a);
     }
     total
@@ -633,17 +666,73 @@ macro_rules! mask_sums_kernel {
     };
 }
 
+/// The numerator kernel ([`numerators_block`]) for one instruction set: `$width` f32
+/// lanes of `$vec` per register, fused multiply-adds, each lane adding its products
+/// in template order, so every kernel gives the portable bits.
+#[cfg(target_arch = "x86_64")]
+macro_rules! numerators_kernel {
+    ($feature:literal, $vec:ty, $width:literal, $zero:ident, $store:ident, $load:ident,
+     $splat:ident, $fmadd:ident) => {
+        /// As [`super::numerators_block`], bit for bit.
+        #[target_feature(enable = $feature)]
+        pub fn numerators_block<const N: usize, const R: usize>(
+            t: &Rendered,
+            scene: &Plane,
+            x: usize,
+            y: usize,
+        ) -> [[f64; N]; R] {
+            // Registers for the widest block; a narrower one uses the first N / $width.
+            let lanes_used = N / $width;
+            debug_assert!(N.is_multiple_of($width) && N <= BLOCK);
+            let mut total = [[0.0f64; N]; R];
+            let mut acc: [[$vec; BLOCK / $width]; R] = [[$zero(); BLOCK / $width]; R];
+            let flush = |total: &mut [[f64; N]; R], acc: &mut [[$vec; BLOCK / $width]; R]| {
+                for (total, acc) in total.iter_mut().zip(acc.iter_mut()) {
+                    let mut lanes = [0.0f32; N];
+                    for (i, a) in acc.iter_mut().enumerate().take(lanes_used) {
+                        // SAFETY: `lanes[$width * i..]` holds at least $width floats.
+                        unsafe { $store(lanes[$width * i..].as_mut_ptr(), *a) };
+                        *a = $zero();
+                    }
+                    for (tot, l) in total.iter_mut().zip(&lanes) {
+                        *tot += f64::from(*l);
+                    }
+                }
+            };
+            let mut last_row = usize::MAX;
+            for &(r, x0, x1) in &t.runs {
+                if r != last_row {
+                    flush(&mut total, &mut acc);
+                    last_row = r;
+                }
+                let srows: [&[f32]; R] = std::array::from_fn(|dy| &scene.row(y + dy + r)[x..]);
+                let trow = &t.t[r * t.width..(r + 1) * t.width];
+                for c in x0..x1 {
+                    let coef = $splat(trow[c]);
+                    for (acc, srow) in acc.iter_mut().zip(&srows) {
+                        let s = &srow[c..c + N];
+                        for (i, a) in acc.iter_mut().enumerate().take(lanes_used) {
+                            // SAFETY: `s` holds N ≥ $width · (i + 1) floats (checked by
+                            // the slice).
+                            let v = unsafe { $load(s[$width * i..].as_ptr()) };
+                            *a = $fmadd(coef, v, *a);
+                        }
+                    }
+                }
+            }
+            flush(&mut total, &mut acc);
+            total
+        }
+    };
+}
+
 /// The numerator kernel in 256-bit registers: LLVM's cost model for generic x86-64
 /// keeps the portable loop in 128-bit ones (unaligned 32-byte loads count as slow),
 /// which halves its speed on every CPU made since 2013.
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use super::{Plane, RankSums, Rendered, Sums, BLOCK, RANK_BLOCK, SUMS_BLOCK};
-    use std::arch::x86_64::{
-        __m256, __m256d, _mm256_add_pd, _mm256_add_ps, _mm256_fmadd_ps, _mm256_loadu_pd,
-        _mm256_loadu_ps, _mm256_set1_ps, _mm256_setzero_pd, _mm256_setzero_ps, _mm256_storeu_pd,
-        _mm256_storeu_ps, _mm256_sub_pd, _mm256_sub_ps,
-    };
+    use std::arch::x86_64::*;
 
     mask_sums_kernel!(
         /// As [`super::rank_sums_block`], bit for bit.
@@ -657,56 +746,95 @@ mod avx2 {
         _mm256_setzero_pd, _mm256_loadu_pd, _mm256_sub_pd, _mm256_add_pd, _mm256_storeu_pd
     );
 
+    /// As [`super::sample_inside_row`] for the first multiple of eight samples, bit
+    /// for bit (no fused multiply-adds: each product and sum rounds as the portable
+    /// code's does); returns how many it did. The gather indices are clamped to the
+    /// plane, so a caller's wrong interval gives wrong values, never a wild read.
+    #[target_feature(enable = "avx2,fma")]
+    pub fn sample_inside_row(
+        src: &Plane,
+        mask: Option<&Plane>,
+        (x0, xs): (f64, f64),
+        (y0, ys): (f64, f64),
+        first: usize,
+        out: &mut [f32],
+        on: &mut [bool],
+    ) -> usize {
+        let w = src.width;
+        let n = src.data.len();
+        if n < w + 2 || n > i32::MAX as usize || out.len() < 8 {
+            return 0;
+        }
+        let last = (n - w - 2) as i32;
+        let (vx0, vxs) = (_mm256_set1_pd(x0), _mm256_set1_pd(xs));
+        let (vy0, vys) = (_mm256_set1_pd(y0), _mm256_set1_pd(ys));
+        let (vw, vlast) = (_mm256_set1_epi32(w as i32), _mm256_set1_epi32(last));
+        let (one, half) = (_mm256_set1_ps(1.0), _mm256_set1_ps(0.5));
+        // The bilinear sample of plane `d` at indices `at` (top-left) and weights.
+        let sample = |d: &[f32], at: __m256i, fx: __m256, fy: __m256| {
+            let p = d.as_ptr();
+            // SAFETY: 0 ≤ at ≤ n − w − 2 (clamped below), so at + w + 1 < n.
+            let (t0, t1, b0, b1) = unsafe {
+                (
+                    _mm256_i32gather_ps::<4>(p, at),
+                    _mm256_i32gather_ps::<4>(p.add(1), at),
+                    _mm256_i32gather_ps::<4>(p.add(w), at),
+                    _mm256_i32gather_ps::<4>(p.add(w + 1), at),
+                )
+            };
+            let (gx, gy) = (_mm256_sub_ps(one, fx), _mm256_sub_ps(one, fy));
+            let t = _mm256_add_ps(_mm256_mul_ps(t0, gx), _mm256_mul_ps(t1, fx));
+            let b = _mm256_add_ps(_mm256_mul_ps(b0, gx), _mm256_mul_ps(b1, fx));
+            _mm256_add_ps(_mm256_mul_ps(t, gy), _mm256_mul_ps(b, fy))
+        };
+        // Four coordinates in f64, their integer parts in i32 and fractions in f32.
+        let split = |q: __m256d, v0: __m256d, vs: __m256d| {
+            let c = _mm256_add_pd(v0, _mm256_mul_pd(vs, q));
+            let i = _mm256_cvttpd_epi32(c);
+            (i, _mm256_cvtpd_ps(_mm256_sub_pd(c, _mm256_cvtepi32_pd(i))))
+        };
+        let count = out.len() / 8 * 8;
+        for k in (0..count).step_by(8) {
+            let q0 = (first + k) as f64;
+            let lo = _mm256_setr_pd(q0, q0 + 1.0, q0 + 2.0, q0 + 3.0);
+            let hi = _mm256_setr_pd(q0 + 4.0, q0 + 5.0, q0 + 6.0, q0 + 7.0);
+            let ((ix0, fx0), (ix1, fx1)) = (split(lo, vx0, vxs), split(hi, vx0, vxs));
+            let ((iy0, fy0), (iy1, fy1)) = (split(lo, vy0, vys), split(hi, vy0, vys));
+            let ix = _mm256_set_m128i(ix1, ix0);
+            let iy = _mm256_set_m128i(iy1, iy0);
+            let (fx, fy) = (_mm256_set_m128(fx1, fx0), _mm256_set_m128(fy1, fy0));
+            let at = _mm256_add_epi32(_mm256_mullo_epi32(iy, vw), ix);
+            let at = _mm256_max_epi32(_mm256_min_epi32(at, vlast), _mm256_setzero_si256());
+            let inside = match mask {
+                Some(m) => _mm256_cmp_ps::<_CMP_GE_OQ>(sample(&m.data, at, fx, fy), half),
+                None => _mm256_castsi256_ps(_mm256_set1_epi32(-1)),
+            };
+            let v = _mm256_and_ps(sample(&src.data, at, fx, fy), inside);
+            // SAFETY: `out[k..]` holds at least eight floats (k + 8 ≤ count).
+            unsafe { _mm256_storeu_ps(out[k..].as_mut_ptr(), v) };
+            let bits = _mm256_movemask_ps(inside);
+            for (j, f) in on[k..k + 8].iter_mut().enumerate() {
+                *f = bits >> j & 1 == 1;
+            }
+        }
+        count
+    }
+
     /// Whether this CPU can run these kernels (detected once, then cached).
     pub fn available() -> bool {
         std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
     }
 
-    /// As [`super::numerators_block`], bit for bit.
-    #[target_feature(enable = "avx2,fma")]
-    pub fn numerators_block<const BY_ROW: bool, const N: usize>(
-        t: &Rendered,
-        scene: &Plane,
-        x: usize,
-        y: usize,
-    ) -> [f64; N] {
-        // Registers for the widest block; a narrower one uses the first N / 8.
-        let lanes_used = N / 8;
-        debug_assert!(N.is_multiple_of(8) && N <= BLOCK);
-        let mut total = [0.0f64; N];
-        let mut acc: [__m256; BLOCK / 8] = [_mm256_setzero_ps(); BLOCK / 8];
-        let flush = |total: &mut [f64; N], acc: &mut [__m256; BLOCK / 8]| {
-            let mut lanes = [0.0f32; N];
-            for (i, a) in acc.iter_mut().enumerate().take(lanes_used) {
-                // SAFETY: `lanes[8 * i..]` holds at least 8 floats.
-                unsafe { _mm256_storeu_ps(lanes[8 * i..].as_mut_ptr(), *a) };
-                *a = _mm256_setzero_ps();
-            }
-            for (tot, l) in total.iter_mut().zip(&lanes) {
-                *tot += f64::from(*l);
-            }
-        };
-        let mut last_row = usize::MAX;
-        for &(r, x0, x1) in &t.runs {
-            if BY_ROW && r != last_row {
-                flush(&mut total, &mut acc);
-                last_row = r;
-            }
-            let srow = &scene.row(y + r)[x..];
-            let trow = &t.t[r * t.width..(r + 1) * t.width];
-            for c in x0..x1 {
-                let coef = _mm256_set1_ps(trow[c]);
-                let s = &srow[c..c + N];
-                for (i, a) in acc.iter_mut().enumerate().take(lanes_used) {
-                    // SAFETY: `s` holds N ≥ 8 · (i + 1) floats (checked by the slice).
-                    let v = unsafe { _mm256_loadu_ps(s[8 * i..].as_ptr()) };
-                    *a = _mm256_fmadd_ps(coef, v, *a);
-                }
-            }
-        }
-        flush(&mut total, &mut acc);
-        total
-    }
+    numerators_kernel!(
+        "avx2,fma",
+        __m256,
+        8,
+        _mm256_setzero_ps,
+        _mm256_storeu_ps,
+        _mm256_loadu_ps,
+        _mm256_set1_ps,
+        _mm256_fmadd_ps
+    );
 }
 
 /// The two kernels in 512-bit registers, where the CPU has them: half the
@@ -725,51 +853,16 @@ mod avx512 {
         std::arch::is_x86_feature_detected!("avx512f")
     }
 
-    /// As [`super::numerators_block`], bit for bit.
-    #[target_feature(enable = "avx512f")]
-    pub fn numerators_block<const BY_ROW: bool, const N: usize>(
-        t: &Rendered,
-        scene: &Plane,
-        x: usize,
-        y: usize,
-    ) -> [f64; N] {
-        // Registers for the widest block; a narrower one uses the first N / 16.
-        let lanes_used = N / 16;
-        debug_assert!(N.is_multiple_of(16) && N <= BLOCK);
-        let mut total = [0.0f64; N];
-        let mut acc: [__m512; BLOCK / 16] = [_mm512_setzero_ps(); BLOCK / 16];
-        let flush = |total: &mut [f64; N], acc: &mut [__m512; BLOCK / 16]| {
-            let mut lanes = [0.0f32; N];
-            for (i, a) in acc.iter_mut().enumerate().take(lanes_used) {
-                // SAFETY: `lanes[16 * i..]` holds at least 16 floats.
-                unsafe { _mm512_storeu_ps(lanes[16 * i..].as_mut_ptr(), *a) };
-                *a = _mm512_setzero_ps();
-            }
-            for (tot, l) in total.iter_mut().zip(&lanes) {
-                *tot += f64::from(*l);
-            }
-        };
-        let mut last_row = usize::MAX;
-        for &(r, x0, x1) in &t.runs {
-            if BY_ROW && r != last_row {
-                flush(&mut total, &mut acc);
-                last_row = r;
-            }
-            let srow = &scene.row(y + r)[x..];
-            let trow = &t.t[r * t.width..(r + 1) * t.width];
-            for c in x0..x1 {
-                let coef = _mm512_set1_ps(trow[c]);
-                let s = &srow[c..c + N];
-                for (i, a) in acc.iter_mut().enumerate().take(lanes_used) {
-                    // SAFETY: `s` holds N ≥ 16 · (i + 1) floats (checked by the slice).
-                    let v = unsafe { _mm512_loadu_ps(s[16 * i..].as_ptr()) };
-                    *a = _mm512_fmadd_ps(coef, v, *a);
-                }
-            }
-        }
-        flush(&mut total, &mut acc);
-        total
-    }
+    numerators_kernel!(
+        "avx512f",
+        __m512,
+        16,
+        _mm512_setzero_ps,
+        _mm512_storeu_ps,
+        _mm512_loadu_ps,
+        _mm512_set1_ps,
+        _mm512_fmadd_ps
+    );
 
     mask_sums_kernel!(
         /// As [`super::rank_sums_block`], bit for bit.
@@ -784,50 +877,65 @@ mod avx512 {
     );
 }
 
-/// The numerators of N positions (BLOCK or NARROW) with the fastest kernel this CPU
-/// has.
+/// The numerators of N positions (BLOCK or NARROW) in each of R rows with the fastest
+/// kernel this CPU has.
 #[inline(always)]
-fn numerators_block_fast<const BY_ROW: bool, const N: usize>(
+fn numerators_block_fast<const N: usize, const R: usize>(
     t: &Rendered,
     scene: &Plane,
     x: usize,
     y: usize,
-) -> [f64; N] {
-    fastest!(numerators_block::<BY_ROW, N>(t, scene, x, y))
+) -> [[f64; N]; R] {
+    fastest!(numerators_block::<N, R>(t, scene, x, y))
 }
 
 /// Σ T′ S for the positions (x .. x + num.len(), y), written into `num`.
 #[inline(always)]
-fn numerators_row<const BY_ROW: bool>(
-    t: &Rendered,
-    scene: &Plane,
-    x: usize,
-    y: usize,
-    num: &mut [f64],
-) {
+fn numerators_row(t: &Rendered, scene: &Plane, x: usize, y: usize, num: &mut [f64]) {
     let n = num.len();
     if n >= BLOCK {
         blocks::<BLOCK>(n, |s| {
-            num[s..s + BLOCK].copy_from_slice(&numerators_block_fast::<BY_ROW, BLOCK>(
-                t,
-                scene,
-                x + s,
-                y,
-            ))
+            let [row] = numerators_block_fast::<BLOCK, 1>(t, scene, x + s, y);
+            num[s..s + BLOCK].copy_from_slice(&row);
         });
     } else if n >= NARROW {
         blocks::<NARROW>(n, |s| {
-            num[s..s + NARROW].copy_from_slice(&numerators_block_fast::<BY_ROW, NARROW>(
-                t,
-                scene,
-                x + s,
-                y,
-            ))
+            let [row] = numerators_block_fast::<NARROW, 1>(t, scene, x + s, y);
+            num[s..s + NARROW].copy_from_slice(&row);
         });
     } else {
         for (i, v) in num.iter_mut().enumerate() {
             *v = numerator_at(t, scene, x + i, y);
         }
+    }
+}
+
+/// Rows a window of [`NARROW`] columns scores at once: the ±2 rows of a rescan.
+const NARROW_ROWS: usize = 5;
+
+/// Σ T′ S for the positions (x .. x + nx, ys), row-major into `num`: a window
+/// [`NARROW`] across takes [`NARROW_ROWS`] rows at a time (a rescan's window was
+/// latency-bound a row at a time, a sixth of the search).
+fn numerators_window(
+    t: &Rendered,
+    scene: &Plane,
+    x: usize,
+    ys: std::ops::Range<usize>,
+    nx: usize,
+    num: &mut [f64],
+) {
+    let mut rows = num.chunks_exact_mut(nx.max(1)).zip(ys.clone());
+    if nx == NARROW {
+        while rows.len() >= NARROW_ROWS {
+            let group: Vec<(&mut [f64], usize)> = rows.by_ref().take(NARROW_ROWS).collect();
+            let block = numerators_block_fast::<NARROW, NARROW_ROWS>(t, scene, x, group[0].1);
+            for ((row, _), values) in group.into_iter().zip(&block) {
+                row.copy_from_slice(values);
+            }
+        }
+    }
+    for (row, y) in rows {
+        numerators_row(t, scene, x, y, row);
     }
 }
 
@@ -939,13 +1047,14 @@ pub fn ncc_map_into(
     let nx = xs.len();
     out.clear();
     out.resize(nx * ys.len(), 0.0);
-    let mut num = vec![0.0f64; nx];
+    let mut num = vec![0.0f64; nx * ys.len()];
+    numerators_window(t, scene, xs.start, ys.clone(), nx, &mut num);
     let (mut s1, mut s2) = (vec![0.0f64; nx], vec![0.0f64; nx]);
-    for (row, y) in out.chunks_exact_mut(nx.max(1)).zip(ys) {
-        numerators_row::<true>(t, scene, xs.start, y, &mut num);
+    let num_rows = num.chunks_exact(nx.max(1));
+    for ((row, y), num) in out.chunks_exact_mut(nx.max(1)).zip(ys).zip(num_rows) {
         masked_sums_row(t, sums, xs.start, y, &mut s1, &mut s2);
         // A loop of its own, so the square roots and divisions vectorize too.
-        for (((o, &n), &a), &b) in row.iter_mut().zip(&num).zip(&s1).zip(&s2) {
+        for (((o, &n), &a), &b) in row.iter_mut().zip(num).zip(&s1).zip(&s2) {
             *o = finish(t, n, a, b) as f32;
         }
     }
@@ -1036,31 +1145,65 @@ pub(crate) mod tests {
             let tpl = texture(13, 9, seed + 1);
             let r = render(&tpl, None, [6.0, 4.0], angle, 1.1).unwrap();
             let (sums, ranks) = (Sums::new(&scene), RankSums::new(&scene));
-            for (x, y) in [(0, 0), (128 - r.width - BLOCK + 1, 40 - r.height)] {
-                let (num, ms) = (numerators_block::<true, BLOCK>(&r, &scene, x, y), masked_sums_block(&r, &sums, x, y));
-                let whole = numerators_block::<false, BLOCK>(&r, &scene, x, y);
-                let narrow = numerators_block::<true, NARROW>(&r, &scene, x, y);
-                // The narrow block is the wide one's first lanes, bit for bit.
-                prop_assert_eq!(&narrow[..], &num[..NARROW]);
+            for (x, y) in [(0, 0), (128 - r.width - BLOCK + 1, 40 - r.height - NARROW_ROWS + 1)] {
+                let (num, ms) = (numerators_block::<BLOCK, 1>(&r, &scene, x, y), masked_sums_block(&r, &sums, x, y));
+                let narrow = numerators_block::<NARROW, NARROW_ROWS>(&r, &scene, x, y);
+                // The narrow block is the wide one's first lanes, and each of its rows
+                // the row's own block, bit for bit.
+                prop_assert_eq!(&narrow[0][..], &num[0][..NARROW]);
+                for (dy, row) in narrow.iter().enumerate() {
+                    prop_assert_eq!(&numerators_block::<NARROW, 1>(&r, &scene, x, y + dy)[0], row);
+                }
                 let rx = x.min(128 - r.width - RANK_BLOCK + 1);
                 let rs = rank_sums_block(&r, &ranks, rx, y);
                 if avx2::available() {
                     // SAFETY: AVX2 is present (checked).
-                    prop_assert_eq!(unsafe { avx2::numerators_block::<true, BLOCK>(&r, &scene, x, y) }, num);
-                    prop_assert_eq!(unsafe { avx2::numerators_block::<false, BLOCK>(&r, &scene, x, y) }, whole);
-                    prop_assert_eq!(unsafe { avx2::numerators_block::<true, NARROW>(&r, &scene, x, y) }, narrow);
+                    prop_assert_eq!(unsafe { avx2::numerators_block::<BLOCK, 1>(&r, &scene, x, y) }, num);
+                    prop_assert_eq!(unsafe { avx2::numerators_block::<NARROW, NARROW_ROWS>(&r, &scene, x, y) }, narrow);
                     prop_assert_eq!(unsafe { avx2::masked_sums_block(&r, &sums, x, y) }, ms);
                     prop_assert_eq!(unsafe { avx2::rank_sums_block(&r, &ranks, rx, y) }, rs);
                 }
                 if avx512::available() {
                     // SAFETY: AVX-512F is present (checked).
-                    prop_assert_eq!(unsafe { avx512::numerators_block::<true, BLOCK>(&r, &scene, x, y) }, num);
-                    prop_assert_eq!(unsafe { avx512::numerators_block::<false, BLOCK>(&r, &scene, x, y) }, whole);
-                    prop_assert_eq!(unsafe { avx512::numerators_block::<true, NARROW>(&r, &scene, x, y) }, narrow);
+                    prop_assert_eq!(unsafe { avx512::numerators_block::<BLOCK, 1>(&r, &scene, x, y) }, num);
+                    prop_assert_eq!(unsafe { avx512::numerators_block::<NARROW, NARROW_ROWS>(&r, &scene, x, y) }, narrow);
                     prop_assert_eq!(unsafe { avx512::masked_sums_block(&r, &sums, x, y) }, ms);
                     prop_assert_eq!(unsafe { avx512::rank_sums_block(&r, &ranks, rx, y) }, rs);
                 }
             }
+        }
+
+        #[test]
+        fn the_gathering_sampler_gives_the_portable_bits(
+            seed in 0u32..1000,
+            angle in 0.0f64..std::f64::consts::TAU,
+            scale in 0.6f64..1.5,
+            masked in proptest::bool::ANY,
+        ) {
+            // A row of samples along a rotated, scaled line through a 40 × 30 template
+            // (with an elliptic mask or none), kept strictly inside as `render` does.
+            let tpl = texture(40, 30, seed);
+            let mut mask = Plane::new(40, 30);
+            for (i, m) in mask.data.iter_mut().enumerate() {
+                let (x, y) = ((i % 40) as f64 - 19.5, (i / 40) as f64 - 14.5);
+                *m = f32::from(u8::from(x * x / 400.0 + y * y / 225.0 <= 1.0));
+            }
+            let mask = masked.then_some(&mask);
+            let (c, s) = (angle.cos() / scale, angle.sin() / scale);
+            let n = (15.0 / c.abs().max(s.abs()).max(1e-3)).min(37.0) as usize;
+            let (xs, ys) = ((19.5 - c * n as f64 / 2.0, c), (14.5 - s * n as f64 / 2.0, s));
+            let (mut fast, mut slow) = (vec![0.0f32; n], vec![0.0f32; n]);
+            let (mut fast_on, mut slow_on) = (vec![false; n], vec![false; n]);
+            sample_inside_row(&tpl, mask, xs, ys, 0, &mut fast, &mut fast_on);
+            for i in 0..n {
+                let q = i as f64;
+                slow_on[i] = sample_inside(&tpl, mask, xs.0 + xs.1 * q, ys.0 + ys.1 * q, &mut slow[i]);
+            }
+            prop_assert_eq!(fast_on, slow_on);
+            prop_assert_eq!(
+                fast.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                slow.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+            );
         }
     }
 
@@ -1124,20 +1267,31 @@ pub(crate) mod tests {
         #[test]
         fn the_ranking_map_agrees_with_the_definition_under_a_gradient(seed in 0u32..1000, angle in 0.0f64..std::f64::consts::TAU) {
             // A bright, faint, lit-from-one-side scene, 324 pixels wide as a coarse plane
-            // is: the f32 prefix sums of the ranking map must still give the NCC to 1e-4
-            // (unshifted, they miss by more than 5e-4 here).
-            let mut scene = texture(324, 40, seed);
+            // is: the f32 prefix sums of the ranking map, and the numerators by FFT, must
+            // still give the NCC to 1e-4 at every position, the edges too (unshifted, the
+            // prefix sums miss by more than 5e-4 here).
+            // A plane narrower than a block of positions takes them one at a time.
+            for width in [324, 40] {
+            let mut scene = texture(width, 40, seed);
             for (i, v) in scene.data.iter_mut().enumerate() {
-                *v = 0.8 + 0.03 * *v + 0.15 * (i % 324) as f32 / 324.0;
+                *v = 0.8 + 0.03 * *v + 0.15 * (i % width) as f32 / width as f32;
             }
             let tpl = texture(17, 14, seed + 1);
             let r = render(&tpl, None, [8.0, 6.5], angle, 1.0).unwrap();
-            let (nx, ny) = (324 - r.width + 1, 40 - r.height + 1);
-            let mut map = Vec::new();
-            rank_rows(&r, &scene, &RankSums::new(&scene), 0..nx, 0..ny, &mut |_, row| map.extend_from_slice(row));
-            for &(x, y) in &[(0, 0), (nx - 1, ny - 1), (nx / 2, ny / 3), (nx - 7, 1)] {
-                let want = brute(&r, &scene, x, y);
-                prop_assert!((f64::from(map[y * nx + x]) - want).abs() < 1e-4, "map {} vs {want}", map[y * nx + x]);
+            let (nx, ny) = (width - r.width + 1, 40 - r.height + 1);
+            let spectrum = super::super::spectral::Spectrum::new(&scene);
+            let mut ws = spectrum.workspace();
+            let nums = spectrum.correlate(&r, &mut ws);
+            let mut map = vec![f32::NAN; nx * ny];
+            rank_rows(&r, nums, &RankSums::new(&scene), nx, ny, &mut |x, y, row| {
+                map[y * nx + x..][..row.len()].copy_from_slice(row);
+            });
+            for y in 0..ny {
+                for x in 0..nx {
+                    let want = brute(&r, &scene, x, y);
+                    prop_assert!((f64::from(map[y * nx + x]) - want).abs() < 1e-4, "({x}, {y}): map {} vs {want}", map[y * nx + x]);
+                }
+            }
             }
         }
     }

@@ -6,11 +6,13 @@
 //!
 //! The coarse search runs on a plane of the template's own size: the pyramid level
 //! shrunk by a factor in [1, 2) so that the template is `MIN_COARSE_PX` across at the
-//! smallest scale. Its cost falls with the fifth power of that size, and a whole
-//! octave is too coarse a step: at /8 the parts' texture is gone and a blurred template
-//! matches the background's blobs, at /4 most of these templates cost 5 times what
-//! they need. The coarse plane's peaks are then searched again, every scale and
-//! nearby angles, at the level it was shrunk from (`rescan`). Coarse steps follow
+//! smallest scale. Its cost falls with the third power of that size (positions, rows
+//! of the mask, angles; the numerators come by FFT, [`super::spectral`], whatever the
+//! template's area), and a whole octave is too coarse a step: at /8 the parts' texture
+//! is gone and a blurred template matches the background's blobs, at /4 most of these
+//! templates cost several times what they need. The coarse plane's peaks are then
+//! searched again, at nearby angles and scales, at the level it was shrunk from
+//! (`rescan`). Coarse steps follow
 //! the template's size: at radius r (pixels) an angle step of ARC/r radians and a
 //! scale step of e^(ARC/r) move its rim by ARC pixels; each finer level halves both.
 //! ARC = 4 finds every part of the generated scenes as well as ARC = 1 did (0.4 px,
@@ -18,11 +20,13 @@
 
 use std::borrow::Cow;
 use std::collections::VecDeque;
+use std::sync::OnceLock;
 
 use rayon::prelude::*;
 
 use super::ncc::{ncc_at, ncc_map_into, rank_rows, render, RankSums, Rendered, Sums, NARROW};
 use super::pyramid::{down_masked, pyramid, shrink, shrink_blur_masked};
+use super::spectral::Spectrum;
 use super::value::Plane;
 
 /// Search settings.
@@ -72,11 +76,23 @@ pub struct Scene {
 
 impl Scene {
     pub fn new(v: &Plane, levels: usize) -> Scene {
-        // The full-resolution sums while the pyramid is built: the search waits for both.
-        let (levels, full) = rayon::join(|| pyramid(v, levels), || Sums::new(v));
-        let mut sums = vec![full];
-        sums.extend(levels[1..].iter().map(Sums::new));
-        Scene { levels, sums }
+        Scene::build(v, levels, |_| ()).0
+    }
+
+    /// The scene, built while `during` runs on its pyramid: the coarse sweeps need
+    /// only the levels, so the sums the finer stages need (20 MB at full resolution,
+    /// mostly page faults) are made alongside them instead of before.
+    pub fn build<R: Send>(
+        v: &Plane,
+        levels: usize,
+        during: impl FnOnce(&[Plane]) -> R + Send,
+    ) -> (Scene, R) {
+        let levels = pyramid(v, levels);
+        let (sums, r) = rayon::join(
+            || levels.iter().map(Sums::new).collect(),
+            || during(&levels),
+        );
+        (Scene { levels, sums }, r)
     }
 }
 
@@ -156,6 +172,7 @@ struct CoarsePlane<'a> {
     /// Borrowed from the pyramids when the level is searched as it is.
     plane: Cow<'a, Plane>,
     sums: RankSums,
+    spectrum: Spectrum,
     template: Cow<'a, Plane>,
     mask: Option<Cow<'a, Plane>>,
 }
@@ -164,8 +181,8 @@ struct CoarsePlane<'a> {
 const MIN_ZOOM: f64 = 1.05;
 
 impl<'a> CoarsePlane<'a> {
-    fn new(t: &'a Template, cfg: &Config, scene: &'a Scene) -> CoarsePlane<'a> {
-        let deepest = cfg.levels.min(scene.levels.len()).min(t.levels.len()) - 1;
+    fn new(t: &'a Template, cfg: &Config, levels: &'a [Plane]) -> CoarsePlane<'a> {
+        let deepest = cfg.levels.min(levels.len()).min(t.levels.len()) - 1;
         let small = t.width.min(t.height) as f64 * cfg.scales[0];
         // Level-0 pixels per coarse pixel, within the pyramid.
         let factor = (small / MIN_COARSE_PX).clamp(1.0, f64::from(1u32 << deepest));
@@ -181,21 +198,24 @@ impl<'a> CoarsePlane<'a> {
             return CoarsePlane {
                 level,
                 zoom: 1.0,
-                plane: Cow::Borrowed(&scene.levels[level]),
-                sums: RankSums::new(&scene.levels[level]),
+                plane: Cow::Borrowed(&levels[level]),
+                sums: RankSums::new(&levels[level]),
+                spectrum: Spectrum::new(&levels[level]),
                 template: Cow::Borrowed(tv),
                 mask: tm.as_ref().map(Cow::Borrowed),
             };
         }
         let full = tm.clone().unwrap_or_else(|| full_mask(tv));
         let (template, mask) = shrink_blur_masked(tv, &full, zoom);
-        let plane = shrink(&scene.levels[level], zoom);
+        let plane = shrink(&levels[level], zoom);
         let sums = RankSums::new(&plane);
+        let spectrum = Spectrum::new(&plane);
         CoarsePlane {
             level,
             zoom,
             plane: Cow::Owned(plane),
             sums,
+            spectrum,
             template: Cow::Owned(template),
             mask: Some(Cow::Owned(mask)),
         }
@@ -247,8 +267,9 @@ pub fn parabola_peak(a: f64, b: f64, c: f64) -> f64 {
 /// 16 generated full-size scenes (`make_scene` seeds 1–16, six of them hard): at 12 the
 /// true place of one part in ten ranked below the top 200 coarse peaks (its texture
 /// is gone there); at 14 it ranked in the top 60, and all 16 scenes kept every part
-/// the earlier fixed-level search found; 16 costs 2.4 times as much (the coarse cost
-/// grows with the fifth power of the size).
+/// the earlier fixed-level search found; 16 cost 2.4 times as much. With the FFT
+/// numerators the cost grows with the third power of the size, and the bar is the
+/// same: on `make_scene` seeds 1–60, 13 (and 12.5) lose four parts that 14 finds.
 const MIN_COARSE_PX: f64 = 14.0;
 
 /// Coarse peaks searched again per wanted match ([`rescan`]): 30 lost two parts of the
@@ -292,28 +313,37 @@ fn coarse(t: &Template, cfg: &Config, cp: &CoarsePlane, keep: usize) -> (Vec<Can
     let fresh = || (vec![f32::MIN; w * h], vec![u32::MAX; w * h]);
     let (best, pose) = poses
         .par_iter()
-        .fold(fresh, |(mut best, mut pose), &(k, j)| {
-            let scale = cfg.scales[0] * (scale_step * f64::from(k)).exp();
-            let Some(rend) = cp.render(t, f64::from(j) * angle_step, scale) else {
-                return (best, pose);
-            };
-            if rend.width > w || rend.height > h {
-                return (best, pose);
-            }
-            let (nx, ny) = (w - rend.width + 1, h - rend.height + 1);
-            let (ox, oy) = (rend.centre[0] as usize, rend.centre[1] as usize);
-            let code = k << 16 | j;
-            rank_rows(&rend, plane, sums, 0..nx, 0..ny, &mut |y, row| {
-                let at = (y + oy) * w + ox;
-                let targets = best[at..at + nx].iter_mut().zip(&mut pose[at..at + nx]);
-                for ((b, p), &s) in targets.zip(row) {
-                    let up = s > *b;
-                    *b = if up { s } else { *b };
-                    *p = if up { code } else { *p };
+        .fold(
+            || {
+                let (b, p) = fresh();
+                (b, p, cp.spectrum.workspace())
+            },
+            |(mut best, mut pose, mut ws), &(k, j)| {
+                let scale = cfg.scales[0] * (scale_step * f64::from(k)).exp();
+                let Some(rend) = cp.render(t, f64::from(j) * angle_step, scale) else {
+                    return (best, pose, ws);
+                };
+                if rend.width > w || rend.height > h {
+                    return (best, pose, ws);
                 }
-            });
-            (best, pose)
-        })
+                let (nx, ny) = (w - rend.width + 1, h - rend.height + 1);
+                let (ox, oy) = (rend.centre[0] as usize, rend.centre[1] as usize);
+                let code = k << 16 | j;
+                let nums = cp.spectrum.correlate(&rend, &mut ws);
+                rank_rows(&rend, nums, sums, nx, ny, &mut |x, y, row| {
+                    let at = (y + oy) * w + ox + x;
+                    let n = row.len();
+                    let targets = best[at..at + n].iter_mut().zip(&mut pose[at..at + n]);
+                    for ((b, p), &s) in targets.zip(row) {
+                        let up = s > *b;
+                        *b = if up { s } else { *b };
+                        *p = if up { code } else { *p };
+                    }
+                });
+                (best, pose, ws)
+            },
+        )
+        .map(|(b, p, _)| (b, p))
         .reduce_with(|(mut a, mut pa), (b, pb)| {
             for (((x, px), y), py) in a.iter_mut().zip(&mut pa).zip(&b).zip(&pb) {
                 if *y > *x || (*y == *x && *py < *px) {
@@ -360,37 +390,49 @@ fn coarse(t: &Template, cfg: &Config, cp: &CoarsePlane, keep: usize) -> (Vec<Can
 }
 
 /// The coarse plane's peaks (moved to level-l pixels) searched again at pyramid level
-/// l, where the template has its texture back: every scale, the angles within one
+/// l, where the template has its texture back: the angles and scales within one
 /// coarse step of the peak's, and positions within ±`reach` rows and a kernel block
 /// of columns. The coarse plane is cheap enough to rank the whole scene but not to
-/// tell the part among its peaks (see [`MIN_COARSE_PX`]). The best pose near each peak, and the angle and scale steps used.
+/// tell the part among its peaks (see [`MIN_COARSE_PX`]). The best pose near each
+/// peak, and the angle and scale steps used. (Every scale, as before, found the same
+/// parts of seeds 1–60 to the same accuracy, at 3 % more of the whole search.)
 fn rescan(
     t: &Template,
     cfg: &Config,
     scene: &Scene,
     l: usize,
     peaks: &[Cand],
-    coarse_angle_step: f64,
+    (coarse_angle_step, coarse_scale_step): (f64, f64),
     reach: i64,
 ) -> (Vec<Cand>, f64, f64) {
     let (plane, sums) = (&scene.levels[l], &scene.sums[l]);
     let (angle_step, n_angles, scale_step, n_scales) = steps(t.radius(l), cfg);
     let m = (coarse_angle_step / angle_step).ceil() as i64;
-    let mut map = Vec::new();
-    let mut out = Vec::with_capacity(peaks.len());
     // Renderings on this level's grid of angles and scales, each made once: the peaks
-    // share most of them.
-    let mut cache: Vec<Option<Option<Rendered>>> = vec![None; n_angles * n_scales];
-    for p in peaks {
+    // share most of them. The peaks are searched in parallel (a part searched again
+    // after the others is searched alone).
+    let cache: Vec<OnceLock<Option<Rendered>>> =
+        (0..n_angles * n_scales).map(|_| OnceLock::new()).collect();
+    let best_near = |p: &Cand| {
+        let mut map = Vec::new();
         let mut best: Option<Cand> = None;
         let j0 = (p.angle / angle_step).round() as i64;
-        for k in 0..n_scales {
+        let (k_lo, k_hi) = if scale_step > 0.0 {
+            let kc = ((p.scale / cfg.scales[0]).ln() / scale_step).round() as i64;
+            let ms = (coarse_scale_step / scale_step).ceil() as i64;
+            (
+                (kc - ms).max(0) as usize,
+                ((kc + ms).max(0) as usize).min(n_scales - 1),
+            )
+        } else {
+            (0, n_scales - 1)
+        };
+        for k in k_lo..=k_hi {
             let scale = cfg.scales[0] * (scale_step * k as f64).exp();
             for j in j0 - m..=j0 + m {
                 let jj = j.rem_euclid(n_angles as i64) as usize;
                 let angle = jj as f64 * angle_step;
-                let rend =
-                    cache[k * n_angles + jj].get_or_insert_with(|| t.render(l, angle, scale));
+                let rend = cache[k * n_angles + jj].get_or_init(|| t.render(l, angle, scale));
                 let Some(rend) = rend.as_ref() else {
                     continue;
                 };
@@ -435,8 +477,9 @@ fn rescan(
                 }
             }
         }
-        out.extend(best);
-    }
+        best
+    };
+    let out: Vec<Cand> = peaks.par_iter().filter_map(best_near).collect();
     (out, angle_step, scale_step)
 }
 
@@ -473,10 +516,10 @@ struct Renders<'t> {
 }
 
 impl<'t> Renders<'t> {
-    /// Enough for every pose of one pass over the candidates of a single wanted match
-    /// ([`prune`] keeps four, five poses each) with room to spare; a few megabytes at
-    /// full resolution. More candidates only render more.
-    const KEEP: usize = 48;
+    /// Enough for a candidate's passes at one step (five poses each, most shared by a
+    /// repeated pass) and the poses [`polish`] takes from the last: a megabyte or so
+    /// at full resolution.
+    const KEEP: usize = 16;
 
     fn new(template: &'t Template) -> Renders<'t> {
         Renders {
@@ -500,6 +543,23 @@ impl<'t> Renders<'t> {
             }
         };
         self.kept[at].3.as_ref()
+    }
+}
+
+/// A candidate being refined and the renderings made for it: each candidate keeps its
+/// own, so that the candidates of one part refine in parallel (candidates rarely share
+/// a pose, and results do not depend on the order they are refined in).
+struct Track<'t> {
+    c: Cand,
+    renders: Renders<'t>,
+}
+
+impl<'t> Track<'t> {
+    fn new(template: &'t Template, c: Cand) -> Track<'t> {
+        Track {
+            c,
+            renders: Renders::new(template),
+        }
     }
 }
 
@@ -663,8 +723,8 @@ pub struct Coarse {
 
 /// The coarse sweep: the expensive half of a search, kept so that the template can be
 /// searched again elsewhere ([`search_from`]).
-pub fn coarse_sweep(scene: &Scene, t: &Template, cfg: &Config) -> Coarse {
-    let cp = CoarsePlane::new(t, cfg, scene);
+pub fn coarse_sweep(levels: &[Plane], t: &Template, cfg: &Config) -> Coarse {
+    let cp = CoarsePlane::new(t, cfg, levels);
     let keep = 3 * cfg.max_matches.max(1) * COARSE_PEAKS;
     let (peaks, angle_step, scale_step) = coarse(t, cfg, &cp, keep);
     Coarse {
@@ -679,7 +739,7 @@ pub fn coarse_sweep(scene: &Scene, t: &Template, cfg: &Config) -> Coarse {
 /// Finds up to `cfg.max_matches` matches of the template, best first, then up to
 /// `cfg.spare` further candidates.
 pub fn search(scene: &Scene, t: &Template, cfg: &Config) -> Vec<Found> {
-    search_from(scene, t, cfg, &coarse_sweep(scene, t, cfg), &[])
+    search_from(scene, t, cfg, &coarse_sweep(&scene.levels, t, cfg), &[])
 }
 
 /// [`search`] from a coarse sweep, skipping its peaks inside the `exclude` circles
@@ -717,7 +777,7 @@ pub fn search_from(
                 ..*c
             })
             .collect();
-        let (found, a, s) = rescan(t, cfg, scene, l, &moved, da, 2);
+        let (found, a, s) = rescan(t, cfg, scene, l, &moved, (da, ds), 2);
         (da, ds) = (a, s);
         found
     } else {
@@ -728,32 +788,36 @@ pub fn search_from(
     // Each candidate turned half round too: at coarse sizes a part's texture can look
     // alike both ways, and the coarse plane picked the wrong one (seen on a 90 × 70
     // part, off by 180° and scoring 730 instead of 970).
-    let mut renders = Renders::new(t);
-    let flipped: Vec<Cand> = cands
-        .iter()
+    let flipped: Vec<Track> = cands
+        .par_iter()
         .map(|c| {
-            let turned = Cand {
-                angle: c.angle + 180.0,
-                ..*c
-            };
-            refine(&mut renders, scene, l, turned, da, ds, 2)
+            let mut tr = Track::new(
+                t,
+                Cand {
+                    angle: c.angle + 180.0,
+                    ..*c
+                },
+            );
+            tr.c = refine(&mut tr.renders, scene, l, tr.c, da, ds, 2);
+            tr
         })
         .collect();
-    cands.extend(flipped);
-    prune(&mut cands, cfg.max_matches);
+    let mut tracks: Vec<Track> = cands.iter().map(|c| Track::new(t, *c)).collect();
+    tracks.extend(flipped);
+    prune(&mut tracks, cfg.max_matches);
     while l > 0 {
         l -= 1;
         da /= 2.0;
         ds /= 2.0;
-        for c in cands.iter_mut() {
+        tracks.par_iter_mut().for_each(|tr| {
             let moved = Cand {
-                x: c.x * 2.0,
-                y: c.y * 2.0,
-                ..*c
+                x: tr.c.x * 2.0,
+                y: tr.c.y * 2.0,
+                ..tr.c
             };
-            *c = refine(&mut renders, scene, l, moved, da, ds, 2);
-        }
-        prune(&mut cands, cfg.max_matches);
+            tr.c = refine(&mut tr.renders, scene, l, moved, da, ds, 2);
+        });
+        prune(&mut tracks, cfg.max_matches);
     }
     // Full resolution: halve the steps until they are under 1° and 1 % (on the 16
     // scenes, stopping at 0.5° and 0.5 % gained nothing); the parabolas of `polish`
@@ -764,26 +828,26 @@ pub fn search_from(
         }
         da /= 2.0;
         ds /= 2.0;
-        let lead = cands.iter().map(|c| c.score).fold(f64::MIN, f64::max);
-        for c in cands.iter_mut() {
+        let lead = tracks.iter().map(|tr| tr.c.score).fold(f64::MIN, f64::max);
+        tracks.par_iter_mut().for_each(|tr| {
             // A pass that moves the angle or the scale is repeated at the same step (a
             // few times at most, and only for candidates near the lead): halving after
             // every pass let a pose that arrived 2° off from the coarser levels stop
             // 1.4° off.
-            let repeats = if c.score >= lead - 0.1 { 4 } else { 1 };
+            let repeats = if tr.c.score >= lead - 0.1 { 4 } else { 1 };
             for _ in 0..repeats {
-                let next = refine(&mut renders, scene, 0, *c, da, ds, 1);
-                let moved = next.angle != c.angle || next.scale != c.scale;
-                *c = next;
+                let next = refine(&mut tr.renders, scene, 0, tr.c, da, ds, 1);
+                let moved = next.angle != tr.c.angle || next.scale != tr.c.scale;
+                tr.c = next;
                 if !moved {
                     break;
                 }
             }
-        }
+        });
     }
-    let mut found: Vec<Found> = cands
-        .iter()
-        .map(|c| polish(&mut renders, scene, *c, da, ds))
+    let mut found: Vec<Found> = tracks
+        .par_iter_mut()
+        .map(|tr| polish(&mut tr.renders, scene, tr.c, da, ds))
         .collect();
     found.sort_by(|a, b| b.ncc.total_cmp(&a.ncc));
     // Two candidates that converged on one part: keep the better.
@@ -800,11 +864,11 @@ pub fn search_from(
 
 /// Keeps the candidates that can still become one of the wanted matches: the best few
 /// times `wanted`, and none far below the best.
-fn prune(cands: &mut Vec<Cand>, wanted: usize) {
-    cands.sort_by(|a, b| b.score.total_cmp(&a.score));
-    let best = cands.first().map_or(0.0, |c| c.score);
-    cands.retain(|c| c.score >= best - 0.35);
-    cands.truncate((3 * wanted.max(1)).max(4));
+fn prune(tracks: &mut Vec<Track>, wanted: usize) {
+    tracks.sort_by(|a, b| b.c.score.total_cmp(&a.c.score));
+    let best = tracks.first().map_or(0.0, |tr| tr.c.score);
+    tracks.retain(|tr| tr.c.score >= best - 0.35);
+    tracks.truncate((3 * wanted.max(1)).max(4));
 }
 
 #[cfg(test)]
@@ -921,7 +985,7 @@ mod brute {
         };
         let pyramid = Scene::new(&scene, cfg.levels);
         let t = Template::new(&tv, tm.as_ref(), cfg.levels);
-        let cp = CoarsePlane::new(&t, &cfg, &pyramid);
+        let cp = CoarsePlane::new(&t, &cfg, &pyramid.levels);
         assert_eq!(cp.level, 1, "a real coarse-to-fine run");
         assert!(
             (cp.zoom - 40.0 / 14.0 / 2.0).abs() < 1e-9,
