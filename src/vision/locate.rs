@@ -9,7 +9,9 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::calibrate::Calibration;
-use super::search::{coarse_sweep, search_from, Coarse, Config, Found, Scene, Template};
+use super::search::{
+    coarse_sweep, refine_subpixel, search_from, Coarse, Config, Found, Scene, Template,
+};
 use super::value::{value_plane, Plane};
 
 pub const SCHEMA: &str = "asmplan/locate/v1";
@@ -17,7 +19,7 @@ pub const SCHEMA: &str = "asmplan/locate/v1";
 /// The default threshold (1000 × NCC), halfway between the score ranges of present
 /// and absent parts on 30 full-size generated scenes (1296 × 966, eight parts, two of
 /// them absent; `make_scene` seeds 1–30, 5, 6, 13–16 and 24–30 hard: blur, strong
-/// noise, ±20 % brightness). Present parts scored at least 810 (hard scenes; 853 on
+/// noise, ±20 % brightness). Present parts scored at least 816 (hard scenes; 977 on
 /// easy ones) and absent parts' best free places at most 641, once a place holds one
 /// part ([`suppress_overlaps`]): before that, an absent part's best place was another
 /// part of the same shape (817; the value plane drops hue), and no threshold separated
@@ -219,6 +221,31 @@ pub fn locate(
         p.matches.retain(|m| m.score >= threshold);
         p.matches.truncate(cfg.max_matches.max(1));
         p.found = !p.matches.is_empty();
+    }
+    // The matches kept, refined off the pixel grid ([`refine_subpixel`]).
+    let kept: Vec<(usize, usize)> = (0..parts.len())
+        .flat_map(|k| (0..parts[k].matches.len()).map(move |m| (k, m)))
+        .collect();
+    let refined: Vec<MatchDoc> = kept
+        .par_iter()
+        .map(|&(k, m)| {
+            let d = &parts[k].matches[m];
+            let f = Found {
+                x: d.x,
+                y: d.y,
+                angle_deg: d.angle_deg,
+                scale: d.scale,
+                ncc: d.score / 1000.0,
+            };
+            to_doc(&refine_subpixel(&pyramid, &searched[k].0, &f))
+        })
+        .collect();
+    for (&(k, m), d) in kept.iter().zip(refined) {
+        parts[k].matches[m] = d;
+    }
+    for p in parts.iter_mut().filter(|p| p.found) {
+        p.matches.sort_by(|a, b| b.score.total_cmp(&a.score));
+        p.best_score = p.matches[0].score;
     }
     Ok(PartsDoc {
         schema: SCHEMA.into(),

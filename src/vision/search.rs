@@ -690,6 +690,85 @@ fn polish(renders: &mut Renders, scene: &Scene, c: Cand, da: f64, ds: f64) -> Fo
     }
 }
 
+/// The NCC at full resolution with the template's centre at sub-pixel scene position
+/// (x, y): rendered so that the template point landing on the pixel nearest (x, y)
+/// is the one that puts the centre at (x, y).
+fn score_subpixel(
+    t: &Template,
+    scene: &Scene,
+    x: f64,
+    y: f64,
+    angle: f64,
+    scale: f64,
+) -> Option<f64> {
+    let (ix, iy) = (x.round(), y.round());
+    let (dx, dy) = (ix - x, iy - y);
+    let a = angle.to_radians();
+    let (c, s) = (a.cos(), a.sin());
+    // The inverse of the rendering's map p′ = c′ + scale · [[c, s], [−s, c]] (p − c).
+    let tc = t.centre(0);
+    let at = [
+        tc[0] + (c * dx - s * dy) / scale,
+        tc[1] + (s * dx + c * dy) / scale,
+    ];
+    let (p, m) = &t.levels[0];
+    let r = render(p, m.as_ref(), at, a, scale)?;
+    score_at(&r, &scene.levels[0], &scene.sums[0], ix as i64, iy as i64)
+}
+
+/// Renderings a sub-pixel refinement may make ([`refine_subpixel`]): on seeds 1–60,
+/// 24 gave a mean position error of 0.10 px, 32 of 0.09, 48 of 0.08; the worst part
+/// was the same (0.45 px) with each.
+const SUBPIXEL_RENDERINGS: usize = 32;
+
+/// A match refined without the pixel grid: a pattern search over position, angle and
+/// log-scale, each pose scored by a rendering placed at its sub-pixel position
+/// ([`score_subpixel`]), each step tried both ways and all of them halved when none
+/// helps, down to 1/32 px, 1/32° and 0.02 %. The parabolas of [`polish`] fit scores at
+/// whole pixels, and position and scale are coupled (a part's texture is not centred
+/// on its centre): moving the scale moved the peak towards a pixel, and the parabola
+/// through the scale's samples lands low where the score falls off faster above the
+/// true scale than below it (at 1.002 × the truth a part lost 0.010, at 0.998 × 0.0003).
+/// On seeds 1–60 this took the mean position error from 0.11 to 0.09 px, the worst
+/// from 0.61 to 0.45 px, and the mean scale error from −0.7 % to −0.35 %. The score is
+/// the NCC at the refined pose; it starts from the match's pose, so it never ends
+/// below the score there.
+pub fn refine_subpixel(scene: &Scene, t: &Template, f: &Found) -> Found {
+    let eval = |p: &[f64; 4]| score_subpixel(t, scene, p[0], p[1], p[2], p[3].exp());
+    let mut p = [f.x, f.y, f.angle_deg, f.scale.ln()];
+    let Some(mut best) = eval(&p) else {
+        return *f;
+    };
+    let mut step = [0.25, 0.25, 0.5, 0.004];
+    let finest = [1.0 / 32.0, 1.0 / 32.0, 1.0 / 32.0, 2e-4];
+    let mut renderings = 1;
+    while renderings < SUBPIXEL_RENDERINGS && (0..4).any(|k| step[k] > finest[k]) {
+        let mut moved = false;
+        for k in (0..4).filter(|&k| step[k] > finest[k]) {
+            for sign in [-1.0, 1.0] {
+                let mut q = p;
+                q[k] += sign * step[k];
+                renderings += 1;
+                if let Some(v) = eval(&q).filter(|&v| v > best) {
+                    (best, p) = (v, q);
+                    moved = true;
+                    break;
+                }
+            }
+        }
+        if !moved {
+            step.iter_mut().for_each(|s| *s /= 2.0);
+        }
+    }
+    Found {
+        x: p[0],
+        y: p[1],
+        angle_deg: p[2].rem_euclid(360.0),
+        scale: p[3].exp(),
+        ncc: best,
+    }
+}
+
 /// The offset of the peak of the quadratic through a 3 × 3 grid of scores (rows by y),
 /// each coordinate in [−0.5, 0.5]; separate parabolas where the fit has no maximum.
 fn quadratic_peak(g: &[[f64; 3]; 3]) -> (f64, f64) {
@@ -962,6 +1041,65 @@ mod brute {
             }
         }
         best
+    }
+
+    #[test]
+    fn the_subpixel_refinement_finds_the_truth_from_off_the_grid() {
+        // Three parts of a 400 × 300 scene, each match started 0.25 px, 0.25 px, 0.3°
+        // and 0.5 % off its known pose (the polished matches of seeds 1–60 were 0.11 px
+        // off on average): the refinement must come back near the truth.
+        let g = generate(&SceneSpec {
+            width: 400,
+            height: 300,
+            parts: 3,
+            absent: 0,
+            seed: 5,
+            ..SceneSpec::default()
+        });
+        let scene = value_plane(&DynamicImage::ImageRgba8(g.scene)).0;
+        let pyramid = Scene::new(&scene, 1);
+        for ((_, img), truth) in g.templates.iter().zip(&g.truth) {
+            let (tv, tm) = value_plane(&DynamicImage::ImageRgba8(img.clone()));
+            let t = Template::new(&tv, tm.as_ref(), 1);
+            // At a whole pixel the sub-pixel score is the plain one.
+            let (ix, iy) = (truth.x.round(), truth.y.round());
+            let r = t
+                .render(0, truth.angle_deg, truth.scale)
+                .expect("a rendering");
+            let plain = score_at(
+                &r,
+                &pyramid.levels[0],
+                &pyramid.sums[0],
+                ix as i64,
+                iy as i64,
+            );
+            let sub = score_subpixel(&t, &pyramid, ix, iy, truth.angle_deg, truth.scale);
+            assert!((plain.unwrap() - sub.unwrap()).abs() < 1e-9);
+            let off = Found {
+                x: truth.x + 0.25,
+                y: truth.y - 0.25,
+                angle_deg: truth.angle_deg + 0.3,
+                scale: truth.scale * 1.005,
+                ncc: 0.0,
+            };
+            let start =
+                score_subpixel(&t, &pyramid, off.x, off.y, off.angle_deg, off.scale).unwrap();
+            let f = refine_subpixel(&pyramid, &t, &off);
+            let dp = (f.x - truth.x).hypot(f.y - truth.y);
+            let da = ((f.angle_deg - truth.angle_deg + 540.0).rem_euclid(360.0) - 180.0).abs();
+            let dscale = (f.scale / truth.scale - 1.0).abs();
+            let at_truth =
+                score_subpixel(&t, &pyramid, truth.x, truth.y, truth.angle_deg, truth.scale)
+                    .unwrap();
+            assert!(
+                dp < 0.15 && da < 0.2 && dscale < 0.003,
+                "{}: {dp} px, {da}°, {dscale}",
+                truth.name
+            );
+            // Within noise of the score at the truth, and better than where it started.
+            assert!((f.ncc - at_truth).abs() < 1e-3, "{} vs {at_truth}", f.ncc);
+            assert!(f.ncc > start, "{} vs {start}", f.ncc);
+        }
     }
 
     #[test]
