@@ -468,13 +468,14 @@ pub fn rank_rows(
     each: &mut dyn FnMut(usize, usize, &[f32]),
 ) {
     let (n_pixels, norm) = (t.n as f32, t.norm as f32);
+    let inv_n = 1.0 / n_pixels;
     let mut out = [0.0f32; RANK_BLOCK];
     for y in 0..ny {
         let num = &nums[y * stride..][..nx];
         if nx < RANK_BLOCK {
             for (x, o) in out.iter_mut().enumerate().take(nx) {
                 let (a, b) = rank_sums(t, sums, x, y);
-                *o = rank_finish(num[x], a, b, n_pixels, norm);
+                *o = rank_finish(num[x], a, b, n_pixels, inv_n, norm);
             }
             each(0, y, &out[..nx]);
             continue;
@@ -482,7 +483,7 @@ pub fn rank_rows(
         blocks::<RANK_BLOCK>(nx, |at| {
             let (a, b) = rank_sums_block_fast(t, sums, at, y);
             for (i, o) in out.iter_mut().enumerate() {
-                *o = rank_finish(num[at + i], a[i], b[i], n_pixels, norm);
+                *o = rank_finish(num[at + i], a[i], b[i], n_pixels, inv_n, norm);
             }
             each(at, y, &out);
         });
@@ -504,10 +505,11 @@ fn finish(t: &Rendered, num: f64, sum1: f64, sum2: f64) -> f64 {
 /// [`finish`] in f32 for the ranking map: twice the lanes for its square roots and
 /// divisions. Its sums are f32 already ([`RankSums`]), and at f32's resolution a
 /// window is flat (NCC 0) when its pixels' deviation is under 1/1000, a quarter of
-/// an 8-bit grey level.
+/// an 8-bit grey level. `inv_n` is 1/n: a multiplication where a second division
+/// cost a fifth of the sweep's finishing.
 #[inline(always)]
-fn rank_finish(num: f32, sum1: f32, sum2: f32, n: f32, norm: f32) -> f32 {
-    let var = sum2 - sum1 * sum1 / n;
+fn rank_finish(num: f32, sum1: f32, sum2: f32, n: f32, inv_n: f32, norm: f32) -> f32 {
+    let var = sum2 - sum1 * sum1 * inv_n;
     let ncc = (num / (norm * var.max(0.0).sqrt())).clamp(-1.0, 1.0);
     if var <= 1e-6 * n {
         0.0
