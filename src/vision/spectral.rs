@@ -1,15 +1,17 @@
 //! The coarse sweep's numerators by FFT: Σ T′(q) S(p + q) for one rendering at every
 //! position p of a plane costs O(N log N) for the plane's N pixels this way, against
 //! O(N · M) directly for the rendering's M mask pixels (OpenCV's matchTemplate takes
-//! the same path for large templates). On a coarse plane of 360 × 268 with a 17 × 32
-//! template one correlation took 0.3 ms, where the direct kernel took about 1.2 ms.
+//! the same path for large templates). For part1 of `make_scene` seed 1 (63 × 114 px,
+//! a coarse plane of 360 × 268, 116 poses) the sweep took 104 ms of one core instead
+//! of 227 ms with the direct kernel.
 //!
 //! The correlation is circular over an FFT frame at least the plane's size; a
 //! position whose rendering fits inside the plane reads no wrapped pixel, so the
 //! frame needs no margin. The plane is shifted by its mean before the transform (the
-//! numerator does not change, since Σ T′ = 0), which keeps f32's rounding to about
-//! 1e-6 of the plane's energy; the sweep only ranks, and every pose it keeps is
-//! scored again directly in f64.
+//! numerator does not change, since Σ T′ = 0), which keeps f32's rounding small: the
+//! ranking map stays within 1e-4 of the definition's NCC at every position, on a
+//! bright, faint, unevenly lit plane too (a proptest in `ncc`). The sweep only ranks;
+//! every pose it keeps is scored again directly in f64.
 
 use std::sync::Arc;
 
