@@ -12,8 +12,7 @@
 //! is gone and a blurred template matches the background's blobs, at /4 most of these
 //! templates cost several times what they need. The coarse plane's peaks are then
 //! searched again, at nearby angles and scales, at the level it was shrunk from
-//! (`rescan`). Coarse steps follow
-//! the template's size: at radius r (pixels) an angle step of ARC/r radians and a
+//! (`rescan`). Coarse steps follow the template's size: at radius r (pixels) an angle step of ARC/r radians and a
 //! scale step of e^(ARC/r) move its rim by ARC pixels; each finer level halves both.
 //! ARC = 4 finds every part of the generated scenes as well as ARC = 1 did (0.4 px,
 //! 0.8°, 1.3 %) at a sixteenth of the renderings.
@@ -80,8 +79,8 @@ impl Scene {
     }
 
     /// The scene, built while `during` runs on its pyramid: the coarse sweeps need
-    /// only the levels, so the sums the finer stages need (20 MB at full resolution,
-    /// mostly page faults) are made alongside them instead of before.
+    /// only the levels, so the sums the finer stages need (20 MB at full resolution)
+    /// are made alongside them instead of before.
     pub fn build<R: Send>(
         v: &Plane,
         levels: usize,
