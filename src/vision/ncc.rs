@@ -127,7 +127,7 @@ pub fn render(
                 on
             }
         };
-        let flags = &mut on[..width];
+        let flags = &mut on;
         for qx in (first..a).chain(b..last) {
             flags[qx] = general(qx, &mut row[qx]);
         }
@@ -201,6 +201,9 @@ fn sample_inside_row(
         let q = (first + i) as f64;
         let (x, y) = (xs.0 + xs.1 * q, ys.0 + ys.1 * q);
         on[i] = sample_inside(src, mask, x, y, &mut out[i]);
+        if !on[i] {
+            out[i] = 0.0;
+        }
     }
 }
 
@@ -926,18 +929,19 @@ fn numerators_window(
     nx: usize,
     num: &mut [f64],
 ) {
-    let mut rows = num.chunks_exact_mut(nx.max(1)).zip(ys.clone());
+    let rows = ys.len();
+    let mut y = 0;
     if nx == NARROW {
-        while rows.len() >= NARROW_ROWS {
-            let group: Vec<(&mut [f64], usize)> = rows.by_ref().take(NARROW_ROWS).collect();
-            let block = numerators_block_fast::<NARROW, NARROW_ROWS>(t, scene, x, group[0].1);
-            for ((row, _), values) in group.into_iter().zip(&block) {
-                row.copy_from_slice(values);
+        while y + NARROW_ROWS <= rows {
+            let block = numerators_block_fast::<NARROW, NARROW_ROWS>(t, scene, x, ys.start + y);
+            for (dy, values) in block.iter().enumerate() {
+                num[(y + dy) * nx..][..nx].copy_from_slice(values);
             }
+            y += NARROW_ROWS;
         }
     }
-    for (row, y) in rows {
-        numerators_row(t, scene, x, y, row);
+    for (i, row) in num.chunks_exact_mut(nx.max(1)).enumerate().skip(y) {
+        numerators_row(t, scene, x, ys.start + i, row);
     }
 }
 

@@ -715,9 +715,11 @@ fn score_subpixel(
     score_at(&r, &scene.levels[0], &scene.sums[0], ix as i64, iy as i64)
 }
 
-/// Renderings a sub-pixel refinement may make ([`refine_subpixel`]): on seeds 1–60,
-/// 24 gave a mean position error of 0.10 px, 32 of 0.09, 48 of 0.08; the worst part
-/// was the same (0.45 px) with each.
+/// Renderings a sub-pixel refinement may make ([`refine_subpixel`]; a round in
+/// progress finishes, so up to seven more). Refining each search's best candidate on
+/// seeds 1–60, 24 gave a mean position error of 0.10 px, 32 of 0.09, 48 of 0.08, and
+/// the same worst part (0.45 px) with each; as `locate` applies it, to the matches it
+/// keeps, 32 gives 0.089 px and a worst of 0.40 px.
 const SUBPIXEL_RENDERINGS: usize = 32;
 
 /// A match refined without the pixel grid: a pattern search over position, angle and
