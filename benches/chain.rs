@@ -42,7 +42,7 @@ fn bench_chain(c: &mut Criterion) {
         })
     });
     c.bench_function("chain/report.html of the demo", |b| {
-        b.iter(|| asmplan::cli::report::write(&dir).expect("the report"))
+        b.iter(|| asmplan::cli::report::write(&dir, &dir).expect("the report"))
     });
     let mut group = c.benchmark_group("chain");
     group.sample_size(10);

@@ -4,15 +4,42 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
+/// The stack of the thread that runs a command. The rule engine recurses once per
+/// level of expression nesting and deffunction call, up to
+/// `rules::actions::MAX_EVAL_DEPTH` levels of a few hundred bytes each; only the pages
+/// a command touches are ever committed.
+const STACK_BYTES: usize = 512 << 20;
+
 fn main() -> ExitCode {
-    asmplan::cli::exit_code(asmplan::cli::run(asmplan::cli::Cli::parse()))
+    // A panic anywhere, a worker thread included, ends the process at once with an
+    // error (exit 101) instead of leaving the other threads waiting for it.
+    std::panic::set_hook(Box::new(|info| {
+        eprintln!(
+            "asmplan: internal error: {info}\n\
+             asmplan: this is a bug in asmplan; please report it with the command that caused it"
+        );
+        std::process::exit(101);
+    }));
+    let cli = asmplan::cli::Cli::parse();
+    let command = std::thread::Builder::new()
+        .name("asmplan".into())
+        .stack_size(STACK_BYTES)
+        .spawn(move || asmplan::cli::run(cli));
+    match command {
+        Ok(handle) => match handle.join() {
+            Ok(result) => asmplan::cli::exit_code(result),
+            Err(_) => ExitCode::from(101),
+        },
+        Err(e) => {
+            eprintln!("asmplan: cannot start the command's thread: {e}");
+            ExitCode::from(1)
+        }
+    }
 }
 
-/// The rule engine allocates a partial match per join step; mimalloc makes
-/// that markedly cheaper than the system allocator (sudoku 4x4-p17 runs
-/// about a third faster). Built with `no_thp`: with transparent huge pages on
-/// madvise, a fresh process's faults sometimes compacted memory for them, and
-/// `asmplan locate` on the bench scene took 0.8–1.3 s instead of 0.35 s in
-/// three of six runs (nearly all of it system time); without, 0.34–0.37 s.
+/// The rule engine allocates a partial match per join step; mimalloc makes that
+/// markedly cheaper than the system allocator. Built with `no_thp`: with transparent
+/// huge pages on madvise, a fresh process's faults sometimes compact memory for them,
+/// which made short commands several times slower.
 #[global_allocator]
 static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;

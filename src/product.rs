@@ -17,6 +17,8 @@ use std::ops::Range;
 use serde::{Deserialize, Serialize};
 use toml::Spanned;
 
+use crate::spanned::toml_error;
+
 pub use crate::spanned::{line_col, SpanError};
 
 /// Assembly direction of a component (Table 1): the axis and sign along which it is inserted.
@@ -238,20 +240,7 @@ fn span_of<T>(s: &Spanned<T>) -> Option<Range<usize>> {
 /// # Errors
 /// A [`SpanError`] whose span points at the offending key or value.
 pub fn parse_product_toml(text: &str) -> Result<Product, SpanError> {
-    let raw: RawProduct = toml::from_str(text).map_err(|e| {
-        // toml's messages may span lines; keep the error on one line.
-        let mut message = e
-            .message()
-            .trim()
-            .lines()
-            .map(str::trim)
-            .collect::<Vec<_>>()
-            .join("; ");
-        if message.starts_with("unknown field") {
-            message.push_str(" (check the spelling; DESIGN.md lists the keys)");
-        }
-        SpanError::at(e.span(), message)
-    })?;
+    let raw: RawProduct = toml::from_str(text).map_err(|e| toml_error(&e, text))?;
     let mut spans = Spans::default();
     let weights = match &raw.weights {
         None => Weights::default(),
@@ -424,11 +413,35 @@ fn positive_id(v: &Spanned<i64>, what: &str) -> Result<u32, SpanError> {
     }
 }
 
+/// The most components a product may have: the exact solver stops at 128 and the
+/// optimizers keep a pair table of n² entries (200 MB at this size).
+pub const MAX_COMPONENTS: usize = 5_000;
+
+/// The most pieces one component may stand for (`count`): each is a robot step.
+pub const MAX_COUNT: u32 = 1_000;
+
+/// The longest symbol (a component's name or requirement) and product name, in bytes.
+pub const MAX_NAME_BYTES: usize = 200;
+pub const MAX_PRODUCT_NAME_BYTES: usize = 1_000;
+
 /// A CLIPS symbol may not be empty, contain white space or any of `( ) " ; & | ~ <`,
-/// nor start with `?` or `$?` (variables) or look like a number.
+/// nor start with `?` or `$?` (variables) or look like a number. `crlf`, `tab`, `vtab`
+/// and `ff` are refused too: `printout` prints them as control characters, so a rule
+/// that prints a name would print a line break instead.
 fn check_symbol(s: &str) -> Result<(), String> {
     if s.is_empty() {
         return Err("is empty; give a symbol such as \"shaft\"".into());
+    }
+    if s.len() > MAX_NAME_BYTES {
+        return Err(format!(
+            "is {} bytes long; a symbol has at most {MAX_NAME_BYTES}",
+            s.len()
+        ));
+    }
+    if ["crlf", "tab", "vtab", "ff"].contains(&s) {
+        return Err(format!(
+            "\"{s}\" is a word CLIPS prints as a control character; choose another"
+        ));
     }
     if let Some(c) = s
         .chars()
@@ -471,6 +484,12 @@ impl Product {
                     format!("component {}: name {why}", c.id),
                 ));
             }
+            if let Err(why) = check_symbol(&c.requirement) {
+                return Err(SpanError::at(
+                    None,
+                    format!("component {}: requirement {why}", c.id),
+                ));
+            }
             if c.id == 0 {
                 return Err(SpanError::at(None, "component id 0: ids start at 1"));
             }
@@ -509,6 +528,34 @@ impl Product {
             return Err(SpanError::at(
                 None,
                 "the product has no components: add at least one [[component]] table",
+            ));
+        }
+        if self.components.len() > MAX_COMPONENTS {
+            return Err(SpanError::at(
+                None,
+                format!(
+                    "the product has {} components; asmplan plans at most {MAX_COMPONENTS} \
+                     (split it into sub-assemblies)",
+                    self.components.len()
+                ),
+            ));
+        }
+        if self.name.len() > MAX_PRODUCT_NAME_BYTES {
+            return Err(SpanError::at(
+                None,
+                format!(
+                    "name is {} bytes long; a product name has at most {MAX_PRODUCT_NAME_BYTES}",
+                    self.name.len()
+                ),
+            ));
+        }
+        if let Some(c) = self.components.iter().find(|c| c.count > MAX_COUNT) {
+            return Err(SpanError::at(
+                spans.ids.get(&c.id).cloned().flatten(),
+                format!(
+                    "component {}: count = {} is more than {MAX_COUNT} pieces",
+                    c.id, c.count
+                ),
             ));
         }
         let ids: BTreeMap<u32, &Component> = self.components.iter().map(|c| (c.id, c)).collect();

@@ -39,6 +39,44 @@ impl fmt::Display for SpanError {
 
 impl std::error::Error for SpanError {}
 
+/// A TOML syntax or type error as a one-line [`SpanError`]. toml's messages may span
+/// lines, and one for a file cut short after `key =` is empty; a file that is JSON is
+/// named as such.
+pub fn toml_error(e: &toml::de::Error, text: &str) -> SpanError {
+    let mut message = e
+        .message()
+        .trim()
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join("; ");
+    if message.is_empty() {
+        message = "the value is missing or cut short here".into();
+    }
+    if message.starts_with("unknown field") {
+        message.push_str(" (check the spelling)");
+    }
+    if looks_like_json(text) {
+        message.push_str(" (this looks like JSON; this input is a TOML file)");
+    }
+    SpanError::at(e.span(), message)
+}
+
+/// Whether a text reads like JSON: an object, or an array that is not a TOML
+/// `[table]` header.
+pub fn looks_like_json(text: &str) -> bool {
+    let t = text.trim_start();
+    let first = t.lines().next().unwrap_or("").trim_end();
+    let table_header = first.starts_with('[')
+        && first.ends_with(']')
+        && first
+            .trim_matches(['[', ']'])
+            .chars()
+            .all(|c| c.is_alphanumeric() || "_-.\"' ".contains(c));
+    t.starts_with('{') || (t.starts_with('[') && !table_header)
+}
+
 /// 1-based line and column of a byte offset.
 pub fn line_col(source: &str, offset: usize) -> (usize, usize) {
     let offset = offset.min(source.len());

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
 
-use super::io::{parse_doc, read_input, write_output};
+use super::io::{check_outputs, is_stdio, parse_doc, read_input, write_output};
 use super::sequence::Format;
 use super::Exit;
 use crate::bind::{bind, text, FixtureDoc, ProgramDoc, FIXTURE_SCHEMA};
@@ -42,9 +42,17 @@ pub struct BindArgs {
 /// # Errors
 /// Unreadable or unfit inputs; `Exit` with code 3 when a part is missing.
 pub fn run(args: &BindArgs) -> Result<()> {
-    if args.plan.as_os_str() == "-" && args.parts.as_os_str() == "-" {
-        bail!("plan.json and parts.json cannot both be read from standard input (-)");
+    let stdin_inputs = [Some(&args.plan), Some(&args.parts), args.fixture.as_ref()]
+        .into_iter()
+        .flatten()
+        .filter(|p| is_stdio(p))
+        .count();
+    if stdin_inputs > 1 {
+        bail!(
+            "only one of plan.json, parts.json and --fixture can be read from standard input (-)"
+        );
     }
+    check_outputs(&[("-o", args.output.as_deref())])?;
     let plan_in = read_input(&args.plan)?;
     let plan: PlanDoc = parse_doc(
         &plan_in,

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use anyhow::{anyhow, Context, Result};
 use clap::Args;
 
-use super::io::{read_input, write_output};
+use super::io::{check_outputs, read_input, write_output};
 use super::sequence::Format;
 use crate::vision::calibrate::{fit, parse_points, Calibration};
 
@@ -29,6 +29,7 @@ pub struct CalibrateArgs {
 /// # Errors
 /// Invalid or degenerate points; an unwritable output.
 pub fn run(args: &CalibrateArgs) -> Result<()> {
+    check_outputs(&[("-o", args.output.as_deref())])?;
     let input = read_input(&args.input)?;
     let pairs =
         parse_points(&input.text).map_err(|e| anyhow!(e.render(&input.name, &input.text)))?;

@@ -11,7 +11,7 @@ use clap::Args;
 use image::{DynamicImage, RgbaImage};
 
 use super::image_io::encode_png;
-use super::io::write_file;
+use super::io::{check_output, Outputs};
 use super::sequence::{build, plot, text_summary, Algorithm, Format, SequenceArgs};
 use crate::bind::{bind, text as bind_text, FixtureDoc};
 use crate::product::{parse_product_toml, Product};
@@ -52,9 +52,16 @@ pub struct DemoArgs {
     pub no_report: bool,
 }
 
-/// Writes the demo's files into one folder, printing what it wrote.
+/// Gathers the demo's files for one folder, printing what it writes. They are written
+/// into a fresh staging folder beside it (so that the report can read them), and moved
+/// into place only when every stage has succeeded.
 struct Out<'a> {
+    /// The folder the user named.
     dir: &'a Path,
+    /// The staging folder, removed when the demo ends.
+    stage: &'a Path,
+    /// Every file written, by its name inside the folder.
+    names: std::cell::RefCell<Vec<PathBuf>>,
     quiet: bool,
 }
 
@@ -69,14 +76,34 @@ impl Out<'_> {
     }
 
     fn bytes(&self, name: &str, bytes: &[u8]) -> Result<PathBuf> {
-        let path = self.dir.join(name);
-        if let Some(parent) = path.parent() {
+        let staged = self.stage.join(name);
+        if let Some(parent) = staged.parent() {
             std::fs::create_dir_all(parent)
                 .with_context(|| format!("{}: cannot create the folder", parent.display()))?;
         }
-        write_file(&path, bytes)?;
+        std::fs::write(&staged, bytes)
+            .with_context(|| format!("{}: cannot write the file", self.dir.join(name).display()))?;
+        self.names.borrow_mut().push(PathBuf::from(name));
+        let path = self.dir.join(name);
         self.say(&format!("  wrote {}", path.display()))?;
-        Ok(path)
+        Ok(staged)
+    }
+
+    /// Moves every staged file into the user's folder, all or none.
+    fn commit(&self) -> Result<()> {
+        let mut outputs = Outputs::new();
+        for name in self.names.borrow().iter() {
+            let target = self.dir.join(name);
+            if let Some(parent) = target.parent() {
+                std::fs::create_dir_all(parent)
+                    .with_context(|| format!("{}: cannot create the folder", parent.display()))?;
+            }
+            check_output("--out", &target)?;
+            let bytes = std::fs::read(self.stage.join(name))
+                .with_context(|| format!("{}: cannot read the staged file", name.display()))?;
+            outputs.file(&target, bytes);
+        }
+        outputs.commit()
     }
 
     fn json<T: serde::Serialize>(&self, name: &str, doc: &T) -> Result<PathBuf> {
@@ -100,10 +127,21 @@ fn parse(name: &str, text: &str) -> Result<Product> {
 /// # Errors
 /// The folder cannot be created or written.
 pub fn run(args: &DemoArgs, quiet: bool) -> Result<()> {
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("{}: cannot create the folder", args.out.display()))?;
+    let dir = &args.out;
+    match std::fs::symlink_metadata(dir) {
+        Ok(m) if m.is_dir() => {}
+        Ok(_) => anyhow::bail!("--out {}: exists and is not a folder", dir.display()),
+        Err(_) => std::fs::create_dir_all(dir)
+            .with_context(|| format!("{}: cannot create the folder", dir.display()))?,
+    }
+    let stage = tempfile::Builder::new()
+        .prefix(".asmplan-demo-")
+        .tempdir_in(dir)
+        .with_context(|| format!("{}: cannot write into the folder", dir.display()))?;
     let out = Out {
-        dir: &args.out,
+        dir,
+        stage: stage.path(),
+        names: std::cell::RefCell::new(Vec::new()),
         quiet,
     };
     sequence(&out, args.seed)?;
@@ -111,7 +149,12 @@ pub fn run(args: &DemoArgs, quiet: bool) -> Result<()> {
     vision(&out, args.seed, &plan)?;
     grasp(&out)?;
     if !args.no_report {
-        let path = super::report::write(&args.out)?;
+        super::report::write(out.stage, dir)?;
+        out.names.borrow_mut().push(PathBuf::from("report.html"));
+    }
+    out.commit()?;
+    if !args.no_report {
+        let path = dir.join("report.html");
         out.say(&format!("report    open {} in a browser", path.display()))?;
     }
     Ok(())
@@ -164,9 +207,7 @@ fn sequence(out: &Out, seed: u64) -> Result<()> {
     }
     out.json("seq.json", &doc)?;
     for name in ["convergence.svg", "convergence.png"] {
-        let path = out.dir.join(name);
-        plot(&doc, &path)?;
-        out.say(&format!("  wrote {}", path.display()))?;
+        out.bytes(name, &plot(&doc, Path::new(name))?)?;
     }
     out.json("seq-ga-paper.json", &ga)?;
     Ok(())
@@ -355,15 +396,15 @@ fn grasp(out: &Out) -> Result<()> {
     ] {
         out.say(&format!("grasp     ({what})"))?;
         out.bytes(file, text.as_bytes())?;
-        let (summary, paths) = super::grasp::demo(file, text, out.dir, stem)?;
+        let (summary, files) = super::grasp::demo(file, text, stem)?;
         for line in summary
             .lines()
             .take(if stem == "grasp-finger" { 7 } else { 2 })
         {
             out.say(&format!("  {line}"))?;
         }
-        for p in paths {
-            out.say(&format!("  wrote {}", p.display()))?;
+        for (name, bytes) in files {
+            out.bytes(&name.to_string_lossy(), &bytes)?;
         }
     }
     Ok(())

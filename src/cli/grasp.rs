@@ -2,12 +2,12 @@
 //! hand closing on an object, or sweep a grid of configurations.
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{anyhow, Context, Result};
 use clap::Args;
 
-use super::io::{read_input, write_file, write_output};
+use super::io::{check_outputs, read_input, Outputs};
 use super::raster::picture;
 use super::sequence::Format;
 use crate::gripper::config::{parse, Hand, Input, Setup};
@@ -52,6 +52,13 @@ pub struct GraspArgs {
 /// # Errors
 /// Invalid input or options; unwritable outputs.
 pub fn run(args: &GraspArgs) -> Result<()> {
+    check_outputs(&[
+        ("-o", args.output.as_deref()),
+        ("--plot", args.plot.as_deref()),
+        ("--csv", args.csv.as_deref()),
+        ("--poses", args.poses.as_deref()),
+        ("--heatmap", args.heatmap.as_deref()),
+    ])?;
     let input = read_input(&args.input)?;
     let parsed = parse(&input.text).map_err(|e| anyhow!(e.render(&input.name, &input.text)))?;
     // Every file is built before any is written, so a failure leaves none half-done.
@@ -77,10 +84,12 @@ pub fn run(args: &GraspArgs) -> Result<()> {
         };
         (main, files)
     };
-    for (path, bytes) in &files {
-        write_file(path, bytes)?;
+    let mut outputs = Outputs::new();
+    for (path, bytes) in files {
+        outputs.file(&path, bytes);
     }
-    write_output(args.output.as_deref(), &main)
+    outputs.main(args.output.as_deref(), main);
+    outputs.commit()
 }
 
 fn json<T: serde::Serialize>(doc: &T) -> Result<Vec<u8>> {
@@ -90,13 +99,13 @@ fn json<T: serde::Serialize>(doc: &T) -> Result<Vec<u8>> {
 }
 
 /// A simulation's outputs, built in memory: grasp.json, the summary, the pictures.
-struct Outputs {
+struct Simulated {
     json: Vec<u8>,
     text: String,
     files: Vec<(PathBuf, Vec<u8>)>,
 }
 
-fn simulate_input(args: &GraspArgs, parsed: &Input) -> Result<Outputs> {
+fn simulate_input(args: &GraspArgs, parsed: &Input) -> Result<Simulated> {
     let mut files = Vec::new();
     let (json, text) = match parsed {
         Input::Finger(s) => {
@@ -118,7 +127,7 @@ fn simulate_input(args: &GraspArgs, parsed: &Input) -> Result<Outputs> {
             (json(&HandDoc::new(h, &g))?, hand_text(h, &g))
         }
     };
-    Ok(Outputs { json, text, files })
+    Ok(Simulated { json, text, files })
 }
 
 fn pictures(
@@ -290,15 +299,17 @@ fn sweep_text(doc: &SweepDoc) -> String {
     out
 }
 
-/// Used by `demo`: simulates a finger.toml or gripper.toml text and writes grasp.json,
-/// the joint plot and the poses into `dir` as `STEM.json`, `STEM-joints.svg` and
-/// `STEM-poses.svg`, returning the summary and the paths written.
+/// Files by name and their bytes.
+pub type Files = Vec<(PathBuf, Vec<u8>)>;
+
+/// Used by `demo`: simulates a finger.toml or gripper.toml text, returning the summary
+/// and the files `STEM.json` (grasp.json), `STEM-joints.svg` and `STEM-poses.svg`.
 ///
 /// # Errors
-/// The text is invalid or a file cannot be written.
-pub fn demo(name: &str, text: &str, dir: &Path, stem: &str) -> Result<(String, Vec<PathBuf>)> {
+/// The text is invalid.
+pub fn demo(name: &str, text: &str, stem: &str) -> Result<(String, Files)> {
     let parsed = parse(text).map_err(|e| anyhow!(e.render(name, text)))?;
-    let out = |ext: &str| dir.join(format!("{stem}{ext}"));
+    let out = |ext: &str| PathBuf::from(format!("{stem}{ext}"));
     let args = GraspArgs {
         input: PathBuf::from(name),
         format: Format::Json,
@@ -311,11 +322,5 @@ pub fn demo(name: &str, text: &str, dir: &Path, stem: &str) -> Result<(String, V
     };
     let mut outputs = simulate_input(&args, &parsed)?;
     outputs.files.push((out(".json"), outputs.json));
-    for (path, bytes) in &outputs.files {
-        write_file(path, bytes)?;
-    }
-    Ok((
-        outputs.text,
-        outputs.files.into_iter().map(|(p, _)| p).collect(),
-    ))
+    Ok((outputs.text, outputs.files))
 }

@@ -7,8 +7,9 @@ use std::path::PathBuf;
 use anyhow::{anyhow, Context, Result};
 use clap::Args;
 
+use super::args::{count_in, score};
 use super::image_io::load;
-use super::io::write_output;
+use super::io::{check_outputs, write_output};
 use super::sequence::Format;
 use super::Exit;
 use crate::vision::inspect::{inspect, Roi, DEFAULT_THRESHOLD};
@@ -21,17 +22,17 @@ pub struct InspectArgs {
     /// The stored image of the correct stage.
     #[arg(long)]
     pub reference: PathBuf,
-    /// Pass when the worst tile's score (1000 × NCC) reaches this.
-    #[arg(long, default_value_t = DEFAULT_THRESHOLD)]
+    /// Pass when the worst tile's score (1000 × NCC, -1000 to 1000) reaches this.
+    #[arg(long, default_value_t = DEFAULT_THRESHOLD, value_parser = score)]
     pub threshold: f64,
     /// Compare only this region of the reference: x,y,width,height (pixels).
     #[arg(long, value_parser = parse_roi, value_name = "X,Y,W,H")]
     pub roi: Option<Roi>,
-    /// Align the two images by up to this many pixels in x and y.
-    #[arg(long, default_value_t = 8)]
+    /// Align the two images by up to this many pixels in x and y (0 to 256).
+    #[arg(long, default_value_t = 8, value_parser = |s: &str| count_in(s, 0, 256))]
     pub search: usize,
-    /// Side of the tiles that are compared one by one (pixels).
-    #[arg(long, default_value_t = 64)]
+    /// Side of the tiles that are compared one by one (pixels, 8 to 4096).
+    #[arg(long, default_value_t = 64, value_parser = |s: &str| count_in(s, 8, 4096))]
     pub tile: usize,
     /// Output format: the verdict line, or the inspection document.
     #[arg(long, value_enum, default_value_t = Format::Text)]
@@ -42,11 +43,12 @@ pub struct InspectArgs {
 }
 
 fn parse_roi(s: &str) -> Result<Roi, String> {
+    // Each is a pixel count of an image of at most 64 megapixels.
     let v: Vec<usize> = s
         .split(',')
-        .map(|p| p.trim().parse::<usize>())
+        .map(|p| count_in(p, 0, 1_000_000))
         .collect::<Result<_, _>>()
-        .map_err(|_| format!("{s:?}: expected X,Y,W,H as four whole numbers"))?;
+        .map_err(|e| format!("{s:?}: {e}; expected X,Y,W,H as four whole numbers of pixels"))?;
     <[usize; 4]>::try_from(v).map_err(|_| format!("{s:?}: expected X,Y,W,H as four whole numbers"))
 }
 
@@ -55,6 +57,7 @@ fn parse_roi(s: &str) -> Result<Roi, String> {
 /// # Errors
 /// Unreadable images or a bad region; `Exit` with code 3 when the stage fails.
 pub fn run(args: &InspectArgs) -> Result<()> {
+    check_outputs(&[("-o", args.output.as_deref())])?;
     let stage = value_plane(&load(&args.stage)?).0;
     let reference = value_plane(&load(&args.reference)?).0;
     let r = inspect(

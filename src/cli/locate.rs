@@ -11,8 +11,9 @@ use clap::Args;
 use image::RgbaImage;
 use rayon::prelude::*;
 
+use super::args::{count_in, float_in, score};
 use super::image_io::{encode_png, load};
-use super::io::{parse_doc, read_input, write_file, write_output};
+use super::io::{check_outputs, parse_doc, read_input, Outputs};
 use super::raster::{extension, svg_to_pixmap};
 use super::sequence::Format;
 use super::Exit;
@@ -33,17 +34,17 @@ pub struct LocateArgs {
     /// One template, NAME=FILE (repeatable).
     #[arg(long = "template", value_name = "NAME=FILE")]
     pub template: Vec<String>,
-    /// Pyramid levels.
-    #[arg(long, default_value_t = 4)]
+    /// Pyramid levels, 1 to 8.
+    #[arg(long, default_value_t = 4, value_parser = |s: &str| count_in(s, 1, 8))]
     pub levels: usize,
-    /// Smallest and largest scale searched, MIN,MAX.
+    /// Smallest and largest scale searched, MIN,MAX, within 0.25 to 4.
     #[arg(long, default_value = "0.8,1.25", value_parser = parse_scales)]
     pub scales: [f64; 2],
-    /// Up to this many instances of each part.
-    #[arg(long, default_value_t = 1)]
+    /// Up to this many instances of each part (1 to 1000).
+    #[arg(long, default_value_t = 1, value_parser = |s: &str| count_in(s, 1, 1000))]
     pub max_matches: usize,
-    /// A match needs at least this score (1000 × NCC).
-    #[arg(long, default_value_t = DEFAULT_THRESHOLD)]
+    /// A match needs at least this score (1000 × NCC, -1000 to 1000).
+    #[arg(long, default_value_t = DEFAULT_THRESHOLD, value_parser = score)]
     pub threshold: f64,
     /// calib.json from `asmplan calibrate`: adds world x, y (mm) and angle.
     #[arg(long, value_name = "FILE")]
@@ -59,15 +60,19 @@ pub struct LocateArgs {
     pub output: Option<PathBuf>,
 }
 
+/// The scales searched: a template is rendered at every scale step between them, so
+/// the range is bounded (a quarter to four times the template's size).
 fn parse_scales(s: &str) -> Result<[f64; 2], String> {
     let v: Vec<f64> = s
         .split(',')
-        .map(|p| p.trim().parse::<f64>())
+        .map(|p| float_in(p, 0.25, 4.0))
         .collect::<Result<_, _>>()
-        .map_err(|_| format!("{s:?}: expected MIN,MAX, e.g. 0.8,1.25"))?;
+        .map_err(|e| format!("{s:?}: {e}; expected MIN,MAX within 0.25 to 4, e.g. 0.8,1.25"))?;
     match v[..] {
-        [a, b] if a > 0.0 && b >= a && b.is_finite() => Ok([a, b]),
-        _ => Err(format!("{s:?}: expected MIN,MAX with 0 < MIN ≤ MAX")),
+        [a, b] if b >= a => Ok([a, b]),
+        _ => Err(format!(
+            "{s:?}: expected MIN,MAX with MIN ≤ MAX, e.g. 0.8,1.25"
+        )),
     }
 }
 
@@ -120,6 +125,10 @@ fn load_calibration(path: &Path) -> Result<Calibration> {
 /// # Errors
 /// Unreadable inputs; `Exit` with code 3 when a part is not found.
 pub fn run(args: &LocateArgs) -> Result<()> {
+    check_outputs(&[
+        ("-o", args.output.as_deref()),
+        ("--overlay", args.overlay.as_deref()),
+    ])?;
     // The scene and the templates decode on different threads (each decoder is
     // serial); the first error in argument order is the one reported.
     let (scene, named) = rayon::join(
@@ -139,13 +148,10 @@ pub fn run(args: &LocateArgs) -> Result<()> {
         .as_deref()
         .map(load_calibration)
         .transpose()?;
-    if args.levels == 0 || args.levels > 8 {
-        bail!("--levels {}: use 1 to 8", args.levels);
-    }
     let cfg = Config {
         levels: args.levels,
         scales: args.scales,
-        max_matches: args.max_matches.max(1),
+        max_matches: args.max_matches,
         ..Config::default()
     };
     let doc = locate(&scene, &named, &cfg, args.threshold, calibration.as_ref())
@@ -162,10 +168,12 @@ pub fn run(args: &LocateArgs) -> Result<()> {
         }
         Format::Text => table(&doc).into_bytes(),
     };
+    let mut outputs = Outputs::new();
     if let Some((path, png)) = overlay {
-        write_file(path, &png)?;
+        outputs.file(path, png);
     }
-    write_output(args.output.as_deref(), &bytes)?;
+    outputs.main(args.output.as_deref(), bytes);
+    outputs.commit()?;
     let missing: Vec<String> = doc
         .parts
         .iter()

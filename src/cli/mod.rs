@@ -3,6 +3,7 @@
 //! Exit codes (DESIGN.md): 0 done; 1 input or runtime error; 2 usage error (clap);
 //! 3 a requested part was not found or an inspection failed (later stages).
 
+pub mod args;
 pub mod bind;
 pub mod calibrate;
 pub mod demo;
@@ -27,8 +28,9 @@ use clap::{Parser, Subcommand};
 #[derive(Debug, Parser)]
 #[command(name = "asmplan", version, about, long_about = None)]
 pub struct Cli {
-    /// Worker threads for parallel runs (0 = one per core). Results never depend on it.
-    #[arg(long, global = true, default_value_t = 0)]
+    /// Worker threads for parallel runs (0 = one per core; at most four per core).
+    /// Results never depend on it.
+    #[arg(long, global = true, default_value_t = 0, value_parser = args::threads)]
     pub threads: usize,
 
     /// Print nothing on stderr but errors (no progress bar, no summary).

@@ -3,12 +3,16 @@
 //! writes; a file that is there but unreadable is an error, one that is absent leaves
 //! its section saying so.
 
+use std::cell::Cell;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use clap::Args;
 
-use super::io::{parse_doc, read_input, write_file};
+use super::io::{
+    check_outputs, exists, parse_doc, read_bytes, text_of, write_output, Input, MAX_IMAGE_BYTES,
+    MAX_TEXT_BYTES,
+};
 use crate::bind::SCHEMA as PROGRAM_SCHEMA;
 use crate::report::{html, GraspRun, InspectRun, Picture, Sources};
 use crate::sequence::document::SCHEMA as SEQUENCE_SCHEMA;
@@ -45,40 +49,86 @@ pub fn run(args: &ReportArgs, quiet: bool) -> Result<()> {
     Ok(())
 }
 
-/// Writes DIR/report.html; returns its path.
+/// Writes DIR/report.html over the files in DIR, titled with the folder `shown` (the
+/// demo builds its folder elsewhere first).
 ///
 /// # Errors
 /// As [`run`].
-pub fn write(dir: &Path) -> Result<PathBuf> {
-    let out = dir.join("report.html");
-    write_to(dir, &out)?;
-    Ok(out)
+pub fn write(dir: &Path, shown: &Path) -> Result<()> {
+    let mut sources = gather(&Folder::new(dir))?;
+    sources.folder = shown.display().to_string();
+    write_output(Some(&dir.join("report.html")), html(&sources).as_bytes())
 }
 
 fn write_to(dir: &Path, out: &Path) -> Result<()> {
-    let sources = gather(dir)?;
-    write_file(out, html(&sources).as_bytes())
+    check_outputs(&[("-o", Some(out))])?;
+    let sources = gather(&Folder::new(dir))?;
+    write_output(Some(out), html(&sources).as_bytes())
+}
+
+/// The most a report reads from its folder, all files together: every image is inlined
+/// into one page, which a browser must still open.
+const MAX_REPORT_BYTES: u64 = 256 << 20;
+
+/// The most files of one kind (seq-*, inspect-*, grasp-*) a report shows.
+const MAX_RUNS: usize = 100;
+
+/// The folder a report reads, with what is left of its reading budget.
+struct Folder<'a> {
+    dir: &'a Path,
+    left: Cell<u64>,
+}
+
+impl Folder<'_> {
+    fn new(dir: &Path) -> Folder<'_> {
+        Folder {
+            dir,
+            left: Cell::new(MAX_REPORT_BYTES),
+        }
+    }
+
+    /// The file `name` if it is there (absent: None), read within the budget.
+    fn read(&self, name: &str, cap: u64) -> Result<Option<(PathBuf, Vec<u8>)>> {
+        let path = self.dir.join(name);
+        if !exists(&path) {
+            return Ok(None);
+        }
+        let bytes = read_bytes(&path, cap.min(self.left.get())).with_context(|| {
+            format!(
+                "the report reads at most {} MB in all",
+                MAX_REPORT_BYTES >> 20
+            )
+        })?;
+        self.left.set(self.left.get() - bytes.len() as u64);
+        Ok(Some((path, bytes)))
+    }
+
+    fn text(&self, name: &str) -> Result<Option<Input>> {
+        let Some((path, bytes)) = self.read(name, MAX_TEXT_BYTES)? else {
+            return Ok(None);
+        };
+        let name = path.display().to_string();
+        let text = text_of(&name, bytes)?;
+        Ok(Some(Input { name, text }))
+    }
 }
 
 fn doc<T: serde::de::DeserializeOwned>(
-    dir: &Path,
+    dir: &Folder,
     name: &str,
     schema: &str,
     producer: &str,
 ) -> Result<Option<T>> {
-    let path = dir.join(name);
-    if !path.exists() {
-        return Ok(None);
+    match dir.text(name)? {
+        Some(input) => parse_doc(&input, schema, "report", producer).map(Some),
+        None => Ok(None),
     }
-    parse_doc(&read_input(&path)?, schema, "report", producer).map(Some)
 }
 
-fn picture(dir: &Path, name: &str, caption: &str) -> Result<Option<Picture>> {
-    let path = dir.join(name);
-    if !path.exists() {
+fn picture(dir: &Folder, name: &str, caption: &str) -> Result<Option<Picture>> {
+    let Some((path, bytes)) = dir.read(name, MAX_IMAGE_BYTES)? else {
         return Ok(None);
-    }
-    let bytes = std::fs::read(&path).with_context(|| format!("{}: cannot read", path.display()))?;
+    };
     let mime = if name.ends_with(".svg") {
         "image/svg+xml"
     } else if bytes.starts_with(b"\x89PNG") {
@@ -94,9 +144,9 @@ fn picture(dir: &Path, name: &str, caption: &str) -> Result<Option<Picture>> {
 }
 
 /// The stems of DIR's files named PREFIX-STEM.json, sorted.
-fn stems(dir: &Path, prefix: &str) -> Result<Vec<String>> {
-    let mut out: Vec<String> = std::fs::read_dir(dir)
-        .with_context(|| format!("{}: cannot read the folder", dir.display()))?
+fn stems(dir: &Folder, prefix: &str) -> Result<Vec<String>> {
+    let mut out: Vec<String> = std::fs::read_dir(dir.dir)
+        .with_context(|| format!("{}: cannot read the folder", dir.dir.display()))?
         .filter_map(|e| e.ok()?.file_name().into_string().ok())
         .filter_map(|n| {
             n.strip_prefix(prefix)?
@@ -105,12 +155,19 @@ fn stems(dir: &Path, prefix: &str) -> Result<Vec<String>> {
         })
         .collect();
     out.sort();
+    if out.len() > MAX_RUNS {
+        anyhow::bail!(
+            "{}: {} files named {prefix}*.json; a report shows at most {MAX_RUNS}",
+            dir.dir.display(),
+            out.len()
+        );
+    }
     Ok(out)
 }
 
-fn gather(dir: &Path) -> Result<Sources> {
+fn gather(dir: &Folder) -> Result<Sources> {
     let mut s = Sources {
-        folder: dir.display().to_string(),
+        folder: dir.dir.display().to_string(),
         sequence: doc(
             dir,
             "seq.json",
@@ -153,9 +210,7 @@ fn gather(dir: &Path) -> Result<Sources> {
         )?,
         ..Sources::default()
     };
-    let truth = dir.join("scene-truth.json");
-    if truth.exists() {
-        let input = read_input(&truth)?;
+    if let Some(input) = dir.text("scene-truth.json")? {
         s.truth = Some(
             serde_json::from_str(&input.text)
                 .with_context(|| format!("{}: not a scene truth list", input.name))?,
@@ -166,9 +221,8 @@ fn gather(dir: &Path) -> Result<Sources> {
         "stage-reference.png",
         "stage-reference.png: the stored image of the correct stage",
     )?;
-    let text = dir.join("program.txt");
-    if text.exists() {
-        s.program_text = Some(read_input(&text)?.text);
+    if let Some(input) = dir.text("program.txt")? {
+        s.program_text = Some(input.text);
     }
     for stem in stems(dir, "seq-")? {
         if let Some(d) = doc(
@@ -201,8 +255,9 @@ fn gather(dir: &Path) -> Result<Sources> {
         });
     }
     for stem in stems(dir, "grasp-")? {
-        let path = dir.join(format!("grasp-{stem}.json"));
-        let input = read_input(&path)?;
+        let Some(input) = dir.text(&format!("grasp-{stem}.json"))? else {
+            continue;
+        };
         let value: serde_json::Value = serde_json::from_str(&input.text)
             .with_context(|| format!("{}: not JSON", input.name))?;
         if value.get("schema").and_then(|v| v.as_str()) != Some(crate::gripper::document::SCHEMA) {

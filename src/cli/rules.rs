@@ -1,69 +1,162 @@
-//! `asmplan rules FILE.clp...`: run CLIPS batch files like `clips -f2`,
-//! with standard input for `read`/`readline` and `open` confined to
-//! `--out-dir`.
+//! `asmplan rules FILE.clp...`: run CLIPS batch files like `clips -f2`, with standard
+//! input for `read`/`readline`.
+//!
+//! The program runs in a sandbox. It reads (`load`, `batch` and their `*` forms) only
+//! files under the current folder, the folders of the files named on the command line
+//! and any `--allow-read DIR`, and writes (`open`) only under `--out-dir`. Paths are
+//! resolved, links included, before they are checked, and a refused path is named but
+//! never read.
 
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{BufRead, BufWriter, Write};
-use std::path::PathBuf;
+use std::path::{Component, Path, PathBuf};
 
-use anyhow::{Context, Result};
+use anyhow::{anyhow, Context, Result};
 use clap::Args;
 
+use super::args::{count_in, u64_in};
+use super::io::{display_name, is_broken_pipe, read_bytes, text_of, MAX_TEXT_BYTES};
+use crate::rules::engine::{DEFAULT_MAX_FACTS, DEFAULT_MAX_STEPS};
 use crate::rules::{BufferIo, Engine, Flow, Io, Limits};
 
 #[derive(Debug, Args)]
 pub struct RulesArgs {
-    /// Batch files of CLIPS commands and constructs, run in order.
+    /// Batch files of CLIPS commands and constructs, run in order (`-` reads the
+    /// program from standard input).
     #[arg(required = true)]
     pub files: Vec<PathBuf>,
     /// Stop with an error after this many rule firings (a guard against loops).
-    #[arg(long, default_value_t = 50_000_000)]
+    #[arg(long, default_value_t = 50_000_000, value_parser = |s: &str| u64_in(s, 1, 1_000_000_000_000))]
     pub max_firings: u64,
     /// Stop with an error when more facts than this exist at once.
-    #[arg(long, default_value_t = 5_000_000)]
+    #[arg(long, default_value_t = DEFAULT_MAX_FACTS, value_parser = |s: &str| count_in(s, 1, 50_000_000))]
     pub max_facts: usize,
-    /// Deepest nesting of deffunction calls.
-    #[arg(long, default_value_t = 2000)]
+    /// Deepest nesting of deffunction calls (1 to 10000).
+    #[arg(long, default_value_t = 2000, value_parser = |s: &str| count_in(s, 1, 10_000))]
     pub max_depth: usize,
-    /// The only directory `(open ...)` may write into; without it `open` is refused.
-    #[arg(long)]
+    /// Stop with an error after this many loop iterations and deffunction calls.
+    #[arg(long, default_value_t = DEFAULT_MAX_STEPS, value_parser = |s: &str| u64_in(s, 1, 1_000_000_000_000))]
+    pub max_steps: u64,
+    /// The only folder `(open ...)` may write into; without it `open` is refused.
+    #[arg(long, value_name = "DIR")]
     pub out_dir: Option<PathBuf>,
+    /// A folder `load` and `batch` may also read from (repeatable).
+    #[arg(long, value_name = "DIR")]
+    pub allow_read: Vec<PathBuf>,
 }
 
 /// Standard output, standard input, the file system, and files opened by rules.
 pub struct ProcessIo {
     out: BufWriter<std::io::Stdout>,
-    files: BTreeMap<String, BufWriter<File>>,
+    files: BTreeMap<String, (String, BufWriter<File>)>,
     stdin_lines: std::io::Lines<std::io::StdinLock<'static>>,
-    pub write_error: Option<std::io::Error>,
+    /// The first write error, with the path it happened on.
+    write_error: Option<(String, std::io::Error)>,
+    sandbox: Sandbox,
+}
+
+/// Where a program may read and write: resolved folders.
+#[derive(Debug, Default)]
+pub struct Sandbox {
+    pub read: Vec<PathBuf>,
+    pub write: Option<PathBuf>,
+}
+
+impl Sandbox {
+    /// The resolved path of `path` if it lies under one of the readable folders.
+    ///
+    /// # Errors
+    /// The file does not exist, or lies outside every readable folder.
+    pub fn readable(&self, path: &str) -> std::result::Result<PathBuf, String> {
+        let resolved = std::fs::canonicalize(path)
+            .map_err(|_| "no such file, or it cannot be read".to_string())?;
+        if self.read.iter().any(|root| resolved.starts_with(root)) {
+            Ok(resolved)
+        } else {
+            Err(
+                "outside the folders a program may read (the current folder, the folders of \
+                 the files named on the command line, and --allow-read DIR)"
+                    .into(),
+            )
+        }
+    }
+
+    /// Opens `relative` (already a plain relative path) under the writable folder
+    /// without following any link: every folder on the way must be a real folder,
+    /// and the file a regular file with no other name.
+    ///
+    /// # Errors
+    /// No writable folder, a link or missing folder on the way, or an unfit file.
+    pub fn create(&self, relative: &Path, append: bool) -> std::result::Result<File, String> {
+        use std::os::unix::fs::{MetadataExt, OpenOptionsExt};
+        let root = self
+            .write
+            .as_ref()
+            .ok_or("writing files needs an output directory (--out-dir DIR)")?;
+        let mut at = root.clone();
+        let parts: Vec<Component> = relative.components().collect();
+        for (k, part) in parts.iter().enumerate() {
+            let Component::Normal(name) = part else {
+                return Err("only plain relative paths inside the output directory".into());
+            };
+            at.push(name);
+            let meta = std::fs::symlink_metadata(&at);
+            if k + 1 < parts.len() {
+                match meta {
+                    Ok(m) if m.file_type().is_dir() => {}
+                    Ok(m) if m.file_type().is_symlink() => {
+                        return Err("a folder on the way is a symbolic link".into())
+                    }
+                    _ => return Err("a folder on the way does not exist".into()),
+                }
+            } else if let Ok(m) = meta {
+                if m.file_type().is_symlink() {
+                    return Err("the file is a symbolic link".into());
+                }
+                if !m.file_type().is_file() {
+                    return Err("not a regular file".into());
+                }
+            }
+        }
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .write(true)
+            .append(append)
+            .custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK)
+            .open(&at)
+            .map_err(|e| e.to_string())?;
+        let meta = file.metadata().map_err(|e| e.to_string())?;
+        if !meta.is_file() || meta.nlink() > 1 {
+            return Err("not a regular file with a single name".into());
+        }
+        if !append {
+            file.set_len(0).map_err(|e| e.to_string())?;
+        }
+        Ok(file)
+    }
 }
 
 impl ProcessIo {
-    pub fn new() -> ProcessIo {
+    pub fn new(sandbox: Sandbox) -> ProcessIo {
         ProcessIo {
             out: BufWriter::new(std::io::stdout()),
             files: BTreeMap::new(),
             stdin_lines: std::io::stdin().lock().lines(),
             write_error: None,
+            sandbox,
         }
-    }
-}
-
-impl Default for ProcessIo {
-    fn default() -> ProcessIo {
-        ProcessIo::new()
     }
 }
 
 impl Io for ProcessIo {
     fn write(&mut self, router: &str, text: &str) {
-        let result = match self.files.get_mut(router) {
-            Some(f) => f.write_all(text.as_bytes()),
-            None => self.out.write_all(text.as_bytes()),
+        let (what, result) = match self.files.get_mut(router) {
+            Some((path, f)) => (path.as_str(), f.write_all(text.as_bytes())),
+            None => ("standard output", self.out.write_all(text.as_bytes())),
         };
         if let Err(e) = result {
-            self.write_error.get_or_insert(e);
+            self.write_error.get_or_insert((what.to_string(), e));
         }
     }
     fn read_line(&mut self) -> Option<String> {
@@ -71,61 +164,133 @@ impl Io for ProcessIo {
         self.stdin_lines.next()?.ok()
     }
     fn read_file(&mut self, path: &str) -> std::result::Result<String, String> {
-        std::fs::read_to_string(path).map_err(|e| e.to_string())
+        let resolved = self.sandbox.readable(path)?;
+        let bytes = read_bytes(&resolved, MAX_TEXT_BYTES).map_err(|e| {
+            // The message names the path and the reason, never the contents.
+            let e = e.to_string();
+            e.rsplit(": ").next().unwrap_or(&e).to_string()
+        })?;
+        text_of(path, bytes).map_err(|_| "not UTF-8 text".to_string())
     }
     fn open(&mut self, path: &str, router: &str, append: bool) -> std::result::Result<(), String> {
-        let file = std::fs::OpenOptions::new()
-            .create(true)
-            .write(true)
-            .append(append)
-            .truncate(!append)
-            .open(path)
-            .map_err(|e| e.to_string())?;
-        self.files.insert(router.to_string(), BufWriter::new(file));
+        let root = self
+            .sandbox
+            .write
+            .as_ref()
+            .map(|r| format!("{}/", r.display()))
+            .unwrap_or_default();
+        let relative = path.strip_prefix(&root).unwrap_or(path);
+        let file = self.sandbox.create(Path::new(relative), append)?;
+        self.files
+            .insert(router.to_string(), (path.to_string(), BufWriter::new(file)));
         Ok(())
     }
     fn close(&mut self, router: &str) -> bool {
         match self.files.remove(router) {
-            Some(mut f) => f.flush().is_ok(),
+            Some((path, mut f)) => match f.flush() {
+                Ok(()) => true,
+                Err(e) => {
+                    self.write_error.get_or_insert((path, e));
+                    false
+                }
+            },
             None => false,
         }
     }
-}
-
-impl Drop for ProcessIo {
-    fn drop(&mut self) {
-        let _ = self.out.flush();
-        for f in self.files.values_mut() {
-            let _ = f.flush();
+    fn finish(&mut self) -> std::result::Result<(), std::io::Error> {
+        if let Err(e) = self.out.flush() {
+            self.write_error
+                .get_or_insert(("standard output".into(), e));
+        }
+        for (path, f) in self.files.values_mut() {
+            if let Err(e) = f.flush() {
+                self.write_error.get_or_insert((path.clone(), e));
+            }
+        }
+        match self.write_error.take() {
+            None => Ok(()),
+            Some((what, e)) => Err(std::io::Error::new(e.kind(), format!("{what}: {e}"))),
         }
     }
 }
 
+/// The folders a program may read: the current folder, each named file's folder, and
+/// the `--allow-read` folders, resolved.
+fn read_roots(args: &RulesArgs) -> Result<Vec<PathBuf>> {
+    let mut roots = vec![std::env::current_dir().context("the current folder")?];
+    for file in args.files.iter().filter(|f| f.as_os_str() != "-") {
+        let dir = file
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        roots.push(dir.to_path_buf());
+    }
+    for dir in &args.allow_read {
+        if !dir.is_dir() {
+            anyhow::bail!("--allow-read {}: not a folder", dir.display());
+        }
+        roots.push(dir.clone());
+    }
+    Ok(roots
+        .into_iter()
+        .filter_map(|d| std::fs::canonicalize(d).ok())
+        .collect())
+}
+
 pub fn run(args: &RulesArgs) -> Result<()> {
-    let mut engine = Engine::new(Box::new(ProcessIo::new()));
+    let mut sandbox = Sandbox {
+        read: read_roots(args)?,
+        write: None,
+    };
+    if let Some(dir) = &args.out_dir {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        sandbox.write = Some(
+            std::fs::canonicalize(dir).with_context(|| format!("--out-dir {}", dir.display()))?,
+        );
+    }
+    // Every program is read before any runs, so a missing file stops nothing half-way.
+    let mut programs = Vec::new();
+    for file in &args.files {
+        let name = display_name(file);
+        programs.push((
+            name.clone(),
+            text_of(&name, read_bytes(file, MAX_TEXT_BYTES)?)?,
+        ));
+    }
+    let out_dir = sandbox.write.as_ref().map(|d| d.display().to_string());
+    let mut engine = Engine::new(Box::new(ProcessIo::new(sandbox)));
     engine.limits = Limits {
         max_firings: Some(args.max_firings),
         max_depth: args.max_depth,
         max_facts: args.max_facts,
+        max_steps: args.max_steps,
+        ..Limits::default()
     };
-    if let Some(dir) = &args.out_dir {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        engine.out_dir = Some(dir.display().to_string());
-    }
-    for file in &args.files {
-        let name = file.display().to_string();
-        let text = std::fs::read_to_string(file).with_context(|| format!("reading {name}"))?;
-        let flow = engine.batch(&text).map_err(|e| e.in_file(&name))?;
-        if flow == Flow::Exit {
-            break;
+    engine.out_dir = out_dir;
+    let mut result = Ok(());
+    for (name, text) in &programs {
+        match engine.batch(text) {
+            Ok(Flow::Exit) => break,
+            Ok(Flow::Continue) => {}
+            Err(e) => {
+                result = Err(anyhow!(e.in_file(name)));
+                break;
+            }
         }
     }
     // The process ends here: flush the output, and leave the network to the OS
     // rather than free it token by token (a few percent of a short program).
+    let finished = engine.io.finish();
     drop(std::mem::replace(
         &mut engine.io,
         Box::new(BufferIo::default()),
     ));
     std::mem::forget(engine);
-    Ok(())
+    if let Err(e) = finished {
+        let e = anyhow::Error::new(e).context("cannot write the output");
+        if !is_broken_pipe(&e) || result.is_ok() {
+            return Err(e);
+        }
+    }
+    result
 }

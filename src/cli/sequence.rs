@@ -10,7 +10,8 @@ use std::time::{Duration, Instant};
 use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
 
-use super::io::{read_input, write_file, write_output};
+use super::args::{count_in, float_in, probability};
+use super::io::{check_outputs, read_input, Outputs};
 use crate::plot::{line_chart_svg, Panel, Series};
 use crate::product::{parse_product_toml, Product};
 use crate::sequence::document::{
@@ -42,9 +43,16 @@ pub enum Format {
     Text,
 }
 
+/// The most runs of one command: each keeps its convergence history.
+const MAX_RUNS: u64 = 10_000;
+/// The longest `--time-limit`, a day.
+const MAX_SECONDS: f64 = 86_400.0;
+/// The exact solver's largest state budget, about 4 GB (see `ExactConfig`).
+const MAX_EXACT_STATES: u64 = 20_000_000;
+
 #[derive(Debug, Args)]
 pub struct SequenceArgs {
-    /// The product file (TOML, see DESIGN.md), or - for stdin.
+    /// The product file (TOML), or - for stdin.
     pub input: PathBuf,
 
     /// The optimizer.
@@ -55,38 +63,38 @@ pub struct SequenceArgs {
     #[arg(long, value_name = "IDS")]
     pub evaluate: Option<String>,
 
-    /// Independent runs (in parallel); run k uses seed SEED + k.
-    #[arg(long, default_value_t = 1)]
+    /// Independent runs (in parallel), 1 to 10000; run k uses seed SEED + k.
+    #[arg(long, default_value_t = 1, value_parser = |s: &str| count_in(s, 1, MAX_RUNS))]
     pub runs: usize,
 
     /// Seed of the random generator (ChaCha8).
     #[arg(long, default_value_t = 7)]
     pub seed: u64,
 
-    /// Population size [default: 20].
-    #[arg(long)]
+    /// Population size, 2 to 10000 [default: 20].
+    #[arg(long, value_parser = |s: &str| count_in(s, 2, 10_000))]
     pub population: Option<usize>,
 
     /// Crossover probability [default: 0.9].
-    #[arg(long)]
+    #[arg(long, value_parser = probability)]
     pub crossover: Option<f64>,
 
     /// Mutation probability per child [default: 0.3 for sga, 0.05 for the paper's].
-    #[arg(long)]
+    #[arg(long, value_parser = probability)]
     pub mutation: Option<f64>,
 
-    /// Generation limit [default: 500].
-    #[arg(long)]
+    /// Generation limit, 1 to 1000000 [default: 500].
+    #[arg(long, value_parser = |s: &str| count_in(s, 1, 1_000_000))]
     pub generations: Option<usize>,
 
     /// Seconds per run: run until the budget is spent (sga keeps restarting) instead of
     /// stopping when the best stalls. Trades away byte-identical output.
-    #[arg(long, value_name = "SECONDS")]
+    #[arg(long, value_name = "SECONDS", value_parser = |s: &str| float_in(s, 0.001, MAX_SECONDS))]
     pub time_limit: Option<f64>,
 
     /// Most states the exact solver may keep (40–100 bytes each; the default stays within 4 GB) before it gives up
     /// with the best bound [default: 20000000 for --algorithm exact, 3000000 otherwise].
-    #[arg(long, value_name = "STATES")]
+    #[arg(long, value_name = "STATES", value_parser = |s: &str| count_in(s, 0, MAX_EXACT_STATES))]
     pub exact_limit: Option<usize>,
 
     /// Do not run the exact solver after the optimizer (no optimum, no success rate).
@@ -496,7 +504,8 @@ pub fn text_summary(doc: &SequenceDoc) -> String {
     s
 }
 
-pub(crate) fn plot(doc: &SequenceDoc, path: &Path) -> Result<()> {
+/// The convergence chart for `path` (SVG or PNG by its extension).
+pub(crate) fn plot(doc: &SequenceDoc, path: &Path) -> Result<Vec<u8>> {
     let panel = |name: &str, conv: &[crate::sequence::GenStat]| Panel {
         title: name.to_uppercase(),
         series: vec![
@@ -517,7 +526,7 @@ pub(crate) fn plot(doc: &SequenceDoc, path: &Path) -> Result<()> {
         panels.push(panel(&c.algorithm.name, &c.convergence));
     }
     let svg = line_chart_svg(&panels, "generation", "fitness FF");
-    write_file(path, &super::raster::picture("--plot", path, &svg)?)
+    super::raster::picture("--plot", path, &svg)
 }
 
 /// Runs `asmplan sequence`.
@@ -525,13 +534,18 @@ pub(crate) fn plot(doc: &SequenceDoc, path: &Path) -> Result<()> {
 /// # Errors
 /// Invalid input or options; unwritable outputs.
 pub fn run(args: &SequenceArgs, quiet: bool) -> Result<()> {
+    check_outputs(&[
+        ("-o", args.output.as_deref()),
+        ("--plot", args.plot.as_deref()),
+    ])?;
     let product = load_product(&args.input)?;
     let doc = build(args, product, quiet)?;
+    let mut outputs = Outputs::new();
     if let Some(path) = &args.plot {
         if doc.convergence.is_empty() {
             bail!("--plot needs an optimizer run (not --evaluate or --algorithm exact)");
         }
-        plot(&doc, path)?;
+        outputs.file(path, plot(&doc, path)?);
     }
     let bytes = match args.format {
         Format::Json => {
@@ -541,5 +555,6 @@ pub fn run(args: &SequenceArgs, quiet: bool) -> Result<()> {
         }
         Format::Text => text_summary(&doc).into_bytes(),
     };
-    write_output(args.output.as_deref(), &bytes)
+    outputs.main(args.output.as_deref(), bytes);
+    outputs.commit()
 }

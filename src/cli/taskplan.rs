@@ -3,11 +3,13 @@
 
 use std::path::PathBuf;
 
-use anyhow::{anyhow, bail, Context, Result};
+use anyhow::{anyhow, bail, Result};
 use clap::Args;
 
-use super::io::{parse_doc, read_input, write_output, Input};
+use super::args::u64_in;
+use super::io::{check_outputs, parse_doc, read_input, write_output, Input};
 use super::sequence::Format;
+use crate::rules::engine::DEFAULT_MAX_STEPS;
 use crate::rules::Limits;
 use crate::sequence::document::{SequenceDoc, SCHEMA as SEQUENCE_SCHEMA};
 use crate::taskplan::{facts_clp, plan, RuleFile};
@@ -26,14 +28,18 @@ pub struct TaskplanArgs {
     #[arg(long)]
     pub emit_facts: bool,
     /// Stop with an error after this many rule firings.
-    #[arg(long, default_value_t = 1_000_000)]
+    #[arg(long, default_value_t = 1_000_000, value_parser = |s: &str| u64_in(s, 1, 1_000_000_000_000))]
     pub max_firings: u64,
+    /// Stop with an error after this many loop iterations and deffunction calls.
+    #[arg(long, default_value_t = DEFAULT_MAX_STEPS, value_parser = |s: &str| u64_in(s, 1, 1_000_000_000_000))]
+    pub max_steps: u64,
     /// Write here instead of standard output.
     #[arg(long, short)]
     pub output: Option<PathBuf>,
 }
 
 pub fn run(args: &TaskplanArgs) -> Result<()> {
+    check_outputs(&[("-o", args.output.as_deref())])?;
     let input = read_input(&args.input)?;
     let doc = parse_sequence_doc(&input)?;
     let sequence = doc.best.sequence.clone();
@@ -45,9 +51,8 @@ pub fn run(args: &TaskplanArgs) -> Result<()> {
     }
     let mut files = Vec::new();
     for path in &args.rules {
-        let text =
-            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-        files.push((path.display().to_string(), text));
+        let input = read_input(path)?;
+        files.push((input.name, input.text));
     }
     let extra: Vec<RuleFile> = files
         .iter()
@@ -55,6 +60,7 @@ pub fn run(args: &TaskplanArgs) -> Result<()> {
         .collect();
     let limits = Limits {
         max_firings: Some(args.max_firings),
+        max_steps: args.max_steps,
         ..Limits::default()
     };
     let plan = plan(&doc.product, &sequence, &extra, limits).map_err(|e| anyhow!("{e}"))?;

@@ -564,11 +564,7 @@ fn refuse_overlap(s: &Setup, what: &str, at: Option<Range<usize>>) -> Result<(),
 }
 
 fn parse_raw(text: &str) -> Result<RawFile, SpanError> {
-    toml::from_str(text).map_err(|e| {
-        // toml's messages may span lines; keep the error on one line.
-        let message = e.message().trim().replace('\n', " ");
-        SpanError::at(e.span(), message)
-    })
+    toml::from_str(text).map_err(|e| crate::spanned::toml_error(&e, text))
 }
 
 /// Parses and validates finger.toml or gripper.toml (a `[hand]` table makes it a hand).

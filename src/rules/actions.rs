@@ -8,8 +8,82 @@ use super::error::{Result, RuleError};
 use super::parser::{Expr, Op, Target};
 use super::value::Value;
 
+/// The deepest nesting of evaluation: expressions within expressions, through
+/// deffunction calls (three levels per call of a recursive function, so that
+/// `--max-depth 10000` fits). Each level takes about 2.5 KB of stack; the binary runs
+/// the engine on a stack that holds this many.
+pub const MAX_EVAL_DEPTH: usize = 40_000;
+
+/// The most fields a multifield value may hold, and the longest string or symbol (in
+/// bytes): a value that doubles on every firing reaches them in a few dozen steps
+/// instead of exhausting memory.
+pub const MAX_MULTIFIELD: usize = 1_000_000;
+pub const MAX_STRING_BYTES: usize = 16 << 20;
+
 impl Engine {
+    /// Evaluates an expression, within [`MAX_EVAL_DEPTH`]; a value it makes must fit
+    /// [`MAX_MULTIFIELD`] and [`MAX_STRING_BYTES`].
+    #[inline]
     pub fn eval(&mut self, e: &Expr, frame: &mut Vec<Value>) -> Result<Value> {
+        match e {
+            Expr::Const(v) => Ok(v.clone()),
+            Expr::Local(s) | Expr::MultiLocal(s) => {
+                Ok(frame.get(*s).cloned().unwrap_or(Value::Void))
+            }
+            _ => {
+                if self.eval_depth >= MAX_EVAL_DEPTH {
+                    return Err(RuleError::new(
+                        "",
+                        format!(
+                            "expressions and calls nested deeper than {MAX_EVAL_DEPTH} levels; \
+                             is a recursion unbounded?"
+                        ),
+                    ));
+                }
+                self.eval_depth += 1;
+                let result = self.eval_compound(e, frame);
+                self.eval_depth -= 1;
+                match result? {
+                    Value::Multi(m) if m.len() > MAX_MULTIFIELD => Err(RuleError::new(
+                        "",
+                        format!(
+                            "a multifield of {} fields is more than the {MAX_MULTIFIELD} a value may hold",
+                            m.len()
+                        ),
+                    )),
+                    Value::Str(t) | Value::Symbol(t) if t.len() > MAX_STRING_BYTES => {
+                        Err(RuleError::new(
+                            "",
+                            format!(
+                                "a string of {} bytes is longer than the {} MB a value may hold",
+                                t.len(),
+                                MAX_STRING_BYTES >> 20
+                            ),
+                        ))
+                    }
+                    v => Ok(v),
+                }
+            }
+        }
+    }
+
+    /// Counts one step of a loop or one deffunction call against `--max-steps`.
+    #[inline]
+    fn step(&mut self) -> Result<()> {
+        self.steps += 1;
+        if self.steps > self.limits.max_steps {
+            return Err(RuleError::new(
+                "",
+                format!(
+                    "stopped after {} loop iterations and function calls (--max-steps); a loop may not end",
+                    self.limits.max_steps
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    fn eval_compound(&mut self, e: &Expr, frame: &mut Vec<Value>) -> Result<Value> {
         match e {
             Expr::Const(v) => Ok(v.clone()),
             Expr::Local(s) | Expr::MultiLocal(s) => {
@@ -78,6 +152,7 @@ impl Engine {
             }
             Expr::While(cond, body) => {
                 while self.eval(cond, frame)?.is_true() {
+                    self.step()?;
                     self.sequence(body, frame)?;
                     if self.returning.is_some() || self.halted {
                         break;
@@ -89,6 +164,7 @@ impl Engine {
                 let from = self.integer(from, frame, "loop-for-count")?;
                 let to = self.integer(to, frame, "loop-for-count")?;
                 for i in from..=to {
+                    self.step()?;
                     if let Some(s) = var {
                         set(frame, *s, Value::Int(i));
                     }
@@ -103,6 +179,7 @@ impl Engine {
                 let list = self.eval(list, frame)?.fields();
                 let mut last = Value::bool(false);
                 for (i, v) in list.into_iter().enumerate() {
+                    self.step()?;
                     set(frame, *item, v);
                     set(frame, *index, Value::Int(i as i64 + 1));
                     last = self.sequence(body, frame)?;
@@ -258,6 +335,7 @@ impl Engine {
                 ),
             ));
         }
+        self.step()?;
         if self.depth >= self.limits.max_depth {
             return Err(RuleError::new(
                 "",

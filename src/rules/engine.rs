@@ -31,6 +31,10 @@ pub trait Io {
     /// path to the output directory.
     fn open(&mut self, path: &str, router: &str, append: bool) -> std::result::Result<(), String>;
     fn close(&mut self, router: &str) -> bool;
+    /// Flushes everything written; the first write error since the start, if any.
+    fn finish(&mut self) -> std::result::Result<(), std::io::Error> {
+        Ok(())
+    }
     /// What was written to standard output so far, for an Io that keeps it.
     fn take_output(&mut self) -> String {
         String::new()
@@ -83,14 +87,33 @@ pub struct Limits {
     pub max_depth: usize,
     /// Facts alive at once.
     pub max_facts: usize,
+    /// Loop iterations (`while`, `loop-for-count`, `progn$`) and deffunction calls
+    /// over the engine's life.
+    pub max_steps: u64,
+    /// Fields of all live facts together (a multifield counts its length, a string
+    /// one per 16 bytes).
+    pub max_fact_fields: u64,
 }
+
+/// The default of [`Limits::max_facts`]: a simple fact with its alpha entry and
+/// token takes about 300 bytes, so a million stay well within 1 GB.
+pub const DEFAULT_MAX_FACTS: usize = 1_000_000;
+
+/// The default of [`Limits::max_steps`]: about two seconds of the tightest loop.
+pub const DEFAULT_MAX_STEPS: u64 = 20_000_000;
+
+/// The default of [`Limits::max_fact_fields`]: 16 bytes a field, 128 MB in all, and
+/// the network keeps a copy of what its patterns match.
+pub const DEFAULT_MAX_FACT_FIELDS: u64 = 8_000_000;
 
 impl Default for Limits {
     fn default() -> Limits {
         Limits {
             max_firings: None,
             max_depth: 2000,
-            max_facts: 5_000_000,
+            max_facts: DEFAULT_MAX_FACTS,
+            max_steps: DEFAULT_MAX_STEPS,
+            max_fact_fields: DEFAULT_MAX_FACT_FIELDS,
         }
     }
 }
@@ -114,6 +137,8 @@ pub struct Rule {
     pub last_joins: Vec<usize>,
     /// The join of each disjunct's last logical CE, if it has any.
     pub logical_joins: Vec<Option<usize>>,
+    /// The file the rule was loaded from, for run-time errors.
+    pub file: Option<Rc<str>>,
 }
 
 pub struct Function {
@@ -122,6 +147,27 @@ pub struct Function {
     pub rest: bool,
     pub frame: usize,
     pub body: Vec<Expr>,
+}
+
+/// The deepest nesting of `batch` and `load` files: each level reads a whole file.
+pub const MAX_BATCH_DEPTH: usize = 32;
+
+/// What a fact's fields count against [`Limits::max_fact_fields`]: one per field
+/// and per field of a multifield, and one per 16 bytes of a string or symbol.
+fn fields_weight(fields: &[Value]) -> u64 {
+    fn one(v: &Value) -> u64 {
+        match v {
+            Value::Str(s) | Value::Symbol(s) => 1 + s.len() as u64 / 16,
+            _ => 1,
+        }
+    }
+    fields
+        .iter()
+        .map(|v| match v {
+            Value::Multi(m) => 1 + m.iter().map(one).sum::<u64>(),
+            v => one(v),
+        })
+        .sum()
 }
 
 /// What a top-level command asks the batch loop to do next.
@@ -153,6 +199,16 @@ pub struct Engine {
     /// Set by `return` until the enclosing function or rule sees it.
     pub(crate) returning: Option<Value>,
     pub(crate) depth: usize,
+    /// Nesting of [`Engine::eval`] (see `actions::MAX_EVAL_DEPTH`).
+    pub(crate) eval_depth: usize,
+    /// Loop iterations and function calls so far ([`Limits::max_steps`]).
+    pub(crate) steps: u64,
+    /// Fields of the live facts ([`Limits::max_fact_fields`]).
+    fact_fields: u64,
+    /// Nesting of `batch` and `load` files.
+    batch_depth: usize,
+    /// The file whose constructs are being defined ([`Engine::load_file`]).
+    loading: Option<Rc<str>>,
     /// Unread rest of the current line of standard input.
     pub(crate) input: String,
     pub(crate) input_at: usize,
@@ -211,6 +267,11 @@ impl Engine {
             halted: false,
             returning: None,
             depth: 0,
+            eval_depth: 0,
+            steps: 0,
+            fact_fields: 0,
+            batch_depth: 0,
+            loading: None,
             input: String::new(),
             input_at: 0,
             open_routers: Vec::new(),
@@ -257,6 +318,7 @@ impl Engine {
     /// Assert a fact; None when an equal fact exists (duplication off).
     pub fn assert_fact(&mut self, template: usize, fields: Vec<Value>) -> Result<Option<u64>> {
         let fields: Rc<[Value]> = Rc::from(fields);
+        let weight = fields_weight(&fields);
         if !self.fact_duplication {
             if let Some(&existing) = self.fact_ids.get(&(template, fields.clone())) {
                 self.support_existing(existing);
@@ -276,6 +338,16 @@ impl Engine {
                 ),
             ));
         }
+        if self.fact_fields + weight > self.limits.max_fact_fields {
+            return Err(RuleError::new(
+                "",
+                format!(
+                    "the live facts would hold more than {} fields in all; retract facts or make them smaller",
+                    self.limits.max_fact_fields
+                ),
+            ));
+        }
+        self.fact_fields += weight;
         let id = self.next_fact;
         self.next_fact += 1;
         let fact = Fact {
@@ -306,6 +378,7 @@ impl Engine {
             let text = format!("<== f-{id:<5} {}\n", self.fact_text(&fact));
             self.io.write("wtrace", &text);
         }
+        self.fact_fields -= fields_weight(&fact.fields);
         let key = (fact.template, fact.fields.clone());
         if self.fact_ids.get(&key) == Some(&id) {
             self.fact_ids.remove(&key);
@@ -333,6 +406,16 @@ impl Engine {
                     Value::Multi(items) => values.extend(items.iter().cloned()),
                     Value::Void => {}
                     v => values.push(v),
+                }
+                if values.len() > super::actions::MAX_MULTIFIELD {
+                    return Err(RuleError::at(
+                        spec.pos,
+                        "",
+                        format!(
+                            "a slot of more than {} fields; a value may hold at most that many",
+                            super::actions::MAX_MULTIFIELD
+                        ),
+                    ));
                 }
             }
             let def = &self.templates.list[template].slots[*slot];
@@ -487,6 +570,7 @@ impl Engine {
             last_joins.push(last);
         }
         self.rules.push(Rule {
+            file: self.loading.clone(),
             name: name.clone(),
             module: self.templates.current,
             auto_focus: ast.auto_focus,
@@ -639,6 +723,7 @@ impl Engine {
             };
             let token = act.token;
             self.net.remove_activation(token, key);
+            self.net.recycle_entries();
             self.templates.current = module;
             fired += 1;
             self.firings += 1;
@@ -680,6 +765,9 @@ impl Engine {
                 if let Err(e) = self.eval(e, &mut frame) {
                     let mut e = e;
                     e.message = format!("{} (while firing defrule {name})", e.message);
+                    if let Some(file) = &self.rules[act.rule].file {
+                        e = e.in_file(file);
+                    }
                     result = Err(e);
                     break;
                 }
@@ -771,6 +859,15 @@ impl Engine {
         Ok(Flow::Continue)
     }
 
+    /// [`Engine::load_text`] for a named file: errors name it, and so do run-time
+    /// errors of the rules it defines.
+    pub fn load_file(&mut self, name: &str, text: &str, echo: bool) -> Result<()> {
+        let saved = self.loading.replace(Rc::from(name));
+        let result = self.load_text(text, echo);
+        self.loading = saved;
+        result.map_err(|e| e.in_file(name))
+    }
+
     /// Define every construct of a text, echoing as `load` does when `echo`.
     pub fn load_text(&mut self, text: &str, echo: bool) -> Result<()> {
         let forms = read_all(text)?;
@@ -806,6 +903,7 @@ impl Engine {
             return Ok(Flow::Continue); // a bare atom at top level just evaluates
         };
         let head = form.head().unwrap_or("");
+        self.net.recycle_entries();
         let arg_text = |i: usize| -> Option<String> {
             match items.get(i) {
                 Some(Sexp::Atom(super::lexer::Atom::Value(v), _)) => v.lexeme().map(str::to_string),
@@ -824,11 +922,15 @@ impl Engine {
                     let limits = self.limits.clone();
                     let out_dir = self.out_dir.take();
                     let watch = self.watch;
+                    let (steps, firings, batch_depth) =
+                        (self.steps, self.firings, self.batch_depth);
                     *self = Engine::new(io);
-                    // What is watched survives a clear, as in CLIPS.
+                    // What is watched survives a clear, as in CLIPS; the limits
+                    // bound the whole process, so what was spent stays spent.
                     self.limits = limits;
                     self.out_dir = out_dir;
                     self.watch = watch;
+                    (self.steps, self.firings, self.batch_depth) = (steps, firings, batch_depth);
                 }
                 "run" => {
                     let limit = match items.get(1) {
@@ -892,15 +994,26 @@ impl Engine {
                             ))
                         }
                     };
+                    if self.batch_depth >= MAX_BATCH_DEPTH {
+                        return Err(RuleError::new(
+                            "",
+                            format!(
+                                "{head} {path}: files nested deeper than {MAX_BATCH_DEPTH} \
+                                 (does a file {head} itself?)"
+                            ),
+                        ));
+                    }
                     let text = self.io.read_file(&path).map_err(|e| {
                         RuleError::new("", format!("{head}: cannot read {path}: {e}"))
                     })?;
+                    self.batch_depth += 1;
                     let r = if head.starts_with("load") {
                         self.load_text(&text, head == "load")
                             .map(|()| Flow::Continue)
                     } else {
                         self.batch(&text)
                     };
+                    self.batch_depth -= 1;
                     let flow = r.map_err(|e| e.in_file(&path))?;
                     if flow == Flow::Exit {
                         return Ok(Flow::Exit);

@@ -862,6 +862,15 @@ fn read_token(s: &str) -> (Value, usize) {
     )
 }
 
+/// A directive's width or precision: None when absent, `usize::MAX` when too large to
+/// read (refused as over [`MAX_FORMAT_WIDTH`]).
+fn field_number(digits: &str) -> Option<usize> {
+    (!digits.is_empty()).then(|| digits.parse().unwrap_or(usize::MAX))
+}
+
+/// The widest field and longest precision a `format` directive may ask for.
+pub const MAX_FORMAT_WIDTH: usize = 10_000;
+
 /// CLIPS's `format`: C-style directives %d %f %g %e %s %n %% with flags,
 /// width and precision.
 pub fn format(control: &str, args: &[Value]) -> Result<String> {
@@ -893,12 +902,15 @@ pub fn format(control: &str, args: &[Value]) -> Result<String> {
             .filter(|c| c.is_ascii_digit() || *c == '.')
             .collect();
         let (width, precision) = match digits.split_once('.') {
-            Some((w, p)) => (
-                w.parse::<usize>().ok(),
-                Some(p.parse::<usize>().unwrap_or(0)),
-            ),
-            None => (digits.parse::<usize>().ok(), None),
+            Some((w, p)) => (field_number(w), Some(field_number(p).unwrap_or(0))),
+            None => (field_number(&digits), None),
         };
+        if width.unwrap_or(0) > MAX_FORMAT_WIDTH || precision.unwrap_or(0) > MAX_FORMAT_WIDTH {
+            return Err(RuleError::new(
+                "",
+                format!("format: %{spec}{kind} asks for more than {MAX_FORMAT_WIDTH} characters"),
+            ));
+        }
         let mut arg = || -> Result<Value> {
             let v = args.get(next).cloned().ok_or_else(|| {
                 RuleError::new("IOFUN3", "format: fewer arguments than directives")

@@ -60,12 +60,18 @@ impl Sexp {
     }
 }
 
+/// The deepest nesting of parentheses a source may have. Reading, parsing and
+/// evaluating a form recurse once per level, so this bounds their stack; real CLIPS
+/// programs nest a few dozen levels at most.
+pub const MAX_NESTING: usize = 500;
+
 /// A reader over one source text.
 pub struct Reader<'a> {
     text: &'a [u8],
     at: usize,
     line: u32,
     col: u32,
+    depth: usize,
 }
 
 fn is_delimiter(c: u8) -> bool {
@@ -79,6 +85,7 @@ impl<'a> Reader<'a> {
             at: 0,
             line: 1,
             col: 1,
+            depth: 0,
         }
     }
 
@@ -132,23 +139,36 @@ impl<'a> Reader<'a> {
                 Err(RuleError::at(pos, "PRNTUTIL2", "unexpected `)`"))
             }
             Some(b'(') => {
-                self.bump();
-                let mut items = Vec::new();
-                loop {
-                    self.skip_space();
-                    match self.peek() {
-                        None => {
-                            return Err(RuleError::at(pos, "PRNTUTIL2", "this `(` is never closed"))
-                        }
-                        Some(b')') => {
-                            self.bump();
-                            return Ok(Some(Sexp::List(items, pos)));
-                        }
-                        _ => items.push(self.next_form()?.expect("not at end")),
-                    }
+                if self.depth >= MAX_NESTING {
+                    return Err(RuleError::at(
+                        pos,
+                        "PRNTUTIL2",
+                        format!("parentheses nested deeper than {MAX_NESTING} levels"),
+                    ));
                 }
+                self.bump();
+                self.depth += 1;
+                let items = self.items(pos);
+                self.depth -= 1;
+                items
             }
             Some(_) => Ok(Some(Sexp::Atom(self.atom()?, pos))),
+        }
+    }
+
+    /// The rest of a list whose `(` at `pos` was just read.
+    fn items(&mut self, pos: Pos) -> Result<Option<Sexp>, RuleError> {
+        let mut items = Vec::new();
+        loop {
+            self.skip_space();
+            match self.peek() {
+                None => return Err(RuleError::at(pos, "PRNTUTIL2", "this `(` is never closed")),
+                Some(b')') => {
+                    self.bump();
+                    return Ok(Some(Sexp::List(items, pos)));
+                }
+                _ => items.push(self.next_form()?.expect("not at end")),
+            }
         }
     }
 

@@ -162,7 +162,7 @@ impl Engine {
         let spec = self.net.alphas[alpha].spec.clone();
         let facts: Vec<Fact> = self.facts.values().cloned().collect();
         for fact in facts {
-            let Some(entries) = self.net.fact_entries.get(fact.id as usize) else {
+            let Some(entries) = self.net.fact_entries.get(&fact.id) else {
                 continue;
             };
             let mine: Vec<EntryId> = entries
@@ -228,12 +228,7 @@ impl Engine {
 
     /// Take a retracted fact out of the network.
     pub(crate) fn match_retract(&mut self, fact: u64) -> Result<()> {
-        let entries = self
-            .net
-            .fact_entries
-            .get_mut(fact as usize)
-            .map(std::mem::take)
-            .unwrap_or_default();
+        let entries = self.net.fact_entries.remove(&fact).unwrap_or_default();
         // The entries leave their alpha memory, and the memory of each
         // join on their node that keeps its own.
         let mut keys = Vec::new();

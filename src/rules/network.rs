@@ -132,6 +132,15 @@ impl<T: Copy> Memory<T> {
         }
     }
 
+    /// Keeps only the live items (empty buckets go).
+    pub fn retain(&mut self, is_live: impl Fn(&T) -> bool) {
+        self.buckets.retain(|_, b| {
+            b.items.retain(&is_live);
+            b.live = b.items.len();
+            b.live > 0
+        });
+    }
+
     /// Every item, bucket by bucket.
     #[cfg(test)]
     pub fn items(&self) -> impl Iterator<Item = &[T]> + '_ {
@@ -223,11 +232,17 @@ pub struct Network {
     pub entries: Vec<Entry>,
     pub tokens: Vec<Token>,
     free_tokens: Vec<u32>,
-    /// Live alpha entries of each fact.
-    /// (Indexed by fact id: ids are dense, and a retraction empties its slot.)
-    pub fact_entries: Vec<Vec<EntryId>>,
-    /// The first and last token whose own fact is this one.
-    fact_tokens: Vec<(u32, u32)>,
+    /// Live alpha entries of each live fact. Keyed, not indexed, by fact id: ids
+    /// grow for ever, and a retraction removes its fact's key, so memory follows the
+    /// live facts however many come and go.
+    pub fact_entries: FxHashMap<u64, Vec<EntryId>>,
+    /// The first and last token whose own fact is this one (facts with tokens only).
+    fact_tokens: FxHashMap<u64, (u32, u32)>,
+    /// Entry slots freed since the last [`Network::recycle_entries`]: a stale copy of
+    /// their ids may still sit in a lazily cleaned memory, so they are not reused yet.
+    freed_entries: Vec<EntryId>,
+    /// Entry slots no memory refers to, reused by [`Network::new_entry`].
+    free_entries: Vec<EntryId>,
     more_activations: FxHashMap<u32, Vec<AgendaKey>>,
     next_seq: u64,
     /// The values of freed entries (one shared allocation).
@@ -382,17 +397,14 @@ impl Network {
             self.tokens[parent.id as usize].last_child = id;
         }
         if let Some(f) = fact {
-            let f = f as usize;
-            if self.fact_tokens.len() <= f {
-                self.fact_tokens.resize(f + 1, (NONE, NONE));
-            }
-            let last = self.fact_tokens[f].1;
-            self.tokens[id as usize].prev_of_fact = last;
+            let ends = self.fact_tokens.entry(f).or_insert((NONE, NONE));
+            let last = ends.1;
             match last {
-                NONE => self.fact_tokens[f].0 = id,
+                NONE => ends.0 = id,
                 l => self.tokens[l as usize].next_of_fact = id,
             }
-            self.fact_tokens[f].1 = id;
+            ends.1 = id;
+            self.tokens[id as usize].prev_of_fact = last;
         }
         if self.joins[join].parent.is_none() {
             let outputs = &mut self.joins[join].outputs;
@@ -457,14 +469,14 @@ impl Network {
 
     pub fn has_tokens(&self, fact: u64) -> bool {
         self.fact_tokens
-            .get(fact as usize)
+            .get(&fact)
             .is_some_and(|&(first, _)| first != NONE)
     }
 
     /// The tokens whose own fact this is, newest first, each with its alpha entry.
     pub fn tokens_of_fact(&self, fact: u64) -> Vec<(EntryId, TokRef)> {
         let mut out = Vec::new();
-        let Some(&(_, mut at)) = self.fact_tokens.get(fact as usize) else {
+        let Some(&(_, mut at)) = self.fact_tokens.get(&fact) else {
             return out;
         };
         while at != NONE {
@@ -530,14 +542,24 @@ impl Network {
         }
         if let Some(f) = self.tokens[id].fact() {
             let (prev, next) = (self.tokens[id].prev_of_fact, self.tokens[id].next_of_fact);
-            let f = f as usize;
             match prev {
-                NONE => self.fact_tokens[f].0 = next,
+                NONE => {
+                    if let Some(ends) = self.fact_tokens.get_mut(&f) {
+                        ends.0 = next;
+                    }
+                }
                 p => self.tokens[p as usize].next_of_fact = next,
             }
             match next {
-                NONE => self.fact_tokens[f].1 = prev,
+                NONE => {
+                    if let Some(ends) = self.fact_tokens.get_mut(&f) {
+                        ends.1 = prev;
+                    }
+                }
                 n => self.tokens[n as usize].prev_of_fact = prev,
+            }
+            if prev == NONE && next == NONE {
+                self.fact_tokens.remove(&f);
             }
         }
         self.tokens[id].alive = false;
@@ -552,8 +574,16 @@ impl Network {
             alive: true,
         };
         let key = elems_key(&self.alphas[alpha].spec.right_hash, &entry.values);
-        self.entries.push(entry);
-        let id = self.entries.len() - 1;
+        let id = match self.free_entries.pop() {
+            Some(id) => {
+                self.entries[id] = entry;
+                id
+            }
+            None => {
+                self.entries.push(entry);
+                self.entries.len() - 1
+            }
+        };
         self.alphas[alpha].memory.insert(key, id);
         let list = &mut self.alphas[alpha].entries;
         list.push(id);
@@ -562,21 +592,42 @@ impl Network {
             let entries = &self.entries;
             list.retain(|&e| entries[e].alive);
         }
-        let f = fact as usize;
-        if self.fact_entries.len() <= f {
-            self.fact_entries.resize_with(f + 1, Vec::new);
-        }
-        self.fact_entries[f].push(id);
+        self.fact_entries.entry(fact).or_default().push(id);
         id
     }
 
     /// Mark an entry dead (the caller takes it out of the memories, which
-    /// clean a bucket once it is mostly dead). Entry ids are never reused,
-    /// so a stale id in a bucket is always recognised. Its tokens must be
-    /// gone: they read their values from it.
+    /// clean a bucket once it is mostly dead). Its tokens must be gone: they
+    /// read their values from it. Its id is not reused before
+    /// [`Network::recycle_entries`] has swept every memory, so a stale id in a
+    /// bucket is always recognised as dead.
     pub fn free_entry(&mut self, id: EntryId) {
         self.entries[id].alive = false;
         self.entries[id].values = self.empty();
+        self.freed_entries.push(id);
+    }
+
+    /// Makes freed entry slots reusable once they are as many as the live ones (and
+    /// at least a few thousand): every memory is swept of dead ids first, so the work
+    /// is linear in what the memories hold and paid for by the frees, and the entry
+    /// table stays within about twice the live entries however many facts come and
+    /// go. Call it only where no walk holds copied entry ids (between firings).
+    pub fn recycle_entries(&mut self) {
+        let freed = self.freed_entries.len();
+        let live = self.entries.len() - freed - self.free_entries.len();
+        if freed < 4096 || freed < live {
+            return;
+        }
+        let entries = &self.entries;
+        let alive = |&e: &EntryId| entries[e].alive;
+        for alpha in &mut self.alphas {
+            alpha.memory.retain(alive);
+            alpha.entries.retain(alive);
+        }
+        for join in &mut self.joins {
+            join.right.retain(alive);
+        }
+        self.free_entries.append(&mut self.freed_entries);
     }
 
     /// A shared empty value list.
@@ -719,7 +770,7 @@ impl Network {
             }
             assert_eq!(tok.last_child, prev);
         }
-        for &(first, last) in &self.fact_tokens {
+        for &(first, last) in self.fact_tokens.values() {
             let mut prev = NONE;
             let mut c = first;
             while c != NONE {

@@ -65,7 +65,7 @@ fn ids(list: &[u32]) -> String {
 pub fn facts_clp(product: &Product, sequence: &[u32]) -> String {
     let mut out = format!(
         ";;; facts for {} (asmplan taskplan --emit-facts)\n",
-        product.name.replace('\n', " ")
+        product.name.replace(char::is_control, " ")
     );
     out.push_str(&format!(
         "(deffacts asmplan-product {}\n",
@@ -116,13 +116,9 @@ pub fn plan(
 ) -> Result<PlanDoc, RuleError> {
     let mut engine = Engine::new(Box::new(BufferIo::default()));
     engine.limits = limits;
-    engine
-        .load_text(KNOWLEDGE_BASE, false)
-        .map_err(|e| e.in_file("taskplan.clp (embedded)"))?;
+    engine.load_file("taskplan.clp (embedded)", KNOWLEDGE_BASE, false)?;
     for file in extra {
-        engine
-            .load_text(file.text, false)
-            .map_err(|e| e.in_file(file.name))?;
+        engine.load_file(file.name, file.text, false)?;
     }
     engine
         .load_text(&facts_clp(product, sequence), false)

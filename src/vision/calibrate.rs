@@ -41,8 +41,7 @@ struct RawPoints {
 /// Malformed TOML, non-finite numbers, fewer than four points, repeated or collinear
 /// points — each naming the point.
 pub fn parse_points(text: &str) -> Result<Vec<Pair>, SpanError> {
-    let raw: RawPoints = toml::from_str(text)
-        .map_err(|e| SpanError::at(e.span(), e.message().trim().replace('\n', " ")))?;
+    let raw: RawPoints = toml::from_str(text).map_err(|e| crate::spanned::toml_error(&e, text))?;
     let mut pairs = Vec::new();
     for (i, p) in raw.point.iter().enumerate() {
         let p = p.get_ref();

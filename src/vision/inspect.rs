@@ -69,7 +69,9 @@ pub fn inspect(
     }
     let roi = roi.unwrap_or([0, 0, reference.width, reference.height]);
     let [x, y, w, h] = roi;
-    if w == 0 || h == 0 || x + w > reference.width || y + h > reference.height {
+    let fits =
+        |at: usize, len: usize, limit: usize| at.checked_add(len).is_some_and(|e| e <= limit);
+    if w == 0 || h == 0 || !fits(x, w, reference.width) || !fits(y, h, reference.height) {
         return Err(format!(
             "--roi {x},{y},{w},{h} does not fit the {}×{} images",
             reference.width, reference.height
@@ -77,7 +79,8 @@ pub fn inspect(
     }
     // The reference region, shrunk by the search margin so every shift stays inside.
     let m = search;
-    if w <= 2 * m + 4 || h <= 2 * m + 4 {
+    let needed = m.saturating_mul(2).saturating_add(4);
+    if w <= needed || h <= needed {
         return Err(format!(
             "the region {w}×{h} is too small for a ±{m} px alignment search"
         ));

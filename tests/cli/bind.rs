@@ -246,10 +246,7 @@ fn unusable_inputs_are_clear_errors() {
         &["bind", "seq.json", "parts.json"],
         "seq.json: schema is \"asmplan/sequence/v1\", but bind reads \"asmplan/taskplan/v1\" (the output of asmplan taskplan)",
     );
-    fails(
-        &["bind", "-", "-"],
-        "cannot both be read from standard input",
-    );
+    fails(&["bind", "-", "-"], "can be read from standard input");
     dir.write(
         "broken.json",
         "{\"schema\": \"asmplan/fixture/v1\",\n \"places\": [ {\"part\": 3} ]}",
