@@ -138,8 +138,122 @@ fn part_of(plan: &PlanDoc, step: &Step) -> Option<(String, usize)> {
     component(plan, step).map(|c| (c.name.clone(), c.count.max(1) as usize))
 }
 
+/// The actions a plan step may have: what the task-plan knowledge base writes.
+pub const ACTIONS: [&str; 15] = [
+    "block",
+    "take_tool",
+    "return_tool",
+    "take_screwdriver",
+    "return_screwdriver",
+    "reorient",
+    "locate",
+    "pick",
+    "locate_place",
+    "place",
+    "screw",
+    "operator",
+    "confirm",
+    "repeat",
+    "done",
+];
+
+/// The farthest a pose may lie from the robot table's origin (mm), and the largest
+/// pixel coordinate: beyond them a number is a mistake, not a cell.
+pub const MAX_WORLD_MM: f64 = 100_000.0;
+pub const MAX_PIXEL: f64 = 1e7;
+
+/// Checks that a number is finite and within ±`limit`, naming it.
+fn within(v: f64, limit: f64, what: impl FnOnce() -> String) -> Result<(), String> {
+    if v.is_finite() && v.abs() <= limit {
+        Ok(())
+    } else {
+        Err(format!("{} = {v} is not a number within ±{limit}", what()))
+    }
+}
+
+/// Checks the three documents on their own: a valid product whose sequence names
+/// each component once, steps with known actions and components, finite and
+/// plausible coordinates, each part once in parts.json, no two pieces of a part at
+/// one fixture place.
+fn check_documents(
+    plan: &PlanDoc,
+    parts: &PartsDoc,
+    fixture: Option<&FixtureDoc>,
+) -> Result<(), String> {
+    plan.product
+        .validate()
+        .map_err(|e| format!("plan.json: product: {}", e.message))?;
+    let mut seq = plan.sequence.clone();
+    seq.sort_unstable();
+    let ids = plan.product.ids();
+    if seq != ids {
+        let repeated = seq.windows(2).find(|w| w[0] == w[1]).map(|w| w[0]);
+        return Err(match repeated {
+            Some(id) => format!("plan.json: sequence names component {id} more than once"),
+            None => "plan.json: sequence is not an order of the product's components (one is missing or unknown)".into(),
+        });
+    }
+    for (k, step) in plan.steps.iter().enumerate() {
+        if !ACTIONS.contains(&step.action.as_str()) {
+            return Err(format!(
+                "plan.json: steps[{k}] has action {:?}, which is not one of {}",
+                step.action,
+                ACTIONS.join(", ")
+            ));
+        }
+        // Component 0 is none: the closing tool return belongs to no component.
+        if step.component != 0 && component(plan, step).is_none() {
+            return Err(format!(
+                "plan.json: steps[{k}] ({:?}) names component {}, which is not in the plan's product",
+                step.text, step.component
+            ));
+        }
+    }
+    for (k, part) in parts.parts.iter().enumerate() {
+        if parts.parts[..k].iter().any(|p| p.name == part.name) {
+            return Err(format!("parts.json: part {:?} is listed twice", part.name));
+        }
+        for (j, m) in part.matches.iter().enumerate() {
+            let at = |f: &str| format!("parts.json: {} match {}: {f}", part.name, j + 1);
+            within(m.x, MAX_PIXEL, || at("x"))?;
+            within(m.y, MAX_PIXEL, || at("y"))?;
+            within(m.angle_deg, 3600.0, || at("angle_deg"))?;
+            within(m.score, 1000.0, || at("score"))?;
+            for (v, f) in [(m.x_mm, "x_mm"), (m.y_mm, "y_mm")] {
+                if let Some(v) = v {
+                    within(v, MAX_WORLD_MM, || at(f))?;
+                }
+            }
+            if let Some(a) = m.angle_world_deg {
+                within(a, 3600.0, || at("angle_world_deg"))?;
+            }
+        }
+    }
+    if let Some(f) = fixture {
+        for (k, p) in f.places.iter().enumerate() {
+            let at = |f: &str| format!("fixture.json: places[{k}] ({}): {f}", p.part);
+            within(p.x_mm, MAX_WORLD_MM, || at("x_mm"))?;
+            within(p.y_mm, MAX_WORLD_MM, || at("y_mm"))?;
+            within(p.angle_deg, 3600.0, || at("angle_deg"))?;
+            // Parts stack on the jig (a shaft goes into its bearing block), but two
+            // pieces of one part cannot share a place.
+            if let Some(j) = f.places[..k]
+                .iter()
+                .position(|q| q.part == p.part && (q.x_mm, q.y_mm) == (p.x_mm, p.y_mm))
+            {
+                return Err(format!(
+                    "fixture.json: places[{k}] and places[{j}] put two pieces of {} at the same point; each piece needs its own place",
+                    p.part
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Checks, before binding, that every vision step can be bound from these inputs.
 fn check(plan: &PlanDoc, parts: &PartsDoc, fixture: Option<&FixtureDoc>) -> Result<(), String> {
+    check_documents(plan, parts, fixture)?;
     for step in &plan.steps {
         if step.action != "locate" && step.action != "locate_place" {
             continue;

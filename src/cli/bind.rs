@@ -76,15 +76,6 @@ pub fn run(args: &BindArgs) -> Result<()> {
                 "bind --fixture",
                 "a file you write; see asmplan bind --help",
             )?;
-            for (k, p) in f.places.iter().enumerate() {
-                if ![p.x_mm, p.y_mm, p.angle_deg].iter().all(|v| v.is_finite()) {
-                    bail!(
-                        "{}: places[{k}] ({}): coordinates must be finite numbers",
-                        input.name,
-                        p.part
-                    );
-                }
-            }
             Some(f)
         }
         None => None,

@@ -12,7 +12,7 @@ use image::{DynamicImage, RgbaImage};
 
 use super::image_io::encode_png;
 use super::io::{check_output, Outputs};
-use super::sequence::{build, plot, text_summary, Algorithm, Format, SequenceArgs};
+use super::sequence::{build, plot, text_summary, Algorithm, Format, SequenceArgs, TimePlan};
 use crate::bind::{bind, text as bind_text, FixtureDoc};
 use crate::product::{parse_product_toml, Product};
 use crate::taskplan::PlanDoc;
@@ -192,11 +192,13 @@ fn sequence(out: &Out, seed: u64) -> Result<()> {
         compare: Some(Algorithm::SgaPaper),
         ..seq_args(product_path.clone(), Algorithm::Sga, 10, seed)
     };
-    let doc = build(&args, parse("paper14.toml", PAPER14)?, true)?;
+    let untimed = TimePlan::new(std::time::Instant::now(), None);
+    let doc = build(&args, parse("paper14.toml", PAPER14)?, true, untimed)?;
     let ga = build(
         &seq_args(product_path, Algorithm::GaPaper, 10, seed),
         parse("paper14.toml", PAPER14)?,
         true,
+        untimed,
     )?;
     for line in text_summary(&doc).lines() {
         out.say(&format!("  {line}"))?;
@@ -220,6 +222,7 @@ fn taskplan(out: &Out, seed: u64) -> Result<PlanDoc> {
         &seq_args(path, Algorithm::Sga, 1, seed),
         parse("paper8.toml", PAPER8)?,
         true,
+        TimePlan::new(std::time::Instant::now(), None),
     )?;
     out.json("seq8.json", &seq)?;
     let plan = crate::taskplan::plan(

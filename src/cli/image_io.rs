@@ -2,11 +2,13 @@
 //! [`MAX_PIXELS`] is refused before any pixel is decoded, so a forged header cannot make
 //! asmplan allocate gigabytes; a file that is not an image or is cut short is a clear error.
 
-use std::io::{Cursor, Read};
+use std::io::Cursor;
 use std::path::Path;
 
 use anyhow::{anyhow, bail, Result};
 use image::{DynamicImage, ImageReader, Limits};
+
+use super::io::{display_name, read_bytes, MAX_IMAGE_BYTES};
 
 /// 64 megapixels: 50 times the paper's 1296 × 966 camera.
 pub const MAX_PIXELS: u64 = 64_000_000;
@@ -17,46 +19,48 @@ pub const MAX_PIXELS: u64 = 64_000_000;
 /// # Errors
 /// Unreadable, not an image, too large, or truncated/corrupt.
 pub fn load(path: &Path) -> Result<DynamicImage> {
-    let stdin = path.as_os_str() == "-";
-    let name = if stdin {
-        "<stdin>".to_string()
-    } else {
-        path.display().to_string()
-    };
-    let bytes = if stdin {
-        let mut b = Vec::new();
-        std::io::stdin()
-            .read_to_end(&mut b)
-            .map_err(|e| anyhow!("{name}: cannot read standard input: {e}"))?;
-        b
-    } else {
-        std::fs::read(path).map_err(|e| anyhow!("{name}: cannot read the file: {e}"))?
-    };
-    let open = || {
-        ImageReader::new(Cursor::new(&bytes[..]))
+    let name = display_name(path);
+    let bytes = read_bytes(path, MAX_IMAGE_BYTES)?;
+    let open = |max_alloc: u64| {
+        let mut reader = ImageReader::new(Cursor::new(&bytes[..]))
             .with_guessed_format()
-            .map_err(|e| anyhow!("{name}: cannot read the file: {e}"))
+            .map_err(|e| anyhow!("{name}: cannot read the file: {e}"))?;
+        let mut limits = Limits::default();
+        limits.max_alloc = Some(max_alloc);
+        reader.limits(limits);
+        Ok::<_, anyhow::Error>(reader)
     };
-    let reader = open()?;
+    // The header is read with a small allocation cap: it holds the ancillary chunks,
+    // and a compressed colour profile (iCCP) could otherwise inflate to gigabytes.
+    let reader = open(MAX_HEADER_ALLOC)?;
     if reader.format().is_none() {
         bail!("{name}: not an image (PNG expected)");
     }
-    let (w, h) = reader
-        .into_dimensions()
-        .map_err(|e| anyhow!("{name}: not an image (PNG expected): {e}"))?;
-    if u64::from(w) * u64::from(h) > MAX_PIXELS {
+    let (w, h) = reader.into_dimensions().map_err(|e| {
+        anyhow!("{name}: not an image (PNG expected), or its header is too large: {e}")
+    })?;
+    let pixels = u64::from(w) * u64::from(h);
+    if pixels > MAX_PIXELS {
         bail!("{name}: {w}×{h} is larger than asmplan reads ({MAX_PIXELS} pixels); scale the image down first");
     }
-    let mut reader = open()?;
+    if pixels == 0 {
+        bail!("{name}: the image has no pixels ({w}×{h})");
+    }
+    // Eight bytes a pixel (16-bit RGBA) and the header's allowance.
+    let mut reader = open(pixels * 8 + MAX_HEADER_ALLOC)?;
     let mut limits = Limits::default();
     limits.max_image_width = Some(w);
     limits.max_image_height = Some(h);
-    limits.max_alloc = Some(MAX_PIXELS * 8);
+    limits.max_alloc = Some(pixels * 8 + MAX_HEADER_ALLOC);
     reader.limits(limits);
     reader
         .decode()
         .map_err(|e| anyhow!("{name}: the image is truncated or corrupt: {e}"))
 }
+
+/// The most memory the header of an image may take (its ancillary chunks: colour
+/// profile, text).
+const MAX_HEADER_ALLOC: u64 = 16 << 20;
 
 /// Encodes an image as PNG bytes.
 ///

@@ -112,12 +112,16 @@ fn templates(args: &LocateArgs) -> Result<Vec<(String, PathBuf)>> {
 
 fn load_calibration(path: &Path) -> Result<Calibration> {
     let input = read_input(path)?;
-    parse_doc(
+    let calibration: Calibration = parse_doc(
         &input,
         CALIB_SCHEMA,
         "locate --calibration",
         "the output of asmplan calibrate",
-    )
+    )?;
+    calibration
+        .check()
+        .map_err(|e| anyhow!("{}: {e}", input.name))?;
+    Ok(calibration)
 }
 
 /// Runs `asmplan locate`.

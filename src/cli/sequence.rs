@@ -87,8 +87,9 @@ pub struct SequenceArgs {
     #[arg(long, value_parser = |s: &str| count_in(s, 1, 1_000_000))]
     pub generations: Option<usize>,
 
-    /// Seconds per run: run until the budget is spent (sga keeps restarting) instead of
-    /// stopping when the best stalls. Trades away byte-identical output.
+    /// Seconds for the whole command (at most a day): the runs share the first 60 %
+    /// (85 % with --no-exact) and run until it is spent instead of stopping when the best
+    /// stalls, the exact solver stops at 90 %. Trades away byte-identical output.
     #[arg(long, value_name = "SECONDS", value_parser = |s: &str| float_in(s, 0.001, MAX_SECONDS))]
     pub time_limit: Option<f64>,
 
@@ -200,18 +201,75 @@ fn algorithm_info(opt: &Optimizer, args: &SequenceArgs, runs: usize) -> Algorith
     }
 }
 
-/// A run's budget: the time limit from its start, or none.
-fn make_budget(time_limit: Option<f64>) -> Box<dyn Budget> {
-    match time_limit {
-        Some(s) => Box::new(TimeBudget {
-            until: Instant::now() + Duration::from_secs_f64(s.max(0.0)),
-        }),
-        None => Box::new(Unlimited),
+/// How a `--time-limit` is spent. It bounds the whole command, from the start of
+/// reading the product to the last byte written: the optimizer's runs have the first
+/// part, the exact solver the next, and the rest is left for writing the output.
+#[derive(Clone, Copy)]
+pub(crate) struct TimePlan {
+    start: Instant,
+    limit: Option<Duration>,
+}
+
+/// Shares of the time limit, from the command's start: where the optimizer stops
+/// when the exact solver follows, where it stops when it does not, and where the
+/// exact solver stops.
+const OPTIMIZER_SHARE_BEFORE_EXACT: f64 = 0.6;
+const OPTIMIZER_SHARE: f64 = 0.85;
+const EXACT_SHARE: f64 = 0.9;
+
+impl TimePlan {
+    pub(crate) fn new(start: Instant, time_limit: Option<f64>) -> TimePlan {
+        TimePlan {
+            start,
+            limit: time_limit.map(Duration::from_secs_f64),
+        }
+    }
+
+    /// The moment a share of the limit is spent (None without a limit).
+    fn at(&self, share: f64) -> Option<Instant> {
+        self.limit.map(|l| self.start + l.mul_f64(share))
+    }
+
+    /// A budget that runs out at `until` (never without one).
+    fn until(until: Option<Instant>) -> Box<dyn Budget> {
+        match until {
+            Some(until) => Box::new(TimeBudget { until }),
+            None => Box::new(Unlimited),
+        }
+    }
+
+    /// The budget maker for `runs` runs between `from` and `to` (shares of the limit):
+    /// the runs go in waves of one per thread, so each gets the interval's length
+    /// times threads/runs, from when it starts, and none outlasts `to`.
+    fn runs(&self, from: f64, to: f64, runs: usize) -> impl Fn(usize) -> Box<dyn Budget> + Sync {
+        let (end, slice) = match self.limit {
+            Some(l) => {
+                let waves = runs.div_ceil(rayon::current_num_threads().max(1)).max(1);
+                (
+                    self.at(to),
+                    Some(l.mul_f64((to - from).max(0.0) / waves as f64)),
+                )
+            }
+            None => (None, None),
+        };
+        move |_k: usize| {
+            let own = slice.map(|s| Instant::now() + s);
+            TimePlan::until(match (own, end) {
+                (Some(a), Some(b)) => Some(a.min(b)),
+                (a, b) => a.or(b),
+            })
+        }
     }
 }
 
-/// Runs `opt` `runs` times with a progress bar on a terminal.
-fn run_runs(p: &Problem, opt: &Optimizer, args: &SequenceArgs, quiet: bool) -> Vec<Evolution> {
+/// Runs `opt` `runs` times with a progress bar on a terminal, within `budget`.
+fn run_runs(
+    p: &Problem,
+    opt: &Optimizer,
+    args: &SequenceArgs,
+    quiet: bool,
+    budget: &(dyn Fn(usize) -> Box<dyn Budget> + Sync),
+) -> Vec<Evolution> {
     let bar = (!quiet && args.runs > 1 && std::io::stderr().is_terminal()).then(|| {
         let bar = indicatif::ProgressBar::new(args.runs as u64);
         bar.set_style(
@@ -223,14 +281,12 @@ fn run_runs(p: &Problem, opt: &Optimizer, args: &SequenceArgs, quiet: bool) -> V
         bar.set_prefix(opt.name());
         bar
     });
-    let limit = args.time_limit;
-    let budget = move |_k: usize| make_budget(limit);
     let done = || {
         if let Some(b) = &bar {
             b.inc(1);
         }
     };
-    let runs = run_many(p, opt, args.seed, args.runs, &budget, &done);
+    let runs = run_many(p, opt, args.seed, args.runs, budget, &done);
     if let Some(b) = bar {
         b.finish_and_clear();
     }
@@ -269,14 +325,16 @@ fn exact_optimum(
     p: &Problem,
     incumbent: Option<&[usize]>,
     limit: usize,
+    budget: &dyn Budget,
 ) -> (Optimum, Option<Vec<usize>>) {
-    let r = exact::solve(
+    let r = exact::solve_within(
         p,
         incumbent,
         &ExactConfig {
             max_states: limit,
             ..ExactConfig::default()
         },
+        budget,
     );
     let best_infeasible = if r.proven {
         exact::best_infeasible(p, 15)
@@ -310,7 +368,12 @@ fn exact_optimum(
 }
 
 /// Builds the whole seq.json document (pure but for timing under --time-limit).
-pub(crate) fn build(args: &SequenceArgs, product: Product, quiet: bool) -> Result<SequenceDoc> {
+pub(crate) fn build(
+    args: &SequenceArgs,
+    product: Product,
+    quiet: bool,
+    time: TimePlan,
+) -> Result<SequenceDoc> {
     let p = Problem::new(&product);
     if let Some(list) = &args.evaluate {
         let ids: Vec<u32> = list
@@ -354,14 +417,15 @@ pub(crate) fn build(args: &SequenceArgs, product: Product, quiet: bool) -> Resul
         // An incumbent from the optimizer makes the bound bite early: the best of at
         // least 8 seeded runs (in parallel, so as deterministic as any run).
         let opt = optimizer(args, Algorithm::Sga)?;
-        let time_limit = args.time_limit;
-        let budget = move |_k: usize| make_budget(time_limit);
-        let warm_runs = run_many(&p, &opt, args.seed, args.runs.max(8), &budget, &|| {});
+        let warm_count = args.runs.max(8);
+        let budget = time.runs(0.0, 0.3, warm_count);
+        let warm_runs = run_many(&p, &opt, args.seed, warm_count, &budget, &|| {});
         let warm = &warm_runs[best_run(&warm_runs)];
         let limit = args
             .exact_limit
             .unwrap_or(ExactConfig::default().max_states);
-        let (optimum, seq) = exact_optimum(&p, Some(&warm.best), limit);
+        let exact_budget = TimePlan::until(time.at(EXACT_SHARE));
+        let (optimum, seq) = exact_optimum(&p, Some(&warm.best), limit, exact_budget.as_ref());
         let best = p.evaluate(seq.as_deref().unwrap_or(&warm.best));
         return Ok(SequenceDoc {
             schema: SCHEMA.into(),
@@ -385,8 +449,21 @@ pub(crate) fn build(args: &SequenceArgs, product: Product, quiet: bool) -> Resul
         });
     }
     let opt = optimizer(args, args.algorithm)?;
-    let runs = run_runs(&p, &opt, args, quiet);
+    // The exact solver handles up to 128 components (beyond, it returns at once).
+    let end = if args.no_exact || p.n > 128 {
+        OPTIMIZER_SHARE
+    } else {
+        OPTIMIZER_SHARE_BEFORE_EXACT
+    };
+    // With --compare the two optimizers have half of the optimizer's time each.
+    let mid = if args.compare.is_some() {
+        end / 2.0
+    } else {
+        end
+    };
+    let runs = run_runs(&p, &opt, args, quiet, &time.runs(0.0, mid, args.runs));
     let b = best_run(&runs);
+    let exact_budget = TimePlan::until(time.at(EXACT_SHARE));
     let optimum = (!args.no_exact).then(|| {
         // The solver needs a feasible incumbent (so that what it reports is finite): the
         // paper's GAs may end infeasible, then asmplan's SGA supplies one.
@@ -394,9 +471,15 @@ pub(crate) fn build(args: &SequenceArgs, product: Product, quiet: bool) -> Resul
             runs[b].best.clone()
         } else {
             let sga = Optimizer::Sga(SgaConfig::default());
-            crate::sequence::run_one(&p, &sga, args.seed, &Unlimited).best
+            crate::sequence::run_one(&p, &sga, args.seed, exact_budget.as_ref()).best
         };
-        exact_optimum(&p, Some(&incumbent), args.exact_limit.unwrap_or(3_000_000)).0
+        exact_optimum(
+            &p,
+            Some(&incumbent),
+            args.exact_limit.unwrap_or(3_000_000),
+            exact_budget.as_ref(),
+        )
+        .0
     });
     let known = optimum.as_ref().filter(|o| o.proven).map(|o| o.fitness);
     let comparison = match args.compare {
@@ -404,7 +487,7 @@ pub(crate) fn build(args: &SequenceArgs, product: Product, quiet: bool) -> Resul
         Some(Algorithm::Exact) => bail!("--compare takes an optimizer: sga, sga-paper or ga-paper"),
         Some(other) => {
             let o = optimizer(args, other)?;
-            let others = run_runs(&p, &o, args, quiet);
+            let others = run_runs(&p, &o, args, quiet, &time.runs(mid, end, args.runs));
             let ob = best_run(&others);
             Some(Comparison {
                 algorithm: algorithm_info(&o, args, args.runs),
@@ -534,12 +617,13 @@ pub(crate) fn plot(doc: &SequenceDoc, path: &Path) -> Result<Vec<u8>> {
 /// # Errors
 /// Invalid input or options; unwritable outputs.
 pub fn run(args: &SequenceArgs, quiet: bool) -> Result<()> {
+    let time = TimePlan::new(Instant::now(), args.time_limit);
     check_outputs(&[
         ("-o", args.output.as_deref()),
         ("--plot", args.plot.as_deref()),
     ])?;
     let product = load_product(&args.input)?;
-    let doc = build(args, product, quiet)?;
+    let doc = build(args, product, quiet, time)?;
     let mut outputs = Outputs::new();
     if let Some(path) = &args.plot {
         if doc.convergence.is_empty() {

@@ -129,6 +129,16 @@ pub struct Hand {
     pub fingers: Vec<HandFinger>,
 }
 
+impl Input {
+    /// The RK4 steps its simulation takes, over every finger.
+    pub fn steps(&self) -> u64 {
+        match self {
+            Input::Finger(s) => s.sim.steps,
+            Input::Hand(h) => h.fingers.iter().map(|f| f.setup.sim.steps).sum(),
+        }
+    }
+}
+
 /// A parsed input: one finger or a hand.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Input {
@@ -430,8 +440,9 @@ fn control(raw: &RawControl, finger: &Finger) -> Result<Control, SpanError> {
     })
 }
 
-/// The most steps and samples one simulation may take (long loops have limits).
-pub const MAX_STEPS: u64 = 100_000_000;
+/// The most steps and samples one simulation may take (long loops have limits): 20
+/// million RK4 steps are about four seconds of one core per finger.
+pub const MAX_STEPS: u64 = 20_000_000;
 pub const MAX_SAMPLES: u64 = 1_000_000;
 
 fn sim(raw: &RawSim) -> Result<Sim, SpanError> {

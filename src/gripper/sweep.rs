@@ -17,7 +17,11 @@ use super::sim::simulate;
 pub const SCHEMA: &str = "asmplan/grasp-sweep/v1";
 
 /// The most points one sweep may have.
-pub const MAX_POINTS: usize = 1_000_000;
+pub const MAX_POINTS: usize = 100_000;
+
+/// The most RK4 steps a whole sweep may take, over every point and finger: about 40
+/// seconds of one core (a 1000-point sweep of the default finger takes 20 million).
+pub const MAX_SWEEP_STEPS: u64 = 200_000_000;
 
 /// One swept key: `steps` values evenly from `from` to `to` (both included).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -105,6 +109,27 @@ pub struct SweepDoc {
     pub invalid: usize,
 }
 
+/// The most steps one point of the sweep may take: steps are sim.duration / sim.dt,
+/// so the most is at a corner of the swept `sim.` keys (the base's when none is swept).
+fn most_steps(base: &toml::Table, axes: &[Axis]) -> Result<u64, String> {
+    let timed: Vec<&Axis> = axes.iter().filter(|a| a.key.starts_with("sim.")).collect();
+    let mut most = 0;
+    for corner in 0..1usize << timed.len().min(8) {
+        let mut doc = base.clone();
+        for (k, a) in timed.iter().enumerate() {
+            set_key(
+                &mut doc,
+                &a.key,
+                if corner >> k & 1 == 1 { a.to } else { a.from },
+            )?;
+        }
+        if let Ok(input) = parse(&doc.to_string()) {
+            most = most.max(input.steps());
+        }
+    }
+    Ok(most)
+}
+
 fn run_point(base: &toml::Table, axes: &[Axis], values: Vec<f64>) -> Point {
     let mut point = Point {
         values,
@@ -157,6 +182,13 @@ pub fn sweep(base: &toml::Table, axes: &[Axis]) -> Result<SweepDoc, String> {
         if e.message.contains("unknown field") {
             return Err(format!("cannot sweep this key: {}", e.message));
         }
+    }
+    let steps = most_steps(base, axes)?;
+    if steps.saturating_mul(total as u64) > MAX_SWEEP_STEPS {
+        return Err(format!(
+            "the sweep would take up to {steps} RK4 steps at each of its {total} points, more \
+             than the {MAX_SWEEP_STEPS} a sweep may take; use fewer points or a shorter sim.duration"
+        ));
     }
     let points: Vec<Point> = (0..total)
         .into_par_iter()

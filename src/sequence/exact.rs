@@ -34,6 +34,7 @@ use std::collections::hash_map::Entry;
 use rustc_hash::FxHashMap;
 
 use super::bound::{all_of, labels, HybridBound, Prepared};
+use super::evolution::{Budget, Unlimited};
 use super::fitness::Problem;
 use super::operators::kahn;
 
@@ -240,6 +241,10 @@ struct Layer {
     parent: Vec<(u8, u32)>,
     /// The component that transition placed (before its run was closed).
     entry: Vec<u16>,
+    /// The admissible bound on what the state can still gain, as computed when it was
+    /// kept (it depends on the set and the last component's class only), so that the
+    /// bound of a whole frontier costs no more bound computations.
+    bound: Vec<f64>,
     index: FxHashMap<(u128, u16), u32>,
 }
 
@@ -254,6 +259,7 @@ impl Layer {
             count: Vec::new(),
             parent: Vec::new(),
             entry: Vec::new(),
+            bound: Vec::new(),
             index: FxHashMap::default(),
         }
     }
@@ -298,6 +304,9 @@ struct Search<'a> {
     needed: f64,
     max_states: usize,
     states: usize,
+    budget: &'a dyn Budget,
+    /// Set when the search stopped because `budget` ran out.
+    timed_out: bool,
 }
 
 impl Search<'_> {
@@ -345,6 +354,10 @@ impl Search<'_> {
                 if self.states >= self.max_states {
                     return Err(());
                 }
+                if self.states.is_multiple_of(4096) && self.budget.exhausted() {
+                    self.timed_out = true;
+                    return Err(());
+                }
                 self.states += 1;
                 e.insert(layer.score.len() as u32);
                 layer.set.push(a.set);
@@ -353,6 +366,7 @@ impl Search<'_> {
                 layer.count.push(a.count);
                 layer.parent.push(a.parent);
                 layer.entry.push(a.entry as u16);
+                layer.bound.push(bound);
             }
         }
         Ok(())
@@ -383,14 +397,7 @@ impl Search<'_> {
     fn frontier_bound(&self, frontier: &[&Layer]) -> f64 {
         frontier
             .iter()
-            .flat_map(|l| {
-                (0..l.len()).map(|k| {
-                    l.score[k]
-                        + self
-                            .bounds
-                            .remaining(self.bounds.full & !l.set[k], l.last[k] as usize)
-                })
-            })
+            .flat_map(|l| (0..l.len()).map(|k| l.score[k] + l.bound[k]))
             .fold(f64::NEG_INFINITY, f64::max)
     }
 
@@ -445,6 +452,13 @@ impl Search<'_> {
             cur.index = FxHashMap::default();
             let mut prepared = Prepared::default();
             for k in 0..cur.len() {
+                // Most expansions create no state (their children are pruned), so the
+                // budget is asked here too, not only when a state is kept.
+                if k.is_multiple_of(256) && self.budget.exhausted() {
+                    self.timed_out = true;
+                    let frontier: Vec<&Layer> = std::iter::once(&*cur).chain(todo.iter()).collect();
+                    return self.limit(self.frontier_bound(&frontier));
+                }
                 let (set, last) = (cur.set[k], cur.last[k] as usize);
                 let (g, count) = (cur.score[k], cur.count[k]);
                 self.bounds
@@ -533,6 +547,16 @@ impl Search<'_> {
 /// enough it searches canonical sequences only, which proves the same optimum with far
 /// fewer states but cannot count ties.
 pub fn solve(p: &Problem, incumbent: Option<&[usize]>, cfg: &ExactConfig) -> ExactResult {
+    solve_within(p, incumbent, cfg, &Unlimited)
+}
+
+/// [`solve`] that also stops, with the best bound so far, when `budget` runs out.
+pub fn solve_within(
+    p: &Problem,
+    incumbent: Option<&[usize]>,
+    cfg: &ExactConfig,
+    budget: &dyn Budget,
+) -> ExactResult {
     let n = p.n;
     let inc_seq = incumbent
         .filter(|s| s.len() == n && p.is_feasible(s))
@@ -571,7 +595,7 @@ pub fn solve(p: &Problem, incumbent: Option<&[usize]>, cfg: &ExactConfig) -> Exa
             Mode::AllTies => target - EPS,
             Mode::Canonical => target + (step - EPS).max(EPS),
         };
-        Search {
+        let mut search = Search {
             p,
             bounds: &bounds,
             pred_mask: &pred_mask,
@@ -579,14 +603,17 @@ pub fn solve(p: &Problem, incumbent: Option<&[usize]>, cfg: &ExactConfig) -> Exa
             needed,
             max_states,
             states: 0,
-        }
-        .run()
+            budget,
+            timed_out: false,
+        };
+        let outcome = search.run();
+        (outcome, search.timed_out)
     };
     let mut spent = 0;
-    let mut outcome = search(Mode::AllTies, cfg.max_states.min(cfg.tie_states));
-    if let Outcome::Limit { states, .. } = outcome {
-        spent = states;
-        outcome = search(Mode::Canonical, cfg.max_states);
+    let (mut outcome, mut timed_out) = search(Mode::AllTies, cfg.max_states.min(cfg.tie_states));
+    if let (Outcome::Limit { states, .. }, false) = (&outcome, timed_out) {
+        spent = *states;
+        (outcome, timed_out) = search(Mode::Canonical, cfg.max_states);
     }
     match outcome {
         Outcome::Finished {
@@ -621,10 +648,14 @@ pub fn solve(p: &Problem, incumbent: Option<&[usize]>, cfg: &ExactConfig) -> Exa
             bound: bound.max(inc_fit),
             ties: None,
             states: spent + states,
-            gave_up: Some(format!(
-                "stopped at the state limit ({} states, --exact-limit)",
-                cfg.max_states
-            )),
+            gave_up: Some(if timed_out {
+                "stopped at the time limit (--time-limit)".to_string()
+            } else {
+                format!(
+                    "stopped at the state limit ({} states, --exact-limit)",
+                    cfg.max_states
+                )
+            }),
         },
     }
 }

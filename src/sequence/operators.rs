@@ -8,6 +8,7 @@
 use rand::seq::SliceRandom;
 use rand::Rng;
 
+use super::evolution::{Budget, Unlimited};
 use super::fitness::Problem;
 
 /// A uniformly random permutation of 0..n (the paper's initial population).
@@ -234,17 +235,33 @@ pub fn block_local_search(
     max_block: usize,
     max_passes: usize,
 ) -> usize {
+    block_local_search_within(p, seq, max_block, max_passes, &Unlimited)
+}
+
+/// [`block_local_search`] that also stops, with the moves made so far, when `budget`
+/// runs out (asked every 32 blocks tried, so a pass over thousands of components
+/// cannot overrun a time limit).
+pub fn block_local_search_within(
+    p: &Problem,
+    seq: &mut Vec<usize>,
+    max_block: usize,
+    max_passes: usize,
+    budget: &dyn Budget,
+) -> usize {
     let n = seq.len();
     let mut moves = 0;
     if n < 2 {
         return 0;
     }
+    let mut pos = positions(seq);
     for _ in 0..max_passes {
         let mut improved = false;
         for len in 1..=max_block.min(n - 1) {
             let mut i = 0;
             while i + len <= n {
-                let pos = positions(seq);
+                if i.is_multiple_of(32) && budget.exhausted() {
+                    return moves;
+                }
                 let (lo, hi) = window(p, seq, &pos, i, len);
                 let out = removal_delta(p, seq, i, len);
                 let mut best = (1e-12, usize::MAX);
@@ -259,6 +276,7 @@ pub fn block_local_search(
                 }
                 if best.1 != usize::MAX {
                     move_block(seq, i, len, best.1);
+                    pos = positions(seq);
                     moves += 1;
                     improved = true;
                 }

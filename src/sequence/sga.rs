@@ -26,9 +26,7 @@ use serde::{Deserialize, Serialize};
 
 use super::evolution::{mean, BestSoFar, Budget, Evolution, GenStat, StopReason};
 use super::fitness::Problem;
-use super::operators::{
-    block_local_search, insertion_local_search, insertion_mutation, ppx, random_topological,
-};
+use super::operators::{block_local_search_within, insertion_mutation, ppx, random_topological};
 
 /// Parameters of asmplan's sexual GA.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -74,10 +72,10 @@ fn individual(p: &Problem, seq: Vec<usize>) -> Individual {
     Individual { seq, score }
 }
 
-fn fresh(p: &Problem, rng: &mut impl Rng, ls: bool) -> Individual {
+fn fresh(p: &Problem, rng: &mut impl Rng, ls: bool, budget: &dyn Budget) -> Individual {
     let mut seq = random_topological(p, rng);
     if ls {
-        insertion_local_search(p, &mut seq, 20);
+        block_local_search_within(p, &mut seq, 1, 20, budget);
     }
     individual(p, seq)
 }
@@ -105,8 +103,8 @@ fn survive(mut group: Vec<Individual>, keep: usize) -> Vec<Individual> {
 /// guarantees acyclic precedence), so every individual is feasible.
 pub fn evolve(p: &Problem, cfg: &SgaConfig, rng: &mut impl Rng, budget: &dyn Budget) -> Evolution {
     let half = (cfg.population / 2).max(1);
-    let mut males: Vec<Individual> = (0..half).map(|_| fresh(p, rng, false)).collect();
-    let mut females: Vec<Individual> = (0..half).map(|_| fresh(p, rng, false)).collect();
+    let mut males: Vec<Individual> = (0..half).map(|_| fresh(p, rng, false, budget)).collect();
+    let mut females: Vec<Individual> = (0..half).map(|_| fresh(p, rng, false, budget)).collect();
     let first = &males[0];
     let mut best = BestSoFar::new(first.seq.clone(), first.score, true);
     let mut convergence = Vec::new();
@@ -140,7 +138,7 @@ pub fn evolve(p: &Problem, cfg: &SgaConfig, rng: &mut impl Rng, budget: &dyn Bud
             last_restart = generation;
             for group in [&mut males, &mut females] {
                 for ind in group.iter_mut().skip(1) {
-                    *ind = fresh(p, rng, true);
+                    *ind = fresh(p, rng, true, budget);
                 }
             }
         }
@@ -164,7 +162,7 @@ pub fn evolve(p: &Problem, cfg: &SgaConfig, rng: &mut impl Rng, budget: &dyn Bud
                     insertion_mutation(p, child, rng);
                 }
                 if rng.gen::<f64>() < cfg.local_search {
-                    block_local_search(p, child, cfg.block, 20);
+                    block_local_search_within(p, child, cfg.block, 20, budget);
                 }
             }
             sons.push(individual(p, son));
@@ -177,7 +175,7 @@ pub fn evolve(p: &Problem, cfg: &SgaConfig, rng: &mut impl Rng, budget: &dyn Bud
         // The memetic step on the generation's best: polish it to a local optimum.
         for group in [&mut males, &mut females] {
             let mut seq = group[0].seq.clone();
-            if block_local_search(p, &mut seq, cfg.block, 50) > 0 {
+            if block_local_search_within(p, &mut seq, cfg.block, 50, budget) > 0 {
                 let polished = individual(p, seq);
                 if !group.iter().any(|g| g.seq == polished.seq) {
                     group[0] = polished;

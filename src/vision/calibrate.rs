@@ -79,8 +79,43 @@ fn flatness(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
 
 const FLAT: f64 = 1e-6;
 
+/// The largest coordinate a point may have, pixels and millimetres alike: ten
+/// kilometres of table, or an image a million pixels wide. Beyond, the DLT's squares
+/// lose all precision (and at 1e308 overflow).
+pub const MAX_COORDINATE: f64 = 1e7;
+
+/// The most points a calibration takes (the repeated-point test is quadratic).
+pub const MAX_POINTS: usize = 10_000;
+
+/// The SVD's iteration cap: a well-posed 2n × 9 system converges in a few dozen.
+const MAX_SVD_ITERATIONS: usize = 10_000;
+
 /// The index of a point to blame (0-based) and the reason, when the set is degenerate.
 fn check_geometry(pairs: &[Pair]) -> Result<(), (Option<usize>, String)> {
+    if pairs.len() > MAX_POINTS {
+        return Err((
+            None,
+            format!(
+                "{} points: a calibration takes at most {MAX_POINTS}",
+                pairs.len()
+            ),
+        ));
+    }
+    for (i, p) in pairs.iter().enumerate() {
+        for (side, v) in [("pixel", p.pixel), ("world", p.world)] {
+            if !v.iter().all(|x| x.is_finite() && x.abs() <= MAX_COORDINATE) {
+                return Err((
+                    Some(i),
+                    format!(
+                        "point {}: {side} = [{:e}, {:e}] is beyond ±{MAX_COORDINATE:e}; give pixels and millimetres",
+                        i + 1,
+                        v[0],
+                        v[1]
+                    ),
+                ));
+            }
+        }
+    }
     if pairs.len() < 4 {
         return Err((
             None,
@@ -206,7 +241,8 @@ pub fn fit(pairs: &[Pair]) -> Result<Calibration, String> {
     }
     // (Four points give 8 rows; a zero row pads A to 10 × 9 so the SVD has all 9
     // right singular vectors.)
-    let svd = a.svd(false, true);
+    let svd = nalgebra::linalg::SVD::try_new(a, false, true, f64::EPSILON, MAX_SVD_ITERATIONS)
+        .ok_or("the points do not fix a homography (the fit did not converge)")?;
     let vt = svd.v_t.ok_or("the SVD did not converge")?;
     let (k, _) = svd
         .singular_values
@@ -254,6 +290,32 @@ pub fn fit(pairs: &[Pair]) -> Result<Calibration, String> {
 }
 
 impl Calibration {
+    /// Checks a calibration read from a file: a finite homography with H[2][2] = 1
+    /// that maps the pixel plane one to one (not singular), so that every pixel has one
+    /// world position.
+    ///
+    /// # Errors
+    /// Says which condition fails.
+    pub fn check(&self) -> Result<(), String> {
+        let m = self.matrix();
+        if !m.iter().all(|x| x.is_finite() && x.abs() <= 1e12) {
+            return Err("homography: every entry must be a finite number".into());
+        }
+        if (m[(2, 2)] - 1.0).abs() > 1e-9 {
+            return Err(format!(
+                "homography: H[2][2] is {}, but asmplan calibrate writes it as 1",
+                m[(2, 2)]
+            ));
+        }
+        // The determinant against the size of the linear part: near 0, the homography
+        // folds the image onto a line (an all-zero matrix puts every part at one spot).
+        let scale = m.fixed_view::<2, 2>(0, 0).norm().max(1e-300);
+        if m.determinant().abs() <= 1e-9 * scale * scale {
+            return Err("homography: singular (it maps the image onto a line or a point); run asmplan calibrate again".into());
+        }
+        Ok(())
+    }
+
     fn matrix(&self) -> Matrix3<f64> {
         let h = &self.homography;
         Matrix3::new(

@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use super::calibrate::Calibration;
 use super::search::{
-    coarse_sweep, refine_subpixel, search_from, Coarse, Config, Found, Scene, Template,
+    coarse_size, coarse_sweep, refine_subpixel, search_from, Coarse, Config, Found, Scene, Template,
 };
 use super::value::{value_plane, Plane};
 
@@ -99,6 +99,26 @@ impl NamedTemplate {
     }
 }
 
+/// The smallest template side: the search's coarse level shrinks a template to about
+/// 14 px across, and a part a few pixels wide has no shape to correlate.
+pub const MIN_TEMPLATE_PX: usize = 8;
+
+/// The most coarse-sweep work (poses × coarse pixels) one template may cost, and all
+/// of them together, in units of a 60 × 120 px part's on the same image: a thin
+/// template keeps the search at full resolution with many angles, and 25 units take
+/// a few seconds.
+pub const MAX_TEMPLATE_WORK: f64 = 25.0;
+pub const MAX_TOTAL_WORK: f64 = 200.0;
+
+/// The coarse work of a 60 × 120 px part on `scene`, the yardstick of the message.
+fn reference_work(scene: &Plane, cfg: &Config) -> f64 {
+    let (poses, factor) = coarse_size(60, 120, cfg);
+    poses as f64 * (scene.width * scene.height) as f64 / (factor * factor)
+}
+
+/// The most templates one search takes.
+pub const MAX_TEMPLATES: usize = 1_000;
+
 /// Locates every template in the scene.
 ///
 /// # Errors
@@ -110,13 +130,50 @@ pub fn locate(
     threshold: f64,
     calibration: Option<&Calibration>,
 ) -> Result<PartsDoc, String> {
+    if templates.len() > MAX_TEMPLATES {
+        return Err(format!(
+            "{} templates; locate searches at most {MAX_TEMPLATES} parts at once",
+            templates.len()
+        ));
+    }
+    let reference = reference_work(scene, cfg);
+    let mut total = 0.0;
     for t in templates {
+        if t.plane.width < MIN_TEMPLATE_PX || t.plane.height < MIN_TEMPLATE_PX {
+            return Err(format!(
+                "template {} is {}×{} pixels; a part needs at least {MIN_TEMPLATE_PX}×{MIN_TEMPLATE_PX} to be told from the background",
+                t.name, t.plane.width, t.plane.height
+            ));
+        }
         if t.plane.width > scene.width || t.plane.height > scene.height {
             return Err(format!(
                 "template {} ({}×{}) is larger than the image ({}×{})",
                 t.name, t.plane.width, t.plane.height, scene.width, scene.height
             ));
         }
+        let (poses, factor) = coarse_size(t.plane.width, t.plane.height, cfg);
+        let work = poses as f64 * (scene.width * scene.height) as f64 / (factor * factor);
+        if work > MAX_TEMPLATE_WORK * reference {
+            return Err(format!(
+                "template {} ({}×{} px) is too thin or too large for the scales searched: its \
+                 coarse sweep would try {poses} poses at 1/{factor:.1} resolution, {:.0} times the \
+                 work of a 60×120 px part (at most {MAX_TEMPLATE_WORK:.0}); crop it to the part, \
+                 or narrow --scales",
+                t.name,
+                t.plane.width,
+                t.plane.height,
+                work / reference
+            ));
+        }
+        total += work;
+    }
+    if total > MAX_TOTAL_WORK * reference {
+        return Err(format!(
+            "the {} templates together would cost {:.0} times the coarse work of a 60×120 px \
+             part (at most {MAX_TOTAL_WORK:.0}); search fewer parts at once",
+            templates.len(),
+            total / reference
+        ));
     }
     let search_cfg = Config {
         spare: SPARE,

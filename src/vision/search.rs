@@ -277,6 +277,23 @@ const COARSE_PEAKS: usize = 60;
 
 /// All angles and scales at the coarse level: the best (score, angle, scale) for every
 /// centre pixel, then the strongest local peaks, at least a template radius apart.
+/// The size of a template's coarse sweep, as [`CoarsePlane::new`] and [`coarse`] choose
+/// it: the poses tried, and the level-0 pixels per coarse pixel. Its work is the poses
+/// times the scene's pixels over the square of the factor.
+pub fn coarse_size(width: usize, height: usize, cfg: &Config) -> (usize, f64) {
+    let deepest = cfg.levels.max(1) - 1;
+    let small = width.min(height) as f64 * cfg.scales[0];
+    let factor = (small / MIN_COARSE_PX).clamp(1.0, f64::from(1u32 << deepest));
+    let level = (factor.log2().floor() as usize).min(deepest);
+    let mut zoom = factor / f64::from(1u32 << level);
+    if zoom < MIN_ZOOM {
+        zoom = 1.0;
+    }
+    let r = 0.5 * (width as f64).hypot(height as f64) / f64::from(1u32 << level) / zoom;
+    let (_, n_angles, _, n_scales) = steps(r, cfg);
+    (n_angles * n_scales, f64::from(1u32 << level) * zoom)
+}
+
 /// How far (pixels) the template's rim moves between neighbouring coarse angles and scales.
 const ARC: f64 = 4.0;
 
