@@ -23,7 +23,7 @@ pub struct InspectArgs {
     #[arg(long)]
     pub reference: PathBuf,
     /// Pass when the worst tile's score (1000 × NCC, -1000 to 1000) reaches this.
-    #[arg(long, default_value_t = DEFAULT_THRESHOLD, value_parser = score)]
+    #[arg(long, default_value_t = DEFAULT_THRESHOLD, value_parser = score, allow_negative_numbers = true)]
     pub threshold: f64,
     /// Compare only this region of the reference: x,y,width,height (pixels).
     #[arg(long, value_parser = parse_roi, value_name = "X,Y,W,H")]

@@ -44,7 +44,7 @@ pub struct LocateArgs {
     #[arg(long, default_value_t = 1, value_parser = |s: &str| count_in(s, 1, 1000))]
     pub max_matches: usize,
     /// A match needs at least this score (1000 × NCC, -1000 to 1000).
-    #[arg(long, default_value_t = DEFAULT_THRESHOLD, value_parser = score)]
+    #[arg(long, default_value_t = DEFAULT_THRESHOLD, value_parser = score, allow_negative_numbers = true)]
     pub threshold: f64,
     /// calib.json from `asmplan calibrate`: adds world x, y (mm) and angle.
     #[arg(long, value_name = "FILE")]

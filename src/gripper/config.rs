@@ -129,16 +129,6 @@ pub struct Hand {
     pub fingers: Vec<HandFinger>,
 }
 
-impl Input {
-    /// The RK4 steps its simulation takes, over every finger.
-    pub fn steps(&self) -> u64 {
-        match self {
-            Input::Finger(s) => s.sim.steps,
-            Input::Hand(h) => h.fingers.iter().map(|f| f.setup.sim.steps).sum(),
-        }
-    }
-}
-
 /// A parsed input: one finger or a hand.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Input {
@@ -302,6 +292,12 @@ fn check(
             format!("{key} = {x}: must be a finite number"),
         ));
     }
+    if x.abs() > MAX_MAGNITUDE {
+        return Err(SpanError::at(
+            at,
+            format!("{key} = {x:e}: beyond ±{MAX_MAGNITUDE:e}; the units are SI (m, kg, N, s) and degrees"),
+        ));
+    }
     match ok(x) {
         Some(why) => Err(SpanError::at(at, format!("{key} = {x}: {why}"))),
         None => Ok(()),
@@ -320,6 +316,10 @@ fn arr<const N: usize>(
     }
     Ok(x)
 }
+
+/// The largest magnitude of any number in a finger or gripper file: in SI units
+/// nothing in a hand comes near it, and squares of larger ones overflow the simulation.
+pub const MAX_MAGNITUDE: f64 = 1e9;
 
 fn positive(x: f64) -> Option<&'static str> {
     (x <= 0.0).then_some("must be positive")

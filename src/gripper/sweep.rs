@@ -10,7 +10,7 @@
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::config::{parse, set_key, Input};
+use super::config::{parse, set_key, Input, MAX_STEPS};
 use super::hand::grasp;
 use super::sim::simulate;
 
@@ -109,10 +109,12 @@ pub struct SweepDoc {
     pub invalid: usize,
 }
 
-/// The most steps one point of the sweep may take: steps are sim.duration / sim.dt,
-/// so the most is at a corner of the swept `sim.` keys (the base's when none is swept).
+/// The most steps one point of the sweep may take: a simulation takes sim.duration /
+/// sim.dt steps (at most [`MAX_STEPS`], beyond which a point is invalid) per finger, so
+/// the most is at a corner of the swept `sim.` keys (the base's when none is swept).
 fn most_steps(base: &toml::Table, axes: &[Axis]) -> Result<u64, String> {
     let timed: Vec<&Axis> = axes.iter().filter(|a| a.key.starts_with("sim.")).collect();
+    let fingers = if base.contains_key("hand") { 3 } else { 1 };
     let mut most = 0;
     for corner in 0..1usize << timed.len().min(8) {
         let mut doc = base.clone();
@@ -120,12 +122,22 @@ fn most_steps(base: &toml::Table, axes: &[Axis]) -> Result<u64, String> {
             set_key(
                 &mut doc,
                 &a.key,
-                if corner >> k & 1 == 1 { a.to } else { a.from },
+                if (corner >> k) & 1 == 1 { a.to } else { a.from },
             )?;
         }
-        if let Ok(input) = parse(&doc.to_string()) {
-            most = most.max(input.steps());
-        }
+        let sim = doc.get("sim").and_then(toml::Value::as_table);
+        let get = |key: &str, default: f64| {
+            sim.and_then(|t| t.get(key))
+                .and_then(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)))
+                .unwrap_or(default)
+        };
+        let steps = get("duration", 2.0) / get("dt", 0.001);
+        let steps = if steps.is_finite() && steps > 0.0 {
+            (steps.round() as u64).min(MAX_STEPS)
+        } else {
+            MAX_STEPS
+        };
+        most = most.max(steps * fingers);
     }
     Ok(most)
 }

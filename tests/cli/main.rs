@@ -6,6 +6,7 @@ mod chain;
 mod clips;
 mod grasp;
 mod harness;
+mod hostile;
 mod inspect;
 mod locate;
 mod opencv;
