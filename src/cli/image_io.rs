@@ -19,10 +19,16 @@ pub const MAX_PIXELS: u64 = 64_000_000;
 /// # Errors
 /// Unreadable, not an image, too large, or truncated/corrupt.
 pub fn load(path: &Path) -> Result<DynamicImage> {
-    let name = display_name(path);
-    let bytes = read_bytes(path, MAX_IMAGE_BYTES)?;
+    decode(&display_name(path), &read_bytes(path, MAX_IMAGE_BYTES)?)
+}
+
+/// Decodes an image file's bytes; `name` is the file's name in messages.
+///
+/// # Errors
+/// Not an image, too large, or truncated/corrupt.
+pub fn decode(name: &str, bytes: &[u8]) -> Result<DynamicImage> {
     let open = |max_alloc: u64| {
-        let mut reader = ImageReader::new(Cursor::new(&bytes[..]))
+        let mut reader = ImageReader::new(Cursor::new(bytes))
             .with_guessed_format()
             .map_err(|e| anyhow!("{name}: cannot read the file: {e}"))?;
         let mut limits = Limits::default();

@@ -4,6 +4,7 @@ mod bind;
 mod calibrate;
 mod chain;
 mod clips;
+mod fuzz;
 mod grasp;
 mod harness;
 mod hostile;
