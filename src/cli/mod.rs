@@ -1,6 +1,6 @@
 //! The command line: clap definitions, one file per subcommand. All file I/O lives here.
 //!
-//! Exit codes (DESIGN.md): 0 done; 1 input or runtime error; 2 usage error (clap);
+//! Exit codes: 0 done; 1 input or runtime error; 2 usage error (clap);
 //! 3 a requested part was not found or an inspection failed (later stages).
 
 pub mod args;

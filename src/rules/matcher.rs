@@ -1051,4 +1051,28 @@ mod tests {
         );
         check_memories(&e);
     }
+
+    #[test]
+    fn entry_slots_and_fact_tables_are_recycled_under_churn() {
+        let mut e = engine(
+            "(defrule step ?c <- (count ?n&:(< ?n 50000)) => (retract ?c) (assert (count (+ ?n 1))))
+             (defrule seen (count ?n) (other ?n) =>)
+             (deffacts start (count 0) (other 7))",
+        );
+        e.reset().expect("reset");
+        e.run(None).expect("run");
+        // 50,000 facts came and went; two are alive. Freed slots wait for a sweep
+        // (at 4,096 of them) before they are reused, so the table stays below that.
+        assert!(
+            e.net.entries.len() <= 2 * 4096 + 16,
+            "{} entry slots after 50,000 facts",
+            e.net.entries.len()
+        );
+        assert!(
+            e.net.fact_entries.len() <= 3,
+            "{}",
+            e.net.fact_entries.len()
+        );
+        check_memories(&e);
+    }
 }

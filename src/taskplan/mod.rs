@@ -62,6 +62,12 @@ fn ids(list: &[u32]) -> String {
 
 /// The deffacts that `taskplan` loads: one `component` and one
 /// `assembly_method` per part, and the `sequence`.
+///
+/// No input can add a construct here: the product's name is written as an escaped
+/// CLIPS string (and, in the leading comment, with its control characters blanked);
+/// component names and requirements are CLIPS symbols, which validation guarantees
+/// on every path (product.toml and seq.json) can hold no delimiter, quote or space;
+/// everything else is a number or a word of a closed set.
 pub fn facts_clp(product: &Product, sequence: &[u32]) -> String {
     let mut out = format!(
         ";;; facts for {} (asmplan taskplan --emit-facts)\n",
