@@ -4,10 +4,11 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
-/// The stack of the thread that runs a command. The rule engine recurses once per
-/// level of expression nesting and deffunction call, up to
-/// `rules::actions::MAX_EVAL_DEPTH` levels of a few hundred bytes each; only the pages
-/// a command touches are ever committed.
+/// The stack of the thread that runs a command of the rule engine (the others run on
+/// the main thread: starting this one costs about a millisecond). The engine recurses
+/// once per level of expression nesting and deffunction call, up to
+/// `rules::actions::MAX_EVAL_DEPTH` levels of about 2.5 KB each; only the pages a
+/// command touches are ever committed.
 const STACK_BYTES: usize = 512 << 20;
 
 fn main() -> ExitCode {
@@ -21,6 +22,9 @@ fn main() -> ExitCode {
         std::process::exit(101);
     }));
     let cli = asmplan::cli::Cli::parse();
+    if !cli.command.runs_rules() {
+        return asmplan::cli::exit_code(asmplan::cli::run(cli));
+    }
     let command = std::thread::Builder::new()
         .name("asmplan".into())
         .stack_size(STACK_BYTES)

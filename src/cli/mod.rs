@@ -65,6 +65,16 @@ pub enum Command {
     Demo(demo::DemoArgs),
 }
 
+impl Command {
+    /// Whether the command runs the rule engine, which needs a deep stack.
+    pub fn runs_rules(&self) -> bool {
+        matches!(
+            self,
+            Command::Rules(_) | Command::Taskplan(_) | Command::Demo(_)
+        )
+    }
+}
+
 /// An error that carries its own exit code (3 for "not found"; 1 otherwise).
 #[derive(Debug)]
 pub struct Exit {
