@@ -84,6 +84,64 @@ impl fmt::Display for Direction {
     }
 }
 
+/// Who assembles a component (the knowledge base's `assembly_method`): the robot alone
+/// (`none`, the default), the operator by hand (`manual`), or the robot holding it while
+/// the operator fixes it (`hybrid`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Requirement {
+    #[default]
+    None,
+    Manual,
+    Hybrid,
+}
+
+impl Requirement {
+    pub const ALL: [Requirement; 3] = [Requirement::None, Requirement::Manual, Requirement::Hybrid];
+
+    /// The word used in product.toml, JSON and the CLIPS facts.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Requirement::None => "none",
+            Requirement::Manual => "manual",
+            Requirement::Hybrid => "hybrid",
+        }
+    }
+}
+
+/// The message for a word outside a closed vocabulary: the allowed words, and the
+/// nearest one when it is a likely typo (one edit away, or one per three letters:
+/// "manul" is "manual", but "up" is no direction).
+pub fn unknown_word(key: &str, word: &str, allowed: &[&str]) -> String {
+    let quoted: Vec<String> = allowed.iter().map(|w| format!("\"{w}\"")).collect();
+    let nearest = allowed
+        .iter()
+        .map(|w| (edit_distance(word, w), *w))
+        .min()
+        .filter(|&(d, _)| d <= (word.chars().count() / 3).max(1));
+    let hint = nearest.map_or(String::new(), |(_, w)| format!("; did you mean \"{w}\"?"));
+    format!(
+        "{key} = \"{word}\" is not one of {}{hint}",
+        quoted.join(", ")
+    )
+}
+
+/// Levenshtein distance, by characters.
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut prev = row[0];
+        row[0] = i + 1;
+        for (j, &cb) in b.iter().enumerate() {
+            let cur = row[j + 1];
+            row[j + 1] = (prev + usize::from(ca != cb)).min(row[j] + 1).min(cur + 1);
+            prev = cur;
+        }
+    }
+    row[b.len()]
+}
+
 /// What a component is; fasteners get the screwing tool in the task plan.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
@@ -151,16 +209,12 @@ pub struct Component {
     pub contacts: Vec<u32>,
     #[serde(default)]
     pub thread: bool,
-    #[serde(default = "none_symbol")]
-    pub requirement: String,
+    #[serde(default)]
+    pub requirement: Requirement,
 }
 
 fn one() -> u32 {
     1
-}
-
-fn none_symbol() -> String {
-    "none".to_string()
 }
 
 /// A directed stability pair: `to` assembled right after `from`.
@@ -178,6 +232,11 @@ pub struct StabilityPair {
 pub struct Product {
     pub name: String,
     pub base: u32,
+    /// The base is placed first (Eq. 5), so it may list no predecessors: a base with
+    /// `after` is refused unless this is set, for a product whose base really waits
+    /// (B is then 0 for every feasible sequence).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub allow_base_predecessors: bool,
     #[serde(default)]
     pub weights: Weights,
     pub components: Vec<Component>,
@@ -192,6 +251,8 @@ pub struct Product {
 struct RawProduct {
     name: Spanned<String>,
     base: Spanned<i64>,
+    #[serde(default)]
+    allow_base_predecessors: bool,
     weights: Option<Spanned<RawWeights>>,
     #[serde(default)]
     component: Vec<Spanned<RawComponent>>,
@@ -293,8 +354,9 @@ pub fn parse_product_toml(text: &str) -> Result<Product, SpanError> {
                     return Err(SpanError::at(
                         span_of(k),
                         format!(
-                        "{ctx}: kind = \"{other}\" is not one of \"functional_part\", \"fastener\""
-                    ),
+                            "{ctx}: {}",
+                            unknown_word("kind", other, &["functional_part", "fastener"])
+                        ),
                     ))
                 }
             },
@@ -312,23 +374,27 @@ pub fn parse_product_toml(text: &str) -> Result<Product, SpanError> {
             },
         };
         let direction = Direction::parse(table.direction.get_ref()).ok_or_else(|| {
+            let words = Direction::ALL.map(Direction::as_str);
             SpanError::at(
                 span_of(&table.direction),
                 format!(
-                    "{ctx}: direction = \"{}\" is not one of x+ x- y+ y- z+ z-",
-                    table.direction.get_ref()
+                    "{ctx}: {}",
+                    unknown_word("direction", table.direction.get_ref(), &words)
                 ),
             )
         })?;
-        let tool = u32::try_from(*table.tool.get_ref()).map_err(|_| {
-            SpanError::at(
-                span_of(&table.tool),
-                format!(
-                    "{ctx}: tool = {} must be a whole number ≥ 0",
-                    table.tool.get_ref()
-                ),
-            )
-        })?;
+        let tool = u32::try_from(*table.tool.get_ref())
+            .ok()
+            .filter(|&t| t >= 1)
+            .ok_or_else(|| {
+                SpanError::at(
+                    span_of(&table.tool),
+                    format!(
+                        "{ctx}: tool = {}: tools are numbered from 1",
+                        table.tool.get_ref()
+                    ),
+                )
+            })?;
         let mut after = Vec::new();
         for a in table.after.iter().flatten() {
             let v = positive_id(a, &format!("{ctx}: after"))?;
@@ -344,13 +410,20 @@ pub fn parse_product_toml(text: &str) -> Result<Product, SpanError> {
             contacts.push(v);
         }
         let requirement = match &table.requirement {
-            None => none_symbol(),
-            Some(r) => {
-                check_symbol(r.get_ref()).map_err(|why| {
-                    SpanError::at(span_of(r), format!("{ctx}: requirement {why}"))
-                })?;
-                r.get_ref().clone()
-            }
+            None => Requirement::None,
+            Some(r) => Requirement::ALL
+                .into_iter()
+                .find(|q| q.as_str() == r.get_ref())
+                .ok_or_else(|| {
+                    let words = Requirement::ALL.map(Requirement::as_str);
+                    SpanError::at(
+                        span_of(r),
+                        format!(
+                            "{ctx}: {}",
+                            unknown_word("requirement", r.get_ref(), &words)
+                        ),
+                    )
+                })?,
         };
         if spans.ids.insert(id, span_of(&table.id)).is_some() {
             return Err(SpanError::at(
@@ -382,7 +455,10 @@ pub fn parse_product_toml(text: &str) -> Result<Product, SpanError> {
             other => {
                 return Err(SpanError::at(
                     span_of(&t.kind),
-                    format!("stability {from} -> {to}: kind = \"{other}\" is not one of \"stable\", \"conditional\" (leave unstable pairs out)"),
+                    format!(
+                        "stability {from} -> {to}: {} (leave unstable pairs out)",
+                        unknown_word("kind", other, &["stable", "conditional"])
+                    ),
                 ))
             }
         };
@@ -396,6 +472,7 @@ pub fn parse_product_toml(text: &str) -> Result<Product, SpanError> {
     let product = Product {
         name: raw.name.into_inner(),
         base,
+        allow_base_predecessors: raw.allow_base_predecessors,
         weights,
         components,
         stability,
@@ -420,7 +497,7 @@ pub const MAX_COMPONENTS: usize = 5_000;
 /// The most pieces one component may stand for (`count`): each is a robot step.
 pub const MAX_COUNT: u32 = 1_000;
 
-/// The longest symbol (a component's name or requirement) and product name, in bytes.
+/// The longest symbol (a component's name) and product name, in bytes.
 pub const MAX_NAME_BYTES: usize = 200;
 pub const MAX_PRODUCT_NAME_BYTES: usize = 1_000;
 
@@ -484,14 +561,14 @@ impl Product {
                     format!("component {}: name {why}", c.id),
                 ));
             }
-            if let Err(why) = check_symbol(&c.requirement) {
-                return Err(SpanError::at(
-                    None,
-                    format!("component {}: requirement {why}", c.id),
-                ));
-            }
             if c.id == 0 {
                 return Err(SpanError::at(None, "component id 0: ids start at 1"));
+            }
+            if c.tool == 0 {
+                return Err(SpanError::at(
+                    None,
+                    format!("component {}: tool 0: tools are numbered from 1", c.id),
+                ));
             }
             if c.count == 0 {
                 return Err(SpanError::at(
@@ -560,7 +637,7 @@ impl Product {
         }
         let ids: BTreeMap<u32, &Component> = self.components.iter().map(|c| (c.id, c)).collect();
         let id_span = |id: u32| spans.ids.get(&id).cloned().flatten();
-        if !ids.contains_key(&self.base) {
+        let Some(base) = ids.get(&self.base) else {
             return Err(SpanError::at(
                 spans.base.clone(),
                 format!(
@@ -569,7 +646,7 @@ impl Product {
                     list(ids.keys())
                 ),
             ));
-        }
+        };
         for c in &self.components {
             for &a in &c.after {
                 let span = spans.after.get(&(c.id, a)).cloned().flatten();
@@ -641,6 +718,19 @@ impl Product {
                 format!(
                     "precedence cycle {}: no sequence can satisfy it; remove one of these `after` entries",
                     text.join(" -> ")
+                ),
+            ));
+        }
+        if !base.after.is_empty() && !self.allow_base_predecessors {
+            return Err(SpanError::at(
+                spans.base.clone(),
+                format!(
+                    "base = {}, but component {} must come after {}, so it can never be placed \
+                     first (B = 0 in every feasible sequence); name the component that goes \
+                     first as the base, or set allow_base_predecessors = true",
+                    self.base,
+                    self.base,
+                    list(base.after.iter())
                 ),
             ));
         }
@@ -725,8 +815,54 @@ mod tests {
             after: after.to_vec(),
             contacts: vec![],
             thread: false,
-            requirement: "none".into(),
+            requirement: Requirement::None,
         }
+    }
+
+    const TWO: &str = "name = \"two\"\nbase = 1\n[[component]]\nid = 1\ndirection = \"z-\"\ntool = 1\n[[component]]\nid = 2\ndirection = \"z-\"\ntool = 2\nafter = [1]\n";
+
+    #[test]
+    fn a_word_outside_its_vocabulary_names_the_words_and_the_nearest() {
+        let e = parse_product_toml(&TWO.replace("tool = 2", "tool = 2\nrequirement = \"manul\""))
+            .unwrap_err();
+        assert!(
+            e.message.contains(
+                "requirement = \"manul\" is not one of \"none\", \"manual\", \"hybrid\"; did you mean \"manual\"?"
+            ),
+            "{}",
+            e.message
+        );
+        let e = parse_product_toml(&TWO.replace("z-\"\ntool = 2", "up\"\ntool = 2")).unwrap_err();
+        assert!(!e.message.contains("did you mean"), "{}", e.message);
+        assert_eq!(edit_distance("manul", "manual"), 1);
+        assert_eq!(edit_distance("", "abc"), 3);
+        assert_eq!(edit_distance("kitten", "sitting"), 3);
+        let p = parse_product_toml(&TWO.replace("tool = 2", "tool = 2\nrequirement = \"hybrid\""))
+            .unwrap();
+        assert_eq!(p.components[1].requirement, Requirement::Hybrid);
+    }
+
+    #[test]
+    fn tools_are_numbered_from_one() {
+        let e = parse_product_toml(&TWO.replace("tool = 2", "tool = 0")).unwrap_err();
+        assert!(e.message.contains("numbered from 1"), "{}", e.message);
+        let mut p = parse_product_toml(TWO).unwrap();
+        p.components[1].tool = 0;
+        assert!(p
+            .validate()
+            .unwrap_err()
+            .message
+            .contains("numbered from 1"));
+    }
+
+    #[test]
+    fn a_base_with_predecessors_needs_to_be_allowed() {
+        let text = TWO.replace("base = 1", "base = 2");
+        let e = parse_product_toml(&text).unwrap_err();
+        assert!(e.message.contains("must come after 1"), "{}", e.message);
+        let p = parse_product_toml(&format!("allow_base_predecessors = true\n{text}")).unwrap();
+        assert!(p.allow_base_predecessors);
+        assert!(p.validate().is_ok());
     }
 
     #[test]

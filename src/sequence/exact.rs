@@ -816,7 +816,7 @@ mod tests {
                 after,
                 contacts: vec![],
                 thread: false,
-                requirement: "none".into(),
+                requirement: crate::product::Requirement::None,
             });
         }
         let mut stability = Vec::new();
@@ -836,7 +836,9 @@ mod tests {
                 }
             }
         }
+        // A random base may have predecessors: the solver must handle B = 0 too.
         Product {
+            allow_base_predecessors: true,
             name: "random".into(),
             base: rng.gen_range(1..=n as u32),
             weights: Weights::default(),

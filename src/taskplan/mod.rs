@@ -5,7 +5,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::product::{Kind, Product};
+use crate::product::{Kind, Product, Requirement};
 use crate::rules::{BufferIo, Engine, Limits, RuleError, Value};
 
 /// The default knowledge base.
@@ -38,14 +38,13 @@ pub struct Step {
     pub text: String,
 }
 
-/// How a component is assembled. The product format has no method field;
-/// the free `requirement` symbol carries it: "manual" or "hybrid" select
-/// those methods, anything else is robotic.
-pub fn method(requirement: &str) -> &'static str {
+/// The knowledge base's assembly method for a requirement: `manual` and `hybrid`
+/// select the operator's steps, anything else the robot's.
+pub fn method(requirement: Requirement) -> &'static str {
     match requirement {
-        "manual" => "manual",
-        "hybrid" => "hybrid",
-        _ => "robotic",
+        Requirement::Manual => "manual",
+        Requirement::Hybrid => "hybrid",
+        Requirement::None => "robotic",
     }
 }
 
@@ -65,9 +64,9 @@ fn ids(list: &[u32]) -> String {
 ///
 /// No input can add a construct here: the product's name is written as an escaped
 /// CLIPS string (and, in the leading comment, with its control characters blanked);
-/// component names and requirements are CLIPS symbols, which validation guarantees
+/// component names are CLIPS symbols, which validation guarantees
 /// on every path (product.toml and seq.json) can hold no delimiter, quote or space;
-/// everything else is a number or a word of a closed set.
+/// everything else, requirements included, is a number or a word of a closed set.
 pub fn facts_clp(product: &Product, sequence: &[u32]) -> String {
     let mut out = format!(
         ";;; facts for {} (asmplan taskplan --emit-facts)\n",
@@ -90,7 +89,7 @@ pub fn facts_clp(product: &Product, sequence: &[u32]) -> String {
             c.direction.as_str(),
             c.tool,
             if c.thread { "TRUE" } else { "FALSE" },
-            c.requirement,
+            c.requirement.as_str(),
             ids(&c.after),
             ids(&c.contacts),
         ));
@@ -99,7 +98,7 @@ pub fn facts_clp(product: &Product, sequence: &[u32]) -> String {
         out.push_str(&format!(
             "   (assembly_method (component {}) (method {}))\n",
             c.id,
-            method(&c.requirement)
+            method(c.requirement)
         ));
     }
     out.push_str(&format!("   (sequence (in_order_of {})))\n", ids(sequence)));

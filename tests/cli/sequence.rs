@@ -421,7 +421,7 @@ fn invalid_direction() {
         "direction = \"y+\"",
         "direction = \"up\"",
         Some(20),
-        &["\"up\"", "x+ x- y+ y- z+ z-"],
+        &["\"up\"", "\"x+\", \"x-\", \"y+\", \"y-\", \"z+\", \"z-\""],
     );
 }
 

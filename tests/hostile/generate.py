@@ -203,7 +203,10 @@ for label, old, new, pattern in [
     ("name-crlf", 'name = "base"', 'name = "crlf"', "control character"),
     ("name-newline", 'name = "base"', 'name = "ba\\nse"', "CLIPS symbol"),
     ("name-long", 'name = "base"', 'name = "' + "b" * 500 + '"', "at most"),
-    ("requirement-injection", 'name = "base"', 'name = "base"\nrequirement = "none) (step 1 1 pick \\"INJECTED STEP\\")"', "CLIPS symbol"),
+    ("requirement-injection", 'name = "base"', 'name = "base"\nrequirement = "none) (step 1 1 pick \\"INJECTED STEP\\")"', "not one of"),
+    ("requirement-typo", 'name = "base"', 'name = "base"\nrequirement = "manul"', "did you mean \"manual\""),
+    ("tool-zero", "tool = 1\n", "tool = 0\n", "numbered from 1"),
+    ("base-with-predecessor", "base = 1\n", "base = 2\n", "never be placed"),
     ("direction-bad", 'direction = "z-"', 'direction = "down"', "not one of"),
     ("cycle", "after = [1]\n", "after = [1, 8]\n", "cycle|no component"),
     ("after-self", "after = [1]\n", "after = [2]\n", "itself|cycle"),
@@ -233,8 +236,9 @@ case("sequence/evaluate-repeat", seq8 + ["--evaluate", "1,1,1"], 1, r"--evaluate
 # --- 6. JSON documents, edited. ---
 mk_seq = [["sequence", "{fixtures}/paper8.toml", "-q", "-o", "seq0.json"]]
 for label, pointer, value, pattern in [
-    ("requirement-injection", "/product/components/0/requirement", 'none) (step 1 1 pick "INJECTED STEP")', "requirement"),
-    ("requirement-crlf", "/product/components/0/requirement", "crlf", "control character"),
+    ("requirement-injection", "/product/components/0/requirement", 'none) (step 1 1 pick "INJECTED STEP")', "unknown variant"),
+    ("requirement-crlf", "/product/components/0/requirement", "crlf", "unknown variant"),
+    ("tool-zero", "/product/components/0/tool", 0, "numbered from 1"),
     ("name-quote", "/product/components/0/name", 'ba"se', "CLIPS symbol"),
     ("name-paren", "/product/components/0/name", "base)(", "CLIPS symbol"),
     ("name-newline", "/product/components/0/name", "ba\nse", "CLIPS symbol"),
