@@ -166,13 +166,18 @@ mod tests {
             let e = evolve_paper(&p, &cfg, &mut ChaCha8Rng::seed_from_u64(1), &Unlimited);
             assert_eq!(e.convergence.len(), 51);
             assert_eq!(e.evaluation.fitness, p.fitness(&e.best));
-            // The returned best is at least as good as every generation's best of its kind.
+            assert_eq!(e.evaluation.feasible, p.is_feasible(&e.best));
+            // Every individual is in some generation's population, so the returned best
+            // never beats the best any generation recorded; a feasible best is preferred,
+            // so only an infeasible one (no feasible individual was ever seen) must
+            // reach it.
+            let top = e
+                .convergence
+                .iter()
+                .map(|g| g.best)
+                .fold(f64::MIN, f64::max);
+            assert!(e.evaluation.fitness <= top + 1e-12);
             if !e.evaluation.feasible {
-                let top = e
-                    .convergence
-                    .iter()
-                    .map(|g| g.best)
-                    .fold(f64::MIN, f64::max);
                 assert!(e.evaluation.fitness >= top - 1e-12);
             }
         }

@@ -161,7 +161,15 @@ fn default_run_finds_the_proven_optimum_and_reports_ties() {
     assert!(doc.stats.success_rate.unwrap() >= 0.95);
     assert_eq!(doc.stats.feasible_rate, 1.0);
     assert!(doc.stats.mean_best <= o.fitness + 1e-12);
-    assert!(doc.stats.median_generation_of_best >= 0.0);
+    let mut generations: Vec<f64> = doc
+        .runs
+        .iter()
+        .map(|r| r["generation_of_best"].as_f64().unwrap())
+        .collect();
+    generations.sort_by(f64::total_cmp);
+    let n = generations.len();
+    let median = (generations[(n - 1) / 2] + generations[n / 2]) / 2.0;
+    assert_eq!(doc.stats.median_generation_of_best, median);
     assert!(!doc.convergence.is_empty());
     assert!(doc.comparison.is_none());
 }
@@ -256,6 +264,27 @@ fn paper_algorithms_run_and_stay_feasible_when_possible() {
         let doc: Doc = serde_json::from_str(&r.stdout).unwrap();
         assert_eq!(doc.algorithm.name, algo);
         assert_eq!(doc.convergence.len(), 201);
+        // The best of the runs is a feasible one whenever any run ended feasible, and
+        // then the fittest of those; the rate counts them.
+        let feasible: Vec<f64> = doc
+            .runs
+            .iter()
+            .filter(|r| r["feasible"].as_bool().unwrap())
+            .map(|r| r["best_fitness"].as_f64().unwrap())
+            .collect();
+        assert_eq!(doc.best.feasible, !feasible.is_empty(), "{algo}");
+        assert_eq!(
+            doc.stats.feasible_rate,
+            feasible.len() as f64 / 5.0,
+            "{algo}"
+        );
+        if let Some(top) = feasible.iter().copied().reduce(f64::max) {
+            assert_eq!(doc.best.fitness, top, "{algo}");
+        }
+        // The paper's SGA keeps a feasible sequence on paper14 in most seeds.
+        if algo == "sga-paper" {
+            assert!(doc.best.feasible);
+        }
     }
 }
 
