@@ -1,6 +1,6 @@
 //! The product model: components, precedence, stability and fitness weights.
 //!
-//! `product.toml` is what people write (DESIGN.md, "product.toml"); it is parsed
+//! `product.toml` is what people write (fixtures/paper14.toml is a full example); it is parsed
 //! with spans so that every validation error names the file, line and column.
 //! The validated [`Product`] is also the `product` block that seq.json carries,
 //! so one type serves both and [`Product::validate`] guards both doors.

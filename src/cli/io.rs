@@ -108,8 +108,9 @@ pub fn open_regular(path: &Path) -> Result<File> {
     Ok(file)
 }
 
-/// Whether `path` names a regular file (through links): the test for optional inputs,
-/// such as a report's sections, that may be absent.
+/// Whether anything is at `path` (a dangling link counts): the test for optional
+/// inputs, such as a report's sections. What is there is read, so a FIFO or a broken
+/// link is an error rather than a silently missing section.
 pub fn exists(path: &Path) -> bool {
     fs::symlink_metadata(path).is_ok()
 }
@@ -289,11 +290,6 @@ impl Outputs {
             Some(p) if !is_stdio(p) => self.file(p, bytes),
             _ => self.stdout.extend_from_slice(&bytes),
         }
-    }
-
-    /// The paths of the files gathered so far.
-    pub fn paths(&self) -> impl Iterator<Item = &Path> {
-        self.files.iter().map(|(p, _)| p.as_path())
     }
 
     /// Writes every file to a temporary sibling; when all are whole, renames them into

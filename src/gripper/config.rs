@@ -1,5 +1,5 @@
 //! finger.toml and gripper.toml: parsing with spans, then validation into types that
-//! cannot hold bad values. Every key has the default of DESIGN.md (Table 3 and the
+//! cannot hold bad values. Every key has the default shown in fixtures/finger.toml (Table 3 and the
 //! paper's gains); angles are degrees in TOML (keys ending `_deg`), radians inside.
 //!
 //! gripper.toml holds the same `[finger]`, `[control]` and `[sim]` tables, shared by

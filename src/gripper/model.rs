@@ -97,7 +97,7 @@ pub struct Finger {
 }
 
 impl Default for Finger {
-    /// Table 3 and DESIGN.md's defaults.
+    /// Table 3 and the defaults of fixtures/finger.toml.
     fn default() -> Finger {
         Finger {
             lengths: [0.060, 0.060, 0.040],

@@ -4,7 +4,7 @@
 //! known position, rotation (0–360°) and scale, some left out, then sensor noise —
 //! optionally harder: blur, stronger noise, ±20 % brightness on the parts.
 //!
-//! A part is pasted with the convention of DESIGN.md: template point p lands at
+//! A part is pasted with the same convention as locate: template point p lands at
 //! (x, y) + scale · [[cos a, sin a], [−sin a, cos a]] · (p − c), c its centre.
 
 use image::{Rgba, RgbaImage};
