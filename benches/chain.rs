@@ -16,7 +16,7 @@ fn demo_dir() -> (tempfile::TempDir, PathBuf) {
     let out = tmp.path().join("demo");
     demo(
         &DemoArgs {
-            out: out.clone(),
+            output: out.clone(),
             seed: 7,
             no_report: true,
         },

@@ -1,5 +1,5 @@
 //! `locate` on a full generated bin scene: 1296 × 966, eight templates of 60–120 px, all
-//! rotations, scales 0.8–1.25 — the paper's camera and the OpenCV comparison
+//! rotations, scales 0.8–1.25 — the paper's camera and the OpenCV comparison
 //! case (the bar is under 300 ms wall on 2 cores; benches/compare-opencv.sh times the
 //! same method written with OpenCV).
 

@@ -1,5 +1,5 @@
 //! Benches of `asmplan sequence`: one run of asmplan's SGA on paper14 against the
-//! paper's SGA and GA in the same run (the bar: a default run under 5 ms), the
+//! paper's SGA and GA in the same run (the bar: a default run under 5 ms), the
 //! exact solver on paper14 and on generated 30- and 50-part products (the bar: 50 parts
 //! proven under 20 s), and a fitness evaluation.
 //!

@@ -1,4 +1,4 @@
-//! The Fig. 6-style task-plan workload (issue 3): N components, one
+//! The Fig. 6-style task-plan workload: N components, one
 //! `sequence` fact, and rules that join `(sequence (in_order_of $? ?a ?b $?))`
 //! with two component patterns. Shared by benches/rules.rs and
 //! benches/compare-clips.sh (through `cargo run --example workload`).

@@ -8,11 +8,11 @@
 //! `asmplan inspect`.
 //!
 //! OUT_DIR/scene.png, OUT_DIR/templates/partN.png (the shape in alpha) and
-//! OUT_DIR/truth.json (name, present, x, y, angle_deg, scale per part).
+//! OUT_DIR/truth.json (scene-truth: name, present, x, y, angle_deg, scale per part).
 
 use std::path::PathBuf;
 
-use asmplan::vision::scene::{generate, SceneSpec};
+use asmplan::vision::scene::{generate, SceneSpec, TruthDoc};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -40,20 +40,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for (name, t) in &g.templates {
         t.save(out.join("templates").join(format!("{name}.png")))?;
     }
-    let truth: Vec<String> = g
-        .truth
-        .iter()
-        .map(|t| {
-            format!(
-                "  {{\"name\": \"{}\", \"present\": {}, \"x\": {:.3}, \"y\": {:.3}, \"angle_deg\": {:.3}, \"scale\": {:.4}}}",
-                t.name, t.present, t.x, t.y, t.angle_deg, t.scale
-            )
-        })
-        .collect();
-    std::fs::write(
-        out.join("truth.json"),
-        format!("[\n{}\n]\n", truth.join(",\n")),
-    )?;
+    let truth = TruthDoc::new(g.scene.width(), g.scene.height(), g.truth.clone());
+    let mut text = serde_json::to_string_pretty(&truth)?;
+    text.push('\n');
+    std::fs::write(out.join("truth.json"), text)?;
     println!("wrote {}", out.display());
     Ok(())
 }

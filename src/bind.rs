@@ -23,14 +23,14 @@
 use serde::{Deserialize, Serialize};
 
 use crate::product::Component;
-use crate::taskplan::{PlanDoc, Step};
+use crate::taskplan::{Action, PlanDoc, Step};
 use crate::vision::locate::{PartDoc, PartsDoc};
 
 pub const SCHEMA: &str = "asmplan/program/v1";
 pub const FIXTURE_SCHEMA: &str = "asmplan/fixture/v1";
 
 /// fixture.json: where each part goes on the assembly jig, in robot-table millimetres.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct FixtureDoc {
     pub schema: String,
@@ -41,7 +41,7 @@ pub struct FixtureDoc {
     pub places: Vec<Place>,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Place {
     pub part: String,
@@ -52,7 +52,7 @@ pub struct Place {
 }
 
 /// Where a target's coordinates come from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum Source {
     /// A match in parts.json.
@@ -64,7 +64,7 @@ pub enum Source {
 }
 
 /// One pose the robot moves to: a located piece or its place on the jig.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Target {
     /// `shaft`, `screw#2` (piece 2 of 4), `jig:shaft`.
@@ -87,12 +87,12 @@ pub struct Target {
 }
 
 /// A plan step, with its targets when it is a vision step.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ProgramStep {
     pub block: i64,
     pub component: i64,
-    pub action: String,
+    pub action: Action,
     pub text: String,
     /// The tool a tool step takes or returns: `gripper N` (the component's tool; the
     /// one held, for a return) or `screwdriver`.
@@ -103,7 +103,7 @@ pub struct ProgramStep {
 }
 
 /// Why binding stopped: the part was not found (enough times) in the bin.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Stop {
     pub block: i64,
@@ -115,7 +115,7 @@ pub struct Stop {
 }
 
 /// program.json.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ProgramDoc {
     pub schema: String,
@@ -137,25 +137,6 @@ fn component<'a>(plan: &'a PlanDoc, step: &Step) -> Option<&'a Component> {
 fn part_of(plan: &PlanDoc, step: &Step) -> Option<(String, usize)> {
     component(plan, step).map(|c| (c.name.clone(), c.count.max(1) as usize))
 }
-
-/// The actions a plan step may have: what the task-plan knowledge base writes.
-pub const ACTIONS: [&str; 15] = [
-    "block",
-    "take_tool",
-    "return_tool",
-    "take_screwdriver",
-    "return_screwdriver",
-    "reorient",
-    "locate",
-    "pick",
-    "locate_place",
-    "place",
-    "screw",
-    "operator",
-    "confirm",
-    "repeat",
-    "done",
-];
 
 /// The farthest a pose may lie from the robot table's origin (mm), and the largest
 /// pixel coordinate: beyond them a number is a mistake, not a cell.
@@ -194,13 +175,6 @@ fn check_documents(
         });
     }
     for (k, step) in plan.steps.iter().enumerate() {
-        if !ACTIONS.contains(&step.action.as_str()) {
-            return Err(format!(
-                "plan.json: steps[{k}] has action {:?}, which is not one of {}",
-                step.action,
-                ACTIONS.join(", ")
-            ));
-        }
         // Component 0 is none: the closing tool return belongs to no component.
         if step.component != 0 && component(plan, step).is_none() {
             return Err(format!(
@@ -255,7 +229,7 @@ fn check_documents(
 fn check(plan: &PlanDoc, parts: &PartsDoc, fixture: Option<&FixtureDoc>) -> Result<(), String> {
     check_documents(plan, parts, fixture)?;
     for step in &plan.steps {
-        if step.action != "locate" && step.action != "locate_place" {
+        if step.action != Action::Locate && step.action != Action::LocatePlace {
             continue;
         }
         let (name, pieces) = part_of(plan, step).ok_or_else(|| {
@@ -264,7 +238,7 @@ fn check(plan: &PlanDoc, parts: &PartsDoc, fixture: Option<&FixtureDoc>) -> Resu
                 step.text, step.component
             )
         })?;
-        if step.action == "locate" {
+        if step.action == Action::Locate {
             let part = find_part(parts, &name).ok_or_else(|| {
                 let known: Vec<&str> = parts.parts.iter().map(|p| p.name.as_str()).collect();
                 format!(
@@ -375,18 +349,18 @@ pub fn bind(
     let mut held: Option<String> = None;
     for step in &plan.steps {
         let mut targets = Vec::new();
-        let tool = match step.action.as_str() {
-            "take_tool" => {
+        let tool = match step.action {
+            Action::TakeTool => {
                 held = component(plan, step).map(|c| format!("gripper {}", c.tool));
                 held.clone()
             }
-            "return_tool" => held.take(),
-            "take_screwdriver" | "return_screwdriver" => Some("screwdriver".to_string()),
+            Action::ReturnTool => held.take(),
+            Action::TakeScrewdriver | Action::ReturnScrewdriver => Some("screwdriver".to_string()),
             _ => None,
         };
         if let Some((name, pieces)) = part_of(plan, step) {
-            match step.action.as_str() {
-                "locate" => {
+            match step.action {
+                Action::Locate => {
                     // `check` found every part; a missing one here is still an error.
                     let part = find_part(parts, &name)
                         .ok_or_else(|| format!("parts.json has no part {name:?}"))?;
@@ -420,14 +394,14 @@ pub fn bind(
                         break;
                     }
                 }
-                "locate_place" => targets = jig_targets(&name, pieces, fixture),
+                Action::LocatePlace => targets = jig_targets(&name, pieces, fixture),
                 _ => {}
             }
         }
         steps.push(ProgramStep {
             block: step.block,
             component: step.component,
-            action: step.action.clone(),
+            action: step.action,
             text: step.text.clone(),
             tool,
             targets,
@@ -445,19 +419,19 @@ pub fn bind(
 
 /// The robot instruction of a plan action, and whether it moves to the block's part
 /// (`Some(false)`) or to its place on the jig (`Some(true)`).
-fn instruction(action: &str) -> (&'static str, Option<bool>) {
+fn instruction(action: Action) -> (&'static str, Option<bool>) {
     match action {
-        "take_tool" | "take_screwdriver" => ("TAKE", None),
-        "return_tool" | "return_screwdriver" => ("RETURN", None),
-        "reorient" => ("REORIENT", None),
-        "locate" => ("VISION", Some(false)),
-        "pick" => ("MOVJ", Some(false)),
-        "locate_place" => ("JIG", Some(true)),
-        "place" | "screw" => ("MOVL", Some(true)),
-        "operator" | "confirm" => ("WAIT", None),
-        "repeat" => ("REPEAT", None),
-        "done" => ("END", None),
-        _ => ("NOTE", None),
+        Action::TakeTool | Action::TakeScrewdriver => ("TAKE", None),
+        Action::ReturnTool | Action::ReturnScrewdriver => ("RETURN", None),
+        Action::Reorient => ("REORIENT", None),
+        Action::Locate => ("VISION", Some(false)),
+        Action::Pick => ("MOVJ", Some(false)),
+        Action::LocatePlace => ("JIG", Some(true)),
+        Action::Place | Action::Screw => ("MOVL", Some(true)),
+        Action::Operator | Action::Confirm => ("WAIT", None),
+        Action::Repeat => ("REPEAT", None),
+        Action::Done => ("END", None),
+        Action::Block => ("NOTE", None),
     }
 }
 
@@ -499,24 +473,24 @@ pub fn text(doc: &ProgramDoc) -> String {
             .position(|s| s.block != block)
             .map_or(doc.steps.len(), |k| i + k);
         let steps = &doc.steps[i..end];
-        let part = steps.iter().find(|s| s.action == "locate");
-        let jig = steps.iter().find(|s| s.action == "locate_place");
+        let part = steps.iter().find(|s| s.action == Action::Locate);
+        let jig = steps.iter().find(|s| s.action == Action::LocatePlace);
         let pieces = part.map_or(1, |s| s.targets.len().max(1));
         let first_piece_step = steps
             .iter()
-            .position(|s| s.action == "locate")
+            .position(|s| s.action == Action::Locate)
             .unwrap_or(steps.len());
         for s in &steps[..first_piece_step] {
-            if s.action == "block" {
+            if s.action == Action::Block {
                 let _ = writeln!(out, "; {}", s.text);
             } else {
-                line(&mut out, instruction(&s.action).0, None, s);
+                line(&mut out, instruction(s.action).0, None, s);
             }
         }
         for k in 0..pieces {
             for s in &steps[first_piece_step..] {
-                let (op, to) = instruction(&s.action);
-                if s.action == "repeat" {
+                let (op, to) = instruction(s.action);
+                if s.action == Action::Repeat {
                     if k + 1 == pieces {
                         let _ = writeln!(out, "; {} (unrolled above)", s.text);
                     }
@@ -637,7 +611,7 @@ after = [1]
         let targets = |action: &str, component: i64| {
             doc.steps
                 .iter()
-                .find(|s| s.action == action && s.component == component)
+                .find(|s| s.action.as_str() == action && s.component == component)
                 .map(|s| s.targets.clone())
                 .expect("step")
         };
@@ -668,7 +642,7 @@ after = [1]
         let jig = &doc
             .steps
             .iter()
-            .find(|s| s.action == "locate_place" && s.component == 2)
+            .find(|s| s.action == Action::LocatePlace && s.component == 2)
             .expect("step")
             .targets;
         assert_eq!(jig.len(), 3);
@@ -703,7 +677,7 @@ after = [1]
         let at = plan
             .steps
             .iter()
-            .position(|s| s.action == "locate" && s.component == 2)
+            .position(|s| s.action == Action::Locate && s.component == 2)
             .expect("locate step");
         assert_eq!(doc.steps.len(), at);
         let doc = bind(
@@ -713,7 +687,7 @@ after = [1]
         )
         .expect("binds");
         assert_eq!(doc.stopped.expect("stopped").part, "base");
-        assert!(doc.steps.iter().all(|s| s.action != "locate"));
+        assert!(doc.steps.iter().all(|s| s.action != Action::Locate));
     }
 
     #[test]

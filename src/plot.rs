@@ -1,6 +1,7 @@
-//! Charts as SVG: the convergence plot of Fig. 4 (best and mean fitness per generation,
-//! one panel per algorithm side by side) and time charts stacked over one time axis
-//! (the joint angles and tendon force of Fig. 14).
+//! Charts as SVG: the convergence chart of Fig. 4 (per algorithm, the median over runs
+//! of the best fitness so far, with its interquartile band, on one shared axis) and
+//! time charts stacked over one time axis (the joint angles and tendon force of
+//! Fig. 14).
 //!
 //! Written by hand because the chart is simple and the bytes must be deterministic
 //! (numbers are printed with fixed precision).
@@ -14,14 +15,6 @@ pub struct Series<'a> {
     pub points: Vec<(f64, f64)>,
 }
 
-/// One panel: a title and its lines.
-pub struct Panel<'a> {
-    pub title: String,
-    pub series: Vec<Series<'a>>,
-}
-
-const W: f64 = 480.0;
-const H: f64 = 340.0;
 const LEFT: f64 = 64.0;
 const RIGHT: f64 = 16.0;
 const TOP: f64 = 36.0;
@@ -82,17 +75,33 @@ fn legend(s: &mut String, series: &Series, lx: f64, ly: f64) {
     );
 }
 
-/// Draws panels side by side, sharing the y range, with axis labels `x_label`, `y_label`.
-pub fn line_chart_svg(panels: &[Panel], x_label: &str, y_label: &str) -> String {
-    let all = || {
-        panels
-            .iter()
-            .flat_map(|p| p.series.iter())
-            .flat_map(|s| s.points.iter())
-    };
-    let (mut y0, mut y1) = all().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &(_, y)| {
-        (a.min(y), b.max(y))
+/// A median line with its band (x, lower, median, upper) for one algorithm.
+pub struct Band<'a> {
+    pub label: String,
+    pub colour: &'a str,
+    pub points: Vec<(f64, f64, f64, f64)>,
+}
+
+const BW: f64 = 760.0;
+const BH: f64 = 420.0;
+
+/// One chart of bands on a shared axis: each band shaded between its lower and upper
+/// values, its median drawn over it, and a legend naming each; `reference` is a
+/// dashed horizontal line with its label (the proven optimum).
+pub fn band_chart_svg(
+    title: &str,
+    bands: &[Band],
+    x_label: &str,
+    y_label: &str,
+    reference: Option<(f64, &str)>,
+) -> String {
+    let all = || bands.iter().flat_map(|b| b.points.iter());
+    let (mut y0, mut y1) = all().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+        (a.min(p.1), b.max(p.3))
     });
+    if let Some((r, _)) = reference {
+        (y0, y1) = (y0.min(r), y1.max(r));
+    }
     if !y0.is_finite() {
         (y0, y1) = (0.0, 1.0);
     }
@@ -100,87 +109,111 @@ pub fn line_chart_svg(panels: &[Panel], x_label: &str, y_label: &str) -> String 
         y0 -= 0.05;
         y1 += 0.05;
     }
-    let ystep = tick_step(y1 - y0, 5.0);
+    let ystep = tick_step(y1 - y0, 6.0);
     let (y0, y1) = ((y0 / ystep).floor() * ystep, (y1 / ystep).ceil() * ystep);
-    let total_w = W * panels.len().max(1) as f64;
+    let x1 = all().map(|p| p.0).fold(1.0f64, f64::max);
+    let xstep = tick_step(x1, 8.0);
+    let x1 = (x1 / xstep).ceil() * xstep;
+    let (pw, ph) = (BW - LEFT - RIGHT, BH - TOP - BOTTOM);
+    let px = |x: f64| LEFT + x / x1 * pw;
+    let py = |y: f64| TOP + (1.0 - (y - y0) / (y1 - y0)) * ph;
     let mut s = String::new();
     let _ = write!(
         s,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{total_w:.0}" height="{H:.0}" viewBox="0 0 {total_w:.0} {H:.0}" font-family="DejaVu Sans, Arial, sans-serif" font-size="12">
+        r##"<svg xmlns="http://www.w3.org/2000/svg" width="{BW:.0}" height="{BH:.0}" viewBox="0 0 {BW:.0} {BH:.0}" font-family="DejaVu Sans, Arial, sans-serif" font-size="12">
 <rect width="100%" height="100%" fill="white"/>
-"#
+<text x="{:.1}" y="22" text-anchor="middle" font-size="14" font-weight="bold">{}</text>
+<rect x="{LEFT:.1}" y="{TOP:.1}" width="{pw:.1}" height="{ph:.1}" fill="none" stroke="#444"/>
+"##,
+        LEFT + pw / 2.0,
+        escape(title)
     );
-    for (k, panel) in panels.iter().enumerate() {
-        let ox = W * k as f64;
-        let x1 = panel
-            .series
+    let mut t = 0.0;
+    while t <= x1 + 1e-9 {
+        let x = px(t);
+        let _ = writeln!(
+            s,
+            r##"<line x1="{x:.1}" y1="{:.1}" x2="{x:.1}" y2="{:.1}" stroke="#444"/><text x="{x:.1}" y="{:.1}" text-anchor="middle">{}</text>"##,
+            TOP + ph,
+            TOP + ph + 5.0,
+            TOP + ph + 18.0,
+            t
+        );
+        t += xstep;
+    }
+    let mut v = y0;
+    while v <= y1 + 1e-9 {
+        let y = py(v);
+        let _ = writeln!(
+            s,
+            r##"<line x1="{LEFT:.1}" y1="{y:.1}" x2="{:.1}" y2="{y:.1}" stroke="#ddd"/><text x="{:.1}" y="{:.1}" text-anchor="end">{:.2}</text>"##,
+            LEFT + pw,
+            LEFT - 6.0,
+            y + 4.0,
+            v
+        );
+        v += ystep;
+    }
+    let _ = writeln!(
+        s,
+        r#"<text x="{:.1}" y="{:.1}" text-anchor="middle">{}</text>"#,
+        LEFT + pw / 2.0,
+        BH - 10.0,
+        escape(x_label)
+    );
+    let _ = writeln!(
+        s,
+        r#"<text transform="translate(16,{:.1}) rotate(-90)" text-anchor="middle">{}</text>"#,
+        TOP + ph / 2.0,
+        escape(y_label)
+    );
+    for band in bands {
+        // The band: along the upper values, then back along the lower ones.
+        let outline: Vec<String> = band
+            .points
             .iter()
-            .flat_map(|s| s.points.iter())
-            .map(|&(x, _)| x)
-            .fold(1.0f64, f64::max);
-        let xstep = tick_step(x1, 5.0);
-        let x1 = (x1 / xstep).ceil() * xstep;
-        let pw = W - LEFT - RIGHT;
-        let ph = H - TOP - BOTTOM;
-        let px = |x: f64| ox + LEFT + x / x1 * pw;
-        let py = |y: f64| TOP + (1.0 - (y - y0) / (y1 - y0)) * ph;
+            .map(|p| format!("{:.1},{:.1}", px(p.0), py(p.3)))
+            .chain(
+                band.points
+                    .iter()
+                    .rev()
+                    .map(|p| format!("{:.1},{:.1}", px(p.0), py(p.1))),
+            )
+            .collect();
         let _ = writeln!(
             s,
-            r#"<text x="{:.1}" y="22" text-anchor="middle" font-size="14" font-weight="bold">{}</text>"#,
-            ox + LEFT + pw / 2.0,
-            escape(&panel.title)
+            r#"<polygon fill="{}" fill-opacity="0.18" stroke="none" points="{}"/>"#,
+            band.colour,
+            outline.join(" ")
         );
+    }
+    if let Some((r, label)) = reference {
+        let y = py(r);
         let _ = writeln!(
             s,
-            r##"<rect x="{:.1}" y="{TOP:.1}" width="{pw:.1}" height="{ph:.1}" fill="none" stroke="#444"/>"##,
-            ox + LEFT
+            r##"<line x1="{LEFT:.1}" y1="{y:.1}" x2="{:.1}" y2="{y:.1}" stroke="#222" stroke-dasharray="6 4"/><text x="{:.1}" y="{:.1}" text-anchor="end">{} {r:.6}</text>"##,
+            LEFT + pw,
+            LEFT + pw - 6.0,
+            y - 5.0,
+            escape(label)
         );
-        let mut t = 0.0;
-        while t <= x1 + 1e-9 {
-            let x = px(t);
-            let _ = writeln!(
-                s,
-                r##"<line x1="{x:.1}" y1="{:.1}" x2="{x:.1}" y2="{:.1}" stroke="#444"/><text x="{x:.1}" y="{:.1}" text-anchor="middle">{}</text>"##,
-                TOP + ph,
-                TOP + ph + 5.0,
-                TOP + ph + 18.0,
-                t
-            );
-            t += xstep;
-        }
-        let mut v = y0;
-        while v <= y1 + 1e-9 {
-            let y = py(v);
-            let _ = writeln!(
-                s,
-                r##"<line x1="{:.1}" y1="{y:.1}" x2="{:.1}" y2="{y:.1}" stroke="#ddd"/><text x="{:.1}" y="{:.1}" text-anchor="end">{:.2}</text>"##,
-                ox + LEFT,
-                ox + LEFT + pw,
-                ox + LEFT - 6.0,
-                y + 4.0,
-                v
-            );
-            v += ystep;
-        }
+    }
+    for (k, band) in bands.iter().enumerate() {
+        let median = Series {
+            label: &band.label,
+            colour: band.colour,
+            points: band.points.iter().map(|p| (p.0, p.2)).collect(),
+        };
+        polyline(&mut s, &median, &px, &py);
+        let ly = TOP + ph - 12.0 - 18.0 * (bands.len() - 1 - k) as f64;
+        let lx = LEFT + pw - 190.0;
         let _ = writeln!(
             s,
-            r#"<text x="{:.1}" y="{:.1}" text-anchor="middle">{}</text>"#,
-            ox + LEFT + pw / 2.0,
-            H - 10.0,
-            escape(x_label)
+            r#"<rect x="{lx:.1}" y="{:.1}" width="20" height="10" fill="{}" fill-opacity="0.18"/>"#,
+            ly - 9.0,
+            band.colour
         );
-        let _ = writeln!(
-            s,
-            r#"<text transform="translate({:.1},{:.1}) rotate(-90)" text-anchor="middle">{}</text>"#,
-            ox + 16.0,
-            TOP + ph / 2.0,
-            escape(y_label)
-        );
-        for (j, series) in panel.series.iter().enumerate() {
-            polyline(&mut s, series, &px, &py);
-            let ly = TOP + ph - 10.0 - 16.0 * (panel.series.len() - 1 - j) as f64;
-            legend(&mut s, series, ox + LEFT + pw - 120.0, ly);
-        }
+        legend(&mut s, &median, lx, ly);
     }
     s.push_str("</svg>\n");
     s
@@ -371,25 +404,30 @@ mod tests {
     }
 
     #[test]
-    fn chart_has_one_polyline_per_series() {
-        let panel = Panel {
-            title: "SGA <paper>".into(),
-            series: vec![
-                Series {
-                    label: "best",
-                    colour: "red",
-                    points: vec![(0.0, 1.0), (10.0, 1.5)],
-                },
-                Series {
-                    label: "mean",
-                    colour: "blue",
-                    points: vec![(0.0, 0.9), (10.0, 1.2)],
-                },
-            ],
+    fn band_chart_draws_a_band_a_median_and_a_legend_per_algorithm() {
+        let band = |label: &str, colour| Band {
+            label: label.into(),
+            colour,
+            points: vec![(0.0, 1.0, 1.1, 1.2), (10.0, 1.3, 1.4, 1.5)],
         };
-        let svg = line_chart_svg(&[panel], "generation", "FF");
+        let svg = band_chart_svg(
+            "A <title>",
+            &[
+                band("sga (10 runs)", "red"),
+                band("ga-paper (10 runs)", "blue"),
+            ],
+            "generation",
+            "FF",
+            Some((1.45, "proven optimum")),
+        );
+        assert_eq!(svg.matches("<polygon").count(), 2);
+        // Two medians; the optimum is a dashed line.
         assert_eq!(svg.matches("<polyline").count(), 2);
-        assert!(svg.contains("SGA &lt;paper&gt;"));
-        assert!(svg.starts_with("<svg"));
+        assert_eq!(svg.matches("stroke-dasharray").count(), 1);
+        assert!(svg.contains("A &lt;title&gt;") && svg.contains("ga-paper (10 runs)"));
+        // A band goes out along the upper values and back along the lower ones.
+        let outline = svg.split("points=\"").nth(1).unwrap();
+        let outline = outline.split('"').next().unwrap();
+        assert_eq!(outline.split(' ').count(), 4, "{outline}");
     }
 }

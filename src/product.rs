@@ -11,7 +11,6 @@
 //! CLIPS symbols (the task plan turns them into symbols), `count` ≥ 1, tools ≥ 0.
 
 use std::collections::BTreeMap;
-use std::fmt;
 use std::ops::Range;
 
 use serde::{Deserialize, Serialize};
@@ -21,142 +20,62 @@ use crate::spanned::toml_error;
 
 pub use crate::spanned::{line_col, SpanError};
 
-/// Assembly direction of a component (Table 1): the axis and sign along which it is inserted.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
-pub enum Direction {
-    #[serde(rename = "x+")]
-    XPlus,
-    #[serde(rename = "x-")]
-    XMinus,
-    #[serde(rename = "y+")]
-    YPlus,
-    #[serde(rename = "y-")]
-    YMinus,
-    #[serde(rename = "z+")]
-    ZPlus,
-    #[serde(rename = "z-")]
-    ZMinus,
+crate::vocabulary! {
+    /// Assembly direction of a component (Table 1): the axis and sign along which it is
+    /// inserted.
+    pub enum Direction("direction") {
+        XPlus = "x+",
+        XMinus = "x-",
+        YPlus = "y+",
+        YMinus = "y-",
+        ZPlus = "z+",
+        ZMinus = "z-",
+    }
 }
 
 impl Direction {
-    /// All six directions, in the order used for indexing.
-    pub const ALL: [Direction; 6] = [
-        Direction::XPlus,
-        Direction::XMinus,
-        Direction::YPlus,
-        Direction::YMinus,
-        Direction::ZPlus,
-        Direction::ZMinus,
-    ];
-
-    /// The spelling used in product.toml and JSON.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Direction::XPlus => "x+",
-            Direction::XMinus => "x-",
-            Direction::YPlus => "y+",
-            Direction::YMinus => "y-",
-            Direction::ZPlus => "z+",
-            Direction::ZMinus => "z-",
-        }
-    }
-
-    /// Parses `x+` … `z-`.
+    /// Index 0..6 into [`Direction::ALL`].
     ///
     /// ```
     /// use asmplan::product::Direction;
-    /// assert_eq!(Direction::parse("y-"), Some(Direction::YMinus));
+    /// assert_eq!(Direction::parse("y-").map(Direction::index), Some(3));
     /// assert_eq!(Direction::parse("up"), None);
     /// ```
-    pub fn parse(s: &str) -> Option<Direction> {
-        Direction::ALL.into_iter().find(|d| d.as_str() == s)
-    }
-
-    /// Index 0..6 into [`Direction::ALL`].
     pub fn index(self) -> usize {
         self as usize
     }
 }
 
-impl fmt::Display for Direction {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.as_str())
+crate::vocabulary! {
+    /// Who assembles a component (the knowledge base's `assembly_method`): the robot
+    /// alone (`none`, the default), the operator by hand (`manual`), or the robot
+    /// holding it while the operator fixes it (`hybrid`).
+    #[derive(Default)]
+    pub enum Requirement("requirement") {
+        #[default]
+        None = "none",
+        Manual = "manual",
+        Hybrid = "hybrid",
     }
 }
 
-/// Who assembles a component (the knowledge base's `assembly_method`): the robot alone
-/// (`none`, the default), the operator by hand (`manual`), or the robot holding it while
-/// the operator fixes it (`hybrid`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum Requirement {
-    #[default]
-    None,
-    Manual,
-    Hybrid,
-}
-
-impl Requirement {
-    pub const ALL: [Requirement; 3] = [Requirement::None, Requirement::Manual, Requirement::Hybrid];
-
-    /// The word used in product.toml, JSON and the CLIPS facts.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Requirement::None => "none",
-            Requirement::Manual => "manual",
-            Requirement::Hybrid => "hybrid",
-        }
+crate::vocabulary! {
+    /// What a component is; fasteners get the screwing tool in the task plan.
+    #[derive(Default)]
+    pub enum Kind("kind") {
+        #[default]
+        FunctionalPart = "functional_part",
+        Fastener = "fastener",
     }
 }
 
-/// The message for a word outside a closed vocabulary: the allowed words, and the
-/// nearest one when it is a likely typo (one edit away, or one per three letters:
-/// "manul" is "manual", but "up" is no direction).
-pub fn unknown_word(key: &str, word: &str, allowed: &[&str]) -> String {
-    let quoted: Vec<String> = allowed.iter().map(|w| format!("\"{w}\"")).collect();
-    let nearest = allowed
-        .iter()
-        .map(|w| (edit_distance(word, w), *w))
-        .min()
-        .filter(|&(d, _)| d <= (word.chars().count() / 3).max(1));
-    let hint = nearest.map_or(String::new(), |(_, w)| format!("; did you mean \"{w}\"?"));
-    format!(
-        "{key} = \"{word}\" is not one of {}{hint}",
-        quoted.join(", ")
-    )
-}
-
-/// Levenshtein distance, by characters.
-fn edit_distance(a: &str, b: &str) -> usize {
-    let b: Vec<char> = b.chars().collect();
-    let mut row: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.chars().enumerate() {
-        let mut prev = row[0];
-        row[0] = i + 1;
-        for (j, &cb) in b.iter().enumerate() {
-            let cur = row[j + 1];
-            row[j + 1] = (prev + usize::from(ca != cb)).min(row[j] + 1).min(cur + 1);
-            prev = cur;
-        }
+crate::vocabulary! {
+    /// Stability of assembling `to` right after `from` (Eq. 6): stable = 2,
+    /// conditional = 1.
+    pub enum Stability("kind") {
+        Stable = "stable",
+        Conditional = "conditional",
     }
-    row[b.len()]
-}
-
-/// What a component is; fasteners get the screwing tool in the task plan.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum Kind {
-    #[default]
-    FunctionalPart,
-    Fastener,
-}
-
-/// Stability of assembling `to` right after `from` (Eq. 6): stable = 2, conditional = 1.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Stability {
-    Stable,
-    Conditional,
 }
 
 impl Stability {
@@ -170,7 +89,7 @@ impl Stability {
 }
 
 /// Weights of Eq. 8. Defaults are the paper's.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Weights {
     pub direction: f64,
@@ -191,7 +110,7 @@ impl Default for Weights {
 }
 
 /// One component of the product (one row of Table 1 plus its precedence from Fig. 3).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Component {
     pub id: u32,
@@ -218,7 +137,7 @@ fn one() -> u32 {
 }
 
 /// A directed stability pair: `to` assembled right after `from`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct StabilityPair {
     pub from: u32,
@@ -227,7 +146,7 @@ pub struct StabilityPair {
 }
 
 /// A validated product. Components are kept in ascending id order.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Product {
     pub name: String,
@@ -246,49 +165,94 @@ pub struct Product {
 
 // ---- raw, spanned form of product.toml ----
 
-#[derive(Deserialize)]
+#[derive(Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
-struct RawProduct {
+#[schemars(rename = "product.toml")]
+pub(crate) struct RawProduct {
+    /// The product's name, free text of at most 1000 bytes.
+    #[schemars(with = "String")]
     name: Spanned<String>,
+    /// The id of the base component, placed first (B = 1 in Eq. 5).
+    #[schemars(with = "u32")]
     base: Spanned<i64>,
+    /// Allow the base to have `after` (it then cannot be first without a violation).
     #[serde(default)]
     allow_base_predecessors: bool,
+    /// The weights of Eq. 8; each defaults to the paper's.
+    #[schemars(with = "Option<RawWeights>")]
     weights: Option<Spanned<RawWeights>>,
+    /// The components, at least one, at most 5000.
     #[serde(default)]
+    #[schemars(with = "Vec<RawComponent>")]
     component: Vec<Spanned<RawComponent>>,
+    /// Stable and conditionally stable consecutive pairs (Eq. 6); unlisted pairs are unstable.
     #[serde(default)]
+    #[schemars(with = "Vec<RawStability>")]
     stability: Vec<Spanned<RawStability>>,
 }
 
-#[derive(Deserialize)]
+#[derive(Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct RawWeights {
+    /// Weight of the direction-change term (default 0.25).
+    #[schemars(with = "Option<f64>")]
     direction: Option<Spanned<f64>>,
+    /// Weight of the tool-change term (default 0.25).
+    #[schemars(with = "Option<f64>")]
     tool: Option<Spanned<f64>>,
+    /// Weight of the base term (default 0.1).
+    #[schemars(with = "Option<f64>")]
     base: Option<Spanned<f64>>,
+    /// Weight of the stability term (default 0.4).
+    #[schemars(with = "Option<f64>")]
     stability: Option<Spanned<f64>>,
 }
 
-#[derive(Deserialize)]
+#[derive(Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct RawComponent {
+    /// A unique id, 1 or more.
+    #[schemars(with = "u32")]
     id: Spanned<i64>,
+    /// A CLIPS symbol (default `partID`): the template file of `locate` is NAME.png.
+    #[schemars(with = "Option<String>")]
     name: Option<Spanned<String>>,
+    /// functional_part (default) or fastener (screwed in).
+    #[schemars(with = "Option<Kind>")]
     kind: Option<Spanned<String>>,
+    /// Identical pieces of this component, 1 (default) to 1000.
+    #[schemars(with = "Option<u32>")]
     count: Option<Spanned<i64>>,
+    /// The axis and sign of insertion.
+    #[schemars(with = "Direction")]
     direction: Spanned<String>,
+    /// The gripper, numbered from 1.
+    #[schemars(with = "u32")]
     tool: Spanned<i64>,
+    /// Ids that must be in place before this one (precedence).
+    #[schemars(with = "Option<Vec<u32>>")]
     after: Option<Vec<Spanned<i64>>>,
+    /// Ids this one touches once assembled: given to the knowledge base, not scored.
+    #[schemars(with = "Option<Vec<u32>>")]
     contacts: Option<Vec<Spanned<i64>>>,
+    /// A threaded part: screwed in like a fastener (default false).
     thread: Option<bool>,
+    /// Who assembles it: none (the robot, default), manual or hybrid.
+    #[schemars(with = "Option<Requirement>")]
     requirement: Option<Spanned<String>>,
 }
 
-#[derive(Deserialize)]
+#[derive(Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct RawStability {
+    /// The component assembled first.
+    #[schemars(with = "u32")]
     from: Spanned<i64>,
+    /// The component assembled right after it.
+    #[schemars(with = "u32")]
     to: Spanned<i64>,
+    /// stable (2 in SM) or conditional (1).
+    #[schemars(with = "Stability")]
     kind: Spanned<String>,
 }
 
@@ -347,19 +311,8 @@ pub fn parse_product_toml(text: &str) -> Result<Product, SpanError> {
         };
         let kind = match &table.kind {
             None => Kind::FunctionalPart,
-            Some(k) => match k.get_ref().as_str() {
-                "functional_part" => Kind::FunctionalPart,
-                "fastener" => Kind::Fastener,
-                other => {
-                    return Err(SpanError::at(
-                        span_of(k),
-                        format!(
-                            "{ctx}: {}",
-                            unknown_word("kind", other, &["functional_part", "fastener"])
-                        ),
-                    ))
-                }
-            },
+            Some(k) => Kind::parse_or_explain(k.get_ref())
+                .map_err(|e| SpanError::at(span_of(k), format!("{ctx}: {e}")))?,
         };
         let count = match &table.count {
             None => 1,
@@ -373,16 +326,8 @@ pub fn parse_product_toml(text: &str) -> Result<Product, SpanError> {
                 }
             },
         };
-        let direction = Direction::parse(table.direction.get_ref()).ok_or_else(|| {
-            let words = Direction::ALL.map(Direction::as_str);
-            SpanError::at(
-                span_of(&table.direction),
-                format!(
-                    "{ctx}: {}",
-                    unknown_word("direction", table.direction.get_ref(), &words)
-                ),
-            )
-        })?;
+        let direction = Direction::parse_or_explain(table.direction.get_ref())
+            .map_err(|e| SpanError::at(span_of(&table.direction), format!("{ctx}: {e}")))?;
         let tool = u32::try_from(*table.tool.get_ref())
             .ok()
             .filter(|&t| t >= 1)
@@ -411,19 +356,8 @@ pub fn parse_product_toml(text: &str) -> Result<Product, SpanError> {
         }
         let requirement = match &table.requirement {
             None => Requirement::None,
-            Some(r) => Requirement::ALL
-                .into_iter()
-                .find(|q| q.as_str() == r.get_ref())
-                .ok_or_else(|| {
-                    let words = Requirement::ALL.map(Requirement::as_str);
-                    SpanError::at(
-                        span_of(r),
-                        format!(
-                            "{ctx}: {}",
-                            unknown_word("requirement", r.get_ref(), &words)
-                        ),
-                    )
-                })?,
+            Some(r) => Requirement::parse_or_explain(r.get_ref())
+                .map_err(|e| SpanError::at(span_of(r), format!("{ctx}: {e}")))?,
         };
         if spans.ids.insert(id, span_of(&table.id)).is_some() {
             return Err(SpanError::at(
@@ -449,19 +383,12 @@ pub fn parse_product_toml(text: &str) -> Result<Product, SpanError> {
         let t = s.get_ref();
         let from = positive_id(&t.from, "stability from")?;
         let to = positive_id(&t.to, "stability to")?;
-        let kind = match t.kind.get_ref().as_str() {
-            "stable" => Stability::Stable,
-            "conditional" => Stability::Conditional,
-            other => {
-                return Err(SpanError::at(
-                    span_of(&t.kind),
-                    format!(
-                        "stability {from} -> {to}: {} (leave unstable pairs out)",
-                        unknown_word("kind", other, &["stable", "conditional"])
-                    ),
-                ))
-            }
-        };
+        let kind = Stability::parse_or_explain(t.kind.get_ref()).map_err(|e| {
+            SpanError::at(
+                span_of(&t.kind),
+                format!("stability {from} -> {to}: {e} (leave unstable pairs out)"),
+            )
+        })?;
         spans
             .stability
             .push([span_of(&t.from), span_of(&t.to), span_of(s)]);
@@ -834,9 +761,19 @@ mod tests {
         );
         let e = parse_product_toml(&TWO.replace("z-\"\ntool = 2", "up\"\ntool = 2")).unwrap_err();
         assert!(!e.message.contains("did you mean"), "{}", e.message);
-        assert_eq!(edit_distance("manul", "manual"), 1);
-        assert_eq!(edit_distance("", "abc"), 3);
-        assert_eq!(edit_distance("kitten", "sitting"), 3);
+        // The same words, and the same message, on the JSON path (seq.json, plan.json).
+        let e = serde_json::from_str::<Requirement>("\"manul\"").unwrap_err();
+        assert!(e.to_string().contains("did you mean \"manual\"?"), "{e}");
+        let e = serde_json::from_str::<Direction>("\"z\"").unwrap_err();
+        assert!(e.to_string().contains("did you mean \"z+\"?"), "{e}");
+        assert_eq!(
+            serde_json::to_string(&Kind::Fastener).unwrap(),
+            "\"fastener\""
+        );
+        assert_eq!(
+            serde_json::from_str::<Stability>("\"conditional\"").unwrap(),
+            Stability::Conditional
+        );
         let p = parse_product_toml(&TWO.replace("tool = 2", "tool = 2\nrequirement = \"hybrid\""))
             .unwrap();
         assert_eq!(p.components[1].requirement, Requirement::Hybrid);

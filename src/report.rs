@@ -8,6 +8,53 @@
 //! needs no network and no other file. A section whose inputs are absent says which
 //! file would fill it.
 
+/// The file names of a run folder: what `demo` writes and `report` reads, in one
+/// place so that the two cannot disagree. Files of which a folder may hold several
+/// are named by a stem: `seq-STEM.json`, `inspect-STEM.json` with `stage-STEM.png`,
+/// `grasp-STEM.json` with `grasp-STEM-joints.svg` and `grasp-STEM-poses.svg`.
+pub mod names {
+    pub const SEQUENCE: &str = "seq.json";
+    pub const CONVERGENCE_SVG: &str = "convergence.svg";
+    pub const CONVERGENCE_PNG: &str = "convergence.png";
+    pub const PLAN: &str = "plan.json";
+    pub const PLAN_TEXT: &str = "plan.txt";
+    pub const SCENE: &str = "scene.png";
+    pub const SCENE_TRUTH: &str = "scene-truth.json";
+    pub const CALIBRATION: &str = "calib.json";
+    pub const PARTS: &str = "parts.json";
+    pub const OVERLAY: &str = "overlay.png";
+    pub const FIXTURE: &str = "fixture.json";
+    pub const PROGRAM: &str = "program.json";
+    pub const PROGRAM_TEXT: &str = "program.txt";
+    pub const STAGE_REFERENCE: &str = "stage-reference.png";
+    pub const REPORT: &str = "report.html";
+    /// The prefixes of the files named by a stem.
+    pub const SEQUENCE_PREFIX: &str = "seq-";
+    pub const INSPECTION_PREFIX: &str = "inspect-";
+    pub const STAGE_PREFIX: &str = "stage-";
+    pub const GRASP_PREFIX: &str = "grasp-";
+    /// The suffixes of a grasp's pictures, after `grasp-STEM`.
+    pub const JOINTS_SUFFIX: &str = "-joints.svg";
+    pub const POSES_SUFFIX: &str = "-poses.svg";
+
+    /// `seq-STEM.json`: another algorithm's sequence document.
+    pub fn sequence(stem: &str) -> String {
+        format!("{SEQUENCE_PREFIX}{stem}.json")
+    }
+    /// `inspect-STEM.json`: one inspection.
+    pub fn inspection(stem: &str) -> String {
+        format!("{INSPECTION_PREFIX}{stem}.json")
+    }
+    /// `stage-STEM.png`: the stage image of that inspection.
+    pub fn stage(stem: &str) -> String {
+        format!("{STAGE_PREFIX}{stem}.png")
+    }
+    /// `grasp-STEM.json`: one grasp.
+    pub fn grasp(stem: &str) -> String {
+        format!("{GRASP_PREFIX}{stem}.json")
+    }
+}
+
 use std::fmt::Write as _;
 
 use base64::Engine as _;
@@ -143,7 +190,7 @@ fn sequence_section(out: &mut String, s: &Sources) {
         "<section id=\"sequence\"><h2>1. Assembly sequence (Eq. 1–8, Table 2, Fig. 4)</h2>\n",
     );
     let Some(doc) = &s.sequence else {
-        absent(out, "seq.json (asmplan sequence)");
+        absent(out, &format!("{} (asmplan sequence)", names::SEQUENCE));
         out.push_str("</section>\n");
         return;
     };
@@ -285,7 +332,10 @@ fn sequence_section(out: &mut String, s: &Sources) {
     );
     match &s.convergence {
         Some(p) => out.push_str(&figure(p)),
-        None => absent(out, "convergence.svg (asmplan sequence --plot)"),
+        None => absent(
+            out,
+            &format!("{} (asmplan sequence --plot)", names::CONVERGENCE_SVG),
+        ),
     }
     out.push_str("</section>\n");
 }
@@ -294,7 +344,11 @@ fn plan_section(out: &mut String, s: &Sources) {
     out.push_str("<section id=\"plan\"><h2>2. Task-level plan (Fig. 8)</h2>\n");
     match &s.plan {
         Some(plan) => {
-            let blocks = plan.steps.iter().filter(|st| st.action == "block").count();
+            let blocks = plan
+                .steps
+                .iter()
+                .filter(|st| st.action == crate::taskplan::Action::Block)
+                .count();
             let _ = writeln!(
                 out,
                 "<p><b>{}</b>, sequence {}: {} steps in {blocks} blocks.</p>\n<pre>{}</pre>",
@@ -304,7 +358,7 @@ fn plan_section(out: &mut String, s: &Sources) {
                 esc(&plan.text)
             );
         }
-        None => absent(out, "plan.json (asmplan taskplan)"),
+        None => absent(out, &format!("{} (asmplan taskplan)", names::PLAN)),
     }
     out.push_str("</section>\n");
 }
@@ -322,7 +376,10 @@ fn vision_section(out: &mut String, s: &Sources) {
     }
     match &s.overlay {
         Some(p) => out.push_str(&figure(p)),
-        None => absent(out, "overlay.png (asmplan locate --overlay)"),
+        None => absent(
+            out,
+            &format!("{} (asmplan locate --overlay)", names::OVERLAY),
+        ),
     }
     match &s.parts {
         Some(parts) => {
@@ -400,7 +457,7 @@ fn vision_section(out: &mut String, s: &Sources) {
                 }
             );
         }
-        None => absent(out, "parts.json (asmplan locate)"),
+        None => absent(out, &format!("{} (asmplan locate)", names::PARTS)),
     }
     out.push_str("</section>\n");
     out.push_str("<section id=\"program\"><h2>4. Robot program (bind)</h2>\n");
@@ -419,12 +476,15 @@ fn vision_section(out: &mut String, s: &Sources) {
                 let _ = writeln!(out, "<pre>{}</pre>", esc(t));
             }
         }
-        (None, _) => absent(out, "program.json (asmplan bind)"),
+        (None, _) => absent(out, &format!("{} (asmplan bind)", names::PROGRAM)),
     }
     out.push_str("</section>\n");
     out.push_str("<section id=\"inspect\"><h2>5. Inspection of assembly stages (Fig. 21)</h2>\n");
     if s.inspections.is_empty() {
-        absent(out, "inspect-*.json (asmplan inspect --format json)");
+        absent(
+            out,
+            &format!("{} (asmplan inspect)", names::inspection("*")),
+        );
     }
     out.push_str("<div class=\"grid\">\n");
     if let Some(p) = &s.reference {
@@ -488,7 +548,7 @@ fn png_size(png: &[u8]) -> Option<(u32, u32)> {
 fn grasp_section(out: &mut String, s: &Sources) {
     out.push_str("<section id=\"grasp\"><h2>6. Grasps (Fig. 14–16)</h2>\n");
     if s.grasps.is_empty() {
-        absent(out, "grasp-*.json (asmplan grasp)");
+        absent(out, &format!("{} (asmplan grasp)", names::grasp("*")));
     }
     for g in &s.grasps {
         let d = &g.doc;

@@ -55,7 +55,7 @@ pub fn toml_error(e: &toml::de::Error, text: &str) -> SpanError {
         message = "the value is missing or cut short here".into();
     }
     if message.starts_with("unknown field") {
-        message.push_str(" (check the spelling)");
+        message.push_str(" (check the spelling; docs/formats.md lists every key)");
     }
     if looks_like_json(text) {
         message.push_str(" (this looks like JSON; this input is a TOML file)");

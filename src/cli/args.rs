@@ -1,6 +1,22 @@
 //! Value parsers for options with numbers: every number given on the command line is
 //! finite and inside a stated range, or the command stops with exit 2 before any work,
 //! naming the option (clap adds the option's name to the message).
+//!
+//! Also the conventions every stage shares: `--format` and the firing limit.
+
+/// What a stage writes: its JSON document, or text for people. JSON is every stage's
+/// default, so that one stage's output is the next one's input without options.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    Json,
+    Text,
+}
+
+/// The default `--max-firings` of every command that runs rules: a guard against a
+/// program that never stops, far above what a task plan or any of the CLIPS examples
+/// needs. One default for all, so that a knowledge base that runs under `rules` also
+/// runs under `taskplan --rules`.
+pub const DEFAULT_MAX_FIRINGS: u64 = 50_000_000;
 
 /// A finite number in `[lo, hi]`.
 ///

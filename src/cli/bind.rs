@@ -7,8 +7,8 @@ use std::path::PathBuf;
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
 
+use super::args::Format;
 use super::io::{check_outputs, is_stdio, parse_doc, read_input, write_output};
-use super::sequence::Format;
 use super::Exit;
 use crate::bind::{bind, text, FixtureDoc, ProgramDoc, FIXTURE_SCHEMA};
 use crate::taskplan::{PlanDoc, SCHEMA as PLAN_SCHEMA};
@@ -33,7 +33,7 @@ pub struct BindArgs {
     #[arg(long, value_enum, default_value_t = Format::Json)]
     pub format: Format,
     /// Write here instead of standard output.
-    #[arg(long, short)]
+    #[arg(short, long, value_name = "FILE")]
     pub output: Option<PathBuf>,
 }
 

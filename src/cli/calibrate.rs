@@ -7,8 +7,8 @@ use std::path::PathBuf;
 use anyhow::{anyhow, Context, Result};
 use clap::Args;
 
+use super::args::Format;
 use super::io::{check_outputs, read_input, write_output};
-use super::sequence::Format;
 use crate::vision::calibrate::{fit, parse_points, Calibration};
 
 #[derive(Debug, Args)]
@@ -20,7 +20,7 @@ pub struct CalibrateArgs {
     #[arg(long, value_enum, default_value_t = Format::Json)]
     pub format: Format,
     /// Write here instead of standard output.
-    #[arg(long, short)]
+    #[arg(short, long, value_name = "FILE")]
     pub output: Option<PathBuf>,
 }
 

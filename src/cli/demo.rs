@@ -3,6 +3,8 @@
 //! four-point calibration, the jig, the finger and the gripper), every file written
 //! into one folder, with report.html over all of them.
 
+use crate::report::names;
+use crate::vision::scene::TruthDoc;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -10,9 +12,10 @@ use anyhow::{anyhow, Context, Result};
 use clap::Args;
 use image::{DynamicImage, RgbaImage};
 
+use super::args::Format;
 use super::image_io::encode_png;
 use super::io::{check_output, Outputs};
-use super::sequence::{build, plot, text_summary, Algorithm, Format, SequenceArgs, TimePlan};
+use super::sequence::{build, plot, text_summary, Algorithm, SequenceArgs, TimePlan};
 use crate::bind::{bind, text as bind_text, FixtureDoc};
 use crate::product::{parse_product_toml, Product};
 use crate::taskplan::PlanDoc;
@@ -39,9 +42,15 @@ pub const FIXTURE8: &str = include_str!("../../fixtures/paper8-fixture.json");
 
 #[derive(Debug, Args)]
 pub struct DemoArgs {
-    /// The folder to write into (created if missing).
-    #[arg(long, default_value = "asmplan-demo")]
-    pub out: PathBuf,
+    /// The folder to write into (created if missing; `--out` is an older name).
+    #[arg(
+        short,
+        long,
+        alias = "out",
+        value_name = "DIR",
+        default_value = "asmplan-demo"
+    )]
+    pub output: PathBuf,
 
     /// Seed of every run and of the generated images.
     #[arg(long, default_value_t = 7)]
@@ -98,7 +107,7 @@ impl Out<'_> {
                 std::fs::create_dir_all(parent)
                     .with_context(|| format!("{}: cannot create the folder", parent.display()))?;
             }
-            check_output("--out", &target)?;
+            check_output("-o", &target)?;
             let bytes = std::fs::read(self.stage.join(name))
                 .with_context(|| format!("{}: cannot read the staged file", name.display()))?;
             outputs.file(&target, bytes);
@@ -127,7 +136,7 @@ fn parse(name: &str, text: &str) -> Result<Product> {
 /// # Errors
 /// The folder cannot be created or written.
 pub fn run(args: &DemoArgs, quiet: bool) -> Result<()> {
-    let dir = &args.out;
+    let dir = &args.output;
     match std::fs::symlink_metadata(dir) {
         Ok(m) if m.is_dir() => {}
         Ok(_) => anyhow::bail!("--out {}: exists and is not a folder", dir.display()),
@@ -150,11 +159,11 @@ pub fn run(args: &DemoArgs, quiet: bool) -> Result<()> {
     grasp(&out)?;
     if !args.no_report {
         super::report::write(out.stage, dir)?;
-        out.names.borrow_mut().push(PathBuf::from("report.html"));
+        out.names.borrow_mut().push(PathBuf::from(names::REPORT));
     }
     out.commit()?;
     if !args.no_report {
-        let path = dir.join("report.html");
+        let path = dir.join(names::REPORT);
         out.say(&format!("report    open {} in a browser", path.display()))?;
     }
     Ok(())
@@ -207,11 +216,11 @@ fn sequence(out: &Out, seed: u64) -> Result<()> {
     if let Some(line) = text_summary(&ga).lines().last() {
         out.say(&format!("  {line}"))?;
     }
-    out.json("seq.json", &doc)?;
-    for name in ["convergence.svg", "convergence.png"] {
-        out.bytes(name, &plot(&doc, Path::new(name))?)?;
+    out.json(names::SEQUENCE, &doc)?;
+    for name in [names::CONVERGENCE_SVG, names::CONVERGENCE_PNG] {
+        out.bytes(name, &plot(&[&doc, &ga], Path::new(name))?)?;
     }
-    out.json("seq-ga-paper.json", &ga)?;
+    out.json(&names::sequence("ga-paper"), &ga)?;
     Ok(())
 }
 
@@ -232,7 +241,11 @@ fn taskplan(out: &Out, seed: u64) -> Result<PlanDoc> {
         crate::rules::Limits::default(),
     )
     .map_err(|e| anyhow!("{e}"))?;
-    let blocks = plan.steps.iter().filter(|s| s.action == "block").count();
+    let blocks = plan
+        .steps
+        .iter()
+        .filter(|s| s.action == crate::taskplan::Action::Block)
+        .count();
     out.say(&format!(
         "taskplan  (paper8, sequence {:?})",
         seq.best.sequence
@@ -244,8 +257,8 @@ fn taskplan(out: &Out, seed: u64) -> Result<PlanDoc> {
     for line in plan.text.lines().take_while(|l| !l.starts_with("block 2")) {
         out.say(&format!("    {line}"))?;
     }
-    out.json("plan.json", &plan)?;
-    out.bytes("plan.txt", plan.text.as_bytes())?;
+    out.json(names::PLAN, &plan)?;
+    out.bytes(names::PLAN_TEXT, plan.text.as_bytes())?;
     Ok(plan)
 }
 
@@ -275,15 +288,18 @@ fn vision(out: &Out, seed: u64, plan: &PlanDoc) -> Result<()> {
         bin.templates.len(),
         bin.truth.len()
     ))?;
-    out.png("scene.png", &bin.scene)?;
-    out.json("scene-truth.json", &bin.truth)?;
+    out.png(names::SCENE, &bin.scene)?;
+    out.json(
+        names::SCENE_TRUTH,
+        &TruthDoc::new(bin.scene.width(), bin.scene.height(), bin.truth.clone()),
+    )?;
     for (name, t) in &bin.templates {
         out.png(&format!("templates/{name}.png"), t)?;
     }
     out.bytes("points.toml", POINTS.as_bytes())?;
     let pairs = parse_points(POINTS).map_err(|e| anyhow!(e.render("points.toml", POINTS)))?;
     let calib = fit(&pairs).map_err(|e| anyhow!("points.toml: {e}"))?;
-    out.json("calib.json", &calib)?;
+    out.json(names::CALIBRATION, &calib)?;
     let named: Vec<NamedTemplate> = bin
         .templates
         .iter()
@@ -312,15 +328,15 @@ fn vision(out: &Out, seed: u64, plan: &PlanDoc) -> Result<()> {
             missing.join(", ")
         }
     ))?;
-    out.json("parts.json", &parts)?;
+    out.json(names::PARTS, &parts)?;
     out.bytes(
-        "overlay.png",
-        &super::locate::draw(Path::new("overlay.png"), &bin.scene, &parts)?,
+        names::OVERLAY,
+        &super::locate::draw(Path::new(names::OVERLAY), &bin.scene, &parts)?,
     )?;
 
     let fixture: FixtureDoc =
         serde_json::from_str(FIXTURE8).context("the built-in paper8-fixture.json")?;
-    out.bytes("fixture.json", FIXTURE8.as_bytes())?;
+    out.bytes(names::FIXTURE, FIXTURE8.as_bytes())?;
     let program = bind(plan, &parts, Some(&fixture)).map_err(|e| anyhow!("bind: {e}"))?;
     out.say(&format!(
         "bind      ({} steps{})",
@@ -330,8 +346,8 @@ fn vision(out: &Out, seed: u64, plan: &PlanDoc) -> Result<()> {
             .as_ref()
             .map_or(String::new(), |s| format!(", stopped: {}", s.message))
     ))?;
-    out.json("program.json", &program)?;
-    out.bytes("program.txt", bind_text(&program).as_bytes())?;
+    out.json(names::PROGRAM, &program)?;
+    out.bytes(names::PROGRAM_TEXT, bind_text(&program).as_bytes())?;
 
     // The stage after block 4 (base, bearing block, shaft, gear), seen by the camera
     // again a little moved, and the same stage with the gear left out.
@@ -356,21 +372,21 @@ fn vision(out: &Out, seed: u64, plan: &PlanDoc) -> Result<()> {
     };
     let reference = stage(Vec::new());
     out.say("inspect   (the stage after block 4: as stored, seen again, and without the gear)")?;
-    out.png("stage-reference.png", &reference)?;
+    out.png(names::STAGE_REFERENCE, &reference)?;
     let value = |img: &RgbaImage| value_plane(&DynamicImage::ImageRgba8(img.clone())).0;
     let reference_v = value(&reference);
     for (name, img) in [
         ("ok", reshoot(&reference, 3, -2, seed)),
         ("missing", reshoot(&stage(vec![3]), 3, -2, seed)),
     ] {
-        out.png(&format!("stage-{name}.png"), &img)?;
+        out.png(&names::stage(name), &img)?;
         let r = inspect(&value(&img), &reference_v, None, 8, 64, INSPECT_THRESHOLD)
             .map_err(|e| anyhow!("stage-{name}.png: {e}"))?;
         out.say(&format!(
             "  stage-{name}.png: {} (worst tile {:.0}, threshold {:.0})",
             r.message, r.score, r.threshold
         ))?;
-        out.json(&format!("inspect-{name}.json"), &r)?;
+        out.json(&names::inspection(name), &r)?;
     }
     Ok(())
 }

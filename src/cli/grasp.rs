@@ -7,9 +7,9 @@ use std::path::PathBuf;
 use anyhow::{anyhow, Context, Result};
 use clap::Args;
 
+use super::args::Format;
 use super::io::{check_outputs, read_input, Outputs};
 use super::raster::picture;
-use super::sequence::Format;
 use crate::gripper::config::{parse, Hand, Input, Setup};
 use crate::gripper::document::{FingerDoc, HandDoc};
 use crate::gripper::draw::{finger_poses_svg, hand_poses_svg, heatmap_svg, joints_svg};
@@ -43,7 +43,7 @@ pub struct GraspArgs {
     #[arg(long, value_name = "FILE", requires = "sweep")]
     pub heatmap: Option<PathBuf>,
     /// Write here instead of standard output.
-    #[arg(long, short)]
+    #[arg(short, long, value_name = "FILE")]
     pub output: Option<PathBuf>,
 }
 

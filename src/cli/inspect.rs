@@ -7,12 +7,12 @@ use std::path::PathBuf;
 use anyhow::{anyhow, Context, Result};
 use clap::Args;
 
+use super::args::Format;
 use super::args::{count_in, score};
 use super::image_io::load;
 use super::io::{check_outputs, write_output};
-use super::sequence::Format;
 use super::Exit;
-use crate::vision::inspect::{inspect, Roi, DEFAULT_THRESHOLD};
+use crate::vision::inspect::{inspect, Inspection, Roi, DEFAULT_THRESHOLD};
 use crate::vision::value::value_plane;
 
 #[derive(Debug, Args)]
@@ -34,11 +34,11 @@ pub struct InspectArgs {
     /// Side of the tiles that are compared one by one (pixels, 8 to 4096).
     #[arg(long, default_value_t = 64, value_parser = |s: &str| count_in(s, 8, 4096))]
     pub tile: usize,
-    /// Output format: the verdict line, or the inspection document.
-    #[arg(long, value_enum, default_value_t = Format::Text)]
+    /// Output format: the inspection document, or the verdict line.
+    #[arg(long, value_enum, default_value_t = Format::Json)]
     pub format: Format,
     /// Write here instead of standard output.
-    #[arg(long, short)]
+    #[arg(short, long, value_name = "FILE")]
     pub output: Option<PathBuf>,
 }
 
@@ -52,11 +52,20 @@ fn parse_roi(s: &str) -> Result<Roi, String> {
     <[usize; 4]>::try_from(v).map_err(|_| format!("{s:?}: expected X,Y,W,H as four whole numbers"))
 }
 
-/// Runs `asmplan inspect`.
+/// The verdict as one line for people.
+fn verdict_line(r: &Inspection) -> String {
+    format!(
+        "{} (worst tile {:.0} at {:?}, threshold {:.0}; whole region {:.0}; shift {:?} px)\n",
+        r.message, r.score, r.worst_tile, r.threshold, r.region_score, r.shift
+    )
+}
+
+/// Runs `asmplan inspect`. A failed stage is an error (exit 3) whose message is the
+/// verdict; a passed one is said on stderr unless `quiet`.
 ///
 /// # Errors
 /// Unreadable images or a bad region; `Exit` with code 3 when the stage fails.
-pub fn run(args: &InspectArgs) -> Result<()> {
+pub fn run(args: &InspectArgs, quiet: bool) -> Result<()> {
     check_outputs(&[("-o", args.output.as_deref())])?;
     let stage = value_plane(&load(&args.stage)?).0;
     let reference = value_plane(&load(&args.reference)?).0;
@@ -75,13 +84,12 @@ pub fn run(args: &InspectArgs) -> Result<()> {
             v.push(b'\n');
             v
         }
-        Format::Text => format!(
-            "{} (worst tile {:.0} at {:?}, threshold {:.0}; whole region {:.0}; shift {:?} px)\n",
-            r.message, r.score, r.worst_tile, r.threshold, r.region_score, r.shift
-        )
-        .into_bytes(),
+        Format::Text => verdict_line(&r).into_bytes(),
     };
     write_output(args.output.as_deref(), &bytes)?;
+    if args.format == Format::Json && r.verdict == "continue" && !quiet {
+        eprint!("{}", verdict_line(&r));
+    }
     if r.verdict != "continue" {
         return Err(Exit {
             code: 3,

@@ -319,6 +319,26 @@ impl Outputs {
     }
 }
 
+/// A file written as it goes and put in place whole by [`persist`]: for output that
+/// streams, such as a rule program's. Dropped without `persist`, it leaves nothing.
+///
+/// # Errors
+/// As [`check_output`], or the folder cannot take a file.
+pub fn stream_to(path: &Path) -> Result<tempfile::NamedTempFile> {
+    check_output("-o", path)?;
+    stage(path, &[])
+}
+
+/// Renames a file begun by [`stream_to`] into place.
+///
+/// # Errors
+/// The rename fails.
+pub fn persist(tmp: tempfile::NamedTempFile, path: &Path) -> Result<()> {
+    tmp.persist(path)
+        .map_err(|e| anyhow!("{}: cannot write the file: {}", path.display(), e.error))?;
+    Ok(())
+}
+
 /// Writes `bytes` to a fresh temporary file beside `path`, with the target's permissions
 /// (or the usual ones for a new file).
 fn stage(path: &Path, bytes: &[u8]) -> Result<tempfile::NamedTempFile> {

@@ -11,11 +11,11 @@ use clap::Args;
 use image::RgbaImage;
 use rayon::prelude::*;
 
+use super::args::Format;
 use super::args::{count_in, float_in, score};
 use super::image_io::{encode_png, load};
 use super::io::{check_outputs, parse_doc, read_input, Outputs};
 use super::raster::{extension, svg_to_pixmap};
-use super::sequence::Format;
 use super::Exit;
 use crate::vision::calibrate::{Calibration, SCHEMA as CALIB_SCHEMA};
 use crate::vision::locate::{locate, NamedTemplate, PartsDoc, DEFAULT_THRESHOLD};
@@ -50,13 +50,13 @@ pub struct LocateArgs {
     #[arg(long, value_name = "FILE")]
     pub calibration: Option<PathBuf>,
     /// Draw what was found over the scene: a .png, or a .svg with the scene embedded.
-    #[arg(long, value_name = "FILE.png")]
+    #[arg(long, value_name = "FILE.svg|FILE.png")]
     pub overlay: Option<PathBuf>,
     /// Output format: parts.json, or a table like the paper's Table 4.
     #[arg(long, value_enum, default_value_t = Format::Json)]
     pub format: Format,
     /// Write here instead of standard output.
-    #[arg(long, short)]
+    #[arg(short, long, value_name = "FILE")]
     pub output: Option<PathBuf>,
 }
 

@@ -15,26 +15,38 @@ pub mod locate;
 pub mod raster;
 pub mod report;
 pub mod rules;
+pub mod schema;
 pub mod sequence;
 pub mod taskplan;
 
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use anyhow::Context;
+use clap::{CommandFactory, Parser, Subcommand};
 
 /// Robotic assembly planning after Mishra et al. (2018): optimal assembly sequences
 /// by a sexual genetic algorithm, proven by an exact solver; task plans from a CLIPS
 /// knowledge base; and the tendon-driven gripper, simulated.
 #[derive(Debug, Parser)]
-#[command(name = "asmplan", version, about, long_about = None)]
+#[command(
+    name = "asmplan",
+    version,
+    about,
+    long_about = None,
+    after_help = "Exit codes: 0 done; 1 bad input or a runtime error; 2 a usage error; \
+                  3 a part not found or an inspection failed.\n\
+                  The conventions and every file format are described in docs/cli.md and \
+                  docs/formats.md of asmplan's repository; `asmplan schema list` names \
+                  the JSON Schemas."
+)]
 pub struct Cli {
     /// Worker threads for parallel runs (0 = one per core; at most four per core).
     /// Results never depend on it.
-    #[arg(long, global = true, default_value_t = 0, value_parser = args::threads)]
+    #[arg(long, global = true, default_value_t = 0, value_parser = args::threads, help_heading = "Global options")]
     pub threads: usize,
 
     /// Print nothing on stderr but errors (no progress bar, no summary).
-    #[arg(long, short, global = true)]
+    #[arg(long, short, global = true, help_heading = "Global options")]
     pub quiet: bool,
 
     #[command(subcommand)]
@@ -63,6 +75,18 @@ pub enum Command {
     Report(report::ReportArgs),
     /// Run the stages on the built-in example and write every file into a folder.
     Demo(demo::DemoArgs),
+    /// Print the JSON Schema of a stage's document (the same as docs/schema/).
+    Schema(schema::SchemaArgs),
+    /// Print a shell completion script: `asmplan completions bash > /etc/bash_completion.d/asmplan`.
+    Completions(CompletionsArgs),
+    /// Print the manual page (roff): `asmplan man > asmplan.1; man ./asmplan.1`.
+    Man,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct CompletionsArgs {
+    /// The shell to complete for.
+    pub shell: clap_complete::Shell,
 }
 
 impl Command {
@@ -110,11 +134,24 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Rules(args) => rules::run(&args),
         Command::Grasp(args) => grasp::run(&args),
         Command::Calibrate(args) => calibrate::run(&args),
-        Command::Inspect(args) => inspect::run(&args),
+        Command::Inspect(args) => inspect::run(&args, cli.quiet),
         Command::Locate(args) => locate::run(&args),
         Command::Bind(args) => bind::run(&args),
         Command::Report(args) => report::run(&args, cli.quiet),
         Command::Demo(args) => demo::run(&args, cli.quiet),
+        Command::Schema(args) => schema::run(&args),
+        Command::Completions(args) => {
+            let mut out = Vec::new();
+            clap_complete::generate(args.shell, &mut Cli::command(), "asmplan", &mut out);
+            io::write_output(None, &out)
+        }
+        Command::Man => {
+            let mut out = Vec::new();
+            clap_mangen::Man::new(Cli::command())
+                .render(&mut out)
+                .context("rendering the manual page")?;
+            io::write_output(None, &out)
+        }
     }
 }
 
@@ -136,7 +173,6 @@ pub fn exit_code(result: anyhow::Result<()>) -> ExitCode {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use clap::CommandFactory;
 
     #[test]
     fn cli_definition_is_consistent() {

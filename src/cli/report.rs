@@ -3,6 +3,8 @@
 //! writes; a file that is there but unreadable is an error, one that is absent leaves
 //! its section saying so.
 
+use crate::report::names;
+use crate::vision::scene::{TruthDoc, TRUTH_SCHEMA};
 use std::cell::Cell;
 use std::path::{Path, PathBuf};
 
@@ -29,7 +31,7 @@ pub struct ReportArgs {
     /// -joints.svg, -poses.svg).
     pub dir: PathBuf,
     /// Write here instead of DIR/report.html.
-    #[arg(long, short)]
+    #[arg(short, long, value_name = "FILE")]
     pub output: Option<PathBuf>,
 }
 
@@ -41,7 +43,7 @@ pub fn run(args: &ReportArgs, quiet: bool) -> Result<()> {
     let out = args
         .output
         .clone()
-        .unwrap_or_else(|| args.dir.join("report.html"));
+        .unwrap_or_else(|| args.dir.join(names::REPORT));
     write_to(&args.dir, &out)?;
     if !quiet {
         eprintln!("wrote {}", out.display());
@@ -57,7 +59,7 @@ pub fn run(args: &ReportArgs, quiet: bool) -> Result<()> {
 pub fn write(dir: &Path, shown: &Path) -> Result<()> {
     let mut sources = gather(&Folder::new(dir))?;
     sources.folder = shown.display().to_string();
-    write_output(Some(&dir.join("report.html")), html(&sources).as_bytes())
+    write_output(Some(&dir.join(names::REPORT)), html(&sources).as_bytes())
 }
 
 fn write_to(dir: &Path, out: &Path) -> Result<()> {
@@ -170,74 +172,75 @@ fn gather(dir: &Folder) -> Result<Sources> {
         folder: dir.dir.display().to_string(),
         sequence: doc(
             dir,
-            "seq.json",
+            names::SEQUENCE,
             SEQUENCE_SCHEMA,
             "the output of asmplan sequence",
         )?,
         convergence: picture(
             dir,
-            "convergence.svg",
+            names::CONVERGENCE_SVG,
             "Best and mean fitness per generation (Fig. 4)",
         )?,
         plan: doc(
             dir,
-            "plan.json",
+            names::PLAN,
             PLAN_SCHEMA,
             "the output of asmplan taskplan",
         )?,
         calibration: doc(
             dir,
-            "calib.json",
+            names::CALIBRATION,
             CALIB_SCHEMA,
             "the output of asmplan calibrate",
         )?,
         parts: doc(
             dir,
-            "parts.json",
+            names::PARTS,
             PARTS_SCHEMA,
             "the output of asmplan locate",
         )?,
         overlay: picture(
             dir,
-            "overlay.png",
+            names::OVERLAY,
             "The bin with every match: turned rectangle, centre and direction",
         )?,
         program: doc(
             dir,
-            "program.json",
+            names::PROGRAM,
             PROGRAM_SCHEMA,
             "the output of asmplan bind",
         )?,
         ..Sources::default()
     };
-    if let Some(input) = dir.text("scene-truth.json")? {
-        s.truth = Some(
-            serde_json::from_str(&input.text)
-                .with_context(|| format!("{}: not a scene truth list", input.name))?,
-        );
-    }
+    s.truth = doc::<TruthDoc>(
+        dir,
+        names::SCENE_TRUTH,
+        TRUTH_SCHEMA,
+        "written by asmplan demo beside its generated scene",
+    )?
+    .map(|t| t.parts);
     s.reference = picture(
         dir,
-        "stage-reference.png",
+        names::STAGE_REFERENCE,
         "stage-reference.png: the stored image of the correct stage",
     )?;
-    if let Some(input) = dir.text("program.txt")? {
+    if let Some(input) = dir.text(names::PROGRAM_TEXT)? {
         s.program_text = Some(input.text);
     }
-    for stem in stems(dir, "seq-")? {
+    for stem in stems(dir, names::SEQUENCE_PREFIX)? {
         if let Some(d) = doc(
             dir,
-            &format!("seq-{stem}.json"),
+            &names::sequence(&stem),
             SEQUENCE_SCHEMA,
             "the output of asmplan sequence",
         )? {
             s.other_sequences.push(d);
         }
     }
-    for stem in stems(dir, "inspect-")? {
+    for stem in stems(dir, names::INSPECTION_PREFIX)? {
         let Some(d) = doc(
             dir,
-            &format!("inspect-{stem}.json"),
+            &names::inspection(&stem),
             INSPECT_SCHEMA,
             "the output of asmplan inspect --format json",
         )?
@@ -245,17 +248,13 @@ fn gather(dir: &Folder) -> Result<Sources> {
             continue;
         };
         s.inspections.push(InspectRun {
-            picture: picture(
-                dir,
-                &format!("stage-{stem}.png"),
-                &format!("stage-{stem}.png"),
-            )?,
+            picture: picture(dir, &names::stage(&stem), &names::stage(&stem))?,
             name: stem,
             doc: d,
         });
     }
-    for stem in stems(dir, "grasp-")? {
-        let Some(input) = dir.text(&format!("grasp-{stem}.json"))? else {
+    for stem in stems(dir, names::GRASP_PREFIX)? {
+        let Some(input) = dir.text(&names::grasp(&stem))? else {
             continue;
         };
         let value: serde_json::Value = serde_json::from_str(&input.text)
@@ -266,11 +265,11 @@ fn gather(dir: &Folder) -> Result<Sources> {
         let mut pictures = Vec::new();
         for (suffix, caption) in [
             (
-                "-joints.svg",
+                names::JOINTS_SUFFIX,
                 "joint angles, tendon force and contact forces (Fig. 14)",
             ),
             (
-                "-poses.svg",
+                names::POSES_SUFFIX,
                 "the finger poses as the grasp closes (Fig. 15, 16)",
             ),
         ] {

@@ -15,8 +15,10 @@ use std::path::{Component, Path, PathBuf};
 use anyhow::{anyhow, Context, Result};
 use clap::Args;
 
-use super::args::{count_in, u64_in};
-use super::io::{display_name, is_broken_pipe, read_bytes, text_of, MAX_TEXT_BYTES};
+use super::args::{count_in, u64_in, DEFAULT_MAX_FIRINGS};
+use super::io::{
+    display_name, is_broken_pipe, is_stdio, persist, read_bytes, stream_to, text_of, MAX_TEXT_BYTES,
+};
 use crate::rules::engine::{DEFAULT_MAX_FACTS, DEFAULT_MAX_STEPS};
 use crate::rules::{BufferIo, Engine, Flow, Io, Limits};
 
@@ -27,7 +29,7 @@ pub struct RulesArgs {
     #[arg(required = true)]
     pub files: Vec<PathBuf>,
     /// Stop with an error after this many rule firings (a guard against loops).
-    #[arg(long, default_value_t = 50_000_000, value_parser = |s: &str| u64_in(s, 1, 1_000_000_000_000))]
+    #[arg(long, default_value_t = DEFAULT_MAX_FIRINGS, value_parser = |s: &str| u64_in(s, 1, 1_000_000_000_000))]
     pub max_firings: u64,
     /// Stop with an error when more facts than this exist at once.
     #[arg(long, default_value_t = DEFAULT_MAX_FACTS, value_parser = |s: &str| count_in(s, 1, 50_000_000))]
@@ -44,11 +46,16 @@ pub struct RulesArgs {
     /// A folder `load` and `batch` may also read from (repeatable).
     #[arg(long, value_name = "DIR")]
     pub allow_read: Vec<PathBuf>,
+    /// Write what the program prints here instead of standard output, whole once the
+    /// program has finished without error. (There is no --format: the output is the
+    /// program's own.)
+    #[arg(short, long, value_name = "FILE")]
+    pub output: Option<PathBuf>,
 }
 
 /// Standard output, standard input, the file system, and files opened by rules.
 pub struct ProcessIo {
-    out: BufWriter<std::io::Stdout>,
+    out: BufWriter<Box<dyn Write>>,
     files: BTreeMap<String, (String, BufWriter<File>)>,
     stdin_lines: std::io::Lines<std::io::StdinLock<'static>>,
     /// The first write error, with the path it happened on.
@@ -138,9 +145,10 @@ impl Sandbox {
 }
 
 impl ProcessIo {
-    pub fn new(sandbox: Sandbox) -> ProcessIo {
+    /// Printing goes to `out`.
+    pub fn new(sandbox: Sandbox, out: Box<dyn Write>) -> ProcessIo {
         ProcessIo {
-            out: BufWriter::new(std::io::stdout()),
+            out: BufWriter::new(out),
             files: BTreeMap::new(),
             stdin_lines: std::io::stdin().lock().lines(),
             write_error: None,
@@ -258,7 +266,16 @@ pub fn run(args: &RulesArgs) -> Result<()> {
         ));
     }
     let out_dir = sandbox.write.as_ref().map(|d| d.display().to_string());
-    let mut engine = Engine::new(Box::new(ProcessIo::new(sandbox)));
+    let output = args.output.as_deref().filter(|p| !is_stdio(p));
+    let staged = output.map(stream_to).transpose()?;
+    let out: Box<dyn Write> = match (&staged, output) {
+        (Some(tmp), Some(path)) => Box::new(
+            tmp.reopen()
+                .with_context(|| format!("{}: cannot write the file", path.display()))?,
+        ),
+        _ => Box::new(std::io::stdout()),
+    };
+    let mut engine = Engine::new(Box::new(ProcessIo::new(sandbox, out)));
     engine.limits = Limits {
         max_firings: Some(args.max_firings),
         max_depth: args.max_depth,
@@ -291,6 +308,9 @@ pub fn run(args: &RulesArgs) -> Result<()> {
         if !is_broken_pipe(&e) || result.is_ok() {
             return Err(e);
         }
+    }
+    if let (Some(tmp), Some(path), Ok(())) = (staged, output, &result) {
+        persist(tmp, path)?;
     }
     result
 }

@@ -6,9 +6,9 @@ use std::path::PathBuf;
 use anyhow::{anyhow, bail, Result};
 use clap::Args;
 
-use super::args::u64_in;
+use super::args::Format;
+use super::args::{u64_in, DEFAULT_MAX_FIRINGS};
 use super::io::{check_outputs, parse_doc, read_input, write_output, Input};
-use super::sequence::Format;
 use crate::rules::engine::DEFAULT_MAX_STEPS;
 use crate::rules::Limits;
 use crate::sequence::document::{SequenceDoc, SCHEMA as SEQUENCE_SCHEMA};
@@ -28,13 +28,13 @@ pub struct TaskplanArgs {
     #[arg(long)]
     pub emit_facts: bool,
     /// Stop with an error after this many rule firings.
-    #[arg(long, default_value_t = 1_000_000, value_parser = |s: &str| u64_in(s, 1, 1_000_000_000_000))]
+    #[arg(long, default_value_t = DEFAULT_MAX_FIRINGS, value_parser = |s: &str| u64_in(s, 1, 1_000_000_000_000))]
     pub max_firings: u64,
     /// Stop with an error after this many loop iterations and deffunction calls.
     #[arg(long, default_value_t = DEFAULT_MAX_STEPS, value_parser = |s: &str| u64_in(s, 1, 1_000_000_000_000))]
     pub max_steps: u64,
     /// Write here instead of standard output.
-    #[arg(long, short)]
+    #[arg(short, long, value_name = "FILE")]
     pub output: Option<PathBuf>,
 }
 

@@ -140,81 +140,117 @@ pub enum Input {
 
 type S<T> = Option<Spanned<T>>;
 
-#[derive(Debug, Clone, Default, Deserialize)]
+#[derive(Debug, Clone, Default, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct RawFinger {
+    #[schemars(with = "Option<[f64; 3]>")]
     lengths: S<Floats<3>>,
+    #[schemars(with = "Option<[f64; 3]>")]
     masses: S<Floats<3>>,
+    #[schemars(with = "Option<[f64; 2]>")]
     pulleys: S<Floats<2>>,
+    #[schemars(with = "Option<f64>")]
     spring: S<f64>,
+    #[schemars(with = "Option<f64>")]
     pretension: S<f64>,
+    #[schemars(with = "Option<[f64; 2]>")]
     limits_deg: S<Floats<2>>,
+    #[schemars(with = "Option<f64>")]
     limit_stiffness: S<f64>,
+    #[schemars(with = "Option<f64>")]
     limit_damping: S<f64>,
 }
 
-#[derive(Debug, Clone, Default, Deserialize)]
+#[derive(Debug, Clone, Default, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct RawControl {
+    #[schemars(with = "Option<String>")]
     law: S<String>,
+    #[schemars(with = "Option<f64>")]
     force: S<f64>,
+    #[schemars(with = "Option<f64>")]
     kp: S<f64>,
+    #[schemars(with = "Option<f64>")]
     kv: S<f64>,
+    #[schemars(with = "Option<[f64; 2]>")]
     targets_deg: S<Floats<2>>,
+    #[schemars(with = "Option<String>")]
     switch: S<String>,
+    #[schemars(with = "Option<f64>")]
     switch_time: S<f64>,
+    #[schemars(with = "Option<f64>")]
     settle_velocity_deg: S<f64>,
+    #[schemars(with = "Option<f64>")]
     settle_band_deg: S<f64>,
+    #[schemars(with = "Option<f64>")]
     settle_hold: S<f64>,
 }
 
-#[derive(Debug, Clone, Default, Deserialize)]
+#[derive(Debug, Clone, Default, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct RawSim {
+    #[schemars(with = "Option<f64>")]
     dt: S<f64>,
+    #[schemars(with = "Option<f64>")]
     duration: S<f64>,
+    #[schemars(with = "Option<[f64; 2]>")]
     gravity: S<Floats<2>>,
+    #[schemars(with = "Option<[f64; 2]>")]
     initial_deg: S<Floats<2>>,
+    #[schemars(with = "Option<[f64; 2]>")]
     initial_velocity_deg: S<Floats<2>>,
+    #[schemars(with = "Option<i64>")]
     sample_every: S<i64>,
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct RawObject {
+    #[schemars(with = "Option<String>")]
     shape: S<String>,
+    #[schemars(with = "[f64; 2]")]
     center: Spanned<Floats<2>>,
+    #[schemars(with = "Option<f64>")]
     radius: S<f64>,
+    #[schemars(with = "Option<[f64; 2]>")]
     size: S<Floats<2>>,
+    #[schemars(with = "Option<f64>")]
     angle_deg: S<f64>,
+    #[schemars(with = "Option<f64>")]
     stiffness: S<f64>,
+    #[schemars(with = "Option<f64>")]
     damping: S<f64>,
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct RawHand {
+    #[schemars(with = "String")]
     grasp: Spanned<String>,
+    #[schemars(with = "Option<f64>")]
     palm_width: S<f64>,
+    #[schemars(with = "Option<[f64; 2]>")]
     spread_deg: S<Floats<2>>,
+    #[schemars(with = "Option<f64>")]
     balance_tolerance: S<f64>,
 }
 
-#[derive(Debug, Clone, Default, Deserialize)]
+#[derive(Debug, Clone, Default, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct RawOverride {
     finger: Option<RawFinger>,
     control: Option<RawControl>,
 }
 
-#[derive(Debug, Clone, Default, Deserialize)]
+#[derive(Debug, Clone, Default, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
-struct RawFile {
+pub(crate) struct RawFile {
     hand: Option<RawHand>,
     finger: Option<RawFinger>,
     control: Option<RawControl>,
     sim: Option<RawSim>,
     object: Option<RawObject>,
+    #[schemars(with = "Option<BTreeMap<String, RawOverride>>")]
     fingers: Option<BTreeMap<Spanned<String>, RawOverride>>,
 }
 
@@ -385,7 +421,7 @@ fn control(raw: &RawControl, finger: &Finger) -> Result<Control, SpanError> {
         other => {
             return Err(SpanError::at(
                 span(&raw.law),
-                format!("control.law = {other:?}: expected \"impedance\" or \"constant\""),
+                crate::vocabulary::unknown_word("control.law", other, &["impedance", "constant"]),
             ))
         }
     };
@@ -399,7 +435,7 @@ fn control(raw: &RawControl, finger: &Finger) -> Result<Control, SpanError> {
         other => {
             return Err(SpanError::at(
                 span(&raw.switch),
-                format!("control.switch = {other:?}: expected \"settle\" or \"time\""),
+                crate::vocabulary::unknown_word("control.switch", other, &["settle", "time"]),
             ))
         }
     };
@@ -517,7 +553,7 @@ fn object(raw: &RawObject) -> Result<Object, SpanError> {
         other => {
             return Err(SpanError::at(
                 span(&raw.shape),
-                format!("object.shape = {other:?}: expected \"cylinder\" or \"box\""),
+                crate::vocabulary::unknown_word("object.shape", other, &["cylinder", "box"]),
             ))
         }
     };
@@ -608,7 +644,7 @@ pub fn parse(text: &str) -> Result<Input, SpanError> {
         other => {
             return Err(SpanError::at(
                 Some(raw_hand.grasp.span()),
-                format!("hand.grasp = {other:?}: expected \"cylindrical\" or \"cuboidal\""),
+                crate::vocabulary::unknown_word("hand.grasp", other, &["cylindrical", "cuboidal"]),
             ))
         }
     };

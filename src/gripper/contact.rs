@@ -2,7 +2,7 @@
 //!
 //! Cylinder (a circle in the finger plane): the penetration is δ = R − distance from
 //! the centre to the closest point of the segment, along the unit normal n from the
-//! centre to that point. Box (a rectangle): the issue gives the cylinder's rule only;
+//! centre to that point. Box (a rectangle): the paper gives the cylinder's rule only;
 //! the same rule for a convex body is the minimum translation that separates the
 //! segment from it. For two convex polygons that translation lies along one of their
 //! edge normals (the separating-axis theorem), so δ and n come from the box's two axes

@@ -29,7 +29,7 @@ use super::sim::{Event, Sample, Stop, Trajectory};
 
 pub const SCHEMA: &str = "asmplan/grasp/v1";
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct SampleDoc {
     pub t: f64,
     pub q: [f64; 2],
@@ -54,7 +54,7 @@ impl From<&Sample> for SampleDoc {
     }
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct EventDoc {
     pub t: f64,
     pub kind: String,
@@ -116,7 +116,7 @@ impl From<&Event> for EventDoc {
 }
 
 /// The values a run used (after defaults), so a document says how it was made.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct ParamsDoc {
     pub lengths: [f64; 3],
     pub masses: [f64; 3],
@@ -144,7 +144,7 @@ pub struct ParamsDoc {
     pub object: Option<ObjectDoc>,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct ObjectDoc {
     pub shape: String,
     pub center: [f64; 2],
@@ -225,7 +225,7 @@ impl ParamsDoc {
 }
 
 /// One finger's run.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct FingerRun {
     pub params: ParamsDoc,
     pub samples: Vec<SampleDoc>,
@@ -260,7 +260,7 @@ impl FingerRun {
 }
 
 /// grasp.json for one finger.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct FingerDoc {
     pub schema: String,
     pub input: String,
@@ -268,7 +268,7 @@ pub struct FingerDoc {
     pub run: FingerRun,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct BaseDoc {
     pub origin: [f64; 2],
     pub x_axis: [f64; 2],
@@ -276,13 +276,13 @@ pub struct BaseDoc {
     pub spread: f64,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct PushDoc {
     pub point: [f64; 2],
     pub force: [f64; 2],
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct HandFingerDoc {
     pub name: String,
     pub base: BaseDoc,
@@ -291,7 +291,7 @@ pub struct HandFingerDoc {
     pub run: FingerRun,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct ObjectForceDoc {
     pub net: [f64; 2],
     pub total: f64,
@@ -300,7 +300,7 @@ pub struct ObjectForceDoc {
 }
 
 /// grasp.json for a hand.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct HandDoc {
     pub schema: String,
     pub input: String,

@@ -258,7 +258,7 @@ mod tests {
     }
 
     #[test]
-    fn mass_matrix_at_zero_matches_the_issue() {
+    fn mass_matrix_at_zero_matches_the_reference() {
         let m = dyn_default().mass(&Trig::new(0.0, 0.0));
         let want = [3.213_333_333e-4, 6.933_333_333e-5, 2.133_333_333e-5];
         for (got, want) in m.iter().zip(want) {

@@ -522,8 +522,8 @@ pub(crate) mod tests {
     }
 
     #[test]
-    fn pretension_figures_of_the_issue_are_reproduced() {
-        // The issue: about 12.2 N with Kv = 1 and 21.3 N with Kv = 0.1, including the
+    fn pretension_figures_of_the_mujoco_model_are_reproduced() {
+        // The MuJoCo model: about 12.2 N with Kv = 1 and 21.3 N with Kv = 0.1, including the
         // impact on the cylinder; the quasi-static minimum is about 9.4 N.
         let kv1 = least_pretension(1.0, true);
         let kv01 = least_pretension(0.1, true);

@@ -24,7 +24,7 @@ pub const MAX_POINTS: usize = 100_000;
 pub const MAX_SWEEP_STEPS: u64 = 200_000_000;
 
 /// One swept key: `steps` values evenly from `from` to `to` (both included).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct Axis {
     pub key: String,
     pub from: f64,
@@ -79,7 +79,7 @@ impl Axis {
 }
 
 /// The outcome at one grid point.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct Point {
     /// One value per axis, in the axes' order.
     pub values: Vec<f64>,
@@ -99,7 +99,7 @@ pub struct Point {
 }
 
 /// The sweep document (`asmplan/grasp-sweep/v1`).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct SweepDoc {
     pub schema: String,
     pub axes: Vec<Axis>,

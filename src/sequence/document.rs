@@ -8,7 +8,9 @@
 //! - `optimum` (when the exact solver ran): the proven optimum or the best bound, how many
 //!   sequences tie, and the best infeasible fitness where it could be computed;
 //! - `runs`: one record per run; `stats`: over all runs (Table 2);
-//! - `convergence`: best and mean per generation of the run that produced `best` (Fig. 4);
+//! - `convergence`: best and mean per generation of the run that produced `best`;
+//! - `best_so_far`: per generation, the quartiles over all runs of the best so far (the
+//!   convergence figure, Fig. 4 for many runs);
 //! - `comparison` (with `--compare`): the same statistics for the other algorithm.
 //!
 //! Fields may be added; a change that breaks readers bumps the schema to v2.
@@ -17,14 +19,14 @@ use serde::{Deserialize, Serialize};
 
 use super::evolution::{GenStat, StopReason};
 use super::fitness::Evaluation;
-use super::stats::Stats;
+use super::stats::{Quartiles, Stats};
 use crate::product::Product;
 
 /// The schema tag of seq.json.
 pub const SCHEMA: &str = "asmplan/sequence/v1";
 
 /// The whole seq.json document.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SequenceDoc {
     pub schema: String,
@@ -36,12 +38,15 @@ pub struct SequenceDoc {
     pub runs: Vec<RunRecord>,
     pub stats: Stats,
     pub convergence: Vec<GenStat>,
+    /// Per generation, the quartiles over all runs of the best FF so far.
+    #[serde(skip_serializing_if = "Vec::is_empty", default)]
+    pub best_so_far: Vec<Quartiles>,
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub comparison: Option<Comparison>,
 }
 
 /// What ran, with which parameters.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct AlgorithmInfo {
     pub name: String,
@@ -61,7 +66,7 @@ pub struct AlgorithmInfo {
 }
 
 /// The exact solver's answer.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Optimum {
     pub fitness: f64,
@@ -84,7 +89,7 @@ pub struct Optimum {
 }
 
 /// One optimizer run.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RunRecord {
     pub seed: u64,
@@ -96,11 +101,13 @@ pub struct RunRecord {
 }
 
 /// The other algorithm's results on the same seeds (`--compare`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Comparison {
     pub algorithm: AlgorithmInfo,
     pub best: Evaluation,
     pub stats: Stats,
     pub convergence: Vec<GenStat>,
+    #[serde(skip_serializing_if = "Vec::is_empty", default)]
+    pub best_so_far: Vec<Quartiles>,
 }

@@ -48,7 +48,7 @@ pub struct Problem {
 }
 
 /// All parts of the fitness of one sequence (ids, not indices).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Evaluation {
     pub sequence: Vec<u32>,

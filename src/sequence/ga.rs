@@ -26,7 +26,7 @@ use super::operators::{pmx, random_permutation, swap_mutation};
 
 /// Parameters of the paper's GA and SGA; defaults are the paper's (population 20,
 /// crossover 0.9, mutation 0.05) with 500 generations.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct PaperConfig {
     pub population: usize,
     pub crossover: f64,

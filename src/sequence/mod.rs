@@ -1,8 +1,11 @@
 //! Stage 1, `asmplan sequence`: the optimal assembly sequence (section 3.1).
 //!
-//! [`fitness`] scores sequences (Eq. 1–8); [`ga`] is the paper's GA and SGA; [`sga`] is
-//! asmplan's improved sexual GA (the default); [`exact`] proves optima; [`stats`]
-//! summarises many runs; [`document`] is seq.json.
+//! [`fitness`] scores sequences (Eq. 1–8); [`operators`] are the permutation operators,
+//! the paper's and the precedence-preserving ones; [`evolution`] is what a run returns
+//! and how it is told to stop; [`ga`] is the paper's GA and SGA; [`sga`] is asmplan's
+//! improved sexual GA (the default); [`exact`] proves optima, with the bound of the
+//! private `bound` module; [`stats`] summarises many runs; [`document`] is seq.json;
+//! and [`solve`] is the stage as one call, with its policy.
 
 mod bound;
 pub mod document;
@@ -12,6 +15,7 @@ pub mod fitness;
 pub mod ga;
 pub mod operators;
 pub mod sga;
+pub mod solve;
 pub mod stats;
 
 use rand::SeedableRng;

@@ -29,7 +29,7 @@ use super::fitness::Problem;
 use super::operators::{block_local_search_within, insertion_mutation, ppx, random_topological};
 
 /// Parameters of asmplan's sexual GA.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct SgaConfig {
     pub population: usize,
     pub crossover: f64,
@@ -202,7 +202,7 @@ mod tests {
     fn finds_the_paper14_optimum_from_most_seeds() {
         let p = paper14();
         let opt = 397.0 / 260.0;
-        // The bar: the proven optimum in at least 99 of 100 seeded runs.
+        // The bar: the proven optimum in at least 99 of 100 seeded runs.
         let hits = (0..100)
             .filter(|&s| {
                 let e = evolve(

@@ -16,7 +16,7 @@ pub const SCHEMA: &str = "asmplan/taskplan/v1";
 
 /// plan.json: the product and sequence it was planned for, the steps in
 /// order, and the text the knowledge base printed.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PlanDoc {
     pub schema: String,
@@ -26,15 +26,38 @@ pub struct PlanDoc {
     pub text: String,
 }
 
+crate::vocabulary! {
+    /// What one step of the plan does: the actions the knowledge base's `step` facts
+    /// name (a rule file given with `--rules` must use these words too, since `bind`
+    /// turns each into a robot instruction).
+    pub enum Action("action") {
+        Block = "block",
+        TakeTool = "take_tool",
+        ReturnTool = "return_tool",
+        TakeScrewdriver = "take_screwdriver",
+        ReturnScrewdriver = "return_screwdriver",
+        Reorient = "reorient",
+        Locate = "locate",
+        Pick = "pick",
+        LocatePlace = "locate_place",
+        Place = "place",
+        Screw = "screw",
+        Operator = "operator",
+        Confirm = "confirm",
+        Repeat = "repeat",
+        Done = "done",
+    }
+}
+
 /// One printed line of the plan: the block (one per component, Fig. 8),
 /// the component id (0 for the closing steps), what the robot or operator
 /// does, and the line itself.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Step {
     pub block: i64,
     pub component: i64,
-    pub action: String,
+    pub action: Action,
     pub text: String,
 }
 
@@ -142,12 +165,15 @@ pub fn plan(
             };
             let int = |v: Value| if let Value::Int(i) = v { i } else { 0 };
             let text = |v: Value| v.display().to_string();
+            let index = int(slot("index"));
+            let action = Action::parse_or_explain(&text(slot("action")))
+                .map_err(|e| RuleError::new("", format!("step {index}: {e}")))?;
             steps.push((
-                int(slot("index")),
+                index,
                 Step {
                     block: int(slot("block")),
                     component: int(slot("component")),
-                    action: text(slot("action")),
+                    action,
                     text: text(slot("text")),
                 },
             ));
@@ -176,7 +202,7 @@ mod tests {
         let blocks: Vec<i64> = doc
             .steps
             .iter()
-            .filter(|s| s.action == "block")
+            .filter(|s| s.action == Action::Block)
             .map(|s| s.block)
             .collect();
         assert_eq!(blocks, (1..=14).collect::<Vec<i64>>());
@@ -184,13 +210,19 @@ mod tests {
         let lines: Vec<&str> = doc.text.lines().collect();
         let texts: Vec<&str> = doc.steps.iter().map(|s| s.text.as_str()).collect();
         assert_eq!(lines, texts);
-        // The identity has n_d = 4 direction changes and n_t = 7 tool changes (issue 2).
+        // The identity has n_d = 4 direction changes and n_t = 7 tool changes (Table 1).
         assert_eq!(
-            doc.steps.iter().filter(|s| s.action == "reorient").count(),
+            doc.steps
+                .iter()
+                .filter(|s| s.action == Action::Reorient)
+                .count(),
             4
         );
         assert_eq!(
-            doc.steps.iter().filter(|s| s.action == "take_tool").count(),
+            doc.steps
+                .iter()
+                .filter(|s| s.action == Action::TakeTool)
+                .count(),
             1 + 7
         );
         assert!(doc

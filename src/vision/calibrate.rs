@@ -16,22 +16,25 @@ use crate::spanned::{Floats, SpanError};
 pub const SCHEMA: &str = "asmplan/calibrate/v1";
 
 /// One pixel–world pair.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Pair {
     pub pixel: [f64; 2],
     pub world: [f64; 2],
 }
 
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct RawPoint {
+    #[schemars(with = "[f64; 2]")]
     pixel: Spanned<Floats<2>>,
+    #[schemars(with = "[f64; 2]")]
     world: Spanned<Floats<2>>,
 }
 
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
-struct RawPoints {
+pub(crate) struct RawPoints {
+    #[schemars(with = "Vec<RawPoint>")]
     point: Vec<Spanned<RawPoint>>,
 }
 
@@ -171,7 +174,7 @@ fn check_geometry(pairs: &[Pair]) -> Result<(), (Option<usize>, String)> {
 }
 
 /// A fitted calibration: calib.json.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Calibration {
     pub schema: String,
@@ -182,7 +185,7 @@ pub struct Calibration {
     pub max_mm: f64,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Residual {
     pub pixel: [f64; 2],

@@ -27,7 +27,7 @@ pub const DEFAULT_THRESHOLD: f64 = 700.0;
 pub type Roi = [usize; 4];
 
 /// The inspection's result (the document `inspect --format json` writes).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Inspection {
     pub schema: String,
@@ -45,6 +45,27 @@ pub struct Inspection {
     pub verdict: String,
     /// The paper's words: "Continue assembly" or "Part missing, stop assembly".
     pub message: String,
+}
+
+/// Where the tiles along a side of `total` pixels start, and their lengths: whole
+/// tiles, and a remainder of less than half a tile joined to the last one: a thin
+/// strip at the image's edge holds too few pixels for its NCC to mean much, so no
+/// tile is shorter than half a tile, unless the side is.
+fn tile_spans(total: usize, tile: usize) -> Vec<(usize, usize)> {
+    let whole = total / tile;
+    let rest = total % tile;
+    if whole == 0 {
+        return vec![(0, total)];
+    }
+    let mut spans: Vec<(usize, usize)> = (0..whole).map(|k| (k * tile, tile)).collect();
+    if 2 * rest < tile {
+        if let Some(last) = spans.last_mut() {
+            last.1 += rest;
+        }
+    } else {
+        spans.push((whole * tile, rest));
+    }
+    spans
 }
 
 /// Compares `stage` with `reference` inside `roi` (the whole reference by default),
@@ -112,12 +133,8 @@ pub fn inspect(
     // Tiles of the shrunk region, each against the stage at the same shift.
     let (mut worst, mut worst_tile) = (f64::INFINITY, [x + m, y + m, tw, th]);
     let tile = tile.max(8);
-    let mut ty = 0;
-    while ty < th {
-        let hh = tile.min(th - ty);
-        let mut tx = 0;
-        while tx < tw {
-            let ww = tile.min(tw - tx);
+    for &(ty, hh) in &tile_spans(th, tile) {
+        for &(tx, ww) in &tile_spans(tw, tile) {
             let (rx, ry) = (x + m + tx, y + m + ty);
             if ww >= 8 && hh >= 8 {
                 let mut piece = Plane::new(ww, hh);
@@ -135,9 +152,7 @@ pub fn inspect(
                     }
                 }
             }
-            tx += tile;
         }
-        ty += tile;
     }
     // Without a textured tile, the whole region decides.
     if worst == f64::INFINITY {
@@ -166,6 +181,25 @@ pub fn inspect(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_edge_remainder_under_half_a_tile_joins_the_last_tile() {
+        assert_eq!(tile_spans(144, 64), vec![(0, 64), (64, 80)]);
+        assert_eq!(tile_spans(160, 64), vec![(0, 64), (64, 64), (128, 32)]);
+        assert_eq!(tile_spans(128, 64), vec![(0, 64), (64, 64)]);
+        assert_eq!(tile_spans(40, 64), vec![(0, 40)]);
+        // The spans cover the side exactly, without overlap.
+        for total in 1..300 {
+            let spans = tile_spans(total, 64);
+            let mut at = 0;
+            for (start, len) in spans {
+                assert_eq!(start, at);
+                assert!(len >= 32.min(total) && len < 96);
+                at += len;
+            }
+            assert_eq!(at, total);
+        }
+    }
     use crate::vision::scene::{generate, SceneSpec};
     use crate::vision::value::value_plane;
     use image::DynamicImage;

@@ -29,7 +29,7 @@ pub const SCHEMA: &str = "asmplan/locate/v1";
 pub const DEFAULT_THRESHOLD: f64 = 725.0;
 
 /// One match in parts.json.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct MatchDoc {
     pub x: f64,
@@ -46,7 +46,7 @@ pub struct MatchDoc {
 }
 
 /// One part (template) in parts.json.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PartDoc {
     pub name: String,
@@ -69,7 +69,7 @@ fn is_zero(n: &usize) -> bool {
 }
 
 /// parts.json (`asmplan/locate/v1`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PartsDoc {
     pub schema: String,
@@ -419,7 +419,7 @@ mod tests {
     }
     use crate::vision::scene::{generate, SceneSpec};
 
-    /// The bars on full-size scenes (1296 × 966, eight parts of 60–120 px,
+    /// The accuracy bars on full-size scenes (1296 × 966, eight parts of 60–120 px,
     /// two absent): seed 10 has a part the coarse plane saw half turned round, seed
     /// 16 is hard (blur, strong noise, ±20 % brightness).
     #[test]

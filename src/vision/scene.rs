@@ -12,7 +12,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 /// One part's place in a scene, or its absence.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 pub struct Truth {
     pub name: String,
     pub present: bool,
@@ -20,6 +20,30 @@ pub struct Truth {
     pub y: f64,
     pub angle_deg: f64,
     pub scale: f64,
+}
+
+/// The schema name of scene-truth.json.
+pub const TRUTH_SCHEMA: &str = "asmplan/scene-truth/v1";
+
+/// scene-truth.json: where the generator put each part (pixels, degrees), so that
+/// what `locate` finds can be scored against it.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct TruthDoc {
+    pub schema: String,
+    /// The scene's width and height in pixels.
+    pub scene: [u32; 2],
+    pub parts: Vec<Truth>,
+}
+
+impl TruthDoc {
+    pub fn new(width: u32, height: u32, parts: Vec<Truth>) -> TruthDoc {
+        TruthDoc {
+            schema: TRUTH_SCHEMA.into(),
+            scene: [width, height],
+            parts,
+        }
+    }
 }
 
 /// What to generate.

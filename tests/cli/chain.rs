@@ -275,8 +275,8 @@ fn chromium() -> Option<&'static str> {
             std::env::var_os("ASMPLAN_REQUIRE_CHROMIUM").is_none(),
             "ASMPLAN_REQUIRE_CHROMIUM is set but no chromium is installed (apt-get install chromium)"
         );
-        eprintln!(
-            "SKIPPED: the report rendering test needs headless Chromium (apt-get install chromium)"
+        crate::harness::skipped(
+            "the report rendering test needs headless Chromium (apt-get install chromium)",
         );
     }
     found
@@ -301,7 +301,7 @@ fn headless(browser: &str, args: &[&str]) -> std::process::Output {
 fn the_report_renders_in_chromium_with_every_image() {
     let Some(browser) = chromium() else { return };
     let dir = Dir::new();
-    let run = asmplan(&["-q", "demo", "--out", "out"], dir.tmp.path());
+    let run = asmplan(&["-q", "demo", "-o", "out"], dir.tmp.path());
     assert_eq!(run.code, 0, "{}", run.stderr);
     let report = std::fs::read_to_string(dir.path("out/report.html")).unwrap();
     // Self-contained: nothing to fetch.

@@ -22,7 +22,7 @@ fn have_clips() -> bool {
             std::env::var_os("ASMPLAN_REQUIRE_CLIPS").is_none(),
             "ASMPLAN_REQUIRE_CLIPS is set but clips or {EXAMPLES} is missing (apt-get install clips clips-common)"
         );
-        eprintln!("SKIPPED: the CLIPS comparison needs Debian's clips and clips-common (apt-get install clips clips-common)");
+        crate::harness::skipped("the CLIPS comparison needs Debian's clips and clips-common (apt-get install clips clips-common)");
     }
     found
 }
@@ -197,7 +197,7 @@ fn probes(names: &[&str]) -> Dir {
     dir
 }
 
-/// Small programs for the orders the issue names: join sharing, newest
+/// Small programs for the orders that matter most: join sharing, newest
 /// join first, multifield matches, not/exists, watch lines, printing.
 #[test]
 fn probes_print_what_clips_prints() {

@@ -279,7 +279,7 @@ fn bad_values_are_clear_errors() {
     assert!(e.contains("finger.toml:23:1: unknown field `kpp`"), "{e}");
     let e = error_of(&FINGER.replace("shape = \"cylinder\"", "shape = \"sphere\""));
     assert!(
-        e.contains("object.shape = \"sphere\": expected \"cylinder\" or \"box\""),
+        e.contains("object.shape = \"sphere\" is not one of \"cylinder\", \"box\""),
         "{e}"
     );
     let e = error_of(&FINGER.replace("targets_deg = [60.0, 45.0]", "targets_deg = [60.0, 120.0]"));

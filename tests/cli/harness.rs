@@ -62,3 +62,18 @@ pub fn asmplan_stdin(args: &[&str], cwd: &Path, stdin: &str) -> Run {
 pub fn fixture(name: &str) -> String {
     format!("{}/fixtures/{name}", env!("CARGO_MANIFEST_DIR"))
 }
+
+/// Says once per process, on the terminal, that a reference check was skipped and
+/// what to install for it. Written straight to the process's stderr: the test
+/// harness captures `eprintln!`, which would hide the line from a passing run.
+pub fn skipped(message: &str) {
+    use std::io::Write;
+    static SAID: std::sync::Mutex<Vec<String>> = std::sync::Mutex::new(Vec::new());
+    let mut said = SAID
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    if !said.iter().any(|m| m == message) {
+        said.push(message.to_string());
+        let _ = writeln!(std::io::stderr(), "SKIPPED: {message}");
+    }
+}

@@ -50,7 +50,14 @@ fn a_correct_stage_continues_and_a_missing_part_stops() {
     let dir = Dir::new();
     let (reference, same, missing) = scenes(&dir);
     let run = asmplan(
-        &["inspect", &same, "--reference", &reference],
+        &[
+            "inspect",
+            &same,
+            "--reference",
+            &reference,
+            "--format",
+            "text",
+        ],
         dir.tmp.path(),
     );
     assert_eq!(run.code, 0, "{}", run.stderr);

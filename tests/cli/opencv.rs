@@ -24,7 +24,9 @@ fn have_opencv() -> bool {
             std::env::var_os("ASMPLAN_REQUIRE_REFERENCE").is_none(),
             "ASMPLAN_REQUIRE_REFERENCE is set but python3 cannot import cv2 (pip install opencv-python-headless)"
         );
-        eprintln!("SKIPPED: the OpenCV NCC comparison needs python3 with cv2 (pip install opencv-python-headless)");
+        crate::harness::skipped(
+            "the OpenCV NCC comparison needs python3 with cv2 (pip install opencv-python-headless)",
+        );
     }
     ok
 }

@@ -17,8 +17,8 @@ fn have_ortools() -> bool {
             std::env::var_os("ASMPLAN_REQUIRE_REFERENCE").is_none(),
             "ASMPLAN_REQUIRE_REFERENCE is set but python3 cannot import ortools (pip install ortools)"
         );
-        eprintln!(
-            "SKIPPED: the CP-SAT comparison needs python3 with ortools (pip install ortools)"
+        crate::harness::skipped(
+            "the CP-SAT comparison needs python3 with ortools (pip install ortools)",
         );
     }
     ok

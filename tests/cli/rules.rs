@@ -174,8 +174,8 @@ fn taskplan_json_steps_follow_the_text_and_rules_can_be_added() {
         "{texts:?}"
     );
     assert!(texts.contains(&"screw knob(8) home along z-"), "{texts:?}");
-    // An extra rule file adds a step to every block.
-    dir.write("extra.clp", "(defrule inspect (declare (salience 1)) (current (component ?id) (block ?b))\n  => (step ?b ?id inspect \"inspect the stage by vision\"))\n");
+    // An extra rule file adds a step to every block, with one of the plan's actions.
+    dir.write("extra.clp", "(defrule inspect (declare (salience 1)) (current (component ?id) (block ?b))\n  => (step ?b ?id confirm \"inspect the stage by vision\"))\n");
     let run = asmplan(
         &[
             "taskplan",
@@ -189,6 +189,19 @@ fn taskplan_json_steps_follow_the_text_and_rules_can_be_added() {
     );
     assert_eq!(run.code, 0, "{}", run.stderr);
     assert_eq!(run.stdout.matches("inspect the stage by vision").count(), 8);
+    // An action outside the plan's words would reach bind unbound: it is refused.
+    dir.write("typo.clp", "(defrule inspect (declare (salience 1)) (current (component ?id) (block ?b))\n  => (step ?b ?id confrim \"inspect the stage by vision\"))\n");
+    let run = asmplan(
+        &["taskplan", "seq.json", "--rules", "typo.clp"],
+        &dir.path(""),
+    );
+    assert_eq!(run.code, 1, "{}", run.stderr);
+    assert!(
+        run.stderr.contains("action = \"confrim\" is not one of")
+            && run.stderr.contains("did you mean \"confirm\"?"),
+        "{}",
+        run.stderr
+    );
 }
 
 #[test]

@@ -17,6 +17,8 @@ struct Doc {
     runs: Vec<serde_json::Value>,
     stats: Stats,
     convergence: Vec<serde_json::Value>,
+    #[serde(default)]
+    best_so_far: Vec<serde_json::Value>,
     comparison: Option<serde_json::Value>,
 }
 
@@ -172,6 +174,29 @@ fn default_run_finds_the_proven_optimum_and_reports_ties() {
     assert_eq!(doc.stats.median_generation_of_best, median);
     assert!(!doc.convergence.is_empty());
     assert!(doc.comparison.is_none());
+    // At the last generation each run's best so far is its best: the band's quartiles
+    // there are the quartiles of the runs' best fitness (linear, as numpy's default).
+    let mut bests: Vec<f64> = doc
+        .runs
+        .iter()
+        .map(|r| r["best_fitness"].as_f64().unwrap())
+        .collect();
+    bests.sort_by(f64::total_cmp);
+    let quantile = |q: f64| {
+        let at = q * (n - 1) as f64;
+        let (lo, hi) = (at.floor() as usize, at.ceil() as usize);
+        bests[lo] + (bests[hi] - bests[lo]) * (at - lo as f64)
+    };
+    let last = doc.best_so_far.last().expect("quartiles per generation");
+    for (key, q) in [("lower", 0.25), ("median", 0.5), ("upper", 0.75)] {
+        assert!(
+            (last[key].as_f64().unwrap() - quantile(q)).abs() < 1e-12,
+            "{key}: {last}"
+        );
+    }
+    let first = &doc.best_so_far[0];
+    assert_eq!(first["generation"], 0);
+    assert!(first["median"].as_f64().unwrap() <= last["median"].as_f64().unwrap());
 }
 
 #[test]
@@ -313,10 +338,12 @@ fn reads_stdin_and_writes_files_whole() {
     let doc: Doc = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
     assert_eq!(doc.best.sequence.len(), 14);
     let svg = std::fs::read_to_string(&plot).unwrap();
-    assert_eq!(
-        svg.matches("<polyline").count(),
-        4,
-        "best and mean for two algorithms"
+    // Per algorithm, a median line over its interquartile band, named with its runs.
+    assert_eq!(svg.matches("<polyline").count(), 2, "two medians");
+    assert_eq!(svg.matches("<polygon").count(), 2, "two bands");
+    assert!(
+        svg.contains(">sga (1 run)<") && svg.contains(">ga-paper (1 run)<"),
+        "{svg}"
     );
     // A failing run writes nothing.
     let bad = dir.path("bad.json");

@@ -236,8 +236,8 @@ case("sequence/evaluate-repeat", seq8 + ["--evaluate", "1,1,1"], 1, r"--evaluate
 # --- 6. JSON documents, edited. ---
 mk_seq = [["sequence", "{fixtures}/paper8.toml", "-q", "-o", "seq0.json"]]
 for label, pointer, value, pattern in [
-    ("requirement-injection", "/product/components/0/requirement", 'none) (step 1 1 pick "INJECTED STEP")', "unknown variant"),
-    ("requirement-crlf", "/product/components/0/requirement", "crlf", "unknown variant"),
+    ("requirement-injection", "/product/components/0/requirement", 'none) (step 1 1 pick "INJECTED STEP")', "is not one of"),
+    ("requirement-crlf", "/product/components/0/requirement", "crlf", "is not one of"),
     ("tool-zero", "/product/components/0/tool", 0, "numbered from 1"),
     ("name-quote", "/product/components/0/name", 'ba"se', "CLIPS symbol"),
     ("name-paren", "/product/components/0/name", "base)(", "CLIPS symbol"),
