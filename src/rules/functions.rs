@@ -1,119 +1,1041 @@
 //! Built-in functions of the subset: arithmetic and comparison, type
 //! predicates, multifield and string functions, printout/format/read, and
 //! the fact and agenda functions callable from a rule (CLIPS's bmathfun.c,
-//! prdctfun.c, multifun.c, strngfun.c, iofun.c).
+//! prdctfun.c, multifun.c, strngfun.c, iofun.c). [`BUILTINS`] is the one table of
+//! them, as CLIPS's `DefineFunction` calls are: name, arity and function, so that the
+//! parser's list of known functions is the table itself.
 
 use super::engine::Engine;
 use super::error::{Result, RuleError};
 use super::lexer::number;
 use super::value::{float_text, format_e, format_g, Value};
+use std::cmp::Ordering::{Equal, Greater, Less};
 
-const NAMES: &[&str] = &[
-    "eq",
-    "neq",
-    "=",
-    "<>",
-    "!=",
-    "<",
-    "<=",
-    ">",
-    ">=",
-    "and",
-    "or",
-    "not",
-    "+",
-    "-",
-    "*",
-    "/",
-    "div",
-    "mod",
-    "abs",
-    "min",
-    "max",
-    "integer",
-    "float",
-    "numberp",
-    "lexemep",
-    "symbolp",
-    "stringp",
-    "integerp",
-    "floatp",
-    "multifieldp",
-    "evenp",
-    "oddp",
-    "nth$",
-    "nth",
-    "length$",
-    "length",
-    "member$",
-    "member",
-    "create$",
-    "mv-append",
-    "subseq$",
-    "first$",
-    "rest$",
-    "implode$",
-    "explode$",
-    "delete$",
-    "insert$",
-    "replace$",
-    "subsetp",
-    "str-cat",
-    "sym-cat",
-    "lowcase",
-    "upcase",
-    "str-length",
-    "str-index",
-    "sub-string",
-    "str-compare",
-    "fact-index",
-    "printout",
-    "format",
-    "read",
-    "readline",
-    "halt",
-    "focus",
-    "return",
-    "set-fact-duplication",
-    "get-fact-duplication",
-    "retract",
-    "open",
-    "close",
-    "gensym",
-    "gensym*",
-    "random",
-    "sqrt",
-    "**",
-    "exp",
-    "log",
-    "round",
-    "pi",
-    "progn",
-    "time",
-    "string-to-field",
-    "type",
-    "void",
-    "break",
-    "seed",
-    "integer-to-string",
-    "symbol-to-instance-name",
-    "assert-string",
-    "fact-existp",
-    "get-focus",
-    "pop-focus",
-    "list-focus-stack",
-    "clear-focus-stack",
-    "get-focus-stack",
-    "get-current-module",
-    "set-current-module",
-    "agenda",
-    "run",
-    "reset",
-    "facts",
+/// Every built-in function of the subset.
+pub const BUILTINS: &[Builtin] = &[
+    Builtin {
+        names: &["eq"],
+        arity: Arity::AtLeast(2),
+        call: |_e, _name, a| Ok(Value::bool(a[1..].iter().all(|v| *v == a[0]))),
+    },
+    Builtin {
+        names: &["neq"],
+        arity: Arity::AtLeast(2),
+        call: |_e, _name, a| Ok(Value::bool(a[1..].iter().all(|v| *v != a[0]))),
+    },
+    Builtin {
+        names: &["="],
+        arity: Arity::Own,
+        call: |_e, name, a| compare(name, a, |o| o == Equal),
+    },
+    Builtin {
+        names: &["<>", "!="],
+        arity: Arity::AtLeast(2),
+        call: |_e, name, a| {
+            Ok({
+                let first = num(name, &a[0])?;
+                let mut all = true;
+                for v in &a[1..] {
+                    all &= num(name, v)? != first;
+                }
+                Value::bool(all)
+            })
+        },
+    },
+    Builtin {
+        names: &["<"],
+        arity: Arity::Own,
+        call: |_e, name, a| compare(name, a, |o| o == Less),
+    },
+    Builtin {
+        names: &["<="],
+        arity: Arity::Own,
+        call: |_e, name, a| compare(name, a, |o| o != Greater),
+    },
+    Builtin {
+        names: &[">"],
+        arity: Arity::Own,
+        call: |_e, name, a| compare(name, a, |o| o == Greater),
+    },
+    Builtin {
+        names: &[">="],
+        arity: Arity::Own,
+        call: |_e, name, a| compare(name, a, |o| o != Less),
+    },
+    Builtin {
+        names: &["not"],
+        arity: Arity::Exactly(1),
+        call: |_e, _name, a| Ok(Value::bool(!a[0].is_true())),
+    },
+    Builtin {
+        names: &["+"],
+        arity: Arity::Own,
+        call: |_e, name, a| arith(name, a, i64::checked_add, |x, y| x + y),
+    },
+    Builtin {
+        names: &["-"],
+        arity: Arity::AtLeast(2),
+        call: |_e, name, a| arith(name, a, i64::checked_sub, |x, y| x - y),
+    },
+    Builtin {
+        names: &["*"],
+        arity: Arity::Own,
+        call: |_e, name, a| arith(name, a, i64::checked_mul, |x, y| x * y),
+    },
+    Builtin {
+        names: &["/"],
+        arity: Arity::AtLeast(1),
+        call: |_e, name, a| {
+            Ok({
+                let mut acc = num(name, &a[0])?;
+                for v in &a[1..] {
+                    let d = num(name, v)?;
+                    if d == 0.0 {
+                        return Err(RuleError::new(
+                            "PRNTUTIL7",
+                            "Attempt to divide by zero in / function",
+                        ));
+                    }
+                    acc /= d;
+                }
+                Value::Float(acc)
+            })
+        },
+    },
+    Builtin {
+        names: &["div"],
+        arity: Arity::AtLeast(1),
+        call: |_e, name, a| {
+            Ok({
+                let mut acc = int(name, &a[0])?;
+                for v in &a[1..] {
+                    let d = int(name, v)?;
+                    if d == 0 {
+                        return Err(RuleError::new(
+                            "PRNTUTIL7",
+                            "Attempt to divide by zero in div function",
+                        ));
+                    }
+                    acc = acc.wrapping_div(d);
+                }
+                Value::Int(acc)
+            })
+        },
+    },
+    Builtin {
+        names: &["mod"],
+        arity: Arity::Exactly(2),
+        call: |_e, name, a| {
+            Ok({
+                match (&a[0], &a[1]) {
+                    (Value::Int(x), Value::Int(y)) => {
+                        if *y == 0 {
+                            return Err(RuleError::new(
+                                "PRNTUTIL7",
+                                "Attempt to divide by zero in mod function",
+                            ));
+                        }
+                        Value::Int(x.wrapping_rem(*y))
+                    }
+                    (x, y) => {
+                        let (x, y) = (num(name, x)?, num(name, y)?);
+                        Value::Float(x - (x / y).trunc() * y)
+                    }
+                }
+            })
+        },
+    },
+    Builtin {
+        names: &["abs"],
+        arity: Arity::Own,
+        call: |_e, name, a| {
+            Ok(match &a.first() {
+                Some(Value::Int(i)) => Value::Int(i.abs()),
+                Some(v) => Value::Float(num(name, v)?.abs()),
+                None => return Err(RuleError::new("ARGACCES4", "abs expects one argument")),
+            })
+        },
+    },
+    Builtin {
+        names: &["min", "max"],
+        arity: Arity::AtLeast(1),
+        call: |_e, name, a| {
+            Ok({
+                let mut best = a[0].clone();
+                num(name, &best)?;
+                for v in &a[1..] {
+                    let better = if name == "min" {
+                        num(name, v)? < num(name, &best)?
+                    } else {
+                        num(name, v)? > num(name, &best)?
+                    };
+                    if better {
+                        best = v.clone();
+                    }
+                }
+                best
+            })
+        },
+    },
+    Builtin {
+        names: &["integer"],
+        arity: Arity::Own,
+        call: |_e, name, a| Ok(Value::Int(int(name, a.first().unwrap_or(&Value::Void))?)),
+    },
+    Builtin {
+        names: &["float"],
+        arity: Arity::Own,
+        call: |_e, name, a| Ok(Value::Float(num(name, a.first().unwrap_or(&Value::Void))?)),
+    },
+    Builtin {
+        names: &["round"],
+        arity: Arity::Own,
+        call: |_e, name, a| {
+            Ok(Value::Int(
+                num(name, a.first().unwrap_or(&Value::Void))?.round() as i64,
+            ))
+        },
+    },
+    Builtin {
+        names: &["sqrt"],
+        arity: Arity::Own,
+        call: |_e, name, a| {
+            Ok(Value::Float(
+                num(name, a.first().unwrap_or(&Value::Void))?.sqrt(),
+            ))
+        },
+    },
+    Builtin {
+        names: &["exp"],
+        arity: Arity::Own,
+        call: |_e, name, a| {
+            Ok(Value::Float(
+                num(name, a.first().unwrap_or(&Value::Void))?.exp(),
+            ))
+        },
+    },
+    Builtin {
+        names: &["log"],
+        arity: Arity::Own,
+        call: |_e, name, a| {
+            Ok(Value::Float(
+                num(name, a.first().unwrap_or(&Value::Void))?.ln(),
+            ))
+        },
+    },
+    Builtin {
+        names: &["**"],
+        arity: Arity::Exactly(2),
+        call: |_e, name, a| Ok(Value::Float(num(name, &a[0])?.powf(num(name, &a[1])?))),
+    },
+    Builtin {
+        names: &["pi"],
+        arity: Arity::Own,
+        call: |_e, _name, _a| Ok(Value::Float(std::f64::consts::PI)),
+    },
+    Builtin {
+        names: &["numberp"],
+        arity: Arity::Own,
+        call: |_e, _name, a| Ok(Value::bool(a.first().is_some_and(Value::is_number))),
+    },
+    Builtin {
+        names: &["lexemep"],
+        arity: Arity::Own,
+        call: |_e, _name, a| Ok(Value::bool(a.first().is_some_and(|v| v.lexeme().is_some()))),
+    },
+    Builtin {
+        names: &["symbolp"],
+        arity: Arity::Own,
+        call: |_e, _name, a| Ok(Value::bool(matches!(a.first(), Some(Value::Symbol(_))))),
+    },
+    Builtin {
+        names: &["stringp"],
+        arity: Arity::Own,
+        call: |_e, _name, a| Ok(Value::bool(matches!(a.first(), Some(Value::Str(_))))),
+    },
+    Builtin {
+        names: &["integerp"],
+        arity: Arity::Own,
+        call: |_e, _name, a| Ok(Value::bool(matches!(a.first(), Some(Value::Int(_))))),
+    },
+    Builtin {
+        names: &["floatp"],
+        arity: Arity::Own,
+        call: |_e, _name, a| Ok(Value::bool(matches!(a.first(), Some(Value::Float(_))))),
+    },
+    Builtin {
+        names: &["multifieldp"],
+        arity: Arity::Own,
+        call: |_e, _name, a| Ok(Value::bool(matches!(a.first(), Some(Value::Multi(_))))),
+    },
+    Builtin {
+        names: &["evenp"],
+        arity: Arity::Own,
+        call: |_e, name, a| {
+            Ok(Value::bool(
+                int(name, a.first().unwrap_or(&Value::Void))? % 2 == 0,
+            ))
+        },
+    },
+    Builtin {
+        names: &["oddp"],
+        arity: Arity::Own,
+        call: |_e, name, a| {
+            Ok(Value::bool(
+                int(name, a.first().unwrap_or(&Value::Void))? % 2 != 0,
+            ))
+        },
+    },
+    Builtin {
+        names: &["type"],
+        arity: Arity::Own,
+        call: |_e, _name, a| Ok(Value::sym(a.first().map_or("VOID", Value::type_name))),
+    },
+    Builtin {
+        names: &["nth$", "nth"],
+        arity: Arity::Exactly(2),
+        call: |_e, name, a| {
+            Ok({
+                let i = int(name, &a[0])?;
+                // Out of range is nil in CLIPS 6.30, not an error (wine.clp relies on it).
+                let items = a[1].fields();
+                let at = usize::try_from(i).ok().and_then(|i| i.checked_sub(1));
+                at.and_then(|i| items.get(i))
+                    .cloned()
+                    .unwrap_or_else(|| Value::sym("nil"))
+            })
+        },
+    },
+    Builtin {
+        names: &["length$", "length"],
+        arity: Arity::Exactly(1),
+        call: |_e, name, a| {
+            Ok({
+                match &a[0] {
+                    Value::Multi(m) => Value::Int(m.len() as i64),
+                    Value::Str(s) | Value::Symbol(s) => Value::Int(s.chars().count() as i64),
+                    v => return Err(wrong(name, "a multifield or string", v)),
+                }
+            })
+        },
+    },
+    Builtin {
+        names: &["member$", "member"],
+        arity: Arity::Exactly(2),
+        call: |_e, _name, a| {
+            Ok({
+                let items = a[1].fields();
+                match &a[0] {
+                    Value::Multi(needle) => {
+                        let n = needle.len();
+                        let at = (0..=items.len().saturating_sub(n))
+                            .find(|&i| n <= items.len() && items[i..i + n] == needle[..]);
+                        match at {
+                            Some(i) => Value::multi(vec![
+                                Value::Int(i as i64 + 1),
+                                Value::Int((i + n) as i64),
+                            ]),
+                            None => Value::bool(false),
+                        }
+                    }
+                    v => match items.iter().position(|x| x == v) {
+                        Some(i) => Value::Int(i as i64 + 1),
+                        None => Value::bool(false),
+                    },
+                }
+            })
+        },
+    },
+    Builtin {
+        names: &["create$", "mv-append"],
+        arity: Arity::Own,
+        call: |_e, _name, a| Ok(Value::multi(a.iter().flat_map(Value::fields).collect())),
+    },
+    Builtin {
+        names: &["subseq$"],
+        arity: Arity::Exactly(3),
+        call: |_e, name, a| {
+            Ok({
+                let items = a[0].fields();
+                let (from, to) = (int(name, &a[1])?.max(1) as usize, int(name, &a[2])?);
+                let to = (to.max(0) as usize).min(items.len());
+                Value::multi(if from > to {
+                    Vec::new()
+                } else {
+                    items[from - 1..to].to_vec()
+                })
+            })
+        },
+    },
+    Builtin {
+        names: &["first$"],
+        arity: Arity::Own,
+        call: |_e, _name, a| {
+            Ok(Value::multi(
+                a.first()
+                    .map(Value::fields)
+                    .unwrap_or_default()
+                    .into_iter()
+                    .take(1)
+                    .collect(),
+            ))
+        },
+    },
+    Builtin {
+        names: &["rest$"],
+        arity: Arity::Own,
+        call: |_e, _name, a| {
+            Ok(Value::multi(
+                a.first()
+                    .map(Value::fields)
+                    .unwrap_or_default()
+                    .into_iter()
+                    .skip(1)
+                    .collect(),
+            ))
+        },
+    },
+    Builtin {
+        names: &["delete$"],
+        arity: Arity::Exactly(3),
+        call: |_e, name, a| {
+            Ok({
+                let mut items = a[0].fields();
+                let range = index_range(name, &a[1], &a[2], items.len())?;
+                items.drain(range);
+                Value::multi(items)
+            })
+        },
+    },
+    Builtin {
+        names: &["insert$"],
+        arity: Arity::AtLeast(3),
+        call: |_e, name, a| {
+            Ok({
+                let mut items = a[0].fields();
+                let at = int(name, &a[1])? as usize;
+                if at < 1 || at > items.len() + 1 {
+                    return Err(RuleError::new(
+                        "MULTIFUN1",
+                        format!("Multifield index {at} out of range in function insert$"),
+                    ));
+                }
+                let new: Vec<Value> = a[2..].iter().flat_map(Value::fields).collect();
+                items.splice(at - 1..at - 1, new);
+                Value::multi(items)
+            })
+        },
+    },
+    Builtin {
+        names: &["replace$"],
+        arity: Arity::AtLeast(4),
+        call: |_e, name, a| {
+            Ok({
+                let mut items = a[0].fields();
+                let range = index_range(name, &a[1], &a[2], items.len())?;
+                let new: Vec<Value> = a[3..].iter().flat_map(Value::fields).collect();
+                items.splice(range, new);
+                Value::multi(items)
+            })
+        },
+    },
+    Builtin {
+        names: &["subsetp"],
+        arity: Arity::Exactly(2),
+        call: |_e, _name, a| {
+            Ok({
+                let big = a[1].fields();
+                Value::bool(a[0].fields().iter().all(|v| big.contains(v)))
+            })
+        },
+    },
+    Builtin {
+        names: &["implode$"],
+        arity: Arity::Exactly(1),
+        call: |_e, _name, a| {
+            Ok({
+                let items = a[0].fields();
+                Value::string(
+                    &items
+                        .iter()
+                        .map(|v| v.written().to_string())
+                        .collect::<Vec<_>>()
+                        .join(" "),
+                )
+            })
+        },
+    },
+    Builtin {
+        names: &["explode$"],
+        arity: Arity::Exactly(1),
+        call: |_e, name, a| {
+            Ok({
+                let s = text(name, &a[0])?;
+                let forms =
+                    super::lexer::read_all(&s).map_err(|e| RuleError::new("", e.message))?;
+                Value::multi(
+                    forms
+                        .into_iter()
+                        .filter_map(|f| match f {
+                            super::lexer::Sexp::Atom(super::lexer::Atom::Value(v), _) => Some(v),
+                            _ => None,
+                        })
+                        .collect(),
+                )
+            })
+        },
+    },
+    Builtin {
+        names: &["str-cat", "sym-cat"],
+        arity: Arity::Own,
+        call: |_e, name, a| {
+            Ok({
+                let mut s = String::new();
+                for v in a {
+                    s.push_str(&v.display().to_string());
+                }
+                if name == "str-cat" {
+                    Value::string(&s)
+                } else {
+                    Value::sym(&s)
+                }
+            })
+        },
+    },
+    Builtin {
+        names: &["lowcase", "upcase"],
+        arity: Arity::Exactly(1),
+        call: |_e, name, a| {
+            Ok({
+                let s = text(name, &a[0])?;
+                let s = if name == "lowcase" {
+                    s.to_lowercase()
+                } else {
+                    s.to_uppercase()
+                };
+                match &a[0] {
+                    Value::Str(_) => Value::string(&s),
+                    _ => Value::sym(&s),
+                }
+            })
+        },
+    },
+    Builtin {
+        names: &["str-length"],
+        arity: Arity::Own,
+        call: |_e, name, a| {
+            Ok(Value::Int(
+                text(name, a.first().unwrap_or(&Value::Void))?
+                    .chars()
+                    .count() as i64,
+            ))
+        },
+    },
+    Builtin {
+        names: &["str-index"],
+        arity: Arity::Exactly(2),
+        call: |_e, name, a| {
+            Ok({
+                let (needle, hay) = (text(name, &a[0])?, text(name, &a[1])?);
+                match hay.find(&needle) {
+                    Some(i) => Value::Int(hay[..i].chars().count() as i64 + 1),
+                    None => Value::bool(false),
+                }
+            })
+        },
+    },
+    Builtin {
+        names: &["sub-string"],
+        arity: Arity::Exactly(3),
+        call: |_e, name, a| {
+            Ok({
+                let (from, to) = (int(name, &a[0])?, int(name, &a[1])?);
+                let s: Vec<char> = text(name, &a[2])?.chars().collect();
+                let from = from.max(1) as usize;
+                let to = (to.max(0) as usize).min(s.len());
+                Value::string(&if from > to {
+                    String::new()
+                } else {
+                    s[from - 1..to].iter().collect()
+                })
+            })
+        },
+    },
+    Builtin {
+        names: &["str-compare"],
+        arity: Arity::Exactly(2),
+        call: |_e, name, a| {
+            Ok({
+                Value::Int(match text(name, &a[0])?.cmp(&text(name, &a[1])?) {
+                    Less => -1,
+                    Equal => 0,
+                    Greater => 1,
+                })
+            })
+        },
+    },
+    Builtin {
+        names: &["string-to-field"],
+        arity: Arity::Own,
+        call: |_e, name, a| {
+            Ok({
+                let s = text(name, a.first().unwrap_or(&Value::Void))?;
+                read_token(&s).0
+            })
+        },
+    },
+    Builtin {
+        names: &["integer-to-string"],
+        arity: Arity::Own,
+        call: |_e, name, a| {
+            Ok(Value::string(
+                &int(name, a.first().unwrap_or(&Value::Void))?.to_string(),
+            ))
+        },
+    },
+    Builtin {
+        names: &["fact-index"],
+        arity: Arity::Own,
+        call: |_e, name, a| {
+            Ok(match a.first() {
+                Some(Value::Fact(id)) => Value::Int(*id as i64),
+                Some(v) => return Err(wrong(name, "a fact address", v)),
+                None => {
+                    return Err(RuleError::new(
+                        "ARGACCES4",
+                        "fact-index expects one argument",
+                    ))
+                }
+            })
+        },
+    },
+    Builtin {
+        names: &["fact-existp"],
+        arity: Arity::Own,
+        call: |e, _name, a| {
+            Ok(match a.first() {
+                Some(Value::Fact(id)) => Value::bool(e.facts.contains_key(id)),
+                Some(Value::Int(i)) => Value::bool(*i >= 0 && e.facts.contains_key(&(*i as u64))),
+                _ => Value::bool(false),
+            })
+        },
+    },
+    Builtin {
+        names: &["retract"],
+        arity: Arity::Own,
+        call: |e, _name, a| e.retract_values(a.to_vec()),
+    },
+    Builtin {
+        names: &["printout"],
+        arity: Arity::AtLeast(1),
+        call: |e, name, a| {
+            Ok({
+                let router = text(name, &a[0])?;
+                let mut out = String::new();
+                for v in &a[1..] {
+                    match v {
+                        Value::Symbol(s) if &**s == "crlf" => out.push('\n'),
+                        Value::Symbol(s) if &**s == "tab" => out.push('\t'),
+                        Value::Symbol(s) if &**s == "vtab" => out.push('\u{b}'),
+                        Value::Symbol(s) if &**s == "ff" => out.push('\u{c}'),
+                        v => out.push_str(&v.display().to_string()),
+                    }
+                }
+                e.route(&router, &out)?;
+                Value::Void
+            })
+        },
+    },
+    Builtin {
+        names: &["format"],
+        arity: Arity::AtLeast(2),
+        call: |e, name, a| {
+            Ok({
+                let control = text(name, &a[1])?;
+                let s = format(&control, &a[2..])?;
+                match &a[0] {
+                    Value::Symbol(r) if &**r == "nil" => {}
+                    r => {
+                        let router = text(name, r)?;
+                        e.route(&router, &s)?;
+                    }
+                }
+                Value::string(&s)
+            })
+        },
+    },
+    Builtin {
+        names: &["read"],
+        arity: Arity::Own,
+        call: |e, _name, _a| Ok(e.read_value()),
+    },
+    Builtin {
+        names: &["readline"],
+        arity: Arity::Own,
+        call: |e, _name, _a| {
+            Ok(match e.read_rest_of_line() {
+                Some(line) => Value::string(&line),
+                None => Value::sym("EOF"),
+            })
+        },
+    },
+    Builtin {
+        names: &["open"],
+        arity: Arity::Between(2, 3),
+        call: |e, name, a| {
+            Ok({
+                let path = text(name, &a[0])?;
+                let router = text(name, &a[1])?;
+                let mode = a
+                    .get(2)
+                    .map(|m| text(name, m))
+                    .transpose()?
+                    .unwrap_or_else(|| "r".into());
+                if !matches!(mode.as_str(), "w" | "a") {
+                    return Err(RuleError::new("", format!("open {path}: only the modes \"w\" and \"a\" are supported (files are written into the output directory)")));
+                }
+                let Some(dir) = e.out_dir.clone() else {
+                    return Err(RuleError::new(
+                        "",
+                        format!(
+                            "open {path}: writing files needs an output directory (--out-dir DIR)"
+                        ),
+                    ));
+                };
+                let p = std::path::Path::new(&path);
+                if p.is_absolute()
+                    || p.components()
+                        .any(|c| !matches!(c, std::path::Component::Normal(_)))
+                {
+                    return Err(RuleError::new("", format!("open {path}: only plain relative paths inside the output directory are allowed (no absolute paths or ..)")));
+                }
+                let full = format!("{dir}/{path}");
+                match e.io.open(&full, &router, mode == "a") {
+                    Ok(()) => {
+                        e.open_routers.push(router);
+                        Value::bool(true)
+                    }
+                    Err(e) => return Err(RuleError::new("", format!("open {path}: {e}"))),
+                }
+            })
+        },
+    },
+    Builtin {
+        names: &["close"],
+        arity: Arity::Own,
+        call: |e, name, a| {
+            Ok({
+                let routers = match a.first() {
+                    Some(r) => vec![text(name, r)?],
+                    None => e.open_routers.clone(),
+                };
+                let mut any = false;
+                for r in routers {
+                    any |= e.io.close(&r);
+                    e.open_routers.retain(|x| *x != r);
+                }
+                Value::bool(any)
+            })
+        },
+    },
+    Builtin {
+        names: &["halt"],
+        arity: Arity::Own,
+        call: |e, _name, _a| {
+            Ok({
+                e.halted = true;
+                Value::Void
+            })
+        },
+    },
+    Builtin {
+        names: &["return"],
+        arity: Arity::Own,
+        call: |e, _name, a| {
+            Ok({
+                e.returning = Some(a.first().cloned().unwrap_or(Value::Void));
+                // Outside a deffunction, `return` ends the rule and its module's focus.
+                if e.depth == 0 {
+                    e.rule_returned = true;
+                }
+                Value::Void
+            })
+        },
+    },
+    Builtin {
+        names: &["break"],
+        arity: Arity::Own,
+        call: |e, _name, _a| {
+            Ok({
+                e.returning = Some(Value::Void);
+                Value::Void
+            })
+        },
+    },
+    Builtin {
+        names: &["focus"],
+        arity: Arity::AtLeast(1),
+        call: |e, name, a| {
+            Ok({
+                let modules = a
+                    .iter()
+                    .map(|m| e.find_module(&text(name, m)?))
+                    .collect::<Result<Vec<_>>>()?;
+                // (focus A B) leaves A on top.
+                for &m in modules.iter().rev() {
+                    e.focus_on(m);
+                }
+                Value::bool(true)
+            })
+        },
+    },
+    Builtin {
+        names: &["pop-focus"],
+        arity: Arity::Own,
+        call: |e, _name, _a| {
+            Ok(match e.pop_focus() {
+                Some(m) => e.module_symbol(m),
+                None => Value::bool(false),
+            })
+        },
+    },
+    Builtin {
+        names: &["clear-focus-stack"],
+        arity: Arity::Own,
+        call: |e, _name, _a| {
+            Ok({
+                e.clear_focus();
+                Value::Void
+            })
+        },
+    },
+    Builtin {
+        names: &["list-focus-stack"],
+        arity: Arity::Own,
+        call: |e, _name, _a| {
+            Ok({
+                let names: Vec<String> = e
+                    .focus
+                    .iter()
+                    .rev()
+                    .map(|&m| format!("{}\n", e.templates.modules[m].name))
+                    .collect();
+                e.io.write("wdisplay", &names.concat());
+                Value::Void
+            })
+        },
+    },
+    Builtin {
+        names: &["get-focus-stack"],
+        arity: Arity::Own,
+        call: |e, _name, _a| {
+            Ok(Value::multi(
+                e.focus.iter().rev().map(|&m| e.module_symbol(m)).collect(),
+            ))
+        },
+    },
+    Builtin {
+        names: &["get-focus"],
+        arity: Arity::Own,
+        call: |e, _name, _a| {
+            Ok(match e.focus.last() {
+                Some(&m) => e.module_symbol(m),
+                None => Value::bool(false),
+            })
+        },
+    },
+    Builtin {
+        names: &["get-current-module"],
+        arity: Arity::Own,
+        call: |e, _name, _a| Ok(e.module_symbol(e.templates.current)),
+    },
+    Builtin {
+        names: &["set-current-module"],
+        arity: Arity::Exactly(1),
+        call: |e, name, a| {
+            Ok({
+                let old = e.module_symbol(e.templates.current);
+                e.templates.current = e.find_module(&text(name, &a[0])?)?;
+                old
+            })
+        },
+    },
+    Builtin {
+        names: &["set-fact-duplication"],
+        arity: Arity::Own,
+        call: |e, _name, a| {
+            Ok({
+                let old = e.fact_duplication;
+                e.fact_duplication = a.first().is_some_and(Value::is_true);
+                Value::bool(old)
+            })
+        },
+    },
+    Builtin {
+        names: &["get-fact-duplication"],
+        arity: Arity::Own,
+        call: |e, _name, _a| Ok(Value::bool(e.fact_duplication)),
+    },
+    Builtin {
+        names: &["progn"],
+        arity: Arity::Own,
+        call: |_e, _name, a| Ok(a.last().cloned().unwrap_or(Value::bool(false))),
+    },
+    Builtin {
+        names: &["void"],
+        arity: Arity::Own,
+        call: |_e, _name, _a| Ok(Value::Void),
+    },
+    Builtin {
+        names: &["gensym", "gensym*"],
+        arity: Arity::Own,
+        call: |e, _name, _a| {
+            Ok({
+                e.next_gensym += 1;
+                Value::sym(&format!("gen{}", e.next_gensym))
+            })
+        },
+    },
+    Builtin {
+        names: &["seed"],
+        arity: Arity::Own,
+        call: |_e, _name, _a| Ok(Value::Void),
+    },
+    Builtin {
+        names: &["time"],
+        arity: Arity::Own,
+        call: |_e, _name, _a| Ok(Value::Float(0.0)),
+    },
+    Builtin {
+        names: &["reset"],
+        arity: Arity::Own,
+        call: |e, _name, _a| {
+            Ok({
+                e.reset()?;
+                Value::Void
+            })
+        },
+    },
+    Builtin {
+        names: &["run"],
+        arity: Arity::Own,
+        call: |e, name, a| {
+            Ok({
+                let limit = a.first().map(|v| int(name, v)).transpose()?;
+                Value::Int(e.run(limit)? as i64)
+            })
+        },
+    },
+    Builtin {
+        names: &["facts"],
+        arity: Arity::Own,
+        call: |e, _name, _a| {
+            Ok({
+                e.print_facts();
+                Value::Void
+            })
+        },
+    },
+    Builtin {
+        names: &["agenda"],
+        arity: Arity::Own,
+        call: |e, _name, _a| {
+            Ok({
+                let mut s = String::new();
+                // The current module's agenda; nothing at all when it is empty.
+                let lines: Vec<String> = e
+                    .agenda
+                    .of(e.templates.current)
+                    .map(|(k, act)| {
+                        format!(
+                            "{:<6} {}: {}\n",
+                            k.0,
+                            e.rules[act.rule].name,
+                            e.basis_text(act.token)
+                        )
+                    })
+                    .collect();
+                for l in &lines {
+                    s.push_str(l);
+                }
+                if !lines.is_empty() {
+                    s.push_str(&format!(
+                        "For a total of {} activation{}.\n",
+                        lines.len(),
+                        if lines.len() == 1 { "" } else { "s" }
+                    ));
+                }
+                e.route("t", &s)?;
+                Value::Void
+            })
+        },
+    },
+    Builtin {
+        names: &["random", "symbol-to-instance-name", "assert-string"],
+        arity: Arity::Own,
+        call: |_e, name, _a| {
+            Err(RuleError::new(
+                "",
+                format!("function {name} is outside asmplan's CLIPS subset"),
+            ))
+        },
+    },
 ];
 
+/// Whether `name` is a function of the subset: a built-in or a special form that
+/// the evaluator handles itself (`and`, `or`, which stop at the first decisive
+/// argument).
 pub fn is_function(name: &str) -> bool {
-    NAMES.contains(&name)
+    SPECIAL_FORMS.contains(&name) || lookup(name).is_some()
+}
+
+/// Functions evaluated in [`super::actions`] because they must not evaluate all their
+/// arguments first.
+const SPECIAL_FORMS: &[&str] = &["and", "or"];
+
+/// How many arguments a built-in takes; the dispatcher checks it before the call, with
+/// CLIPS's message. `Own`: the function checks its arguments itself.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Arity {
+    Exactly(usize),
+    AtLeast(usize),
+    Between(usize, usize),
+    Own,
+}
+
+impl Arity {
+    fn check(self, name: &str, args: &[Value]) -> Result<()> {
+        match self {
+            Arity::Exactly(n) => count(name, args, n, Some(n)),
+            Arity::AtLeast(n) => count(name, args, n, None),
+            Arity::Between(lo, hi) => count(name, args, lo, Some(hi)),
+            Arity::Own => Ok(()),
+        }
+    }
+}
+
+/// One built-in function, as CLIPS's `DefineFunction` declares one: its names (an
+/// alias shares the entry), its arity, and the function, called with the engine, the
+/// name it was called by, and the evaluated arguments.
+pub struct Builtin {
+    pub names: &'static [&'static str],
+    pub arity: Arity,
+    pub call: fn(&mut Engine, &str, &[Value]) -> Result<Value>,
+}
+
+/// The built-in named `name`.
+fn lookup(name: &str) -> Option<&'static Builtin> {
+    static INDEX: std::sync::OnceLock<rustc_hash::FxHashMap<&'static str, &'static Builtin>> =
+        std::sync::OnceLock::new();
+    INDEX
+        .get_or_init(|| {
+            BUILTINS
+                .iter()
+                .flat_map(|b| b.names.iter().map(move |n| (*n, b)))
+                .collect()
+        })
+        .get(name)
+        .copied()
 }
 
 fn wrong(name: &str, what: &str, v: &Value) -> RuleError {
@@ -216,555 +1138,16 @@ fn compare(name: &str, args: &[Value], ok: fn(std::cmp::Ordering) -> bool) -> Re
 }
 
 impl Engine {
+    /// Calls the built-in function `name` (see [`BUILTINS`]).
     pub(crate) fn builtin(&mut self, name: &str, args: Vec<Value>) -> Result<Value> {
-        use std::cmp::Ordering::*;
-        let a = &args;
-        Ok(match name {
-            "eq" => {
-                count(name, a, 2, None)?;
-                Value::bool(a[1..].iter().all(|v| *v == a[0]))
-            }
-            "neq" => {
-                count(name, a, 2, None)?;
-                Value::bool(a[1..].iter().all(|v| *v != a[0]))
-            }
-            "=" => compare(name, a, |o| o == Equal)?,
-            "<>" | "!=" => {
-                count(name, a, 2, None)?;
-                let first = num(name, &a[0])?;
-                let mut all = true;
-                for v in &a[1..] {
-                    all &= num(name, v)? != first;
-                }
-                Value::bool(all)
-            }
-            "<" => compare(name, a, |o| o == Less)?,
-            "<=" => compare(name, a, |o| o != Greater)?,
-            ">" => compare(name, a, |o| o == Greater)?,
-            ">=" => compare(name, a, |o| o != Less)?,
-            "not" => {
-                count(name, a, 1, Some(1))?;
-                Value::bool(!a[0].is_true())
-            }
-            "+" => arith(name, a, i64::checked_add, |x, y| x + y)?,
-            "-" => {
-                count(name, a, 2, None)?;
-                arith(name, a, i64::checked_sub, |x, y| x - y)?
-            }
-            "*" => arith(name, a, i64::checked_mul, |x, y| x * y)?,
-            "/" => {
-                count(name, a, 1, None)?;
-                let mut acc = num(name, &a[0])?;
-                for v in &a[1..] {
-                    let d = num(name, v)?;
-                    if d == 0.0 {
-                        return Err(RuleError::new(
-                            "PRNTUTIL7",
-                            "Attempt to divide by zero in / function",
-                        ));
-                    }
-                    acc /= d;
-                }
-                Value::Float(acc)
-            }
-            "div" => {
-                count(name, a, 1, None)?;
-                let mut acc = int(name, &a[0])?;
-                for v in &a[1..] {
-                    let d = int(name, v)?;
-                    if d == 0 {
-                        return Err(RuleError::new(
-                            "PRNTUTIL7",
-                            "Attempt to divide by zero in div function",
-                        ));
-                    }
-                    acc = acc.wrapping_div(d);
-                }
-                Value::Int(acc)
-            }
-            "mod" => {
-                count(name, a, 2, Some(2))?;
-                match (&a[0], &a[1]) {
-                    (Value::Int(x), Value::Int(y)) => {
-                        if *y == 0 {
-                            return Err(RuleError::new(
-                                "PRNTUTIL7",
-                                "Attempt to divide by zero in mod function",
-                            ));
-                        }
-                        Value::Int(x.wrapping_rem(*y))
-                    }
-                    (x, y) => {
-                        let (x, y) = (num(name, x)?, num(name, y)?);
-                        Value::Float(x - (x / y).trunc() * y)
-                    }
-                }
-            }
-            "abs" => match &a.first() {
-                Some(Value::Int(i)) => Value::Int(i.abs()),
-                Some(v) => Value::Float(num(name, v)?.abs()),
-                None => return Err(RuleError::new("ARGACCES4", "abs expects one argument")),
-            },
-            "min" | "max" => {
-                count(name, a, 1, None)?;
-                let mut best = a[0].clone();
-                num(name, &best)?;
-                for v in &a[1..] {
-                    let better = if name == "min" {
-                        num(name, v)? < num(name, &best)?
-                    } else {
-                        num(name, v)? > num(name, &best)?
-                    };
-                    if better {
-                        best = v.clone();
-                    }
-                }
-                best
-            }
-            "integer" => Value::Int(int(name, a.first().unwrap_or(&Value::Void))?),
-            "float" => Value::Float(num(name, a.first().unwrap_or(&Value::Void))?),
-            "round" => Value::Int(num(name, a.first().unwrap_or(&Value::Void))?.round() as i64),
-            "sqrt" => Value::Float(num(name, a.first().unwrap_or(&Value::Void))?.sqrt()),
-            "exp" => Value::Float(num(name, a.first().unwrap_or(&Value::Void))?.exp()),
-            "log" => Value::Float(num(name, a.first().unwrap_or(&Value::Void))?.ln()),
-            "**" => {
-                count(name, a, 2, Some(2))?;
-                Value::Float(num(name, &a[0])?.powf(num(name, &a[1])?))
-            }
-            "pi" => Value::Float(std::f64::consts::PI),
-            "numberp" => Value::bool(a.first().is_some_and(Value::is_number)),
-            "lexemep" => Value::bool(a.first().is_some_and(|v| v.lexeme().is_some())),
-            "symbolp" => Value::bool(matches!(a.first(), Some(Value::Symbol(_)))),
-            "stringp" => Value::bool(matches!(a.first(), Some(Value::Str(_)))),
-            "integerp" => Value::bool(matches!(a.first(), Some(Value::Int(_)))),
-            "floatp" => Value::bool(matches!(a.first(), Some(Value::Float(_)))),
-            "multifieldp" => Value::bool(matches!(a.first(), Some(Value::Multi(_)))),
-            "evenp" => Value::bool(int(name, a.first().unwrap_or(&Value::Void))? % 2 == 0),
-            "oddp" => Value::bool(int(name, a.first().unwrap_or(&Value::Void))? % 2 != 0),
-            "type" => Value::sym(a.first().map_or("VOID", Value::type_name)),
-            "nth$" | "nth" => {
-                count(name, a, 2, Some(2))?;
-                let i = int(name, &a[0])?;
-                // Out of range is nil in CLIPS 6.30, not an error (wine.clp relies on it).
-                let items = a[1].fields();
-                let at = usize::try_from(i).ok().and_then(|i| i.checked_sub(1));
-                at.and_then(|i| items.get(i))
-                    .cloned()
-                    .unwrap_or_else(|| Value::sym("nil"))
-            }
-            "length$" | "length" => {
-                count(name, a, 1, Some(1))?;
-                match &a[0] {
-                    Value::Multi(m) => Value::Int(m.len() as i64),
-                    Value::Str(s) | Value::Symbol(s) => Value::Int(s.chars().count() as i64),
-                    v => return Err(wrong(name, "a multifield or string", v)),
-                }
-            }
-            "member$" | "member" => {
-                count(name, a, 2, Some(2))?;
-                let items = a[1].fields();
-                match &a[0] {
-                    Value::Multi(needle) => {
-                        let n = needle.len();
-                        let at = (0..=items.len().saturating_sub(n))
-                            .find(|&i| n <= items.len() && items[i..i + n] == needle[..]);
-                        match at {
-                            Some(i) => Value::multi(vec![
-                                Value::Int(i as i64 + 1),
-                                Value::Int((i + n) as i64),
-                            ]),
-                            None => Value::bool(false),
-                        }
-                    }
-                    v => match items.iter().position(|x| x == v) {
-                        Some(i) => Value::Int(i as i64 + 1),
-                        None => Value::bool(false),
-                    },
-                }
-            }
-            "create$" | "mv-append" => Value::multi(a.iter().flat_map(Value::fields).collect()),
-            "subseq$" => {
-                count(name, a, 3, Some(3))?;
-                let items = a[0].fields();
-                let (from, to) = (int(name, &a[1])?.max(1) as usize, int(name, &a[2])?);
-                let to = (to.max(0) as usize).min(items.len());
-                Value::multi(if from > to {
-                    Vec::new()
-                } else {
-                    items[from - 1..to].to_vec()
-                })
-            }
-            "first$" => Value::multi(
-                a.first()
-                    .map(Value::fields)
-                    .unwrap_or_default()
-                    .into_iter()
-                    .take(1)
-                    .collect(),
-            ),
-            "rest$" => Value::multi(
-                a.first()
-                    .map(Value::fields)
-                    .unwrap_or_default()
-                    .into_iter()
-                    .skip(1)
-                    .collect(),
-            ),
-            "delete$" => {
-                count(name, a, 3, Some(3))?;
-                let mut items = a[0].fields();
-                let range = index_range(name, &a[1], &a[2], items.len())?;
-                items.drain(range);
-                Value::multi(items)
-            }
-            "insert$" => {
-                count(name, a, 3, None)?;
-                let mut items = a[0].fields();
-                let at = int(name, &a[1])? as usize;
-                if at < 1 || at > items.len() + 1 {
-                    return Err(RuleError::new(
-                        "MULTIFUN1",
-                        format!("Multifield index {at} out of range in function insert$"),
-                    ));
-                }
-                let new: Vec<Value> = a[2..].iter().flat_map(Value::fields).collect();
-                items.splice(at - 1..at - 1, new);
-                Value::multi(items)
-            }
-            "replace$" => {
-                count(name, a, 4, None)?;
-                let mut items = a[0].fields();
-                let range = index_range(name, &a[1], &a[2], items.len())?;
-                let new: Vec<Value> = a[3..].iter().flat_map(Value::fields).collect();
-                items.splice(range, new);
-                Value::multi(items)
-            }
-            "subsetp" => {
-                count(name, a, 2, Some(2))?;
-                let big = a[1].fields();
-                Value::bool(a[0].fields().iter().all(|v| big.contains(v)))
-            }
-            "implode$" => {
-                count(name, a, 1, Some(1))?;
-                let items = a[0].fields();
-                Value::string(
-                    &items
-                        .iter()
-                        .map(|v| v.written().to_string())
-                        .collect::<Vec<_>>()
-                        .join(" "),
-                )
-            }
-            "explode$" => {
-                count(name, a, 1, Some(1))?;
-                let s = text(name, &a[0])?;
-                let forms =
-                    super::lexer::read_all(&s).map_err(|e| RuleError::new("", e.message))?;
-                Value::multi(
-                    forms
-                        .into_iter()
-                        .filter_map(|f| match f {
-                            super::lexer::Sexp::Atom(super::lexer::Atom::Value(v), _) => Some(v),
-                            _ => None,
-                        })
-                        .collect(),
-                )
-            }
-            "str-cat" | "sym-cat" => {
-                let mut s = String::new();
-                for v in a {
-                    s.push_str(&v.display().to_string());
-                }
-                if name == "str-cat" {
-                    Value::string(&s)
-                } else {
-                    Value::sym(&s)
-                }
-            }
-            "lowcase" | "upcase" => {
-                count(name, a, 1, Some(1))?;
-                let s = text(name, &a[0])?;
-                let s = if name == "lowcase" {
-                    s.to_lowercase()
-                } else {
-                    s.to_uppercase()
-                };
-                match &a[0] {
-                    Value::Str(_) => Value::string(&s),
-                    _ => Value::sym(&s),
-                }
-            }
-            "str-length" => Value::Int(
-                text(name, a.first().unwrap_or(&Value::Void))?
-                    .chars()
-                    .count() as i64,
-            ),
-            "str-index" => {
-                count(name, a, 2, Some(2))?;
-                let (needle, hay) = (text(name, &a[0])?, text(name, &a[1])?);
-                match hay.find(&needle) {
-                    Some(i) => Value::Int(hay[..i].chars().count() as i64 + 1),
-                    None => Value::bool(false),
-                }
-            }
-            "sub-string" => {
-                count(name, a, 3, Some(3))?;
-                let (from, to) = (int(name, &a[0])?, int(name, &a[1])?);
-                let s: Vec<char> = text(name, &a[2])?.chars().collect();
-                let from = from.max(1) as usize;
-                let to = (to.max(0) as usize).min(s.len());
-                Value::string(&if from > to {
-                    String::new()
-                } else {
-                    s[from - 1..to].iter().collect()
-                })
-            }
-            "str-compare" => {
-                count(name, a, 2, Some(2))?;
-                Value::Int(match text(name, &a[0])?.cmp(&text(name, &a[1])?) {
-                    Less => -1,
-                    Equal => 0,
-                    Greater => 1,
-                })
-            }
-            "string-to-field" => {
-                let s = text(name, a.first().unwrap_or(&Value::Void))?;
-                read_token(&s).0
-            }
-            "integer-to-string" => {
-                Value::string(&int(name, a.first().unwrap_or(&Value::Void))?.to_string())
-            }
-            "fact-index" => match a.first() {
-                Some(Value::Fact(id)) => Value::Int(*id as i64),
-                Some(v) => return Err(wrong(name, "a fact address", v)),
-                None => {
-                    return Err(RuleError::new(
-                        "ARGACCES4",
-                        "fact-index expects one argument",
-                    ))
-                }
-            },
-            "fact-existp" => match a.first() {
-                Some(Value::Fact(id)) => Value::bool(self.facts.contains_key(id)),
-                Some(Value::Int(i)) => {
-                    Value::bool(*i >= 0 && self.facts.contains_key(&(*i as u64)))
-                }
-                _ => Value::bool(false),
-            },
-            "retract" => self.retract_values(args)?,
-            "printout" => {
-                count(name, a, 1, None)?;
-                let router = text(name, &a[0])?;
-                let mut out = String::new();
-                for v in &a[1..] {
-                    match v {
-                        Value::Symbol(s) if &**s == "crlf" => out.push('\n'),
-                        Value::Symbol(s) if &**s == "tab" => out.push('\t'),
-                        Value::Symbol(s) if &**s == "vtab" => out.push('\u{b}'),
-                        Value::Symbol(s) if &**s == "ff" => out.push('\u{c}'),
-                        v => out.push_str(&v.display().to_string()),
-                    }
-                }
-                self.route(&router, &out)?;
-                Value::Void
-            }
-            "format" => {
-                count(name, a, 2, None)?;
-                let control = text(name, &a[1])?;
-                let s = format(&control, &a[2..])?;
-                match &a[0] {
-                    Value::Symbol(r) if &**r == "nil" => {}
-                    r => {
-                        let router = text(name, r)?;
-                        self.route(&router, &s)?;
-                    }
-                }
-                Value::string(&s)
-            }
-            "read" => self.read_value(),
-            "readline" => match self.read_rest_of_line() {
-                Some(line) => Value::string(&line),
-                None => Value::sym("EOF"),
-            },
-            "open" => {
-                count(name, a, 2, Some(3))?;
-                let path = text(name, &a[0])?;
-                let router = text(name, &a[1])?;
-                let mode = a
-                    .get(2)
-                    .map(|m| text(name, m))
-                    .transpose()?
-                    .unwrap_or_else(|| "r".into());
-                if !matches!(mode.as_str(), "w" | "a") {
-                    return Err(RuleError::new("", format!("open {path}: only the modes \"w\" and \"a\" are supported (files are written into the output directory)")));
-                }
-                let Some(dir) = self.out_dir.clone() else {
-                    return Err(RuleError::new(
-                        "",
-                        format!(
-                            "open {path}: writing files needs an output directory (--out-dir DIR)"
-                        ),
-                    ));
-                };
-                let p = std::path::Path::new(&path);
-                if p.is_absolute()
-                    || p.components()
-                        .any(|c| !matches!(c, std::path::Component::Normal(_)))
-                {
-                    return Err(RuleError::new("", format!("open {path}: only plain relative paths inside the output directory are allowed (no absolute paths or ..)")));
-                }
-                let full = format!("{dir}/{path}");
-                match self.io.open(&full, &router, mode == "a") {
-                    Ok(()) => {
-                        self.open_routers.push(router);
-                        Value::bool(true)
-                    }
-                    Err(e) => return Err(RuleError::new("", format!("open {path}: {e}"))),
-                }
-            }
-            "close" => {
-                let routers = match a.first() {
-                    Some(r) => vec![text(name, r)?],
-                    None => self.open_routers.clone(),
-                };
-                let mut any = false;
-                for r in routers {
-                    any |= self.io.close(&r);
-                    self.open_routers.retain(|x| *x != r);
-                }
-                Value::bool(any)
-            }
-            "halt" => {
-                self.halted = true;
-                Value::Void
-            }
-            "return" => {
-                self.returning = Some(a.first().cloned().unwrap_or(Value::Void));
-                // Outside a deffunction, `return` ends the rule and its module's focus.
-                if self.depth == 0 {
-                    self.rule_returned = true;
-                }
-                Value::Void
-            }
-            "break" => {
-                self.returning = Some(Value::Void);
-                Value::Void
-            }
-            "focus" => {
-                count(name, a, 1, None)?;
-                let modules = a
-                    .iter()
-                    .map(|m| self.find_module(&text(name, m)?))
-                    .collect::<Result<Vec<_>>>()?;
-                // (focus A B) leaves A on top.
-                for &m in modules.iter().rev() {
-                    self.focus_on(m);
-                }
-                Value::bool(true)
-            }
-            "pop-focus" => match self.pop_focus() {
-                Some(m) => self.module_symbol(m),
-                None => Value::bool(false),
-            },
-            "clear-focus-stack" => {
-                self.clear_focus();
-                Value::Void
-            }
-            "list-focus-stack" => {
-                let names: Vec<String> = self
-                    .focus
-                    .iter()
-                    .rev()
-                    .map(|&m| format!("{}\n", self.templates.modules[m].name))
-                    .collect();
-                self.io.write("wdisplay", &names.concat());
-                Value::Void
-            }
-            "get-focus-stack" => Value::multi(
-                self.focus
-                    .iter()
-                    .rev()
-                    .map(|&m| self.module_symbol(m))
-                    .collect(),
-            ),
-            "get-focus" => match self.focus.last() {
-                Some(&m) => self.module_symbol(m),
-                None => Value::bool(false),
-            },
-            "get-current-module" => self.module_symbol(self.templates.current),
-            "set-current-module" => {
-                count(name, a, 1, Some(1))?;
-                let old = self.module_symbol(self.templates.current);
-                self.templates.current = self.find_module(&text(name, &a[0])?)?;
-                old
-            }
-            "set-fact-duplication" => {
-                let old = self.fact_duplication;
-                self.fact_duplication = a.first().is_some_and(Value::is_true);
-                Value::bool(old)
-            }
-            "get-fact-duplication" => Value::bool(self.fact_duplication),
-            "progn" => a.last().cloned().unwrap_or(Value::bool(false)),
-            "void" => Value::Void,
-            "gensym" | "gensym*" => {
-                self.next_gensym += 1;
-                Value::sym(&format!("gen{}", self.next_gensym))
-            }
-            "seed" => Value::Void,
-            "time" => Value::Float(0.0),
-            "reset" => {
-                self.reset()?;
-                Value::Void
-            }
-            "run" => {
-                let limit = a.first().map(|v| int(name, v)).transpose()?;
-                Value::Int(self.run(limit)? as i64)
-            }
-            "facts" => {
-                self.print_facts();
-                Value::Void
-            }
-            "agenda" => {
-                let mut s = String::new();
-                // The current module's agenda; nothing at all when it is empty.
-                let lines: Vec<String> = self
-                    .agenda
-                    .of(self.templates.current)
-                    .map(|(k, act)| {
-                        format!(
-                            "{:<6} {}: {}\n",
-                            k.0,
-                            self.rules[act.rule].name,
-                            self.basis_text(act.token)
-                        )
-                    })
-                    .collect();
-                for l in &lines {
-                    s.push_str(l);
-                }
-                if !lines.is_empty() {
-                    s.push_str(&format!(
-                        "For a total of {} activation{}.\n",
-                        lines.len(),
-                        if lines.len() == 1 { "" } else { "s" }
-                    ));
-                }
-                self.route("t", &s)?;
-                Value::Void
-            }
-            "random" | "symbol-to-instance-name" | "assert-string" => {
-                return Err(RuleError::new(
-                    "",
-                    format!("function {name} is outside asmplan's CLIPS subset"),
-                ))
-            }
-            _ => {
-                return Err(RuleError::new(
-                    "EXPRNPSR3",
-                    format!("Missing function declaration for {name}"),
-                ))
-            }
-        })
+        let Some(f) = lookup(name) else {
+            return Err(RuleError::new(
+                "EXPRNPSR3",
+                format!("Missing function declaration for {name}"),
+            ));
+        };
+        f.arity.check(name, &args)?;
+        (f.call)(self, name, &args)
     }
 
     fn route(&mut self, router: &str, text: &str) -> Result<()> {
@@ -973,6 +1356,43 @@ pub fn format(control: &str, args: &[Value]) -> Result<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_builtin_has_one_entry_and_arity_is_checked_before_the_call() {
+        let mut names: Vec<&str> = BUILTINS
+            .iter()
+            .flat_map(|b| b.names.iter().copied())
+            .collect();
+        let all = names.len();
+        names.sort_unstable();
+        names.dedup();
+        assert_eq!(names.len(), all, "a name in two entries");
+        assert!(names.iter().chain(SPECIAL_FORMS).all(|n| is_function(n)));
+        assert!(!is_function("no-such-function"));
+        let mut engine = Engine::new(Box::new(super::super::BufferIo::default()));
+        let e = engine.builtin("nth$", vec![Value::Int(1)]).unwrap_err();
+        assert_eq!(
+            (e.id, e.message.as_str()),
+            (
+                "ARGACCES4",
+                "Function nth$ expected exactly 2 argument(s), got 1"
+            )
+        );
+        let e = engine.builtin("no-such-function", vec![]).unwrap_err();
+        assert_eq!(e.id, "EXPRNPSR3");
+        assert_eq!(
+            engine
+                .builtin(
+                    "nth",
+                    vec![
+                        Value::Int(2),
+                        Value::multi(vec![Value::Int(5), Value::Int(6)])
+                    ]
+                )
+                .unwrap(),
+            Value::Int(6)
+        );
+    }
 
     /// The same directives printed by CLIPS 6.30 (probe p2.clp).
     #[test]
