@@ -149,6 +149,19 @@ pub fn text_of(name: &str, mut bytes: Vec<u8>) -> Result<String> {
     })
 }
 
+/// Bytes as a CLIPS program's text: UTF-8 when they are, else Latin-1, one character
+/// per byte, which gives back the same bytes when printed as Latin-1 (CLIPS reads and
+/// prints bytes, so programs in Latin-1 are common). The flag says it was Latin-1.
+pub fn clips_text(mut bytes: Vec<u8>) -> (String, bool) {
+    if bytes.starts_with(b"\xEF\xBB\xBF") {
+        bytes.drain(..3);
+    }
+    match String::from_utf8(bytes) {
+        Ok(text) => (text, false),
+        Err(e) => (e.as_bytes().iter().map(|&b| char::from(b)).collect(), true),
+    }
+}
+
 /// A short reason for an I/O error, without the OS's error number.
 fn io_reason(e: &io::Error) -> String {
     match e.kind() {

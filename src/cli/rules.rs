@@ -9,7 +9,7 @@
 
 use std::collections::BTreeMap;
 use std::fs::File;
-use std::io::{BufRead, BufWriter, Write};
+use std::io::{BufRead, BufWriter, Read, Write};
 use std::path::{Component, Path, PathBuf};
 
 use anyhow::{anyhow, Context, Result};
@@ -17,7 +17,8 @@ use clap::Args;
 
 use super::args::{count_in, u64_in, DEFAULT_MAX_FIRINGS};
 use super::io::{
-    display_name, is_broken_pipe, is_stdio, persist, read_bytes, stream_to, text_of, MAX_TEXT_BYTES,
+    clips_text, display_name, is_broken_pipe, is_stdio, persist, read_bytes, stream_to,
+    MAX_TEXT_BYTES,
 };
 use crate::rules::engine::{DEFAULT_MAX_FACTS, DEFAULT_MAX_STEPS};
 use crate::rules::{BufferIo, Engine, Flow, Io, Limits};
@@ -57,7 +58,10 @@ pub struct RulesArgs {
 pub struct ProcessIo {
     out: BufWriter<Box<dyn Write>>,
     files: BTreeMap<String, (String, BufWriter<File>)>,
-    stdin_lines: std::io::Lines<std::io::StdinLock<'static>>,
+    stdin: std::io::StdinLock<'static>,
+    /// A program file or an input line was Latin-1: print characters up to U+00FF as
+    /// one byte each, so that its text comes out as the bytes it went in as.
+    latin1: bool,
     /// The first write error, with the path it happened on.
     write_error: Option<(String, std::io::Error)>,
     sandbox: Sandbox,
@@ -150,7 +154,8 @@ impl ProcessIo {
         ProcessIo {
             out: BufWriter::new(out),
             files: BTreeMap::new(),
-            stdin_lines: std::io::stdin().lock().lines(),
+            stdin: std::io::stdin().lock(),
+            latin1: false,
             write_error: None,
             sandbox,
         }
@@ -159,9 +164,22 @@ impl ProcessIo {
 
 impl Io for ProcessIo {
     fn write(&mut self, router: &str, text: &str) {
+        let latin1;
+        let bytes = if self.latin1 && !text.is_ascii() {
+            latin1 = text
+                .chars()
+                .flat_map(|c| match u8::try_from(u32::from(c)) {
+                    Ok(b) => vec![b],
+                    Err(_) => c.to_string().into_bytes(),
+                })
+                .collect::<Vec<u8>>();
+            &latin1[..]
+        } else {
+            text.as_bytes()
+        };
         let (what, result) = match self.files.get_mut(router) {
-            Some((path, f)) => (path.as_str(), f.write_all(text.as_bytes())),
-            None => ("standard output", self.out.write_all(text.as_bytes())),
+            Some((path, f)) => (path.as_str(), f.write_all(bytes)),
+            None => ("standard output", self.out.write_all(bytes)),
         };
         if let Err(e) = result {
             self.write_error.get_or_insert((what.to_string(), e));
@@ -169,7 +187,24 @@ impl Io for ProcessIo {
     }
     fn read_line(&mut self) -> Option<String> {
         let _ = self.out.flush();
-        self.stdin_lines.next()?.ok()
+        let mut line = Vec::new();
+        // One line is at most as long as a program may be.
+        match (&mut self.stdin)
+            .take(MAX_TEXT_BYTES)
+            .read_until(b'\n', &mut line)
+        {
+            Ok(0) | Err(_) => return None,
+            Ok(_) => {}
+        }
+        if line.ends_with(b"\n") {
+            line.pop();
+            if line.ends_with(b"\r") {
+                line.pop();
+            }
+        }
+        let (text, latin1) = clips_text(line);
+        self.latin1 |= latin1;
+        Some(text)
     }
     fn read_file(&mut self, path: &str) -> std::result::Result<String, String> {
         let resolved = self.sandbox.readable(path)?;
@@ -178,7 +213,9 @@ impl Io for ProcessIo {
             let e = e.to_string();
             e.rsplit(": ").next().unwrap_or(&e).to_string()
         })?;
-        text_of(path, bytes).map_err(|_| "not UTF-8 text".to_string())
+        let (text, latin1) = clips_text(bytes);
+        self.latin1 |= latin1;
+        Ok(text)
     }
     fn open(&mut self, path: &str, router: &str, append: bool) -> std::result::Result<(), String> {
         let root = self
@@ -258,12 +295,11 @@ pub fn run(args: &RulesArgs) -> Result<()> {
     }
     // Every program is read before any runs, so a missing file stops nothing half-way.
     let mut programs = Vec::new();
+    let mut latin1 = false;
     for file in &args.files {
-        let name = display_name(file);
-        programs.push((
-            name.clone(),
-            text_of(&name, read_bytes(file, MAX_TEXT_BYTES)?)?,
-        ));
+        let (text, is_latin1) = clips_text(read_bytes(file, MAX_TEXT_BYTES)?);
+        latin1 |= is_latin1;
+        programs.push((display_name(file), text));
     }
     let out_dir = sandbox.write.as_ref().map(|d| d.display().to_string());
     let output = args.output.as_deref().filter(|p| !is_stdio(p));
@@ -275,7 +311,9 @@ pub fn run(args: &RulesArgs) -> Result<()> {
         ),
         _ => Box::new(std::io::stdout()),
     };
-    let mut engine = Engine::new(Box::new(ProcessIo::new(sandbox, out)));
+    let mut io = ProcessIo::new(sandbox, out);
+    io.latin1 = latin1;
+    let mut engine = Engine::new(Box::new(io));
     engine.limits = Limits {
         max_firings: Some(args.max_firings),
         max_depth: args.max_depth,

@@ -154,7 +154,7 @@ impl Engine {
                 while self.eval(cond, frame)?.is_true() {
                     self.step()?;
                     self.sequence(body, frame)?;
-                    if self.returning.is_some() || self.halted {
+                    if self.returning.is_some() {
                         break;
                     }
                 }
@@ -169,7 +169,7 @@ impl Engine {
                         set(frame, *s, Value::Int(i));
                     }
                     self.sequence(body, frame)?;
-                    if self.returning.is_some() || self.halted {
+                    if self.returning.is_some() {
                         break;
                     }
                 }
@@ -183,7 +183,7 @@ impl Engine {
                     set(frame, *item, v);
                     set(frame, *index, Value::Int(i as i64 + 1));
                     last = self.sequence(body, frame)?;
-                    if self.returning.is_some() || self.halted {
+                    if self.returning.is_some() {
                         break;
                     }
                 }
@@ -300,7 +300,7 @@ impl Engine {
         let mut last = Value::bool(false);
         for e in body {
             last = self.eval(e, frame)?;
-            if self.returning.is_some() || self.halted {
+            if self.returning.is_some() {
                 break;
             }
         }

@@ -196,6 +196,8 @@ pub struct Engine {
     pub limits: Limits,
     pub(crate) fact_duplication: bool,
     pub(crate) halted: bool,
+    /// A reset is running (see [`Engine::reset`]).
+    resetting: bool,
     /// Set by `return` until the enclosing function or rule sees it.
     pub(crate) returning: Option<Value>,
     pub(crate) depth: usize,
@@ -265,6 +267,7 @@ impl Engine {
             limits: Limits::default(),
             fact_duplication: false,
             halted: false,
+            resetting: false,
             returning: None,
             depth: 0,
             eval_depth: 0,
@@ -771,7 +774,9 @@ impl Engine {
                     result = Err(e);
                     break;
                 }
-                if self.halted || self.returning.is_some() {
+                // `halt` stops the run after this rule, not its actions (CLIPS's
+                // HaltRules); `return` ends the actions.
+                if self.returning.is_some() {
                     break;
                 }
             }
@@ -786,6 +791,18 @@ impl Engine {
     }
 
     pub fn reset(&mut self) -> Result<()> {
+        // A reset called while one runs (`(deffacts d (f =(reset)))`) is ignored, as
+        // CLIPS ignores it; it would otherwise recurse without end.
+        if self.resetting {
+            return Ok(());
+        }
+        self.resetting = true;
+        let done = self.reset_now();
+        self.resetting = false;
+        done
+    }
+
+    fn reset_now(&mut self) -> Result<()> {
         // Partial matches that need no fact go first, then every fact.
         let roots: Vec<usize> = self.net.root_joins().collect();
         for &j in roots.iter().rev() {

@@ -5,6 +5,7 @@
 //! them, as CLIPS's `DefineFunction` calls are: name, arity and function, so that the
 //! parser's list of known functions is the table itself.
 
+use super::agenda::{Strategy, OTHER_STRATEGIES};
 use super::engine::Engine;
 use super::error::{Result, RuleError};
 use super::lexer::number;
@@ -197,29 +198,11 @@ pub const BUILTINS: &[Builtin] = &[
         },
     },
     Builtin {
-        names: &["sqrt"],
-        arity: Arity::Own,
-        call: |_e, name, a| {
-            Ok(Value::Float(
-                num(name, a.first().unwrap_or(&Value::Void))?.sqrt(),
-            ))
-        },
-    },
-    Builtin {
         names: &["exp"],
         arity: Arity::Own,
         call: |_e, name, a| {
             Ok(Value::Float(
                 num(name, a.first().unwrap_or(&Value::Void))?.exp(),
-            ))
-        },
-    },
-    Builtin {
-        names: &["log"],
-        arity: Arity::Own,
-        call: |_e, name, a| {
-            Ok(Value::Float(
-                num(name, a.first().unwrap_or(&Value::Void))?.ln(),
             ))
         },
     },
@@ -508,10 +491,12 @@ pub const BUILTINS: &[Builtin] = &[
         call: |_e, name, a| {
             Ok({
                 let s = text(name, &a[0])?;
+                // ASCII letters only: CLIPS changes case byte by byte in the C
+                // locale, so `ñ` stays `ñ` in Latin-1 and in UTF-8 alike.
                 let s = if name == "lowcase" {
-                    s.to_lowercase()
+                    s.to_ascii_lowercase()
                 } else {
-                    s.to_uppercase()
+                    s.to_ascii_uppercase()
                 };
                 match &a[0] {
                     Value::Str(_) => Value::string(&s),
@@ -971,7 +956,7 @@ pub const BUILTINS: &[Builtin] = &[
         },
     },
     Builtin {
-        names: &["random", "symbol-to-instance-name", "assert-string"],
+        names: &["random", "symbol-to-instance-name"],
         arity: Arity::Own,
         call: |_e, name, _a| {
             Err(RuleError::new(
@@ -980,7 +965,377 @@ pub const BUILTINS: &[Builtin] = &[
             ))
         },
     },
+    Builtin {
+        names: &["set-strategy"],
+        arity: Arity::Exactly(1),
+        call: |e, _name, a| {
+            let old = e.agenda.strategy();
+            match a[0].lexeme().and_then(Strategy::parse) {
+                Some(strategy) => e.agenda.set_strategy(strategy),
+                None if a[0].lexeme().is_some_and(|w| OTHER_STRATEGIES.contains(&w)) => {
+                    return Err(RuleError::new(
+                        "",
+                        format!(
+                            "strategy {} is outside asmplan's CLIPS subset (it has {})",
+                            a[0].display(),
+                            Strategy::WORDS.join(" and ")
+                        ),
+                    ))
+                }
+                None => {
+                    return Err(RuleError::new(
+                        "ARGACCES5",
+                        "Function set-strategy expected argument #1 to be of type symbol with value depth, breadth, lex, mea, complexity, simplicity, or random",
+                    ))
+                }
+            }
+            Ok(Value::sym(old.as_str()))
+        },
+    },
+    Builtin {
+        names: &["get-strategy"],
+        arity: Arity::Exactly(0),
+        call: |e, _name, _a| Ok(Value::sym(e.agenda.strategy().as_str())),
+    },
+    Builtin {
+        names: &["cos"],
+        arity: Arity::Exactly(1),
+        call: |_e, name, a| math(name, &a[0], |x| x.cos(), |_| None),
+    },
+    Builtin {
+        names: &["sin"],
+        arity: Arity::Exactly(1),
+        call: |_e, name, a| math(name, &a[0], |x| x.sin(), |_| None),
+    },
+    Builtin {
+        names: &["tan"],
+        arity: Arity::Exactly(1),
+        call: |_e, name, a| math(name, &a[0], |x| x.tan(), |_| None),
+    },
+    Builtin {
+        names: &["sec"],
+        arity: Arity::Exactly(1),
+        call: |_e, name, a| math(name, &a[0], |x| 1.0 / x.cos(), |_| None),
+    },
+    Builtin {
+        names: &["csc"],
+        arity: Arity::Exactly(1),
+        call: |_e, name, a| math(name, &a[0], |x| 1.0 / x.sin(), |x| singular(x == 0.0)),
+    },
+    Builtin {
+        names: &["cot"],
+        arity: Arity::Exactly(1),
+        call: |_e, name, a| math(name, &a[0], |x| 1.0 / x.tan(), |x| singular(x == 0.0)),
+    },
+    Builtin {
+        names: &["acos"],
+        arity: Arity::Exactly(1),
+        call: |_e, name, a| math(name, &a[0], |x| x.acos(), |x| domain(x.abs() > 1.0)),
+    },
+    Builtin {
+        names: &["asin"],
+        arity: Arity::Exactly(1),
+        call: |_e, name, a| math(name, &a[0], |x| x.asin(), |x| domain(x.abs() > 1.0)),
+    },
+    Builtin {
+        names: &["atan"],
+        arity: Arity::Exactly(1),
+        call: |_e, name, a| math(name, &a[0], |x| x.atan(), |_| None),
+    },
+    Builtin {
+        names: &["asec"],
+        arity: Arity::Exactly(1),
+        call: |_e, name, a| math(name, &a[0], |x| (1.0 / x).acos(), |x| domain(x.abs() < 1.0)),
+    },
+    Builtin {
+        names: &["acsc"],
+        arity: Arity::Exactly(1),
+        call: |_e, name, a| math(name, &a[0], |x| (1.0 / x).asin(), |x| domain(x.abs() < 1.0)),
+    },
+    Builtin {
+        names: &["acot"],
+        arity: Arity::Exactly(1),
+        call: |_e, name, a| math(name, &a[0], |x| (1.0 / x).atan(), |x| singular(x == 0.0)),
+    },
+    Builtin {
+        names: &["cosh"],
+        arity: Arity::Exactly(1),
+        call: |_e, name, a| math(name, &a[0], |x| x.cosh(), |_| None),
+    },
+    Builtin {
+        names: &["sinh"],
+        arity: Arity::Exactly(1),
+        call: |_e, name, a| math(name, &a[0], |x| x.sinh(), |_| None),
+    },
+    Builtin {
+        names: &["tanh"],
+        arity: Arity::Exactly(1),
+        call: |_e, name, a| math(name, &a[0], |x| x.tanh(), |_| None),
+    },
+    Builtin {
+        names: &["sech"],
+        arity: Arity::Exactly(1),
+        call: |_e, name, a| math(name, &a[0], |x| 1.0 / x.cosh(), |_| None),
+    },
+    Builtin {
+        names: &["csch"],
+        arity: Arity::Exactly(1),
+        call: |_e, name, a| math(name, &a[0], |x| 1.0 / x.sinh(), |x| singular(x == 0.0)),
+    },
+    Builtin {
+        names: &["coth"],
+        arity: Arity::Exactly(1),
+        call: |_e, name, a| math(name, &a[0], |x| 1.0 / x.tanh(), |x| singular(x == 0.0)),
+    },
+    Builtin {
+        names: &["acosh"],
+        arity: Arity::Exactly(1),
+        call: |_e, name, a| math(name, &a[0], |x| x.acosh(), |x| domain(x < 1.0)),
+    },
+    Builtin {
+        names: &["asinh"],
+        arity: Arity::Exactly(1),
+        call: |_e, name, a| math(name, &a[0], |x| x.asinh(), |_| None),
+    },
+    Builtin {
+        names: &["atanh"],
+        arity: Arity::Exactly(1),
+        call: |_e, name, a| math(name, &a[0], |x| x.atanh(), |x| domain(x.abs() >= 1.0)),
+    },
+    Builtin {
+        names: &["asech"],
+        arity: Arity::Exactly(1),
+        call: |_e, name, a| {
+            math(
+                name,
+                &a[0],
+                |x| (1.0 / x).acosh(),
+                |x| domain(x <= 0.0 || x > 1.0),
+            )
+        },
+    },
+    Builtin {
+        names: &["acsch"],
+        arity: Arity::Exactly(1),
+        call: |_e, name, a| math(name, &a[0], |x| (1.0 / x).asinh(), |x| domain(x == 0.0)),
+    },
+    Builtin {
+        names: &["acoth"],
+        arity: Arity::Exactly(1),
+        call: |_e, name, a| {
+            math(
+                name,
+                &a[0],
+                |x| (1.0 / x).atanh(),
+                |x| domain(x.abs() <= 1.0),
+            )
+        },
+    },
+    Builtin {
+        names: &["sqrt"],
+        arity: Arity::Exactly(1),
+        call: |_e, name, a| math(name, &a[0], |x| x.sqrt(), |x| domain(x < 0.0)),
+    },
+    Builtin {
+        names: &["log"],
+        arity: Arity::Exactly(1),
+        call: |_e, name, a| {
+            math(
+                name,
+                &a[0],
+                |x| x.ln(),
+                |x| domain(x < 0.0).or(overflow(x == 0.0)),
+            )
+        },
+    },
+    Builtin {
+        names: &["log10"],
+        arity: Arity::Exactly(1),
+        call: |_e, name, a| {
+            math(
+                name,
+                &a[0],
+                |x| x.log10(),
+                |x| domain(x < 0.0).or(overflow(x == 0.0)),
+            )
+        },
+    },
+    Builtin {
+        names: &["deg-rad"],
+        arity: Arity::Exactly(1),
+        call: |_e, name, a| math(name, &a[0], |x| x.to_radians(), |_| None),
+    },
+    Builtin {
+        names: &["rad-deg"],
+        arity: Arity::Exactly(1),
+        call: |_e, name, a| math(name, &a[0], |x| x.to_degrees(), |_| None),
+    },
+    Builtin {
+        names: &["deg-grad"],
+        arity: Arity::Exactly(1),
+        call: |_e, name, a| math(name, &a[0], |x| x / 0.9, |_| None),
+    },
+    Builtin {
+        names: &["grad-deg"],
+        arity: Arity::Exactly(1),
+        call: |_e, name, a| math(name, &a[0], |x| x * 0.9, |_| None),
+    },
+    Builtin {
+        names: &["fact-relation"],
+        arity: Arity::Exactly(1),
+        call: |e, name, a| {
+            let template = fact_of(e, name, &a[0])?.template;
+            Ok(Value::sym(&e.templates.list[template].name))
+        },
+    },
+    Builtin {
+        names: &["fact-slot-names"],
+        arity: Arity::Exactly(1),
+        call: |e, name, a| {
+            let template = fact_of(e, name, &a[0])?.template;
+            let slots = &e.templates.list[template].slots;
+            Ok(Value::multi(
+                slots.iter().map(|s| Value::sym(&s.name)).collect(),
+            ))
+        },
+    },
+    Builtin {
+        names: &["fact-slot-value"],
+        arity: Arity::Exactly(2),
+        call: |e, name, a| {
+            let fact = fact_of(e, name, &a[0])?;
+            let slot = text(name, &a[1])?;
+            let template = &e.templates.list[fact.template];
+            match template.slot(&slot) {
+                Some(k) => Ok(fact.fields[k].clone()),
+                None => Err(RuleError::new(
+                    "",
+                    format!(
+                        "fact-slot-value: deftemplate {} has no slot {slot}",
+                        template.name
+                    ),
+                )),
+            }
+        },
+    },
+    Builtin {
+        names: &["get-fact-list"],
+        arity: Arity::Between(0, 1),
+        call: |e, _name, _a| {
+            Ok(Value::multi(
+                e.facts.keys().map(|&id| Value::Fact(id)).collect(),
+            ))
+        },
+    },
+    Builtin {
+        names: &["setgen"],
+        arity: Arity::Exactly(1),
+        call: |e, name, a| {
+            let n = int(name, &a[0])?;
+            if n < 1 {
+                return Err(wrong(name, "an integer greater than or equal to 1", &a[0]));
+            }
+            // gensym adds one before it names a symbol.
+            e.next_gensym = n as u64 - 1;
+            Ok(Value::Int(n))
+        },
+    },
+    Builtin {
+        names: &["assert-string"],
+        arity: Arity::Exactly(1),
+        call: |e, name, a| {
+            let Value::Str(fact) = &a[0] else {
+                return Err(wrong(name, "a string", &a[0]));
+            };
+            // The string is read as the pattern of an `assert`, as CLIPS reads it.
+            let text = format!("(assert {fact})");
+            let form = super::lexer::Reader::new(&text)
+                .next_form()?
+                .ok_or_else(|| RuleError::new("", "assert-string: an empty fact"))?;
+            e.eval_top(&form)
+        },
+    },
+    Builtin {
+        names: &["load-facts"],
+        arity: Arity::Exactly(1),
+        call: |e, name, a| {
+            let path = text(name, &a[0])?;
+            let facts = e.io.read_file(&path).map_err(|why| {
+                RuleError::new("", format!("load-facts: cannot read {path}: {why}"))
+            })?;
+            // The file is a list of facts; one assert of all of them asserts them in order.
+            let text = format!("(assert {facts}\n)");
+            let mut reader = super::lexer::Reader::new(&text);
+            if let Some(form) = reader.next_form()? {
+                if form.list().is_some_and(|items| items.len() > 1) {
+                    e.eval_top(&form)?;
+                }
+            }
+            Ok(Value::bool(true))
+        },
+    },
 ];
+
+/// Why a math function refuses its argument, as CLIPS's emathfun.c says it.
+#[derive(Clone, Copy)]
+enum MathError {
+    Domain,
+    Overflow,
+    Singular,
+}
+
+fn domain(bad: bool) -> Option<MathError> {
+    bad.then_some(MathError::Domain)
+}
+
+fn overflow(bad: bool) -> Option<MathError> {
+    bad.then_some(MathError::Overflow)
+}
+
+fn singular(bad: bool) -> Option<MathError> {
+    bad.then_some(MathError::Singular)
+}
+
+/// A one-argument math function (CLIPS's extended math library): the argument is a
+/// number, `check` refuses it where CLIPS does, and the result is a float.
+fn math(
+    name: &str,
+    v: &Value,
+    f: fn(f64) -> f64,
+    check: fn(f64) -> Option<MathError>,
+) -> Result<Value> {
+    let x = num(name, v)?;
+    match check(x) {
+        None => Ok(Value::Float(f(x))),
+        Some(MathError::Domain) => Err(RuleError::new(
+            "EMATHFUN1",
+            format!("Domain error for {name} function."),
+        )),
+        Some(MathError::Overflow) => Err(RuleError::new(
+            "EMATHFUN2",
+            format!("Argument overflow for {name} function."),
+        )),
+        Some(MathError::Singular) => Err(RuleError::new(
+            "EMATHFUN3",
+            format!("Singularity at asymptote in {name} function."),
+        )),
+    }
+}
+
+/// The live fact a fact address (or fact index) names.
+fn fact_of<'e>(e: &'e Engine, name: &str, v: &Value) -> Result<&'e super::facts::Fact> {
+    let id = match v {
+        Value::Fact(id) => *id,
+        Value::Int(i) if *i >= 0 => *i as u64,
+        v => return Err(wrong(name, "a fact address", v)),
+    };
+    e.facts.get(&id).ok_or_else(|| {
+        RuleError::new(
+            "",
+            format!("{name}: fact f-{id} does not exist (it was retracted)"),
+        )
+    })
+}
 
 /// Whether `name` is a function of the subset: a built-in or a special form that
 /// the evaluator handles itself (`and`, `or`, which stop at the first decisive
@@ -1328,10 +1683,11 @@ pub fn format(control: &str, args: &[Value]) -> Result<String> {
                 }
             }
             other => {
+                // CLIPS 6.30 has no length modifiers either: `%ld` is refused so.
                 return Err(RuleError::new(
-                    "IOFUN4",
-                    format!("format: unknown directive %{other}"),
-                ))
+                    "IOFUN3",
+                    format!("Invalid format flag \"%{spec}{other}\" specified in format function."),
+                ));
             }
         };
         let pad = width.unwrap_or(0).saturating_sub(body.chars().count());
@@ -1417,6 +1773,40 @@ mod tests {
             "12|    3|4    |1.500000|2.35|1.234568e+04|0.0001|      3.14|abc|    q|x    |%|\n"
         );
         assert_eq!(format("%d", &[Value::Float(3.7)]).unwrap(), "3");
+        // What CLIPS 6.30 prints for `(format nil "%ld" 5)`.
+        let e = format("%ld", &[Value::Int(5)]).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "[IOFUN3] Invalid format flag \"%l\" specified in format function."
+        );
+    }
+
+    /// What CLIPS 6.30 prints for arguments outside a math function's domain.
+    #[test]
+    fn math_errors_are_clips_messages() {
+        let mut engine = Engine::new(Box::new(super::super::BufferIo::default()));
+        let mut error =
+            |name: &str, x: Value| engine.builtin(name, vec![x]).unwrap_err().to_string();
+        assert_eq!(
+            error("acos", Value::Int(2)),
+            "[EMATHFUN1] Domain error for acos function."
+        );
+        assert_eq!(
+            error("log", Value::Int(0)),
+            "[EMATHFUN2] Argument overflow for log function."
+        );
+        assert_eq!(
+            error("log", Value::Int(-1)),
+            "[EMATHFUN1] Domain error for log function."
+        );
+        assert_eq!(
+            error("sqrt", Value::Int(-1)),
+            "[EMATHFUN1] Domain error for sqrt function."
+        );
+        assert_eq!(
+            error("cot", Value::Int(0)),
+            "[EMATHFUN3] Singularity at asymptote in cot function."
+        );
     }
 
     #[test]

@@ -213,8 +213,12 @@ impl<'a> Reader<'a> {
             }
             _ => {
                 let start = self.at;
+                // A variable ends at `<` as well, as in CLIPS: `?f<-(a)` is `?f`, `<-`,
+                // `(a)`. Other symbols may contain it (`<=`, `a<b`).
+                let variable =
+                    self.text[start..].starts_with(b"?") || self.text[start..].starts_with(b"$?");
                 while let Some(c) = self.peek() {
-                    if is_delimiter(c) {
+                    if is_delimiter(c) || (variable && c == b'<' && self.at > start + 1) {
                         break;
                     }
                     self.bump();

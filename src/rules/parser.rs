@@ -853,6 +853,11 @@ fn field(atoms: &[Sexp]) -> Result<Field> {
         }
         _ => {}
     }
+    // A multifield variable anywhere in the constraint makes the field a multifield
+    // one, as in CLIPS: `~$?x` matches any number of fields unequal to `$?x`.
+    multi |= rest
+        .iter()
+        .any(|a| matches!(a, Sexp::Atom(Atom::MultiVar(_), _)));
     let mut alternatives = vec![Vec::new()];
     let mut i = 0;
     while i < rest.len() {

@@ -204,7 +204,18 @@ fn probes_print_what_clips_prints() {
     if !have_clips() {
         return;
     }
-    let dir = probes(&["sharing", "functions", "watch", "joins", "retract-order"]);
+    let dir = probes(&[
+        "sharing",
+        "functions",
+        "watch",
+        "joins",
+        "retract-order",
+        "strategy",
+        "multifield",
+        "math",
+        "facts",
+        "people",
+    ]);
     for name in ["sharing", "functions"] {
         let batch = format!("(load \"{name}.clp\")\n(reset)\n(facts)\n(run)\n(exit)\n");
         same_bytes(&dir, name, &batch, "");
@@ -222,6 +233,20 @@ fn probes_print_what_clips_prints() {
                  (assert (a 1) (b 1) (a 2) (b 2))\n(retract 2)\n(retract 3)\n(assert (b 1))\n\
                  (retract 1)\n(exit)\n";
     same_bytes(&dir, "retract-order", batch, "");
+    // Breadth and depth, the agenda reordered when the strategy changes, `?f<-(`,
+    // halt after its rule's last action, and a reset inside a reset.
+    let batch = "(load \"strategy.clp\")\n(printout t (get-strategy) crlf)\n(reset)\n(facts)\n\
+                 (printout t (set-strategy breadth) crlf)\n(agenda)\n(run)\n(reset)\n(agenda)\n\
+                 (printout t (set-strategy depth) \" \" (get-strategy) crlf)\n(agenda)\n(run)\n\
+                 (assert (stop))\n(run)\n(facts)\n(run)\n(exit)\n";
+    same_bytes(&dir, "strategy", batch, "");
+    let batch = "(load \"multifield.clp\")\n(watch activations)\n(reset)\n(run)\n(exit)\n";
+    same_bytes(&dir, "multifield", batch, "");
+    let batch = "(load \"math.clp\")\n(reset)\n(run)\n(exit)\n";
+    same_bytes(&dir, "math", batch, "");
+    let batch = "(load \"facts.clp\")\n(reset)\n(run)\n(printout t (get-fact-list) crlf)\n\
+                 (printout t (length$ (get-fact-list)) crlf)\n(exit)\n";
+    same_bytes(&dir, "facts", batch, "");
 }
 
 /// Modules and the focus stack under `watch focus`, and truth maintenance
@@ -357,4 +382,41 @@ fn taskplan_text_is_what_clips_prints() {
             "{product}: taskplan differs from CLIPS 6.30"
         );
     }
+}
+
+/// A program in Latin-1 (comments and strings in Spanish, as many are) runs, and its
+/// strings print as the bytes they were, as CLIPS, which reads bytes, prints them.
+#[test]
+fn a_latin1_program_prints_its_own_bytes_as_clips_does() {
+    if !have_clips() {
+        return;
+    }
+    let dir = Dir::new();
+    std::fs::write(
+        dir.path("latin1.clp"),
+        b"; comentario en espa\xf1ol: el a\xf1o\n\
+          (defrule saludo => (printout t \"se\xf1or \" (str-length \"a\xf1o\") \" \" (upcase \"ni\xf1o\") crlf))\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.path("latin1.bat"),
+        "(load \"latin1.clp\")\n(reset)\n(run)\n(exit)\n",
+    )
+    .unwrap();
+    let run = |program: &str, args: &[&str]| {
+        std::process::Command::new(program)
+            .args(args)
+            .current_dir(dir.path(""))
+            .output()
+            .unwrap()
+    };
+    let golden = run("clips", &["-f2", "latin1.bat"]).stdout;
+    let ours = run(env!("CARGO_BIN_EXE_asmplan"), &["rules", "latin1.bat"]);
+    assert!(
+        ours.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ours.stderr)
+    );
+    assert!(golden.windows(5).any(|w| w == b"se\xf1or"), "{golden:?}");
+    assert_eq!(ours.stdout, golden);
 }

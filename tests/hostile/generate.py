@@ -368,7 +368,8 @@ rules("open-link-dir", '(open "ldir/x" f "w") (printout f "PWNED" crlf) (close f
       args=["--out-dir", "out"], files=[{"path": "out/ldir", "link": "{outside}/folder"}])
 rules("open-hard-link", '(open "h" f "w") (printout f "PWNED") (close f)', 1, "single name",
       args=["--out-dir", "out"], files=[{"path": "out/h", "hardlink": "{outside}/victim"}])
-rules("deffacts-reset-inside", "(deffacts first (fact1 =(reset)))\n(reset)", 1, "")
+# CLIPS ignores a reset called while one runs; so does asmplan (it used to recurse).
+rules("deffacts-reset-inside", "(deffacts first (fact1 =(reset)))\n(reset)\n(facts)", 0, "")
 rules("secret-not-echoed", '(batch "/etc/shadow")', 1, "outside the folders|no such file", stderr_not="root:")
 case("rules/taskplan-while-true", ["taskplan", "seq.json", "--rules", "loop.clp"], 1, "loop.clp.*max-steps",
      setup=mk_seq, files=[{"path": "seq.json", "json_from": "seq0.json"},
