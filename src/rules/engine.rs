@@ -189,6 +189,8 @@ pub struct Engine {
     /// (name, module, facts), in definition order.
     deffacts: Vec<(Rc<str>, usize, Vec<FactSpec>)>,
     pub functions: FxHashMap<Rc<str>, Rc<Function>>,
+    /// The deffunctions' names in definition order (for `list-deffunctions`).
+    function_order: Vec<Rc<str>>,
     globals: Vec<(Rc<str>, Expr)>,
     pub(crate) global_values: FxHashMap<Rc<str>, Value>,
     pub watch: Watch,
@@ -257,6 +259,7 @@ impl Engine {
             rule_ids: FxHashMap::default(),
             deffacts: Vec::new(),
             functions: FxHashMap::default(),
+            function_order: Vec::new(),
             globals: Vec::new(),
             global_values: FxHashMap::default(),
             watch: Watch {
@@ -790,6 +793,51 @@ impl Engine {
         Ok(fired)
     }
 
+    /// The names `list-defrules` and its siblings print: the constructs of `kind`
+    /// (`defrule`, `deftemplate`, `deffacts`, `defglobal`, `deffunction`,
+    /// `defmodule`) of the current module, in definition order, as CLIPS lists them.
+    /// Defglobals and deffunctions share one namespace here (see the README), so all
+    /// of them are listed.
+    pub(crate) fn construct_names(&self, kind: &str) -> Vec<Rc<str>> {
+        let current = self.templates.current;
+        match kind {
+            "defrule" => self
+                .rules
+                .iter()
+                .enumerate()
+                .filter(|(k, r)| r.module == current && self.rule_ids.get(&r.name) == Some(k))
+                .map(|(_, r)| r.name.clone())
+                .collect(),
+            "deftemplate" => self
+                .templates
+                .list
+                .iter()
+                .filter(|t| t.module == current)
+                .map(|t| t.name.clone())
+                .collect(),
+            // CLIPS 6.30 defines the initial-fact deffacts itself, in MAIN.
+            "deffacts" => (current == 0)
+                .then(|| Rc::from("initial-fact"))
+                .into_iter()
+                .chain(
+                    self.deffacts
+                        .iter()
+                        .filter(|(_, m, _)| *m == current)
+                        .map(|(n, _, _)| n.clone()),
+                )
+                .collect(),
+            "defglobal" => self.globals.iter().map(|(n, _)| n.clone()).collect(),
+            "deffunction" => self.function_order.clone(),
+            "defmodule" => self
+                .templates
+                .modules
+                .iter()
+                .map(|m| Rc::from(&*m.name))
+                .collect(),
+            _ => Vec::new(),
+        }
+    }
+
     pub fn reset(&mut self) -> Result<()> {
         // A reset called while one runs (`(deffacts d (f =(reset)))`) is ignored, as
         // CLIPS ignores it; it would otherwise recurse without end.
@@ -1265,6 +1313,9 @@ impl Engine {
                 return Err(e);
             }
         };
+        if !self.function_order.contains(&name_rc) {
+            self.function_order.push(name_rc.clone());
+        }
         self.functions.insert(
             name_rc.clone(),
             Rc::new(Function {

@@ -1274,6 +1274,55 @@ pub const BUILTINS: &[Builtin] = &[
             Ok(Value::bool(true))
         },
     },
+    Builtin {
+        names: &["eval"],
+        arity: Arity::Exactly(1),
+        call: |e, name, a| {
+            let text = text(name, &a[0])?;
+            let mut reader = super::lexer::Reader::new(&text);
+            match reader.next_form()? {
+                Some(form) => e.eval_top(&form),
+                None => Err(RuleError::new("", "eval: an empty expression")),
+            }
+        },
+    },
+    Builtin {
+        names: &["build"],
+        arity: Arity::Exactly(1),
+        call: |e, name, a| {
+            let text = text(name, &a[0])?;
+            e.load_text(&text, false)?;
+            Ok(Value::bool(true))
+        },
+    },
+    Builtin {
+        names: &[
+            "list-defrules",
+            "list-deftemplates",
+            "list-deffacts",
+            "list-defglobals",
+            "list-deffunctions",
+            "list-defmodules",
+        ],
+        arity: Arity::Exactly(0),
+        call: |e, name, _a| {
+            let plural = name.trim_start_matches("list-");
+            // "deffacts" is its own singular.
+            let kind = plural
+                .strip_suffix('s')
+                .filter(|k| *k != "deffact")
+                .unwrap_or(plural);
+            let names = e.construct_names(kind);
+            // Nothing at all for none, as CLIPS prints.
+            if !names.is_empty() {
+                let mut text: String = names.iter().map(|n| format!("{n}\n")).collect();
+                let word = if names.len() == 1 { kind } else { plural };
+                text += &format!("For a total of {} {word}.\n", names.len());
+                e.io.write("wdisplay", &text);
+            }
+            Ok(Value::Void)
+        },
+    },
 ];
 
 /// Why a math function refuses its argument, as CLIPS's emathfun.c says it.

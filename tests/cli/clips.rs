@@ -215,6 +215,7 @@ fn probes_print_what_clips_prints() {
         "math",
         "facts",
         "people",
+        "eval",
     ]);
     for name in ["sharing", "functions"] {
         let batch = format!("(load \"{name}.clp\")\n(reset)\n(facts)\n(run)\n(exit)\n");
@@ -247,6 +248,17 @@ fn probes_print_what_clips_prints() {
     let batch = "(load \"facts.clp\")\n(reset)\n(run)\n(printout t (get-fact-list) crlf)\n\
                  (printout t (length$ (get-fact-list)) crlf)\n(exit)\n";
     same_bytes(&dir, "facts", batch, "");
+    let batch = "(load \"eval.clp\")\n(printout t (eval \"(+ 1 2)\") \" \" (eval \"(twice 4)\") \" \" \
+                 (build \"(defrule r3 (y) => (printout t \\\"r3 fired\\\" crlf))\") crlf)\n(assert (y))\n\
+                 (run)\n(printout t (eval \"?*g*\") \" \" (eval \"(create$ a b)\") crlf)\n(exit)\n";
+    same_bytes(&dir, "eval", batch, "");
+    // The list-def* commands, the built-in initial-fact and implied templates included;
+    // nothing at all for a kind with none.
+    let batch = "(list-deffacts)\n(list-defrules)\n(list-defglobals)\n(load \"eval.clp\")\n\
+                 (list-defglobals)\n(list-deftemplates)\n(list-deffacts)\n(list-defrules)\n\
+                 (list-defmodules)\n(list-deffunctions)\n(build \"(defrule r3 (y) =>)\")\n\
+                 (list-defrules)\n(exit)\n";
+    same_bytes(&dir, "lists", batch, "");
 }
 
 /// Modules and the focus stack under `watch focus`, and truth maintenance
