@@ -69,7 +69,7 @@ impl Engine {
 
     /// Counts one step of a loop or one deffunction call against `--max-steps`.
     #[inline]
-    fn step(&mut self) -> Result<()> {
+    pub(crate) fn step(&mut self) -> Result<()> {
         self.steps += 1;
         if self.steps > self.limits.max_steps {
             return Err(RuleError::new(

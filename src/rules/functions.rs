@@ -1323,6 +1323,15 @@ pub const BUILTINS: &[Builtin] = &[
             Ok(Value::Void)
         },
     },
+    Builtin {
+        names: &["sort"],
+        arity: Arity::AtLeast(1),
+        call: |e, name, a| {
+            let order = text(name, &a[0])?;
+            let items: Vec<Value> = a[1..].iter().flat_map(Value::fields).collect();
+            Ok(Value::multi(merge_sort(e, &order, items)?))
+        },
+    },
 ];
 
 /// Why a math function refuses its argument, as CLIPS's emathfun.c says it.
@@ -1369,6 +1378,35 @@ fn math(
             format!("Singularity at asymptote in {name} function."),
         )),
     }
+}
+
+/// Calls the function `name`, a deffunction or a built-in, as a call in a rule would.
+fn call_by_name(e: &mut Engine, name: &str, args: Vec<Value>) -> Result<Value> {
+    match e.functions.get(name).cloned() {
+        Some(f) => e.call_function(&f, args),
+        None => e.builtin(name, args),
+    }
+}
+
+/// CLIPS's `sort`: a stable merge sort in which `(order a b)` being TRUE puts `b`
+/// before `a` (so `>` sorts ascending). Each comparison counts as a step
+/// ([`super::engine::Limits::max_steps`]).
+fn merge_sort(e: &mut Engine, order: &str, mut items: Vec<Value>) -> Result<Vec<Value>> {
+    if items.len() < 2 {
+        return Ok(items);
+    }
+    let right = items.split_off(items.len() / 2);
+    let (left, right) = (merge_sort(e, order, items)?, merge_sort(e, order, right)?);
+    let mut out = Vec::with_capacity(left.len() + right.len());
+    let (mut l, mut r) = (left.into_iter().peekable(), right.into_iter().peekable());
+    while let (Some(a), Some(b)) = (l.peek(), r.peek()) {
+        e.step()?;
+        let swap = call_by_name(e, order, vec![a.clone(), b.clone()])?.is_true();
+        out.extend(if swap { r.next() } else { l.next() });
+    }
+    out.extend(l);
+    out.extend(r);
+    Ok(out)
 }
 
 /// The live fact a fact address (or fact index) names.

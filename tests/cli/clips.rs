@@ -216,6 +216,7 @@ fn probes_print_what_clips_prints() {
         "facts",
         "people",
         "eval",
+        "sort",
     ]);
     for name in ["sharing", "functions"] {
         let batch = format!("(load \"{name}.clp\")\n(reset)\n(facts)\n(run)\n(exit)\n");
@@ -259,6 +260,7 @@ fn probes_print_what_clips_prints() {
                  (list-defmodules)\n(list-deffunctions)\n(build \"(defrule r3 (y) =>)\")\n\
                  (list-defrules)\n(exit)\n";
     same_bytes(&dir, "lists", batch, "");
+    same_bytes(&dir, "sort", &load_reset_run("sort.clp"), "");
 }
 
 /// Modules and the focus stack under `watch focus`, and truth maintenance
