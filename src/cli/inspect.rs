@@ -19,8 +19,8 @@ use crate::vision::value::value_plane;
 pub struct InspectArgs {
     /// The image of the assembly stage now (PNG; `-` reads standard input).
     pub stage: PathBuf,
-    /// The stored image of the correct stage.
-    #[arg(long)]
+    /// The stored image of the correct stage (PNG).
+    #[arg(long, value_name = "FILE.png")]
     pub reference: PathBuf,
     /// Pass when the worst tile's score (1000 × NCC, -1000 to 1000) reaches this.
     #[arg(long, default_value_t = DEFAULT_THRESHOLD, value_parser = score, allow_negative_numbers = true)]

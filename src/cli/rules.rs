@@ -44,7 +44,7 @@ pub struct RulesArgs {
     /// The only folder `(open ...)` may write into; without it `open` is refused.
     #[arg(long, value_name = "DIR")]
     pub out_dir: Option<PathBuf>,
-    /// A folder `load` and `batch` may also read from (repeatable).
+    /// A folder `load`, `batch` and `load-facts` may also read from (repeatable).
     #[arg(long, value_name = "DIR")]
     pub allow_read: Vec<PathBuf>,
     /// Write what the program prints here instead of standard output, whole once the

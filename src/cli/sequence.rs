@@ -89,7 +89,9 @@ pub struct SequenceArgs {
     )]
     pub compare: Option<Algorithm>,
 
-    /// Draw best and mean fitness per generation (Fig. 4) into this .svg or .png file.
+    /// Draw the convergence chart (Fig. 4 over many runs) into this .svg or .png file:
+    /// per algorithm, the median over runs of the best fitness so far, with its
+    /// interquartile band.
     #[arg(long, value_name = "FILE.svg|FILE.png")]
     pub plot: Option<PathBuf>,
 
