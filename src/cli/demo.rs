@@ -12,12 +12,13 @@ use anyhow::{anyhow, Context, Result};
 use clap::Args;
 use image::{DynamicImage, RgbaImage};
 
-use super::args::Format;
 use super::image_io::encode_png;
 use super::io::{check_output, Outputs};
-use super::sequence::{build, plot, text_summary, Algorithm, SequenceArgs, TimePlan};
+use super::sequence::{plot, text_summary};
 use crate::bind::{bind, text as bind_text, FixtureDoc};
 use crate::product::{parse_product_toml, Product};
+use crate::sequence::document::SequenceDoc;
+use crate::sequence::solve::{solve, Algorithm, NoDeadline, Silent, SolveConfig};
 use crate::taskplan::PlanDoc;
 use crate::vision::calibrate::{fit, parse_points};
 use crate::vision::inspect::{inspect, DEFAULT_THRESHOLD as INSPECT_THRESHOLD};
@@ -169,25 +170,22 @@ pub fn run(args: &DemoArgs, quiet: bool) -> Result<()> {
     Ok(())
 }
 
-fn seq_args(input: PathBuf, algorithm: Algorithm, runs: usize, seed: u64) -> SequenceArgs {
-    SequenceArgs {
-        input,
+/// The demo's sequence runs: `runs` seeded runs of `algorithm`, untimed.
+fn solve_demo(
+    product: Product,
+    algorithm: Algorithm,
+    runs: usize,
+    seed: u64,
+    compare: Option<Algorithm>,
+) -> Result<SequenceDoc> {
+    let config = SolveConfig {
         algorithm,
-        evaluate: None,
         runs,
         seed,
-        population: None,
-        crossover: None,
-        mutation: None,
-        generations: None,
-        time_limit: None,
-        exact_limit: None,
-        no_exact: false,
-        compare: None,
-        plot: None,
-        output: None,
-        format: Format::Json,
-    }
+        compare,
+        ..SolveConfig::default()
+    };
+    Ok(solve(product, &config, &NoDeadline, &Silent)?)
 }
 
 /// paper14: asmplan's SGA against the paper's SGA over 10 runs (Table 2, Fig. 4), and
@@ -196,19 +194,16 @@ fn sequence(out: &Out, seed: u64) -> Result<()> {
     out.say(&format!(
         "sequence  (paper14: 10 runs of sga vs the paper's sga and ga, seed {seed})"
     ))?;
-    let product_path = out.bytes("paper14.toml", PAPER14.as_bytes())?;
-    let args = SequenceArgs {
-        compare: Some(Algorithm::SgaPaper),
-        ..seq_args(product_path.clone(), Algorithm::Sga, 10, seed)
-    };
-    let untimed = TimePlan::new(std::time::Instant::now(), None);
-    let doc = build(&args, parse("paper14.toml", PAPER14)?, true, untimed)?;
-    let ga = build(
-        &seq_args(product_path, Algorithm::GaPaper, 10, seed),
-        parse("paper14.toml", PAPER14)?,
-        true,
-        untimed,
+    out.bytes("paper14.toml", PAPER14.as_bytes())?;
+    let product = parse("paper14.toml", PAPER14)?;
+    let doc = solve_demo(
+        product.clone(),
+        Algorithm::Sga,
+        10,
+        seed,
+        Some(Algorithm::SgaPaper),
     )?;
+    let ga = solve_demo(product, Algorithm::GaPaper, 10, seed, None)?;
     for line in text_summary(&doc).lines() {
         out.say(&format!("  {line}"))?;
     }
@@ -226,13 +221,8 @@ fn sequence(out: &Out, seed: u64) -> Result<()> {
 
 /// paper8: its best sequence and the task-level plan (Fig. 7, 8).
 fn taskplan(out: &Out, seed: u64) -> Result<PlanDoc> {
-    let path = out.bytes("paper8.toml", PAPER8.as_bytes())?;
-    let seq = build(
-        &seq_args(path, Algorithm::Sga, 1, seed),
-        parse("paper8.toml", PAPER8)?,
-        true,
-        TimePlan::new(std::time::Instant::now(), None),
-    )?;
+    out.bytes("paper8.toml", PAPER8.as_bytes())?;
+    let seq = solve_demo(parse("paper8.toml", PAPER8)?, Algorithm::Sga, 1, seed, None)?;
     out.json("seq8.json", &seq)?;
     let plan = crate::taskplan::plan(
         &seq.product,

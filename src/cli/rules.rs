@@ -164,15 +164,14 @@ impl ProcessIo {
 
 impl Io for ProcessIo {
     fn write(&mut self, router: &str, text: &str) {
-        let latin1;
+        let mut latin1 = Vec::new();
         let bytes = if self.latin1 && !text.is_ascii() {
-            latin1 = text
-                .chars()
-                .flat_map(|c| match u8::try_from(u32::from(c)) {
-                    Ok(b) => vec![b],
-                    Err(_) => c.to_string().into_bytes(),
-                })
-                .collect::<Vec<u8>>();
+            for c in text.chars() {
+                match u8::try_from(u32::from(c)) {
+                    Ok(b) => latin1.push(b),
+                    Err(_) => latin1.extend_from_slice(c.encode_utf8(&mut [0; 4]).as_bytes()),
+                }
+            }
             &latin1[..]
         } else {
             text.as_bytes()

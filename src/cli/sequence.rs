@@ -127,13 +127,13 @@ impl Budget for TimeBudget {
 /// reading the product to the last byte written. How the time is shared is
 /// [`solve`]'s policy; this only turns shares into moments.
 #[derive(Clone, Copy)]
-pub(crate) struct TimePlan {
+struct TimePlan {
     start: Instant,
     limit: Option<Duration>,
 }
 
 impl TimePlan {
-    pub(crate) fn new(start: Instant, time_limit: Option<f64>) -> TimePlan {
+    fn new(start: Instant, time_limit: Option<f64>) -> TimePlan {
         TimePlan {
             start,
             limit: time_limit.map(Duration::from_secs_f64),
@@ -246,7 +246,7 @@ fn config(args: &SequenceArgs) -> Result<SolveConfig> {
 }
 
 /// Builds the whole seq.json document for the command line's options.
-pub(crate) fn build(
+fn build(
     args: &SequenceArgs,
     product: Product,
     quiet: bool,

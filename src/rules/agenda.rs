@@ -38,17 +38,22 @@ crate::vocabulary! {
     }
 }
 
+/// Where an activation created `created`th sorts within one salience under
+/// `strategy`: first for the newest under depth, for the oldest under breadth.
+fn order_under(strategy: Strategy, created: u64) -> Reverse<u64> {
+    match strategy {
+        Strategy::Depth => Reverse(created),
+        Strategy::Breadth => Reverse(u64::MAX - created),
+    }
+}
+
 /// The strategies CLIPS has and asmplan has not yet.
 pub const OTHER_STRATEGIES: &[&str] = &["lex", "mea", "complexity", "simplicity", "random"];
 
 impl Agenda {
-    /// The queue's order within one salience for an activation created `created`th:
-    /// the key sorts first for the newest under depth, for the oldest under breadth.
+    /// The queue's order for an activation created `created`th ([`order_under`]).
     fn order(&self, created: u64) -> Reverse<u64> {
-        match self.strategy {
-            Strategy::Depth => Reverse(created),
-            Strategy::Breadth => Reverse(u64::MAX - created),
-        }
+        order_under(self.strategy, created)
     }
 
     /// The creation number back from a queue's order.
@@ -78,11 +83,7 @@ impl Agenda {
         for (queue, items) in self.queues.iter_mut().zip(old) {
             queue.clear();
             for ((s, c), a) in items {
-                let order = match strategy {
-                    Strategy::Depth => Reverse(c),
-                    Strategy::Breadth => Reverse(u64::MAX - c),
-                };
-                queue.insert((Reverse(s), order), a);
+                queue.insert((Reverse(s), order_under(strategy, c)), a);
             }
         }
     }

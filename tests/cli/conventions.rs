@@ -62,8 +62,7 @@ fn schema_prints_the_checked_in_schema_and_names_the_documents() {
         "{}",
         run.stderr
     );
-    // Every document a stage writes validates by its tag: the demo's seq.json names
-    // the schema whose "title" is its file.
+    // `list` names every document.
     let list = asmplan(&["schema", "list"], dir.tmp.path());
     assert!(list.stdout.lines().count() >= 13, "{}", list.stdout);
 }
@@ -147,23 +146,8 @@ fn inspect_writes_json_by_default_and_says_the_verdict() {
     assert_eq!(quiet.stderr, "");
 }
 
-/// Whether python3 can import `jsonschema`; a missing one fails when
-/// ASMPLAN_REQUIRE_REFERENCE is set (as in CI) and is skipped otherwise.
 fn have_jsonschema() -> bool {
-    let ok = std::process::Command::new("python3")
-        .args(["-c", "import jsonschema"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !ok {
-        assert!(
-            std::env::var_os("ASMPLAN_REQUIRE_REFERENCE").is_none(),
-            "ASMPLAN_REQUIRE_REFERENCE is set but python3 cannot import jsonschema (pip install jsonschema)"
-        );
-        super::harness::skipped(
-            "the JSON Schema validation needs python3 with jsonschema (pip install jsonschema)",
-        );
-    }
-    ok
+    crate::harness::python_has("jsonschema", "the JSON Schema validation", "jsonschema")
 }
 
 /// Python's `jsonschema`, independent of the Rust that wrote both, validates what the

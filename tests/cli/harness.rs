@@ -77,3 +77,23 @@ pub fn skipped(message: &str) {
         let _ = writeln!(std::io::stderr(), "SKIPPED: {message}");
     }
 }
+
+/// Whether python3 can run `import MODULES`, for a reference check described by
+/// `what`, installed by `pip install PACKAGE`. A missing module fails the test when
+/// ASMPLAN_REQUIRE_REFERENCE is set (as in CI) and is said once otherwise.
+pub fn python_has(modules: &str, what: &str, package: &str) -> bool {
+    let ok = std::process::Command::new("python3")
+        .args(["-c", &format!("import {modules}")])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !ok {
+        assert!(
+            std::env::var_os("ASMPLAN_REQUIRE_REFERENCE").is_none(),
+            "ASMPLAN_REQUIRE_REFERENCE is set but python3 cannot import {modules} (pip install {package})"
+        );
+        skipped(&format!(
+            "{what} needs python3 with {modules} (pip install {package})"
+        ));
+    }
+    ok
+}

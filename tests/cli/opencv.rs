@@ -15,20 +15,11 @@ use image::DynamicImage;
 use crate::harness::Dir;
 
 fn have_opencv() -> bool {
-    let ok = Command::new("python3")
-        .args(["-c", "import cv2, numpy"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !ok {
-        assert!(
-            std::env::var_os("ASMPLAN_REQUIRE_REFERENCE").is_none(),
-            "ASMPLAN_REQUIRE_REFERENCE is set but python3 cannot import cv2 (pip install opencv-python-headless)"
-        );
-        crate::harness::skipped(
-            "the OpenCV NCC comparison needs python3 with cv2 (pip install opencv-python-headless)",
-        );
-    }
-    ok
+    crate::harness::python_has(
+        "cv2, numpy",
+        "the OpenCV NCC comparison",
+        "opencv-python-headless",
+    )
 }
 
 fn write_f32(path: &Path, data: &[f32]) {

@@ -8,20 +8,11 @@ use std::process::Command;
 use crate::harness::{asmplan, Dir};
 
 fn have_ortools() -> bool {
-    let ok = Command::new("python3")
-        .args(["-c", "import ortools.sat.python.cp_model"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !ok {
-        assert!(
-            std::env::var_os("ASMPLAN_REQUIRE_REFERENCE").is_none(),
-            "ASMPLAN_REQUIRE_REFERENCE is set but python3 cannot import ortools (pip install ortools)"
-        );
-        crate::harness::skipped(
-            "the CP-SAT comparison needs python3 with ortools (pip install ortools)",
-        );
-    }
-    ok
+    crate::harness::python_has(
+        "ortools.sat.python.cp_model",
+        "the CP-SAT comparison",
+        "ortools",
+    )
 }
 
 #[test]
