@@ -419,7 +419,7 @@ pub fn bind(
 
 /// The robot instruction of a plan action, and whether it moves to the block's part
 /// (`Some(false)`) or to its place on the jig (`Some(true)`).
-fn instruction(action: Action) -> (&'static str, Option<bool>) {
+fn instruction_of(action: Action) -> (&'static str, Option<bool>) {
     match action {
         Action::TakeTool | Action::TakeScrewdriver => ("TAKE", None),
         Action::ReturnTool | Action::ReturnScrewdriver => ("RETURN", None),
@@ -442,28 +442,37 @@ fn pose(t: &Target) -> String {
     }
 }
 
-/// The text form: numbered robot instructions, one block per component. A component of
-/// several pieces has its block unrolled once per piece, from its locate step on.
-pub fn text(doc: &ProgramDoc) -> String {
-    use std::fmt::Write as _;
-    let mut out = format!(
-        "; {} — sequence {}\n",
-        doc.product,
-        doc.sequence
-            .iter()
-            .map(u32::to_string)
-            .collect::<Vec<_>>()
-            .join(" ")
-    );
-    let mut n = 0;
-    let mut line = |out: &mut String, op: &str, target: Option<&Target>, s: &ProgramStep| {
-        n += 1;
-        let text = &s.text;
-        let (name, at) = target.map_or_else(
-            || (s.tool.clone().unwrap_or_default(), format!("{:<33}", "")),
-            |t| (t.name.clone(), pose(t)),
-        );
-        let _ = writeln!(out, "{n:04}  {op:<8} {name:<20} {at}  ; {text}");
+/// One line of the program with its pieces unrolled.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Line<'a> {
+    /// A block's heading.
+    Note(&'a ProgramStep),
+    /// An instruction, numbered from 1 in order, with the piece it acts on (0 for a
+    /// part of one piece) and the target it moves to, if any.
+    Instruction {
+        number: usize,
+        step: &'a ProgramStep,
+        piece: usize,
+        target: Option<&'a Target>,
+    },
+    /// The REPEAT step of a part of several pieces, after its last piece.
+    Repeated(&'a ProgramStep),
+}
+
+/// The program as the robot runs it: a component of several pieces has its block
+/// unrolled once per piece, from its locate step on, each pick going to piece k and each
+/// place to place k.
+pub fn unroll<'a>(doc: &'a ProgramDoc) -> Vec<Line<'a>> {
+    let mut lines = Vec::with_capacity(doc.steps.len());
+    let mut number = 0;
+    let mut instruction = |lines: &mut Vec<Line<'a>>, step: &'a ProgramStep, piece, target| {
+        number += 1;
+        lines.push(Line::Instruction {
+            number,
+            step,
+            piece,
+            target,
+        });
     };
     let mut i = 0;
     while i < doc.steps.len() {
@@ -482,29 +491,67 @@ pub fn text(doc: &ProgramDoc) -> String {
             .unwrap_or(steps.len());
         for s in &steps[..first_piece_step] {
             if s.action == Action::Block {
-                let _ = writeln!(out, "; {}", s.text);
+                lines.push(Line::Note(s));
             } else {
-                line(&mut out, instruction(s.action).0, None, s);
+                instruction(&mut lines, s, 0, None);
             }
         }
         for k in 0..pieces {
             for s in &steps[first_piece_step..] {
-                let (op, to) = instruction(s.action);
                 if s.action == Action::Repeat {
                     if k + 1 == pieces {
-                        let _ = writeln!(out, "; {} (unrolled above)", s.text);
+                        lines.push(Line::Repeated(s));
                     }
                     continue;
                 }
-                let target = match to {
+                let target = match instruction_of(s.action).1 {
                     Some(false) => part.and_then(|p| p.targets.get(k)),
                     Some(true) => jig.and_then(|p| p.targets.get(k)),
                     None => None,
                 };
-                line(&mut out, op, target, s);
+                instruction(&mut lines, s, k, target);
             }
         }
         i = end;
+    }
+    lines
+}
+
+/// The text form: numbered robot instructions, one block per component, the pieces of
+/// a part unrolled ([`unroll`]).
+pub fn text(doc: &ProgramDoc) -> String {
+    use std::fmt::Write as _;
+    let mut out = format!(
+        "; {} — sequence {}\n",
+        doc.product,
+        doc.sequence
+            .iter()
+            .map(u32::to_string)
+            .collect::<Vec<_>>()
+            .join(" ")
+    );
+    for line in unroll(doc) {
+        match line {
+            Line::Note(s) => {
+                let _ = writeln!(out, "; {}", s.text);
+            }
+            Line::Repeated(s) => {
+                let _ = writeln!(out, "; {} (unrolled above)", s.text);
+            }
+            Line::Instruction {
+                number,
+                step: s,
+                target,
+                ..
+            } => {
+                let op = instruction_of(s.action).0;
+                let (name, at) = target.map_or_else(
+                    || (s.tool.clone().unwrap_or_default(), format!("{:<33}", "")),
+                    |t| (t.name.clone(), pose(t)),
+                );
+                let _ = writeln!(out, "{number:04}  {op:<8} {name:<20} {at}  ; {}", s.text);
+            }
+        }
     }
     if let Some(stop) = &doc.stopped {
         let _ = writeln!(out, "; STOPPED: {}", stop.message);

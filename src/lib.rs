@@ -10,6 +10,7 @@ pub mod gripper;
 pub mod plot;
 pub mod product;
 pub mod report;
+pub mod robot;
 pub mod rules;
 pub mod schema;
 pub mod sequence;

@@ -26,6 +26,10 @@ pub mod names {
     pub const FIXTURE: &str = "fixture.json";
     pub const PROGRAM: &str = "program.json";
     pub const PROGRAM_TEXT: &str = "program.txt";
+    pub const ROBOT: &str = "robot.json";
+    pub const ROBOT_JOB: &str = "robot.jbi";
+    pub const ROBOT_JOINTS: &str = "robot-joints.svg";
+    pub const ROBOT_POSES: &str = "robot-poses.svg";
     pub const STAGE_REFERENCE: &str = "stage-reference.png";
     pub const REPORT: &str = "report.html";
     /// The prefixes of the files named by a stem.
@@ -61,6 +65,7 @@ use base64::Engine as _;
 use serde_json::Value;
 
 use crate::bind::ProgramDoc;
+use crate::robot::document::RobotDoc;
 use crate::sequence::document::SequenceDoc;
 use crate::taskplan::PlanDoc;
 use crate::vision::calibrate::Calibration;
@@ -110,6 +115,9 @@ pub struct Sources {
     /// The stored image of the correct stage the inspections compared with.
     pub reference: Option<Picture>,
     pub grasps: Vec<GraspRun>,
+    pub robot: Option<RobotDoc>,
+    /// The joint plot and the arm's poses.
+    pub robot_pictures: Vec<Picture>,
 }
 
 /// Escapes text for HTML.
@@ -575,6 +583,65 @@ fn grasp_section(out: &mut String, s: &Sources) {
     out.push_str("</section>\n");
 }
 
+fn robot_section(out: &mut String, s: &Sources) {
+    out.push_str("<section id=\"robot\"><h2>7. The program on the robot (Fig. 17, 20, 22)</h2>\n");
+    let Some(r) = &s.robot else {
+        absent(out, &format!("{} (asmplan robot)", names::ROBOT));
+        out.push_str("</section>\n");
+        return;
+    };
+    let b = &r.breakdown;
+    let _ =
+        writeln!(
+        out,
+        "<p>On the {} ({} inverse kinematics): {} waypoints, cycle time <b>{:.1} s</b>; {}.</p>",
+        esc(&r.robot),
+        esc(&r.ik),
+        r.waypoints.len(),
+        r.cycle_time_s,
+        if r.reachable {
+            "<span class=\"pass\">every step is reachable</span>".to_string()
+        } else {
+            format!("<span class=\"fail\">{} steps are unreachable</span>", r.problems.len())
+        }
+    );
+    table(
+        out,
+        &[
+            "motion (s)",
+            "tool changes (s)",
+            "gripper (s)",
+            "vision (s)",
+            "other (s)",
+        ],
+        &[vec![
+            f(b.motion_s, 2),
+            f(b.tool_change_s, 2),
+            f(b.gripper_s, 2),
+            f(b.vision_s, 2),
+            f(b.other_s, 2),
+        ]],
+    );
+    let rows: Vec<Vec<String>> = b
+        .per_block
+        .iter()
+        .map(|p| vec![p.block.to_string(), p.component.to_string(), f(p.time_s, 2)])
+        .collect();
+    table(out, &["block", "component", "time (s)"], &rows);
+    for p in &r.problems {
+        let _ = writeln!(
+            out,
+            "<p class=\"fail\">step {}: {}</p>",
+            p.step,
+            esc(&p.why)
+        );
+    }
+    for p in &s.robot_pictures {
+        out.push_str(&figure(p));
+    }
+    out.push_str("</section>\n");
+}
+
 const STYLE: &str = "body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}\
 h1{font-size:1.6em}h2{border-bottom:1px solid #ccc;padding-bottom:.2em;margin-top:2em}\
 table{border-collapse:collapse;margin:1em 0;font-size:.9em}th,td{border:1px solid #ccc;padding:.25em .6em;text-align:left}\
@@ -589,7 +656,7 @@ figure{margin:1em 0}figure img{max-width:100%;border:1px solid #ddd}figcaption{f
 /// The whole page.
 pub fn html(s: &Sources) -> String {
     let mut out = format!(
-        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>asmplan report: {}</title>\n<style>{STYLE}</style>\n</head>\n<body>\n<h1>asmplan report</h1>\n<p>The stage outputs in <code>{}</code>, after Mishra et al. (2018). Sections: <a href=\"#sequence\">sequence</a>, <a href=\"#plan\">task plan</a>, <a href=\"#locate\">located parts</a>, <a href=\"#program\">robot program</a>, <a href=\"#inspect\">inspection</a>, <a href=\"#grasp\">grasps</a>.</p>\n",
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>asmplan report: {}</title>\n<style>{STYLE}</style>\n</head>\n<body>\n<h1>asmplan report</h1>\n<p>The stage outputs in <code>{}</code>, after Mishra et al. (2018). Sections: <a href=\"#sequence\">sequence</a>, <a href=\"#plan\">task plan</a>, <a href=\"#locate\">located parts</a>, <a href=\"#program\">robot program</a>, <a href=\"#inspect\">inspection</a>, <a href=\"#grasp\">grasps</a>, <a href=\"#robot\">robot</a>.</p>\n",
         esc(&s.folder),
         esc(&s.folder)
     );
@@ -597,6 +664,7 @@ pub fn html(s: &Sources) -> String {
     plan_section(&mut out, s);
     vision_section(&mut out, s);
     grasp_section(&mut out, s);
+    robot_section(&mut out, s);
     out.push_str("</body>\n</html>\n");
     out
 }

@@ -91,6 +91,18 @@ pub const DOCUMENTS: &[Document] = &[
         schema: || schema_for!(crate::bind::ProgramDoc),
     },
     Document {
+        name: "cell",
+        file: "cell.toml",
+        what: "the robot cell: base, table, tools and rack, heights, speeds, step times (input of robot)",
+        schema: || schema_for!(crate::robot::cell::RawCell),
+    },
+    Document {
+        name: "robot",
+        file: "robot.json",
+        what: "the program on the arm: waypoints, joint angles, cycle time (output of robot)",
+        schema: || schema_for!(crate::robot::document::RobotDoc),
+    },
+    Document {
         name: "gripper",
         file: "finger.toml, gripper.toml",
         what: "one finger, or a hand of three, and the object (input of grasp)",

@@ -1,6 +1,7 @@
 //! `asmplan demo`: the whole chain on the built-in examples compiled into the binary
 //! (the paper's 14- and 8-component products, a generated bin of the 8 parts, the
-//! four-point calibration, the jig, the finger and the gripper), every file written
+//! four-point calibration, the jig, the finger and the gripper, the MH5 in its default
+//! cell), every file written
 //! into one folder, with report.html over all of them.
 
 use crate::report::names;
@@ -17,6 +18,11 @@ use super::io::{check_output, Outputs};
 use super::sequence::{plot, text_summary};
 use crate::bind::{bind, text as bind_text, FixtureDoc};
 use crate::product::{parse_product_toml, Product};
+use crate::robot::cell::Cell;
+use crate::robot::draw::{joints_svg, poses_svg};
+use crate::robot::export::inform;
+use crate::robot::model::Robot;
+use crate::robot::motion::plan as plan_on_arm;
 use crate::sequence::document::SequenceDoc;
 use crate::sequence::solve::{solve, Algorithm, NoDeadline, Silent, SolveConfig};
 use crate::taskplan::PlanDoc;
@@ -338,6 +344,27 @@ fn vision(out: &Out, seed: u64, plan: &PlanDoc) -> Result<()> {
     ))?;
     out.json(names::PROGRAM, &program)?;
     out.bytes(names::PROGRAM_TEXT, bind_text(&program).as_bytes())?;
+
+    // The program on the paper's robot, in the default cell.
+    let robot = Robot::mh5();
+    let planned =
+        plan_on_arm(&robot, &Cell::default(), &program).map_err(|e| anyhow!("robot: {e}"))?;
+    let r = &planned.doc;
+    out.say(&format!(
+        "robot     ({} waypoints on the {}, cycle time {:.1} s; {})",
+        r.waypoints.len(),
+        r.robot,
+        r.cycle_time_s,
+        if r.reachable {
+            "every step reachable".to_string()
+        } else {
+            format!("{} unreachable: {}", r.problems.len(), r.problems[0].why)
+        }
+    ))?;
+    out.json(names::ROBOT, r)?;
+    out.bytes(names::ROBOT_JOB, inform(r).as_bytes())?;
+    out.bytes(names::ROBOT_JOINTS, joints_svg(&robot, &planned).as_bytes())?;
+    out.bytes(names::ROBOT_POSES, poses_svg(&robot, &planned).as_bytes())?;
 
     // The stage after block 4 (base, bearing block, shaft, gear), seen by the camera
     // again a little moved, and the same stage with the gear left out.

@@ -14,6 +14,7 @@ pub mod io;
 pub mod locate;
 pub mod raster;
 pub mod report;
+pub mod robot;
 pub mod rules;
 pub mod schema;
 pub mod sequence;
@@ -69,6 +70,8 @@ pub enum Command {
     Inspect(inspect::InspectArgs),
     /// Bind the task plan to the located parts and the fixture: the robot program (exit 3: part missing).
     Bind(bind::BindArgs),
+    /// The program on the robot (the Yaskawa MH5): reach, joint angles, cycle time, a job (exit 3: unreachable).
+    Robot(robot::RobotArgs),
     /// Run CLIPS batch files (constructs and commands) like `clips -f2`.
     Rules(rules::RulesArgs),
     /// Write DIR/report.html, one self-contained page over the stage outputs in DIR.
@@ -137,6 +140,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Inspect(args) => inspect::run(&args, cli.quiet),
         Command::Locate(args) => locate::run(&args),
         Command::Bind(args) => bind::run(&args),
+        Command::Robot(args) => robot::run(&args),
         Command::Report(args) => report::run(&args, cli.quiet),
         Command::Demo(args) => demo::run(&args, cli.quiet),
         Command::Schema(args) => schema::run(&args),

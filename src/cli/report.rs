@@ -17,6 +17,7 @@ use super::io::{
 };
 use crate::bind::SCHEMA as PROGRAM_SCHEMA;
 use crate::report::{html, GraspRun, InspectRun, Picture, Sources};
+use crate::robot::document::SCHEMA as ROBOT_SCHEMA;
 use crate::sequence::document::SCHEMA as SEQUENCE_SCHEMA;
 use crate::taskplan::SCHEMA as PLAN_SCHEMA;
 use crate::vision::calibrate::SCHEMA as CALIB_SCHEMA;
@@ -28,7 +29,7 @@ pub struct ReportArgs {
     /// The folder of stage outputs: seq.json, seq-*.json, convergence.svg, plan.json,
     /// calib.json, parts.json, scene-truth.json, overlay.png, program.json, program.txt,
     /// inspect-NAME.json (+ stage-NAME.png, stage-reference.png), grasp-NAME.json (+
-    /// -joints.svg, -poses.svg).
+    /// -joints.svg, -poses.svg), robot.json (+ robot-joints.svg, robot-poses.svg).
     pub dir: PathBuf,
     /// Write here instead of DIR/report.html.
     #[arg(short, long, value_name = "FILE")]
@@ -224,6 +225,26 @@ fn gather(dir: &Folder) -> Result<Sources> {
         names::STAGE_REFERENCE,
         "stage-reference.png: the stored image of the correct stage",
     )?;
+    s.robot = doc(
+        dir,
+        names::ROBOT,
+        ROBOT_SCHEMA,
+        "the output of asmplan robot",
+    )?;
+    for (file, caption) in [
+        (
+            names::ROBOT_POSES,
+            "The arm at every pick and place, from above and from the side",
+        ),
+        (
+            names::ROBOT_JOINTS,
+            "Joint angles and speeds over the cycle, with their limits",
+        ),
+    ] {
+        if let Some(p) = picture(dir, file, caption)? {
+            s.robot_pictures.push(p);
+        }
+    }
     if let Some(input) = dir.text(names::PROGRAM_TEXT)? {
         s.program_text = Some(input.text);
     }

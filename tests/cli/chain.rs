@@ -327,8 +327,9 @@ fn the_report_renders_in_chromium_with_every_image() {
         .replace("&amp;", "&");
     let check: serde_json::Value =
         serde_json::from_str(&json).unwrap_or_else(|e| panic!("{e}: {json}"));
-    // Convergence, overlay, the reference and two stages, two plots for each of three grasps.
-    assert_eq!(check["images"], 11, "{check}");
+    // Convergence, overlay, the reference and two stages, two plots for each of three
+    // grasps, the robot's poses and joints.
+    assert_eq!(check["images"], 13, "{check}");
     assert_eq!(check["broken"], serde_json::json!([]), "{check}");
     assert_eq!(check["errors"], serde_json::json!([]), "{check}");
     // A screenshot of the page as a person sees it, beside the report.

@@ -14,6 +14,7 @@ mod locate;
 mod opencv;
 mod readme;
 mod reference;
+mod robot;
 mod rules;
 mod sequence;
 
