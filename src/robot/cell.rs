@@ -206,44 +206,62 @@ pub(crate) struct RawCell {
     times: Option<Spanned<RawTimes>>,
 }
 
-/// A number's allowed range, for the message.
+/// The largest length, speed or time a cell may give: far beyond any cell, and small
+/// enough that no computation with it overflows or runs long.
+const LIMIT: f64 = 100_000.0;
+
+/// A number's allowed range, for the message: [lo, hi], or (lo, hi] when `open`.
 #[derive(Clone, Copy)]
-enum Range {
-    /// Any finite value.
-    Any,
-    /// ≥ 0.
-    NonNegative,
-    /// > 0.
-    Positive,
-    /// (lo, hi], as a fraction or an angle.
-    Within(f64, f64),
-    /// [0, hi].
-    Upto(f64),
+struct Range {
+    lo: f64,
+    hi: f64,
+    open: bool,
+}
+
+/// A length or position (mm).
+const ANY: Range = Range {
+    lo: -LIMIT,
+    hi: LIMIT,
+    open: false,
+};
+/// A length, time or margin that cannot be negative.
+const NON_NEGATIVE: Range = Range {
+    lo: 0.0,
+    hi: LIMIT,
+    open: false,
+};
+/// A speed or height that must be positive.
+const POSITIVE: Range = Range {
+    lo: 0.0,
+    hi: LIMIT,
+    open: true,
+};
+
+fn within(lo: f64, hi: f64) -> Range {
+    Range {
+        lo,
+        hi,
+        open: false,
+    }
 }
 
 fn checked(v: &Spanned<f64>, key: &str, range: Range) -> Result<f64, SpanError> {
     let x = *v.get_ref();
-    let ok = x.is_finite()
-        && match range {
-            Range::Any => true,
-            Range::NonNegative => x >= 0.0,
-            Range::Positive => x > 0.0,
-            Range::Within(lo, hi) => x > lo && x <= hi,
-            Range::Upto(hi) => (0.0..=hi).contains(&x),
-        };
-    if ok {
+    let above = if range.open {
+        x > range.lo
+    } else {
+        x >= range.lo
+    };
+    if x.is_finite() && above && x <= range.hi {
         return Ok(x);
     }
-    let want = match range {
-        Range::Any => "a finite number".to_string(),
-        Range::NonNegative => "a number ≥ 0".to_string(),
-        Range::Positive => "a number > 0".to_string(),
-        Range::Within(lo, hi) => format!("a number above {lo} and at most {hi}"),
-        Range::Upto(hi) => format!("a number from 0 to {hi}"),
-    };
+    let bracket = if range.open { "(" } else { "[" };
     Err(SpanError::at(
         Some(v.span()),
-        format!("{key} = {x}: must be {want}"),
+        format!(
+            "{key} = {x}: must be a number in {bracket}{}, {}]",
+            range.lo, range.hi
+        ),
     ))
 }
 
@@ -258,15 +276,19 @@ fn set_array<const N: usize>(
     slot: &mut [f64; N],
     v: &Option<Spanned<Floats<N>>>,
     key: &str,
-    positive: bool,
+    range: Range,
 ) -> Result<(), SpanError> {
     if let Some(v) = v {
         let a = v.get_ref().0;
-        if a.iter().any(|x| !x.is_finite() || (positive && *x <= 0.0)) {
-            let want = if positive { "positive" } else { "finite" };
+        if a.iter()
+            .any(|&x| !x.is_finite() || x < range.lo || x > range.hi)
+        {
             return Err(SpanError::at(
                 Some(v.span()),
-                format!("{key}: every number must be {want}"),
+                format!(
+                    "{key}: every number must be in [{}, {}]",
+                    range.lo, range.hi
+                ),
             ));
         }
         *slot = a;
@@ -290,75 +312,80 @@ fn is_tool_name(name: &str) -> bool {
 pub fn parse_cell(text: &str) -> Result<Cell, SpanError> {
     let raw: RawCell = toml::from_str(text).map_err(|e| crate::spanned::toml_error(&e, text))?;
     let mut c = Cell::default();
-    set_array(&mut c.base, &raw.base, "base", false)?;
-    set(&mut c.table_z_mm, &raw.table_z_mm, "table_z_mm", Range::Any)?;
+    set_array(&mut c.base, &raw.base, "base", ANY)?;
+    set(&mut c.table_z_mm, &raw.table_z_mm, "table_z_mm", ANY)?;
     set(
         &mut c.grasp_z_mm,
         &raw.grasp_z_mm,
         "grasp_z_mm",
-        Range::NonNegative,
+        NON_NEGATIVE,
     )?;
-    set(
-        &mut c.safe_z_mm,
-        &raw.safe_z_mm,
-        "safe_z_mm",
-        Range::Positive,
-    )?;
+    set(&mut c.safe_z_mm, &raw.safe_z_mm, "safe_z_mm", POSITIVE)?;
     set(
         &mut c.approach_mm,
         &raw.approach_mm,
         "approach_mm",
-        Range::NonNegative,
+        NON_NEGATIVE,
     )?;
     set(
         &mut c.retreat_mm,
         &raw.retreat_mm,
         "retreat_mm",
-        Range::NonNegative,
+        NON_NEGATIVE,
     )?;
     set(
         &mut c.linear_speed_mm_s,
         &raw.linear_speed_mm_s,
         "linear_speed_mm_s",
-        Range::Positive,
+        POSITIVE,
     )?;
     set(
         &mut c.approach_speed_mm_s,
         &raw.approach_speed_mm_s,
         "approach_speed_mm_s",
-        Range::Positive,
+        POSITIVE,
     )?;
     set(
         &mut c.speed_scale,
         &raw.speed_scale,
         "speed_scale",
-        Range::Within(0.0, 1.0),
+        within(0.01, 1.0),
     )?;
-    set_array(&mut c.accel_rad_s2, &raw.accel_rad_s2, "accel_rad_s2", true)?;
-    set_array(&mut c.home_deg, &raw.home_deg, "home_deg", false)?;
+    set_array(
+        &mut c.accel_rad_s2,
+        &raw.accel_rad_s2,
+        "accel_rad_s2",
+        within(0.01, 10_000.0),
+    )?;
+    set_array(
+        &mut c.home_deg,
+        &raw.home_deg,
+        "home_deg",
+        within(-720.0, 720.0),
+    )?;
     set_array(
         &mut c.camera_clear_deg,
         &raw.camera_clear_deg,
         "camera_clear_deg",
-        false,
+        within(-720.0, 720.0),
     )?;
     set(
         &mut c.wrist_margin_deg,
         &raw.wrist_margin_deg,
         "wrist_margin_deg",
-        Range::Upto(45.0),
+        within(0.0, 45.0),
     )?;
     set(
         &mut c.shoulder_margin_mm,
         &raw.shoulder_margin_mm,
         "shoulder_margin_mm",
-        Range::NonNegative,
+        NON_NEGATIVE,
     )?;
     set(
         &mut c.path_tolerance_mm,
         &raw.path_tolerance_mm,
         "path_tolerance_mm",
-        Range::Within(0.001, 10.0),
+        within(0.001, 10.0),
     )?;
     for (name, tool) in raw.tool.iter().flatten() {
         if !is_tool_name(name) {
@@ -381,15 +408,19 @@ pub fn parse_cell(text: &str) -> Result<Cell, SpanError> {
             &mut entry.length_mm,
             &t.length_mm,
             &key("length_mm"),
-            Range::NonNegative,
+            NON_NEGATIVE,
         )?;
         set(
             &mut entry.symmetry_deg,
             &t.symmetry_deg,
             &key("symmetry_deg"),
-            Range::Within(0.0, 360.0),
+            Range {
+                lo: 0.0,
+                hi: 360.0,
+                open: true,
+            },
         )?;
-        set_array(&mut entry.rack, &t.rack, &key("rack"), false)?;
+        set_array(&mut entry.rack, &t.rack, &key("rack"), ANY)?;
         if entry.rack.iter().any(|v| v.is_nan()) {
             return Err(SpanError::at(
                 Some(tool.span()),
@@ -409,7 +440,7 @@ pub fn parse_cell(text: &str) -> Result<Cell, SpanError> {
             (&mut c.operator_s, &t.operator_s, "times.operator_s"),
             (&mut c.reorient_s, &t.reorient_s, "times.reorient_s"),
         ] {
-            set(slot, v, key, Range::NonNegative)?;
+            set(slot, v, key, NON_NEGATIVE)?;
         }
     }
     if c.approach_mm + c.grasp_z_mm > c.safe_z_mm || c.retreat_mm + c.grasp_z_mm > c.safe_z_mm {
@@ -431,8 +462,10 @@ mod tests {
     use super::*;
 
     #[test]
-    fn an_empty_file_is_the_default_cell() {
+    fn an_empty_file_and_the_written_out_default_are_the_default_cell() {
         assert_eq!(parse_cell("").unwrap(), Cell::default());
+        let written = include_str!("../../fixtures/cell.toml");
+        assert_eq!(parse_cell(written).unwrap(), Cell::default());
     }
 
     #[test]
@@ -459,7 +492,7 @@ mod tests {
         let e = parse_cell(text).unwrap_err().render("cell.toml", text);
         assert_eq!(
             e,
-            "cell.toml:1:15: speed_scale = 1.5: must be a number above 0 and at most 1"
+            "cell.toml:1:15: speed_scale = 1.5: must be a number in [0.01, 1]"
         );
         let text = "\n[tool.\"gripper x\"]\nlength_mm = 1.0\n";
         let e = parse_cell(text).unwrap_err().render("cell.toml", text);

@@ -331,7 +331,8 @@ impl Arm<'_> {
         let p = Profile::joint_move(&delta, &self.speed, &self.accel);
         let mut times = vec![0.0];
         let [c1, c2] = p.corners();
-        let pieces = (p.duration / 0.1).ceil().max(1.0) as usize;
+        // A sample every 0.1 s, at most 1000 (a move of the slowest cell's lasts minutes).
+        let pieces = (p.duration / 0.1).ceil().clamp(1.0, 1000.0) as usize;
         times.extend((1..pieces).map(|i| p.duration * i as f64 / pieces as f64));
         times.extend([c1, c2, p.duration]);
         times.sort_by(f64::total_cmp);

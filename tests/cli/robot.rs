@@ -372,8 +372,9 @@ fn unfit_inputs_are_refused_before_any_work() {
     let run = asmplan(&["robot", "one.json", "--cell", "cell.toml"], cwd);
     assert_eq!(run.code, 1);
     assert!(
-        run.stderr
-            .contains("cell.toml:2:13: tool.\"gripper 1\".length_mm = -5: must be a number ≥ 0"),
+        run.stderr.contains(
+            "cell.toml:2:13: tool.\"gripper 1\".length_mm = -5: must be a number in [0, 100000]"
+        ),
         "{}",
         run.stderr
     );

@@ -96,6 +96,8 @@ readers = {
     "locate-template": ["locate", "scene.png", "--template", "p={in}"],
     "inspect": ["inspect", "{in}", "--reference", "scene.png"],
     "bind-plan": ["bind", "{in}", "parts.json"],
+    "robot-program": ["robot", "{in}"],
+    "robot-cell": ["robot", "program.json", "--cell", "{in}"],
     "rules": ["rules", "{in}"],
     "taskplan-rules": ["taskplan", "seq.json", "--rules", "{in}"],
 }
@@ -119,7 +121,7 @@ for reader, args in readers.items():
             files = [f for f in files if f["path"] != "seq.json"] + [{"path": "seq.json", "json_from": "seq0.json"}]
             extra["setup"] = [["sequence", "{fixtures}/paper8.toml", "-q", "-o", "seq0.json"]]
         case(f"inputs/{reader}/{kind}", a, 1, pattern, files=files, seconds=10, **extra)
-for reader in ["sequence", "grasp", "calibrate", "taskplan", "bind-plan"]:
+for reader in ["sequence", "grasp", "calibrate", "taskplan", "bind-plan", "robot-program"]:
     files = list(common) + [{"path": "input", "text": "\u00ff\u00fe garbage \x00\x01 ((("}]
     a = [x.replace("{in}", "input") for x in readers[reader]]
     case(f"inputs/{reader}/garbage", a, 1, r"asmplan: input", files=files)
@@ -191,6 +193,7 @@ toml_cases("product", fixture("paper14.toml"), ["sequence", "in.toml", "-q"], "t
 toml_cases("finger", fixture("finger.toml"), ["grasp", "in.toml"], "spring")
 toml_cases("gripper", fixture("gripper.toml"), ["grasp", "in.toml"], "palm_width")
 toml_cases("points", fixture("points.toml"), ["calibrate", "in.toml"], "pixel")
+toml_cases("cell", fixture("cell.toml"), ["robot", "program.json", "--cell", "in.toml"], "safe_z_mm")
 
 p8 = fixture("paper8.toml")
 for label, old, new, pattern in [
@@ -377,6 +380,43 @@ case("rules/taskplan-while-true", ["taskplan", "seq.json", "--rules", "loop.clp"
 case("rules/taskplan-runtime-error-names-file", ["taskplan", "seq.json", "--rules", "bad.clp"], 1, "bad.clp",
      setup=mk_seq, files=[{"path": "seq.json", "json_from": "seq0.json"},
                           {"path": "bad.clp", "text": "(defrule oops (component (id 1)) => (printout t (/ 1 nothing) crlf))"}])
+
+# --- 9b. robot: programs and cells that must not hang, blow up or pass silently. ---
+def program(picks, x=450.0, tool="gripper 1", place_source="fixture"):
+    steps = [{"block": 1, "component": 1, "action": "take_tool", "text": "take", "tool": tool}]
+    for k in range(picks):
+        t = {"name": "plate", "source": "vision", "x_mm": x, "y_mm": -100.0 + (k % 5) * 40.0, "angle_deg": 13.0 * k}
+        p = {"name": "jig:plate", "source": place_source, "x_mm": 420.0, "y_mm": 220.0, "angle_deg": 0.0}
+        if place_source == "taught":
+            p = {"name": "jig:plate", "source": "taught"}
+        steps += [{"block": 1, "component": 1, "action": "locate", "text": "see", "targets": [t]},
+                  {"block": 1, "component": 1, "action": "pick", "text": "pick"},
+                  {"block": 1, "component": 1, "action": "locate_place", "text": "jig", "targets": [p]},
+                  {"block": 1, "component": 1, "action": "place", "text": "place"}]
+    steps += [{"block": 1, "component": 1, "action": "return_tool", "text": "return", "tool": tool},
+              {"block": 2, "component": 0, "action": "done", "text": "done"}]
+    return json.dumps({"schema": "asmplan/program/v1", "product": "plates", "sequence": [1],
+                       "complete": True, "steps": steps})
+
+case("robot/coordinate-huge", ["robot", "p.json", "-o", "r.json"], 3, r"step 3: plate\(1\) pick: the wrist centre would be",
+     files=[{"path": "p.json", "text": program(1, x=1e300)}], keep=[])
+case("robot/taught-place", ["robot", "p.json"], 1, r"taught point without coordinates",
+     files=[{"path": "p.json", "text": program(1, place_source="taught")}])
+case("robot/unknown-tool", ["robot", "p.json"], 1, r"does not list",
+     files=[{"path": "p.json", "text": program(1, tool="gripper 9")}])
+case("robot/unknown-action", ["robot", "p.json"], 1, r"not one of",
+     files=[{"path": "p.json", "text": program(1).replace('"pick"', '"grab"', 1)}])
+case("robot/many-picks", ["robot", "p.json", "-o", "r.json"], 0, "",
+     files=[{"path": "p.json", "text": program(1000)}], seconds=20, creates=["r.json"])
+case("robot/slowest-cell", ["robot", "p.json", "--cell", "c.toml", "--format", "ros", "-o", "r.json"], 0, "",
+     files=[{"path": "p.json", "text": program(3)},
+            {"path": "c.toml", "text": "speed_scale = 0.01\naccel_rad_s2 = [0.01, 0.01, 0.01, 0.01, 0.01, 0.01]\n"
+                                        "linear_speed_mm_s = 1e-3\napproach_speed_mm_s = 1e-3\n"}],
+     seconds=10, creates=["r.json"])
+case("robot/speed-scale-zero", ["robot", "p.json", "--cell", "c.toml"], 1, r"c.toml:1:15: speed_scale = 0",
+     files=[{"path": "p.json", "text": program(1)}, {"path": "c.toml", "text": "speed_scale = 0.0\n"}])
+case("robot/home-outside-limits", ["robot", "p.json", "--cell", "c.toml"], 1, r"home_deg: joint joint_b at 150.0°",
+     files=[{"path": "p.json", "text": program(1)}, {"path": "c.toml", "text": "home_deg = [0.0, 0.0, 0.0, 0.0, 150.0, 0.0]\n"}])
 
 # --- 10. report and demo. ---
 case("report/fifo-program-txt", ["report", "."], 1, r"not a regular file \(a FIFO\)", files=[{"path": "program.txt", "fifo": True}])
