@@ -2,7 +2,7 @@
 //! built in), checked for reach, joint limits and singularities, and timed. A step the
 //! arm cannot do gets exit 3; `--partial` writes the rest all the same.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{anyhow, Context, Result};
 use clap::{Args, ValueEnum};
@@ -16,6 +16,7 @@ use crate::robot::draw::{joints_svg, poses_svg};
 use crate::robot::export::{inform, ros, text};
 use crate::robot::model::Robot;
 use crate::robot::motion::{plan, Planned};
+use crate::robot::urdf::parse_urdf;
 
 /// What `robot` writes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -34,8 +35,9 @@ pub enum RobotFormat {
 pub struct RobotArgs {
     /// program.json from `asmplan bind --fixture` (`-` reads standard input).
     pub program: PathBuf,
-    /// The arm: `mh5`, the Yaskawa Motoman MH5 (the only one built in).
-    #[arg(long, default_value = "mh5", value_name = "NAME")]
+    /// The arm: `mh5` (the Yaskawa Motoman MH5, built in), or a URDF file of a six-axis
+    /// arm (FILE.urdf). An arm whose wrist is not spherical is solved numerically.
+    #[arg(long, default_value = "mh5", value_name = "mh5|FILE.urdf")]
     pub robot: String,
     /// cell.toml: the robot base, table, tools and their rack, heights, speeds and step
     /// times. Without it, the defaults of the paper's cell (docs/formats.md).
@@ -58,17 +60,21 @@ pub struct RobotArgs {
     pub poses: Option<PathBuf>,
 }
 
-/// The arm a `--robot` names.
+/// The arm a `--robot` names: the built-in MH5, or a URDF file.
 ///
 /// # Errors
-/// A name that is not built in.
+/// A name that is neither, or a URDF that is not a six-axis revolute arm.
 pub fn robot_named(name: &str) -> Result<Robot> {
-    match name {
-        "mh5" => Ok(Robot::mh5()),
-        other => Err(anyhow!(
-            "--robot {other:?}: the built-in robot is \"mh5\" (the Yaskawa Motoman MH5); other arms are not supported yet"
-        )),
+    if name == "mh5" {
+        return Ok(Robot::mh5());
     }
+    if !name.to_ascii_lowercase().ends_with(".urdf") {
+        return Err(anyhow!(
+            "--robot {name:?}: give \"mh5\" (the Yaskawa Motoman MH5, built in) or a URDF file (FILE.urdf)"
+        ));
+    }
+    let input = read_input(Path::new(name))?;
+    parse_urdf(&input.text).map_err(|e| anyhow!("{}: {e}", input.name))
 }
 
 /// Reads a cell.toml.

@@ -72,6 +72,9 @@ pub enum Unreachable {
         lower: f64,
         upper: f64,
     },
+    /// The numerical solver found no joint angles; the nearest it came (mm, with
+    /// rotation weighted 100 mm per radian).
+    NoSolution { error_mm: f64 },
 }
 
 impl Geometry {

@@ -3,6 +3,8 @@
 //!
 //! - [`model`]: the arm as a URDF-style chain of joints, forward kinematics;
 //! - [`ik`]: the closed-form inverse kinematics, all branches;
+//! - [`solver`]: the closed form, or damped least squares for other arms;
+//! - [`urdf`]: an arm from a URDF file;
 //! - [`cell`]: cell.toml, where the robot stands and what it holds;
 //! - [`timing`]: trapezoidal velocity profiles;
 //! - [`motion`]: the program as timed, checked motions;
@@ -15,4 +17,6 @@ pub mod export;
 pub mod ik;
 pub mod model;
 pub mod motion;
+pub mod solver;
 pub mod timing;
+pub mod urdf;

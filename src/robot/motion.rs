@@ -26,8 +26,9 @@ use super::cell::Cell;
 use super::document::{
     BlockTime, Breakdown, Kind, Point, Problem, RobotDoc, Tcp, Waypoint, SCHEMA,
 };
-use super::ik::{Config, Geometry, Unreachable};
+use super::ik::{Config, Unreachable};
 use super::model::{rotation, to_rpy, Pose, Robot};
+use super::solver::Solver;
 use super::timing::Profile;
 use crate::bind::{unroll, Line, ProgramDoc, ProgramStep, Target};
 use crate::taskplan::Action;
@@ -50,8 +51,6 @@ pub struct Planned {
 /// An input the robot stage cannot work from (exit 1, unlike an unreachable step).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PlanError {
-    #[error("robot {robot}: {why}")]
-    Robot { robot: String, why: String },
     #[error("the plan takes {tool:?}, which the cell does not list; add [tool.\"{tool}\"] with its rack = [x_mm, y_mm, z_mm, yaw_deg]")]
     UnknownTool { tool: String },
     #[error("step {step}: {target} is a taught point without coordinates; bind the plan with --fixture so that every place has coordinates")]
@@ -117,7 +116,7 @@ struct Segment {
 
 struct Arm<'a> {
     robot: &'a Robot,
-    geometry: Geometry,
+    solver: Solver,
     cell: &'a Cell,
     speed: [f64; 6],
     accel: [f64; 6],
@@ -156,9 +155,9 @@ fn config_name(c: Config) -> String {
     )
 }
 
-fn config_of(geometry: &Geometry, robot: &Robot, q: &[f64; 6]) -> Config {
+fn config_of(solver: &Solver, robot: &Robot, q: &[f64; 6]) -> Config {
     let pose = robot.flange(q);
-    geometry
+    solver
         .solve(robot, &pose, q)
         .ok()
         .and_then(|sols| {
@@ -223,6 +222,9 @@ impl Arm<'_> {
             } => format!(
                 "the wrist centre would be {distance_mm:.0} mm from the shoulder; the folded arm comes no nearer than {nearest_mm:.0} mm"
             ),
+            Unreachable::NoSolution { error_mm } => format!(
+                "no joint angles reach the pose (the nearest found is {error_mm:.1} mm off)"
+            ),
             Unreachable::Limit {
                 joint,
                 value,
@@ -246,7 +248,7 @@ impl Arm<'_> {
 
     /// Checks a point of a linear move against the singularity margins.
     fn clear(&self, q: &[f64; 6]) -> Result<(), String> {
-        let (wrist, _, shoulder) = self.geometry.conditioning(q);
+        let (wrist, shoulder) = self.solver.conditioning(self.robot, q);
         let margin = self.cell.wrist_margin_deg.to_radians();
         if wrist < margin.sin() {
             return Err(format!(
@@ -291,7 +293,7 @@ impl Arm<'_> {
         let solve = |s: f64, seed: &[f64; 6]| -> Result<[f64; 6], String> {
             let flange = at(s).then(&tool_inv);
             let sol = self
-                .geometry
+                .solver
                 .solve_in(self.robot, &flange, seed, config)
                 .map_err(|u| self.why(&u))?;
             self.clear(&sol.q)?;
@@ -429,11 +431,11 @@ impl Arm<'_> {
         };
         let starts: Vec<([f64; 6], Config, Vec<[f64; 6]>)> = match first {
             Item::JointTo { q, .. } => {
-                vec![(*q, config_of(&self.geometry, self.robot, q), vec![])]
+                vec![(*q, config_of(&self.solver, self.robot, q), vec![])]
             }
             Item::Joint { flange, .. } => {
                 let sols = self
-                    .geometry
+                    .solver
                     .solve(self.robot, flange, q0)
                     .map_err(|u| self.why(&u))?;
                 let cost = |q: &[f64; 6]| {
@@ -458,7 +460,7 @@ impl Arm<'_> {
             }
             _ => {
                 // A visit that starts in place.
-                let config = config_of(&self.geometry, self.robot, q0);
+                let config = config_of(&self.solver, self.robot, q0);
                 let mut segs = Vec::new();
                 self.follow(q0, length0, config, items, &mut segs)?;
                 return Ok(segs);
@@ -519,7 +521,7 @@ impl Arm<'_> {
                         self.line_segment(&q, &points, (b.p - a.p).norm(), *speed);
                     let end = points.last().map_or(q, |p| p.1);
                     let branches = self
-                        .geometry
+                        .solver
                         .solve(self.robot, &self.robot.flange(&end), &end)
                         .map(|s| {
                             s.into_iter()
@@ -648,19 +650,16 @@ fn nearest_turn(angle: f64, symmetry: f64, current: f64) -> f64 {
 /// The program on the arm.
 ///
 /// # Errors
-/// An arm the closed form cannot solve, a tool the cell does not list, a place without
+/// A tool the cell does not list, a place without
 /// coordinates, or a rest pose outside the limits. Unreachable steps are not errors:
 /// they are listed in the document's `problems`.
 pub fn plan(robot: &Robot, cell: &Cell, program: &ProgramDoc) -> Result<Planned, PlanError> {
-    let geometry = Geometry::of(robot).map_err(|why| PlanError::Robot {
-        robot: robot.name.clone(),
-        why,
-    })?;
+    let solver = Solver::of(robot);
     let scale = cell.speed_scale;
     let [bx, by, bz, byaw] = cell.base;
     let arm = Arm {
         robot,
-        geometry,
+        solver,
         cell,
         speed: std::array::from_fn(|k| robot.joints[k].speed * scale),
         accel: cell.accel_rad_s2,
@@ -738,7 +737,7 @@ pub fn plan(robot: &Robot, cell: &Cell, program: &ProgramDoc) -> Result<Planned,
             tool_length: 0.0,
             duration: 0.0,
             samples: vec![],
-            config: config_of(&arm.geometry, robot, &home),
+            config: config_of(&arm.solver, robot, &home),
             branches: vec![],
         },
     );
@@ -956,7 +955,7 @@ pub fn plan(robot: &Robot, cell: &Cell, program: &ProgramDoc) -> Result<Planned,
     let doc = RobotDoc {
         schema: SCHEMA.into(),
         robot: robot.name.clone(),
-        ik: "closed form".into(),
+        ik: arm.solver.name().into(),
         product: program.product.clone(),
         sequence: program.sequence.clone(),
         joint_names: robot.joints.iter().map(|j| j.name.clone()).collect(),

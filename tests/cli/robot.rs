@@ -28,8 +28,9 @@ const MH5: [JointRow; 6] = [
     ([0.0865, 0.0, 0.0], [-1.0, 0.0, 0.0], -6.2831, 6.2831, 6.97),
 ];
 
-/// The table as a URDF, for Pinocchio.
-fn mh5_urdf() -> String {
+/// The table as a URDF, for Pinocchio and `--robot FILE.urdf`; `wrist_offset` (m)
+/// moves T's origin sideways, so that the wrist is no longer spherical.
+fn mh5_urdf(wrist_offset: f64) -> String {
     let links = [
         "base_link",
         "link_s",
@@ -45,6 +46,10 @@ fn mh5_urdf() -> String {
     }
     for (k, (xyz, axis, lo, hi, v)) in MH5.iter().enumerate() {
         let name = ["s", "l", "u", "r", "b", "t"][k];
+        let mut xyz = *xyz;
+        if k == 5 {
+            xyz[1] += wrist_offset;
+        }
         s.push_str(&format!(
             "  <joint name=\"joint_{name}\" type=\"revolute\"><parent link=\"{}\"/><child link=\"{}\"/>\
              <origin xyz=\"{} {} {}\" rpy=\"0 0 0\"/><axis xyz=\"{} {} {}\"/>\
@@ -159,17 +164,32 @@ fn pinocchio_agrees_with_every_waypoint() {
     }
     let dir = Dir::new();
     let d = demo(&dir);
-    let urdf = dir.write("mh5.urdf", &mh5_urdf());
+    let urdf = dir.write("mh5.urdf", &mh5_urdf(0.0));
+    pinocchio_check(&urdf, &d.join("robot.json"));
+    // The same with the wrist 10 mm off its axis, solved numerically.
+    let urdf = dir.write("offset.urdf", &mh5_urdf(0.01));
+    let run = asmplan(
+        &[
+            "robot",
+            "d/program.json",
+            "--robot",
+            "offset.urdf",
+            "-o",
+            "offset.json",
+        ],
+        dir.tmp.path(),
+    );
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    pinocchio_check(&urdf, &dir.path("offset.json"));
+}
+
+fn pinocchio_check(urdf: &std::path::Path, robot_json: &std::path::Path) {
     let script = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/tests/reference/pinocchio_fk.py"
     );
     let out = std::process::Command::new("python3")
-        .args([
-            script,
-            urdf.to_str().unwrap(),
-            d.join("robot.json").to_str().unwrap(),
-        ])
+        .args([script, urdf.to_str().unwrap(), robot_json.to_str().unwrap()])
         .output()
         .unwrap();
     assert!(
@@ -182,6 +202,94 @@ fn pinocchio_agrees_with_every_waypoint() {
     assert!(r["flange_mm"].as_f64().unwrap() < 1e-6, "{r}");
     assert!(r["tcp_angle_rad"].as_f64().unwrap() < 1e-9, "{r}");
     assert!(r["tcp_off_axis_mm"].as_f64().unwrap() < 1e-6, "{r}");
+}
+
+/// The MH5 given as its URDF plans exactly as the built-in one; with its wrist 10 mm
+/// off its axis it is solved numerically, says so, and still grasps every part where
+/// program.json says it lies, gripper down.
+#[test]
+fn a_urdf_arm_plans_like_the_built_in_one_or_numerically() {
+    let dir = Dir::new();
+    let d = demo(&dir);
+    dir.write("mh5.urdf", &mh5_urdf(0.0));
+    dir.write("offset.urdf", &mh5_urdf(0.01));
+    let cwd = dir.tmp.path();
+    let run = asmplan(
+        &[
+            "robot",
+            "d/program.json",
+            "--robot",
+            "mh5.urdf",
+            "-o",
+            "u.json",
+        ],
+        cwd,
+    );
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    assert_eq!(
+        std::fs::read(dir.path("u.json")).unwrap(),
+        std::fs::read(d.join("robot.json")).unwrap()
+    );
+    let run = asmplan(
+        &[
+            "robot",
+            "d/program.json",
+            "--robot",
+            "offset.urdf",
+            "-o",
+            "o.json",
+        ],
+        cwd,
+    );
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let doc = read(&dir.path("o.json"));
+    assert!(
+        doc["ik"].as_str().unwrap().starts_with("numerical"),
+        "{}",
+        doc["ik"]
+    );
+    assert_eq!(doc["reachable"], true);
+    let program = read(&d.join("program.json"));
+    let mut targets = std::collections::BTreeMap::new();
+    for s in program["steps"].as_array().unwrap() {
+        for t in s["targets"].as_array().into_iter().flatten() {
+            targets.insert(t["name"].as_str().unwrap().to_string(), t.clone());
+        }
+    }
+    let mut checked = 0;
+    for w in doc["waypoints"].as_array().unwrap() {
+        let what = w["what"].as_str().unwrap();
+        let Some(part) = what.strip_prefix("close on ") else {
+            continue;
+        };
+        let name = part.rsplit_once('(').unwrap().0;
+        let t = &targets[name];
+        assert!(
+            (w["tcp"]["x_mm"].as_f64().unwrap() - t["x_mm"].as_f64().unwrap()).abs() < 1e-6,
+            "{w}"
+        );
+        assert!(
+            (w["tcp"]["y_mm"].as_f64().unwrap() - t["y_mm"].as_f64().unwrap()).abs() < 1e-6,
+            "{w}"
+        );
+        assert!(
+            (w["tcp"]["z_mm"].as_f64().unwrap() - 10.0).abs() < 1e-6,
+            "{w}"
+        );
+        assert!(
+            (w["tcp"]["rx_deg"].as_f64().unwrap().abs() - 180.0).abs() < 1e-6,
+            "{w}"
+        );
+        checked += 1;
+    }
+    assert_eq!(checked, 11, "every piece of paper8 is grasped once");
+    dir.write(
+        "bad.urdf",
+        "<robot name=\"r\"><joint name=\"j\" type=\"prismatic\"/></robot>",
+    );
+    let run = asmplan(&["robot", "d/program.json", "--robot", "bad.urdf"], cwd);
+    assert_eq!(run.code, 1);
+    assert!(run.stderr.contains("bad.urdf: 1:"), "{}", run.stderr);
 }
 
 /// A program of one part: take gripper 1, see it at (x, y), pick it, place it at the
@@ -395,11 +503,7 @@ fn unfit_inputs_are_refused_before_any_work() {
     );
     let run = asmplan(&["robot", "one.json", "--robot", "ur5"], cwd);
     assert_eq!(run.code, 1);
-    assert!(
-        run.stderr.contains("the built-in robot is \"mh5\""),
-        "{}",
-        run.stderr
-    );
+    assert!(run.stderr.contains("give \"mh5\""), "{}", run.stderr);
     let run = asmplan(&["robot", "one.json", "--plot", "j.pdf"], cwd);
     assert_eq!(run.code, 1);
     assert!(

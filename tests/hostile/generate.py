@@ -418,6 +418,24 @@ case("robot/speed-scale-zero", ["robot", "p.json", "--cell", "c.toml"], 1, r"c.t
 case("robot/home-outside-limits", ["robot", "p.json", "--cell", "c.toml"], 1, r"home_deg: joint joint_b at 150.0°",
      files=[{"path": "p.json", "text": program(1)}, {"path": "c.toml", "text": "home_deg = [0.0, 0.0, 0.0, 0.0, 150.0, 0.0]\n"}])
 
+def urdf_joint(name, parent, child, kind="revolute"):
+    return (f'<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
+            '<axis xyz="0 0 1"/><limit lower="-1" upper="1" velocity="1"/></joint>')
+
+for label, text, pattern in [
+    ("dtd-laughs", '<?xml version="1.0"?><!DOCTYPE r [<!ENTITY a "aaaaaaaaaa"><!ENTITY b "&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;">]><robot>&b;</robot>', "not a URDF"),
+    ("deep-nesting", "<robot>" + "<a>" * 100000 + "</a>" * 100000 + "</robot>", "not a URDF|trees|joints"),
+    ("many-joints", "<robot>" + "".join(urdf_joint(f"j{i}", f"l{i}", f"l{i + 1}") for i in range(1001)) + "</robot>", "at most 1000"),
+    ("cycle", "<robot>" + urdf_joint("a", "x", "y") + urdf_joint("b", "y", "x") + "</robot>", "trees"),
+    ("seven-joints", "<robot>" + "".join(urdf_joint(f"j{i}", f"l{i}", f"l{i + 1}") for i in range(7)) + "</robot>", "7 revolute joints"),
+    ("huge-origin", "<robot>" + urdf_joint("a", "x", "y").replace("<axis", '<origin xyz="1e300 0 0"/><axis') + "</robot>", "origin xyz"),
+    ("not-xml", "\u00ff\u00fe\x00 garbage <<<", "not a URDF|asmplan: arm.urdf"),
+]:
+    case(f"urdf/{label}", ["robot", "p.json", "--robot", "arm.urdf"], 1, pattern,
+         files=[{"path": "p.json", "text": program(1)}, {"path": "arm.urdf", "text": text}], seconds=10)
+case("urdf/fifo", ["robot", "p.json", "--robot", "arm.urdf"], 1, r"not a regular file \(a FIFO\)",
+     files=[{"path": "p.json", "text": program(1)}, {"path": "arm.urdf", "fifo": True}])
+
 # --- 10. report and demo. ---
 case("report/fifo-program-txt", ["report", "."], 1, r"not a regular file \(a FIFO\)", files=[{"path": "program.txt", "fifo": True}])
 case("report/program-txt-dev-zero", ["report", "."], 1, r"character device", files=[{"path": "program.txt", "link": "/dev/zero"}])
