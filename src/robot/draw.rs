@@ -131,12 +131,12 @@ pub fn poses_svg(robot: &Robot, planned: &Planned) -> String {
         })
         .map(|w| (&w[0], w[1].what.starts_with("close on ")))
         .collect();
-    let world_box = |pred: &dyn Fn(&str) -> bool| -> Option<([f64; 2], [f64; 2])> {
-        let pts: Vec<(f64, f64)> = doc
-            .waypoints
+    // The rectangles that hold the picks (the bin) and the places (the jig).
+    let world_box = |pick: bool| -> Option<([f64; 2], [f64; 2])> {
+        let pts: Vec<(f64, f64)> = poses
             .iter()
-            .filter(|w| w.kind == Kind::Linear && w.what.starts_with("approach ") && pred(&w.what))
-            .map(|w| (w.tcp.x_mm, w.tcp.y_mm))
+            .filter(|p| p.1 == pick)
+            .map(|p| (p.0.tcp.x_mm, p.0.tcp.y_mm))
             .collect();
         if pts.is_empty() {
             return None;
@@ -151,21 +151,8 @@ pub fn poses_svg(robot: &Robot, planned: &Planned) -> String {
         }
         Some((x, y))
     };
-    // A place is a pick's mirror: the jig's points are the approaches after an open.
-    let places: Vec<String> = doc
-        .waypoints
-        .iter()
-        .filter(|w| w.what.starts_with("open at "))
-        .map(|w| w.what.trim_start_matches("open at ").to_string())
-        .collect();
-    let picks: Vec<String> = doc
-        .waypoints
-        .iter()
-        .filter(|w| w.what.starts_with("close on "))
-        .map(|w| w.what.trim_start_matches("close on ").to_string())
-        .collect();
-    let bin = world_box(&|w: &str| picks.iter().any(|p| w == format!("approach {p}")));
-    let jig = world_box(&|w: &str| places.iter().any(|p| w == format!("approach {p}")));
+    let bin = world_box(true);
+    let jig = world_box(false);
 
     let chains: Vec<(Vec<Vector3<f64>>, String, bool)> = poses
         .iter()
@@ -280,14 +267,18 @@ pub fn poses_svg(robot: &Robot, planned: &Planned) -> String {
     }
     for (name, t) in &doc.cell.tools {
         let (a, b) = top.px(t.rack[0], t.rack[1]);
+        // `G1` for gripper 1, `SD` for the screwdriver: the slots are close together.
+        let short = name
+            .strip_prefix("gripper ")
+            .map_or_else(|| "SD".to_string(), |n| format!("G{n}"));
         let _ = writeln!(
             out,
             r##"<rect x="{:.1}" y="{:.1}" width="8" height="8" fill="#bbb" stroke="#555"/><text x="{:.1}" y="{:.1}" font-size="10" fill="#555">{}</text>"##,
             a - 4.0,
             b - 4.0,
-            a + 6.0,
-            b + 12.0,
-            escape(name)
+            a - 6.0,
+            b + 16.0,
+            escape(&short)
         );
     }
     let (bx, by) = top.px(0.0, 0.0);
@@ -323,7 +314,7 @@ pub fn poses_svg(robot: &Robot, planned: &Planned) -> String {
     let _ = writeln!(
         out,
         r##"<text x="50" y="{:.1}" font-size="11" fill="#333">Each line is the arm at the bottom of one pick or place: base, S, L (shoulder), U (elbow), R, B (wrist centre), flange, TCP.</text>
-<text x="50" y="{:.1}" font-size="11" fill="#333">The bin and the jig are the rectangles that hold the picks and the places; grey squares: the tool rack and the screwdriver holder.</text>"##,
+<text x="50" y="{:.1}" font-size="11" fill="#333">The bin and the jig are the rectangles that hold the picks and the places; grey squares: the tool rack (G1 … for the grippers) and the screwdriver holder (SD).</text>"##,
         height - 36.0,
         height - 20.0
     );
