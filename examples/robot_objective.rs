@@ -15,8 +15,11 @@ use std::fmt::Write as _;
 
 use rand::SeedableRng;
 
-use asmplan::bind::{bind, FixtureDoc, Place, FIXTURE_SCHEMA};
-use asmplan::product::{parse_product_toml, Product};
+#[path = "gen/layout.rs"]
+mod layout;
+
+use asmplan::bind::bind;
+use asmplan::product::parse_product_toml;
 use asmplan::robot::cell::Cell;
 use asmplan::robot::model::Robot;
 use asmplan::robot::motion::plan as on_arm;
@@ -25,67 +28,8 @@ use asmplan::sequence::exact::{solve, ExactConfig};
 use asmplan::sequence::fitness::Problem;
 use asmplan::sequence::operators::random_topological;
 use asmplan::taskplan::plan as taskplan;
-use asmplan::vision::locate::{MatchDoc, PartDoc, PartsDoc, SCHEMA as PARTS_SCHEMA};
 
 const SAMPLES: usize = 200;
-
-/// One bin and one jig for every sequence of the product.
-fn cell_layout(product: &Product) -> (PartsDoc, FixtureDoc) {
-    let mut parts = Vec::new();
-    let mut places = Vec::new();
-    let mut k = 0usize;
-    for c in &product.components {
-        let mut matches = Vec::new();
-        for piece in 0..c.count.max(1) as usize {
-            // The bin: x 400–580 mm, y −140–140 mm, in a 5 × 6 grid.
-            let (col, row) = (k % 5, k / 5);
-            let x = 400.0 + 45.0 * col as f64;
-            let y = -140.0 + 56.0 * (row % 6) as f64;
-            let angle = (37.0 * k as f64) % 360.0;
-            matches.push(MatchDoc {
-                x: 0.0,
-                y: 0.0,
-                angle_deg: angle,
-                scale: 1.0,
-                score: 950.0,
-                x_mm: Some(x),
-                y_mm: Some(y),
-                angle_world_deg: Some(angle),
-            });
-            // The jig: around (470, 240) mm.
-            places.push(Place {
-                part: c.name.clone(),
-                x_mm: 440.0 + 15.0 * (k % 5) as f64,
-                y_mm: 200.0 + 20.0 * ((k / 5) % 4) as f64 + 5.0 * piece as f64,
-                angle_deg: 0.0,
-            });
-            k += 1;
-        }
-        parts.push(PartDoc {
-            name: c.name.clone(),
-            found: true,
-            matches,
-            best_score: 950.0,
-            template: [40, 40],
-            suppressed: 0,
-        });
-    }
-    (
-        PartsDoc {
-            schema: PARTS_SCHEMA.into(),
-            scene: [1296, 966],
-            threshold: 700.0,
-            levels: 3,
-            scales: [1.0, 1.0],
-            parts,
-        },
-        FixtureDoc {
-            schema: FIXTURE_SCHEMA.into(),
-            name: String::new(),
-            places,
-        },
-    )
-}
 
 /// Pearson's r, and Spearman's ρ (Pearson's on the ranks, ties averaged).
 fn correlations(x: &[f64], y: &[f64]) -> (f64, f64) {
@@ -131,7 +75,7 @@ fn study(text: &str, seed: u64) -> Outcome {
     let ids = product.ids();
     let robot = Robot::mh5();
     let cell = Cell::default();
-    let (parts, fixture) = cell_layout(&product);
+    let (parts, fixture) = layout::bin_and_jig(&product);
     let cycle = |seq: &[usize]| -> f64 {
         let order: Vec<u32> = seq.iter().map(|&i| ids[i]).collect();
         let plan = taskplan(&product, &order, &[], Limits::default()).expect("a plan");

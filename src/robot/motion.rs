@@ -53,6 +53,12 @@ pub struct Planned {
 pub enum PlanError {
     #[error("the plan takes {tool:?}, which the cell does not list; add [tool.\"{tool}\"] with its rack = [x_mm, y_mm, z_mm, yaw_deg]")]
     UnknownTool { tool: String },
+    #[error("step {step}: {action} has {what}; program.json is written by asmplan bind")]
+    Incomplete {
+        step: usize,
+        action: &'static str,
+        what: &'static str,
+    },
     #[error("step {step}: {target} is a taught point without coordinates; bind the plan with --fixture so that every place has coordinates")]
     Taught { step: usize, target: String },
     #[error(
@@ -706,6 +712,19 @@ pub fn plan(robot: &Robot, cell: &Cell, program: &ProgramDoc) -> Result<Planned,
                     return Err(PlanError::UnknownTool { tool: tool.clone() });
                 }
             }
+            let needs_target = matches!(step.action, Action::Pick | Action::Place | Action::Screw);
+            let needs_tool = matches!(step.action, Action::TakeTool | Action::ReturnTool);
+            if (needs_target && target.is_none()) || (needs_tool && step.tool.is_none()) {
+                return Err(PlanError::Incomplete {
+                    step: *number,
+                    action: step.action.as_str(),
+                    what: if needs_tool {
+                        "no tool"
+                    } else {
+                        "no target: its block has no locate or locate_place step with one"
+                    },
+                });
+            }
         }
     }
 
@@ -782,8 +801,11 @@ pub fn plan(robot: &Robot, cell: &Cell, program: &ProgramDoc) -> Result<Planned,
         };
         let (items, share): (Vec<Item>, Share) = match step.action {
             Action::TakeTool | Action::ReturnTool => {
+                // Checked above: the step names a tool, and the cell lists it.
                 let name = step.tool.clone().unwrap_or_default();
-                let tool = &cell.tools[&name];
+                let Some(tool) = cell.tools.get(&name) else {
+                    continue;
+                };
                 let [x, y, z, yaw] = tool.rack;
                 let take = step.action == Action::TakeTool;
                 let act = Item::Act {
@@ -806,7 +828,11 @@ pub fn plan(robot: &Robot, cell: &Cell, program: &ProgramDoc) -> Result<Planned,
             }
             Action::TakeScrewdriver | Action::ReturnScrewdriver => {
                 // The holder's point is where the gripper's TCP grasps the screwdriver.
-                let sd = &cell.tools["screwdriver"];
+                // Every cell lists the screwdriver: a cell.toml can change tools, not
+                // remove them.
+                let Some(sd) = cell.tools.get("screwdriver") else {
+                    continue;
+                };
                 let [x, y, z, yaw] = sd.rack;
                 let take = step.action == Action::TakeScrewdriver;
                 let g = state.gripper(cell).map_or(0.0, |(_, l)| l);
@@ -845,7 +871,10 @@ pub fn plan(robot: &Robot, cell: &Cell, program: &ProgramDoc) -> Result<Planned,
                 (items, Share::Motion)
             }
             Action::Pick | Action::Place | Action::Screw => {
-                let target = target.expect("picks and places have targets");
+                // Checked above: every pick, place and screw has its target.
+                let Some(target) = target else {
+                    continue;
+                };
                 let (x, y, angle) = world(target);
                 let z = cell.table_z_mm + cell.grasp_z_mm;
                 let (yaw, act) = match step.action {

@@ -406,6 +406,10 @@ case("robot/unknown-tool", ["robot", "p.json"], 1, r"does not list",
      files=[{"path": "p.json", "text": program(1, tool="gripper 9")}])
 case("robot/unknown-action", ["robot", "p.json"], 1, r"not one of",
      files=[{"path": "p.json", "text": program(1).replace('"pick"', '"grab"', 1)}])
+case("robot/pick-without-locate", ["robot", "p.json"], 1, r"step 2: pick has no target",
+     files=[{"path": "p.json", "text": program(1).replace('"action": "locate"', '"action": "block"', 1)}])
+case("robot/take-without-tool", ["robot", "p.json"], 1, r"step 1: take_tool has no tool",
+     files=[{"path": "p.json", "text": program(1).replace(', "tool": "gripper 1"', '', 1)}])
 case("robot/many-picks", ["robot", "p.json", "-o", "r.json"], 0, "",
      files=[{"path": "p.json", "text": program(1000)}], seconds=20, creates=["r.json"])
 case("robot/slowest-cell", ["robot", "p.json", "--cell", "c.toml", "--format", "ros", "-o", "r.json"], 0, "",
