@@ -131,6 +131,12 @@ fn read_every_document(text: &str) {
         }
     }
     let fixture = parse_doc::<FixtureDoc>(&doc, FIXTURE_SCHEMA, "fuzz", "fuzz").ok();
+    if let Ok(p) =
+        parse_doc::<asmplan::bind::ProgramDoc>(&doc, asmplan::bind::SCHEMA, "fuzz", "fuzz")
+    {
+        let cell = asmplan::robot::cell::Cell::default();
+        let _ = asmplan::robot::motion::plan(&asmplan::robot::model::Robot::mh5(), &cell, &p);
+    }
     let real_plan: PlanDoc = serde_json::from_str(&demo_text("plan.json")).expect("plan");
     let real_parts: PartsDoc = serde_json::from_str(&demo_text("parts.json")).expect("parts");
     let _ = bind(
@@ -202,6 +208,18 @@ proptest! {
     }
 
     #[test]
+    fn cell_toml_takes_any_edit(e in edits()) {
+        let text = mutate(&fixture("cell.toml"), &e);
+        let program: asmplan::bind::ProgramDoc =
+            serde_json::from_str(&demo_text("program.json")).expect("program");
+        timed("cell", || {
+            if let Ok(cell) = asmplan::robot::cell::parse_cell(&text) {
+                let _ = asmplan::robot::motion::plan(&asmplan::robot::model::Robot::mh5(), &cell, &program);
+            }
+        });
+    }
+
+    #[test]
     fn json_readers_take_any_bytes(bytes in prop::collection::vec(any::<u8>(), 0..400)) {
         let text = String::from_utf8_lossy(&bytes).into_owned();
         timed("json", || read_every_document(&text));
@@ -209,7 +227,7 @@ proptest! {
 
     #[test]
     fn json_readers_take_any_edit_of_the_demo_documents(e in edits()) {
-        for name in ["seq8.json", "plan.json", "parts.json", "calib.json", "fixture.json"] {
+        for name in ["seq8.json", "plan.json", "parts.json", "calib.json", "fixture.json", "program.json"] {
             let text = mutate(&demo_text(name), &e);
             timed(name, || read_every_document(&text));
         }
