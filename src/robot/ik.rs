@@ -142,13 +142,6 @@ impl Geometry {
         flange.p - self.flange * flange.r.column(0)
     }
 
-    /// The wrist centre's distance from the shoulder, with the arm turned towards it.
-    pub fn shoulder_distance(&self, flange: &Pose) -> f64 {
-        let w = self.wrist_centre(flange);
-        let rho = w.x.hypot(w.y);
-        (rho - self.shoulder[0]).hypot(w.z - self.base_z - self.shoulder[1])
-    }
-
     /// The geometric angles θk = sk·qk.
     fn theta(&self, q: &[f64; 6]) -> [f64; 6] {
         std::array::from_fn(|k| self.sign[k] * q[k])
@@ -214,10 +207,10 @@ impl Geometry {
 
     fn out_of_reach(&self, distance: f64) -> Unreachable {
         let (lu, lf) = (norm2(self.upper), norm2(self.fore));
-        if distance > lu + lf {
+        if distance > self.reach() {
             Unreachable::TooFar {
                 distance_mm: distance,
-                reach_mm: lu + lf,
+                reach_mm: self.reach(),
             }
         } else {
             Unreachable::TooNear {
@@ -357,7 +350,12 @@ fn wrist(m: &Matrix3<f64>, seed_alpha: f64) -> Vec<(bool, f64, f64, f64)> {
 
 /// The 2π-equivalent of `q` inside joint `j`'s limits nearest `seed`; or how far the
 /// nearest equivalent lies outside (its value and the excess).
-fn nearest_inside(robot: &Robot, j: usize, q: f64, seed: f64) -> Result<f64, (f64, f64)> {
+pub(crate) fn nearest_inside(
+    robot: &Robot,
+    j: usize,
+    q: f64,
+    seed: f64,
+) -> Result<f64, (f64, f64)> {
     let joint = &robot.joints[j];
     // The equivalent nearest the seed, then its neighbours one turn either way.
     let base = q + ((seed - q) / TAU).round() * TAU;

@@ -11,7 +11,7 @@
 
 use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 
-use super::ik::{Config, Geometry, Solution, Unreachable};
+use super::ik::{nearest_inside, Config, Geometry, Solution, Unreachable};
 use super::model::{Pose, Robot};
 
 /// The joint-angle solver for one arm.
@@ -233,24 +233,14 @@ fn dls(
     let mut out = [0.0; 6];
     for k in 0..6 {
         let j = &robot.joints[k];
-        let tau = std::f64::consts::TAU;
-        let base = q[k] + ((seed[k] - q[k]) / tau).round() * tau;
-        let inside = [0.0, -1.0, 1.0, -2.0, 2.0]
-            .iter()
-            .map(|n| base + n * tau)
-            .filter(|c| j.allows(*c))
-            .min_by(|a, b| (a - seed[k]).abs().total_cmp(&(b - seed[k]).abs()));
-        match inside {
-            Some(v) => out[k] = v,
-            None => {
-                return Err(Failure::Limit(Unreachable::Limit {
-                    joint: k,
-                    value: base,
-                    lower: j.lower,
-                    upper: j.upper,
-                }))
-            }
-        }
+        out[k] = nearest_inside(robot, k, q[k], seed[k]).map_err(|(value, _)| {
+            Failure::Limit(Unreachable::Limit {
+                joint: k,
+                value,
+                lower: j.lower,
+                upper: j.upper,
+            })
+        })?;
     }
     Ok(out)
 }
