@@ -143,12 +143,64 @@ fn part_of(plan: &PlanDoc, step: &Step) -> Option<(String, usize)> {
 pub const MAX_WORLD_MM: f64 = 100_000.0;
 pub const MAX_PIXEL: f64 = 1e7;
 
+/// Why a plan, its parts and its fixture cannot be bound. Each message names the
+/// file and the place in it.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BindError {
+    #[error("{what} = {value} is not a number within ±{limit}")]
+    OutOfRange {
+        what: String,
+        value: f64,
+        limit: f64,
+    },
+    #[error("plan.json: product: {0}")]
+    Product(String),
+    #[error("plan.json: sequence names component {0} more than once")]
+    RepeatedComponent(u32),
+    #[error("plan.json: sequence is not an order of the product's components (one is missing or unknown)")]
+    NotAnOrder,
+    #[error("plan.json: steps[{step}] ({text:?}) names component {component}, which is not in the plan's product")]
+    UnknownComponent {
+        step: usize,
+        text: String,
+        component: i64,
+    },
+    #[error("parts.json: part {0:?} is listed twice")]
+    RepeatedPart(String),
+    #[error("fixture.json: places[{later}] and places[{earlier}] put two pieces of {part} at the same point; each piece needs its own place")]
+    SharedPlace {
+        later: usize,
+        earlier: usize,
+        part: String,
+    },
+    #[error("parts.json has no part {name:?} (component {component}); name the templates after the product's components ({name}.png); it has: {}", known.join(", "))]
+    MissingPart {
+        name: String,
+        component: i64,
+        known: Vec<String>,
+    },
+    #[error(
+        "parts.json: part {0:?} has no world coordinates; run locate with --calibration calib.json"
+    )]
+    NotCalibrated(String),
+    #[error("fixture.json gives {places} place(s) for {part:?}, which has {pieces} piece(s); list the part once per piece")]
+    TooFewPlaces {
+        part: String,
+        places: usize,
+        pieces: usize,
+    },
+}
+
 /// Checks that a number is finite and within ±`limit`, naming it.
-fn within(v: f64, limit: f64, what: impl FnOnce() -> String) -> Result<(), String> {
+fn within(v: f64, limit: f64, what: impl FnOnce() -> String) -> Result<(), BindError> {
     if v.is_finite() && v.abs() <= limit {
         Ok(())
     } else {
-        Err(format!("{} = {v} is not a number within ±{limit}", what()))
+        Err(BindError::OutOfRange {
+            what: what(),
+            value: v,
+            limit,
+        })
     }
 }
 
@@ -160,32 +212,33 @@ fn check_documents(
     plan: &PlanDoc,
     parts: &PartsDoc,
     fixture: Option<&FixtureDoc>,
-) -> Result<(), String> {
+) -> Result<(), BindError> {
     plan.product
         .validate()
-        .map_err(|e| format!("plan.json: product: {}", e.message))?;
+        .map_err(|e| BindError::Product(e.message))?;
     let mut seq = plan.sequence.clone();
     seq.sort_unstable();
     let ids = plan.product.ids();
     if seq != ids {
         let repeated = seq.windows(2).find(|w| w[0] == w[1]).map(|w| w[0]);
         return Err(match repeated {
-            Some(id) => format!("plan.json: sequence names component {id} more than once"),
-            None => "plan.json: sequence is not an order of the product's components (one is missing or unknown)".into(),
+            Some(id) => BindError::RepeatedComponent(id),
+            None => BindError::NotAnOrder,
         });
     }
     for (k, step) in plan.steps.iter().enumerate() {
         // Component 0 is none: the closing tool return belongs to no component.
         if step.component != 0 && component(plan, step).is_none() {
-            return Err(format!(
-                "plan.json: steps[{k}] ({:?}) names component {}, which is not in the plan's product",
-                step.text, step.component
-            ));
+            return Err(BindError::UnknownComponent {
+                step: k,
+                text: step.text.clone(),
+                component: step.component,
+            });
         }
     }
     for (k, part) in parts.parts.iter().enumerate() {
         if parts.parts[..k].iter().any(|p| p.name == part.name) {
-            return Err(format!("parts.json: part {:?} is listed twice", part.name));
+            return Err(BindError::RepeatedPart(part.name.clone()));
         }
         for (j, m) in part.matches.iter().enumerate() {
             let at = |f: &str| format!("parts.json: {} match {}: {f}", part.name, j + 1);
@@ -215,10 +268,11 @@ fn check_documents(
                 .iter()
                 .position(|q| q.part == p.part && (q.x_mm, q.y_mm) == (p.x_mm, p.y_mm))
             {
-                return Err(format!(
-                    "fixture.json: places[{k}] and places[{j}] put two pieces of {} at the same point; each piece needs its own place",
-                    p.part
-                ));
+                return Err(BindError::SharedPlace {
+                    later: k,
+                    earlier: j,
+                    part: p.part.clone(),
+                });
             }
         }
     }
@@ -226,38 +280,34 @@ fn check_documents(
 }
 
 /// Checks, before binding, that every vision step can be bound from these inputs.
-fn check(plan: &PlanDoc, parts: &PartsDoc, fixture: Option<&FixtureDoc>) -> Result<(), String> {
+fn check(plan: &PlanDoc, parts: &PartsDoc, fixture: Option<&FixtureDoc>) -> Result<(), BindError> {
     check_documents(plan, parts, fixture)?;
-    for step in &plan.steps {
+    for (k, step) in plan.steps.iter().enumerate() {
         if step.action != Action::Locate && step.action != Action::LocatePlace {
             continue;
         }
-        let (name, pieces) = part_of(plan, step).ok_or_else(|| {
-            format!(
-                "plan step {:?} names component {}, which is not in the plan's product",
-                step.text, step.component
-            )
+        let (name, pieces) = part_of(plan, step).ok_or_else(|| BindError::UnknownComponent {
+            step: k,
+            text: step.text.clone(),
+            component: step.component,
         })?;
         if step.action == Action::Locate {
-            let part = find_part(parts, &name).ok_or_else(|| {
-                let known: Vec<&str> = parts.parts.iter().map(|p| p.name.as_str()).collect();
-                format!(
-                    "parts.json has no part {name:?} (component {}); name the templates after the product's components ({name}.png); it has: {}",
-                    step.component,
-                    known.join(", ")
-                )
+            let part = find_part(parts, &name).ok_or_else(|| BindError::MissingPart {
+                name: name.clone(),
+                component: step.component,
+                known: parts.parts.iter().map(|p| p.name.clone()).collect(),
             })?;
             if part.matches.iter().any(|m| m.x_mm.is_none()) {
-                return Err(format!(
-                    "parts.json: part {name:?} has no world coordinates; run locate with --calibration calib.json"
-                ));
+                return Err(BindError::NotCalibrated(name));
             }
         } else if let Some(f) = fixture {
             let places = f.places.iter().filter(|p| p.part == name).count();
             if places < pieces {
-                return Err(format!(
-                    "fixture.json gives {places} place(s) for {name:?}, which has {pieces} piece(s); list the part once per piece"
-                ));
+                return Err(BindError::TooFewPlaces {
+                    part: name,
+                    places,
+                    pieces,
+                });
             }
         }
     }
@@ -342,7 +392,7 @@ pub fn bind(
     plan: &PlanDoc,
     parts: &PartsDoc,
     fixture: Option<&FixtureDoc>,
-) -> Result<ProgramDoc, String> {
+) -> Result<ProgramDoc, BindError> {
     check(plan, parts, fixture)?;
     let mut steps = Vec::with_capacity(plan.steps.len());
     let mut stopped = None;
@@ -362,8 +412,11 @@ pub fn bind(
             match step.action {
                 Action::Locate => {
                     // `check` found every part; a missing one here is still an error.
-                    let part = find_part(parts, &name)
-                        .ok_or_else(|| format!("parts.json has no part {name:?}"))?;
+                    let part = find_part(parts, &name).ok_or_else(|| BindError::MissingPart {
+                        name: name.clone(),
+                        component: step.component,
+                        known: parts.parts.iter().map(|p| p.name.clone()).collect(),
+                    })?;
                     targets = vision_targets(part, pieces);
                     if targets.len() < pieces {
                         let message = if pieces == 1 && part.suppressed > 0 {
@@ -741,11 +794,16 @@ after = [1]
     fn unusable_inputs_are_errors_even_after_a_missing_part() {
         let plan = plan(TWO, &[1, 2]);
         let err = bind(&plan, &parts(vec![found("base", 0)]), None).unwrap_err();
-        assert!(err.contains("no part \"screw\""), "{err}");
+        assert!(
+            matches!(&err, BindError::MissingPart { name, .. } if name == "screw"),
+            "{err}"
+        );
+        assert!(err.to_string().contains("no part \"screw\""), "{err}");
         let mut uncalibrated = found("screw", 3);
         uncalibrated.matches[1].x_mm = None;
         let err = bind(&plan, &parts(vec![found("base", 1), uncalibrated]), None).unwrap_err();
-        assert!(err.contains("--calibration"), "{err}");
+        assert_eq!(err, BindError::NotCalibrated("screw".into()));
+        assert!(err.to_string().contains("--calibration"), "{err}");
         let fix = fixture(&[("base", 5.0), ("screw", 1.0)]);
         let err = bind(
             &plan,
@@ -753,8 +811,17 @@ after = [1]
             Some(&fix),
         )
         .unwrap_err();
+        assert_eq!(
+            err,
+            BindError::TooFewPlaces {
+                part: "screw".into(),
+                places: 1,
+                pieces: 3
+            }
+        );
         assert!(
-            err.contains("1 place(s) for \"screw\", which has 3"),
+            err.to_string()
+                .contains("1 place(s) for \"screw\", which has 3"),
             "{err}"
         );
     }

@@ -432,35 +432,43 @@ pub const MAX_PRODUCT_NAME_BYTES: usize = 1_000;
 /// nor start with `?` or `$?` (variables) or look like a number. `crlf`, `tab`, `vtab`
 /// and `ff` are refused too: `printout` prints them as control characters, so a rule
 /// that prints a name would print a line break instead.
-fn check_symbol(s: &str) -> Result<(), String> {
+fn check_symbol(s: &str) -> Result<(), SymbolError> {
     if s.is_empty() {
-        return Err("is empty; give a symbol such as \"shaft\"".into());
+        return Err(SymbolError::Empty);
     }
     if s.len() > MAX_NAME_BYTES {
-        return Err(format!(
-            "is {} bytes long; a symbol has at most {MAX_NAME_BYTES}",
-            s.len()
-        ));
+        return Err(SymbolError::TooLong(s.len()));
     }
     if ["crlf", "tab", "vtab", "ff"].contains(&s) {
-        return Err(format!(
-            "\"{s}\" is a word CLIPS prints as a control character; choose another"
-        ));
+        return Err(SymbolError::ControlWord(s.to_string()));
     }
     if let Some(c) = s
         .chars()
         .find(|c| c.is_whitespace() || "()\";&|~<".contains(*c) || c.is_control())
     {
-        return Err(format!(
-            "\"{s}\" contains {c:?}, which a CLIPS symbol cannot hold; use letters, digits, _ or -"
-        ));
+        return Err(SymbolError::Character(s.to_string(), c));
     }
     if s.starts_with('?') || s.starts_with("$?") || s.parse::<f64>().is_ok() {
-        return Err(format!(
-            "\"{s}\" would not read back as a CLIPS symbol; start it with a letter"
-        ));
+        return Err(SymbolError::NotASymbol(s.to_string()));
     }
     Ok(())
+}
+
+/// Why a name cannot be a CLIPS symbol (see [`check_symbol`]).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum SymbolError {
+    #[error("is empty; give a symbol such as \"shaft\"")]
+    Empty,
+    #[error("is {0} bytes long; a symbol has at most {MAX_NAME_BYTES}")]
+    TooLong(usize),
+    #[error("\"{0}\" is a word CLIPS prints as a control character; choose another")]
+    ControlWord(String),
+    #[error(
+        "\"{0}\" contains {1:?}, which a CLIPS symbol cannot hold; use letters, digits, _ or -"
+    )]
+    Character(String, char),
+    #[error("\"{0}\" would not read back as a CLIPS symbol; start it with a letter")]
+    NotASymbol(String),
 }
 
 /// Where things were written, for the checks that compare several places.
@@ -841,9 +849,18 @@ mod tests {
     fn symbols_are_checked() {
         assert!(check_symbol("shaft").is_ok());
         assert!(check_symbol("bolt-m6_2").is_ok());
-        assert!(check_symbol("two words").is_err());
-        assert!(check_symbol("?x").is_err());
-        assert!(check_symbol("12").is_err());
-        assert!(check_symbol("").is_err());
+        assert_eq!(
+            check_symbol("two words"),
+            Err(SymbolError::Character("two words".into(), ' '))
+        );
+        assert_eq!(
+            check_symbol("?x"),
+            Err(SymbolError::NotASymbol("?x".into()))
+        );
+        assert_eq!(
+            check_symbol("12"),
+            Err(SymbolError::NotASymbol("12".into()))
+        );
+        assert_eq!(check_symbol(""), Err(SymbolError::Empty));
     }
 }

@@ -6,13 +6,32 @@
 /// The message for a word outside a closed vocabulary: the allowed words, and the
 /// nearest one when it is a likely typo (one edit away, or one per three letters:
 /// "manul" is "manual", but "up" is no direction).
-pub fn unknown_word(key: &str, word: &str, allowed: &[&str]) -> String {
-    let quoted: Vec<String> = allowed.iter().map(|w| format!("\"{w}\"")).collect();
-    format!(
-        "{key} = \"{word}\" is not one of {}{}",
-        quoted.join(", "),
-        did_you_mean(word, allowed)
-    )
+pub fn unknown_word(key: &'static str, word: &str, allowed: &'static [&'static str]) -> String {
+    UnknownWord {
+        key,
+        word: word.to_string(),
+        allowed,
+    }
+    .to_string()
+}
+
+/// A word outside a closed vocabulary: where it stood, the word and the allowed
+/// words. The message adds the nearest one when it is a likely typo.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "{key} = \"{word}\" is not one of {}{}",
+    quoted(allowed),
+    did_you_mean(word, allowed)
+)]
+pub struct UnknownWord {
+    pub key: &'static str,
+    pub word: String,
+    pub allowed: &'static [&'static str],
+}
+
+fn quoted(words: &[&str]) -> String {
+    let quoted: Vec<String> = words.iter().map(|w| format!("\"{w}\"")).collect();
+    quoted.join(", ")
 }
 
 /// `; did you mean "WORD"?` for the allowed word nearest to `word`, when it is near
@@ -84,9 +103,12 @@ macro_rules! vocabulary {
             ///
             /// # Errors
             /// `word` is not one of [`Self::WORDS`].
-            pub fn parse_or_explain(word: &str) -> Result<$name, String> {
-                $name::parse(word)
-                    .ok_or_else(|| $crate::vocabulary::unknown_word($key, word, $name::WORDS))
+            pub fn parse_or_explain(word: &str) -> Result<$name, $crate::vocabulary::UnknownWord> {
+                $name::parse(word).ok_or_else(|| $crate::vocabulary::UnknownWord {
+                    key: $key,
+                    word: word.to_string(),
+                    allowed: $name::WORDS,
+                })
             }
         }
 

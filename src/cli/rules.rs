@@ -162,6 +162,11 @@ impl ProcessIo {
     }
 }
 
+/// A path the sandbox refuses, as the engine's file error.
+fn refused(why: String) -> std::io::Error {
+    std::io::Error::new(std::io::ErrorKind::PermissionDenied, why)
+}
+
 impl Io for ProcessIo {
     fn write(&mut self, router: &str, text: &str) {
         let mut latin1 = Vec::new();
@@ -205,18 +210,18 @@ impl Io for ProcessIo {
         self.latin1 |= latin1;
         Some(text)
     }
-    fn read_file(&mut self, path: &str) -> std::result::Result<String, String> {
-        let resolved = self.sandbox.readable(path)?;
+    fn read_file(&mut self, path: &str) -> std::io::Result<String> {
+        let resolved = self.sandbox.readable(path).map_err(refused)?;
         let bytes = read_bytes(&resolved, MAX_TEXT_BYTES).map_err(|e| {
             // The message names the path and the reason, never the contents.
             let e = e.to_string();
-            e.rsplit(": ").next().unwrap_or(&e).to_string()
+            std::io::Error::other(e.rsplit(": ").next().unwrap_or(&e).to_string())
         })?;
         let (text, latin1) = clips_text(bytes);
         self.latin1 |= latin1;
         Ok(text)
     }
-    fn open(&mut self, path: &str, router: &str, append: bool) -> std::result::Result<(), String> {
+    fn open(&mut self, path: &str, router: &str, append: bool) -> std::io::Result<()> {
         let root = self
             .sandbox
             .write
@@ -224,7 +229,10 @@ impl Io for ProcessIo {
             .map(|r| format!("{}/", r.display()))
             .unwrap_or_default();
         let relative = path.strip_prefix(&root).unwrap_or(path);
-        let file = self.sandbox.create(Path::new(relative), append)?;
+        let file = self
+            .sandbox
+            .create(Path::new(relative), append)
+            .map_err(refused)?;
         self.files
             .insert(router.to_string(), (path.to_string(), BufWriter::new(file)));
         Ok(())

@@ -762,28 +762,27 @@ fn to_finger_frame(shape: &Shape, origin: [f64; 2], x: [f64; 2], y: [f64; 2]) ->
 ///
 /// # Errors
 /// The key does not name a number or an element of a number array.
-pub fn set_key(doc: &mut toml::Table, key: &str, value: f64) -> Result<(), String> {
+pub fn set_key(doc: &mut toml::Table, key: &str, value: f64) -> Result<(), KeyError> {
+    let fail = |why| KeyError {
+        key: key.to_string(),
+        why,
+    };
     let (path, index) = match key.strip_suffix(']').and_then(|k| k.rsplit_once('[')) {
         Some((p, i)) => (
             p,
-            Some(
-                i.parse::<usize>()
-                    .map_err(|_| format!("{key}: the index must be a number"))?,
-            ),
+            Some(i.parse::<usize>().map_err(|_| fail(KeyProblem::Index))?),
         ),
         None => (key, None),
     };
     let parts: Vec<&str> = path.split('.').collect();
-    let (last, tables) = parts
-        .split_last()
-        .ok_or_else(|| format!("{key}: empty key"))?;
+    let (last, tables) = parts.split_last().ok_or_else(|| fail(KeyProblem::Empty))?;
     let mut table = doc;
     for t in tables {
         table = table
             .entry(t.to_string())
             .or_insert_with(|| toml::Value::Table(toml::Table::new()))
             .as_table_mut()
-            .ok_or_else(|| format!("{key}: {t} is not a table"))?;
+            .ok_or_else(|| fail(KeyProblem::NotATable(t.to_string())))?;
     }
     match index {
         None => {
@@ -793,17 +792,35 @@ pub fn set_key(doc: &mut toml::Table, key: &str, value: f64) -> Result<(), Strin
             let arr = table
                 .get_mut(*last)
                 .and_then(toml::Value::as_array_mut)
-                .ok_or_else(|| {
-                    format!(
-                        "{key}: {last} must be given as an array in the file to sweep an element"
-                    )
-                })?;
-            let n = arr.len();
+                .ok_or_else(|| fail(KeyProblem::NotAnArray(last.to_string())))?;
+            let len = arr.len();
             let slot = arr
                 .get_mut(i)
-                .ok_or_else(|| format!("{key}: index {i} is past the array's {n} elements"))?;
+                .ok_or_else(|| fail(KeyProblem::PastEnd { index: i, len }))?;
             *slot = toml::Value::Float(value);
         }
     }
     Ok(())
+}
+
+/// A key [`set_key`] cannot set, and why.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{key}: {why}")]
+pub struct KeyError {
+    pub key: String,
+    pub why: KeyProblem,
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum KeyProblem {
+    #[error("the index must be a number")]
+    Index,
+    #[error("empty key")]
+    Empty,
+    #[error("{0} is not a table")]
+    NotATable(String),
+    #[error("{0} must be given as an array in the file to sweep an element")]
+    NotAnArray(String),
+    #[error("index {index} is past the array's {len} elements")]
+    PastEnd { index: usize, len: usize },
 }

@@ -346,21 +346,21 @@ fn label_finger(c: &mut Canvas, f: &HandFinger) {
     );
 }
 
+/// A sweep of other than one or two keys, which a heat map cannot show.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error("a heat map shows one or two swept keys, not {0}")]
+pub struct HeatmapError(pub usize);
+
 /// The sweep as a grid of cells: green where the grasp holds, red where it does not,
 /// grey where the point is invalid. One axis draws one row.
 ///
 /// # Errors
 /// More than two axes.
-pub fn heatmap_svg(doc: &SweepDoc) -> Result<String, String> {
+pub fn heatmap_svg(doc: &SweepDoc) -> Result<String, HeatmapError> {
     let (ax, ay) = match doc.axes.as_slice() {
         [x] => (x, None),
         [x, y] => (x, Some(y)),
-        _ => {
-            return Err(format!(
-                "a heat map shows one or two swept keys, not {}",
-                doc.axes.len()
-            ))
-        }
+        _ => return Err(HeatmapError(doc.axes.len())),
     };
     let (nx, ny) = (ax.steps, ay.map_or(1, |a| a.steps));
     let cell = (480.0 / nx as f64).min(360.0 / ny as f64).clamp(4.0, 40.0);

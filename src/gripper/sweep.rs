@@ -10,7 +10,7 @@
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::config::{parse, set_key, Input, MAX_STEPS};
+use super::config::{parse, set_key, Input, KeyError, MAX_STEPS};
 use super::hand::grasp;
 use super::sim::simulate;
 
@@ -37,28 +37,30 @@ impl Axis {
     ///
     /// # Errors
     /// The text is not of that form, or STEPS is 0.
-    pub fn parse(text: &str) -> Result<Axis, String> {
-        let form = "expected KEY=FROM:TO:STEPS, e.g. object.radius=0.01:0.03:21";
-        let (key, range) = text
-            .split_once('=')
-            .ok_or_else(|| format!("{text:?}: {form}"))?;
+    pub fn parse(text: &str) -> Result<Axis, SweepError> {
+        let fail = |why: String| SweepError::Form {
+            text: text.to_string(),
+            why,
+        };
+        let form = || fail("not of that form".into());
+        let (key, range) = text.split_once('=').ok_or_else(form)?;
         let parts: Vec<&str> = range.split(':').collect();
         let [from, to, steps] = parts[..] else {
-            return Err(format!("{text:?}: {form}"));
+            return Err(form());
         };
         let num = |s: &str| {
             s.trim()
                 .parse::<f64>()
                 .ok()
                 .filter(|x| x.is_finite())
-                .ok_or_else(|| format!("{text:?}: {s:?} is not a number; {form}"))
+                .ok_or_else(|| fail(format!("{s:?} is not a number")))
         };
         let steps: usize = steps
             .trim()
             .parse()
             .ok()
             .filter(|&n| n >= 1)
-            .ok_or_else(|| format!("{text:?}: STEPS must be a whole number of at least 1"))?;
+            .ok_or_else(|| fail("STEPS must be a whole number of at least 1".into()))?;
         Ok(Axis {
             key: key.trim().to_string(),
             from: num(from)?,
@@ -76,6 +78,24 @@ impl Axis {
             (self.from * (n - i as f64) + self.to * i as f64) / n
         }
     }
+}
+
+/// Why a sweep cannot run.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SweepError {
+    #[error("{text:?}: {why}; expected KEY=FROM:TO:STEPS, e.g. object.radius=0.01:0.03:21")]
+    Form { text: String, why: String },
+    #[error(transparent)]
+    Key(#[from] KeyError),
+    #[error("cannot sweep this key: {0}")]
+    UnknownKey(String),
+    #[error("the sweep has more than {MAX_POINTS} points; use fewer steps")]
+    TooManyPoints,
+    #[error(
+        "the sweep would take up to {steps} RK4 steps at each of its {points} points, more \
+         than the {MAX_SWEEP_STEPS} a sweep may take; use fewer points or a shorter sim.duration"
+    )]
+    TooLong { steps: u64, points: usize },
 }
 
 /// The outcome at one grid point.
@@ -112,7 +132,7 @@ pub struct SweepDoc {
 /// The most steps one point of the sweep may take: a simulation takes sim.duration /
 /// sim.dt steps (at most [`MAX_STEPS`], beyond which a point is invalid) per finger, so
 /// the most is at a corner of the swept `sim.` keys (the base's when none is swept).
-fn most_steps(base: &toml::Table, axes: &[Axis]) -> Result<u64, String> {
+fn most_steps(base: &toml::Table, axes: &[Axis]) -> Result<u64, KeyError> {
     let timed: Vec<&Axis> = axes.iter().filter(|a| a.key.starts_with("sim.")).collect();
     let fingers = if base.contains_key("hand") { 3 } else { 1 };
     let mut most = 0;
@@ -154,7 +174,7 @@ fn run_point(base: &toml::Table, axes: &[Axis], values: Vec<f64>) -> Point {
     let mut doc = base.clone();
     for (axis, v) in axes.iter().zip(&point.values) {
         if let Err(e) = set_key(&mut doc, &axis.key, *v) {
-            point.invalid = Some(e);
+            point.invalid = Some(e.to_string());
             return point;
         }
     }
@@ -180,27 +200,27 @@ fn run_point(base: &toml::Table, axes: &[Axis], values: Vec<f64>) -> Point {
 /// # Errors
 /// A key that cannot be set in this file (checked on the first point, so a typo
 /// fails at once rather than marking every point invalid), or too many points.
-pub fn sweep(base: &toml::Table, axes: &[Axis]) -> Result<SweepDoc, String> {
+pub fn sweep(base: &toml::Table, axes: &[Axis]) -> Result<SweepDoc, SweepError> {
     let total = axes
         .iter()
         .try_fold(1usize, |n, a| n.checked_mul(a.steps))
         .filter(|&n| n <= MAX_POINTS)
-        .ok_or_else(|| format!("the sweep has more than {MAX_POINTS} points; use fewer steps"))?;
+        .ok_or(SweepError::TooManyPoints)?;
     let mut probe = base.clone();
     for a in axes {
         set_key(&mut probe, &a.key, a.from)?;
     }
     if let Err(e) = parse(&probe.to_string()) {
         if e.message.contains("unknown field") {
-            return Err(format!("cannot sweep this key: {}", e.message));
+            return Err(SweepError::UnknownKey(e.message));
         }
     }
     let steps = most_steps(base, axes)?;
     if steps.saturating_mul(total as u64) > MAX_SWEEP_STEPS {
-        return Err(format!(
-            "the sweep would take up to {steps} RK4 steps at each of its {total} points, more \
-             than the {MAX_SWEEP_STEPS} a sweep may take; use fewer points or a shorter sim.duration"
-        ));
+        return Err(SweepError::TooLong {
+            steps,
+            points: total,
+        });
     }
     let points: Vec<Point> = (0..total)
         .into_par_iter()
@@ -291,9 +311,12 @@ mod tests {
     #[test]
     fn a_misspelt_key_fails_at_once() {
         let err = sweep(&base(), &[Axis::parse("object.radus=0.01:0.02:3").unwrap()]).unwrap_err();
-        assert!(err.contains("radus"), "{err}");
+        assert!(
+            matches!(&err, SweepError::UnknownKey(m) if m.contains("radus")),
+            "{err}"
+        );
         let err = sweep(&base(), &[Axis::parse("object.center[5]=0:1:2").unwrap()]).unwrap_err();
-        assert!(err.contains("index 5"), "{err}");
+        assert!(err.to_string().contains("index 5"), "{err}");
     }
 
     #[test]

@@ -77,17 +77,31 @@ pub enum Unreachable {
     NoSolution { error_mm: f64 },
 }
 
+/// Why an arm is not of the shape the closed form solves.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ShapeError {
+    #[error("{0} joints; a six-axis arm is needed")]
+    JointCount(usize),
+    /// `joint` counts from 1.
+    #[error(
+        "joint {joint} ({name}): {why}; the closed-form solver needs joint 1 about z, joints 2 \
+         and 3 about parallel y axes and a spherical wrist (x, y, x)"
+    )]
+    Joint {
+        joint: usize,
+        name: String,
+        why: &'static str,
+    },
+}
+
 impl Geometry {
     /// The geometry of an arm of the supported shape.
     ///
     /// # Errors
     /// Names the first joint whose origin or axis does not fit the shape.
-    pub fn of(robot: &Robot) -> Result<Geometry, String> {
+    pub fn of(robot: &Robot) -> Result<Geometry, ShapeError> {
         if robot.joints.len() != 6 {
-            return Err(format!(
-                "{} joints; a six-axis arm is needed",
-                robot.joints.len()
-            ));
+            return Err(ShapeError::JointCount(robot.joints.len()));
         }
         // (axis index, which origin coordinates must be zero)
         let shape: [(usize, &[usize]); 6] = [
@@ -112,12 +126,11 @@ impl Geometry {
                 None
             };
             if let Some(why) = why {
-                return Err(format!(
-                    "joint {} ({}): {why}; the closed-form solver needs joint 1 about z, joints 2 \
-                     and 3 about parallel y axes and a spherical wrist (x, y, x)",
-                    k + 1,
-                    j.name
-                ));
+                return Err(ShapeError::Joint {
+                    joint: k + 1,
+                    name: j.name.clone(),
+                    why,
+                });
             }
             sign[k] = along.signum();
         }
@@ -460,8 +473,10 @@ mod tests {
         let mut robot = Robot::mh5();
         robot.joints[4].origin_rpy[0] = 0.3;
         let e = Geometry::of(&robot).unwrap_err();
+        assert!(matches!(&e, ShapeError::Joint { joint: 5, .. }), "{e}");
         assert!(
-            e.starts_with("joint 5 (joint_b): its origin is rotated"),
+            e.to_string()
+                .starts_with("joint 5 (joint_b): its origin is rotated"),
             "{e}"
         );
     }

@@ -37,16 +37,85 @@ struct RawJoint {
     at: String,
 }
 
-fn numbers(s: &str, n: usize, what: &str) -> Result<Vec<f64>, String> {
+/// Why a URDF gives no six-axis arm.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum UrdfError {
+    #[error("not a URDF: {0}")]
+    NotXml(String),
+    #[error("not a URDF: the root element is <{0}>, not <robot>")]
+    NotRobot(String),
+    /// A joint's element is wrong; `at` is its line:column.
+    #[error("{at}: joint {joint:?}{}{problem}", problem.separator())]
+    Joint {
+        at: String,
+        joint: String,
+        problem: JointProblem,
+    },
+    #[error("{0} joints; asmplan reads URDFs of at most {MAX_JOINTS}")]
+    TooManyJoints(usize),
+    #[error("the joints form {} trees (roots {}); one serial arm is needed", roots.len(), roots.join(", "))]
+    NotOneTree { roots: Vec<String> },
+    #[error("the arm from {root} has {} revolute joints ({}); a six-axis arm is needed", joints.len(), joints.join(", "))]
+    NotSixAxes { root: String, joints: Vec<String> },
+}
+
+/// What is wrong with one `<joint>`.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum JointProblem {
+    #[error("{what} = {text:?}: {word:?} is not a number")]
+    NotANumber {
+        what: String,
+        text: String,
+        word: String,
+    },
+    #[error("{what} = {text:?}: expected {count} finite numbers")]
+    Count {
+        what: String,
+        text: String,
+        count: usize,
+    },
+    #[error("has no <{0} link=…>")]
+    NoLink(&'static str),
+    #[error("has no <limit>")]
+    NoLimit,
+    #[error("its <limit velocity> must be positive")]
+    Velocity,
+    #[error("its lower limit {lower} is not below its upper {upper}")]
+    Limits { lower: f64, upper: f64 },
+    #[error("its axis is zero")]
+    ZeroAxis,
+    #[error("is {0}; only revolute arms are supported")]
+    Kind(String),
+}
+
+impl JointProblem {
+    /// "joint "j" has no <limit>" and "joint "j" is prismatic" read as sentences;
+    /// the rest follow a colon.
+    fn separator(&self) -> &'static str {
+        match self {
+            JointProblem::NoLimit | JointProblem::Kind(_) => " ",
+            _ => ": ",
+        }
+    }
+}
+
+fn numbers(s: &str, n: usize, what: &str) -> Result<Vec<f64>, JointProblem> {
     let v: Vec<f64> = s
         .split_whitespace()
         .map(|t| {
-            t.parse::<f64>()
-                .map_err(|_| format!("{what} = {s:?}: {t:?} is not a number"))
+            t.parse::<f64>().map_err(|_| JointProblem::NotANumber {
+                what: what.to_string(),
+                text: s.to_string(),
+                word: t.to_string(),
+            })
         })
         .collect::<Result<_, _>>()?;
     if v.len() != n || v.iter().any(|x| !x.is_finite() || x.abs() > 1e6) {
-        return Err(format!("{what} = {s:?}: expected {n} finite numbers"));
+        return Err(JointProblem::Count {
+            what: what.to_string(),
+            text: s.to_string(),
+            count: n,
+        });
     }
     Ok(v)
 }
@@ -56,20 +125,17 @@ fn numbers(s: &str, n: usize, what: &str) -> Result<Vec<f64>, String> {
 /// # Errors
 /// Not XML, not a `<robot>`, a chain that is not six revolute joints, a joint without
 /// its limits — each naming the line.
-pub fn parse_urdf(text: &str) -> Result<Robot, String> {
+pub fn parse_urdf(text: &str) -> Result<Robot, UrdfError> {
     let opt = roxmltree::ParsingOptions {
         allow_dtd: false,
         nodes_limit: MAX_NODES,
         ..roxmltree::ParsingOptions::default()
     };
     let doc = roxmltree::Document::parse_with_options(text, opt)
-        .map_err(|e| format!("not a URDF: {e}"))?;
+        .map_err(|e| UrdfError::NotXml(e.to_string()))?;
     let root = doc.root_element();
     if root.tag_name().name() != "robot" {
-        return Err(format!(
-            "not a URDF: the root element is <{}>, not <robot>",
-            root.tag_name().name()
-        ));
+        return Err(UrdfError::NotRobot(root.tag_name().name().to_string()));
     }
     let line = |n: roxmltree::Node| {
         let p = doc.text_pos_at(n.range().start);
@@ -83,13 +149,17 @@ pub fn parse_urdf(text: &str) -> Result<Robot, String> {
     {
         let at = line(j);
         let name = j.attribute("name").unwrap_or("").to_string();
-        let here = |m: String| format!("{at}: joint {name:?}: {m}");
+        let here = |problem| UrdfError::Joint {
+            at: at.clone(),
+            joint: name.clone(),
+            problem,
+        };
         let child_of = |tag: &str| j.children().find(|n| n.has_tag_name(tag));
-        let link = |tag: &str| -> Result<String, String> {
+        let link = |tag: &'static str| -> Result<String, UrdfError> {
             child_of(tag)
                 .and_then(|n| n.attribute("link"))
                 .map(str::to_string)
-                .ok_or_else(|| here(format!("has no <{tag} link=…>")))
+                .ok_or_else(|| here(JointProblem::NoLink(tag)))
         };
         let mut origin = Pose::identity();
         if let Some(o) = child_of("origin") {
@@ -112,7 +182,7 @@ pub fn parse_urdf(text: &str) -> Result<Robot, String> {
         };
         let limit = match child_of("limit") {
             Some(l) => {
-                let get = |k: &str| -> Result<Option<f64>, String> {
+                let get = |k: &str| -> Result<Option<f64>, JointProblem> {
                     l.attribute(k)
                         .map(|v| numbers(v, 1, &format!("limit {k}")).map(|v| v[0]))
                         .transpose()
@@ -140,10 +210,7 @@ pub fn parse_urdf(text: &str) -> Result<Robot, String> {
         });
     }
     if joints.len() > MAX_JOINTS {
-        return Err(format!(
-            "{} joints; asmplan reads URDFs of at most {MAX_JOINTS}",
-            joints.len()
-        ));
+        return Err(UrdfError::TooManyJoints(joints.len()));
     }
     let robot_name = root.attribute("name").unwrap_or("urdf").to_string();
     chain(&robot_name, &joints)
@@ -156,7 +223,7 @@ fn moves(kind: &str) -> bool {
     )
 }
 
-fn chain(robot_name: &str, joints: &[RawJoint]) -> Result<Robot, String> {
+fn chain(robot_name: &str, joints: &[RawJoint]) -> Result<Robot, UrdfError> {
     let by_parent: BTreeMap<&str, Vec<usize>> =
         joints
             .iter()
@@ -173,11 +240,9 @@ fn chain(robot_name: &str, joints: &[RawJoint]) -> Result<Robot, String> {
         .filter(|p| !children.contains(p))
         .collect();
     let [root] = roots.as_slice() else {
-        return Err(format!(
-            "the joints form {} trees (roots {}); one serial arm is needed",
-            roots.len(),
-            roots.join(", ")
-        ));
+        return Err(UrdfError::NotOneTree {
+            roots: roots.iter().map(|r| r.to_string()).collect(),
+        });
     };
     // Moving joints below each joint, counted leaves first (at most one pass per joint:
     // a link may be the parent of several joints, but the child of one).
@@ -222,6 +287,11 @@ fn chain(robot_name: &str, joints: &[RawJoint]) -> Result<Robot, String> {
     let mut pending = Pose::identity();
     for &i in &path {
         let j = &joints[i];
+        let refuse = |problem| UrdfError::Joint {
+            at: j.at.clone(),
+            joint: j.name.clone(),
+            problem,
+        };
         match j.kind.as_str() {
             "fixed" => pending = pending.then(&j.origin),
             "revolute" | "continuous" => {
@@ -234,25 +304,17 @@ fn chain(robot_name: &str, joints: &[RawJoint]) -> Result<Robot, String> {
                         l.map_or(0.0, |l| l.2),
                     ),
                     (_, Some(l)) => l,
-                    (_, None) => {
-                        return Err(format!("{}: joint {:?} has no <limit>", j.at, j.name))
-                    }
+                    (_, None) => return Err(refuse(JointProblem::NoLimit)),
                 };
                 if speed <= 0.0 {
-                    return Err(format!(
-                        "{}: joint {:?}: its <limit velocity> must be positive",
-                        j.at, j.name
-                    ));
+                    return Err(refuse(JointProblem::Velocity));
                 }
                 if lower >= upper {
-                    return Err(format!(
-                        "{}: joint {:?}: its lower limit {lower} is not below its upper {upper}",
-                        j.at, j.name
-                    ));
+                    return Err(refuse(JointProblem::Limits { lower, upper }));
                 }
                 let norm = j.axis.iter().map(|v| v * v).sum::<f64>().sqrt();
                 if norm < 1e-9 {
-                    return Err(format!("{}: joint {:?}: its axis is zero", j.at, j.name));
+                    return Err(refuse(JointProblem::ZeroAxis));
                 }
                 out.push(Joint {
                     name: j.name.clone(),
@@ -264,23 +326,14 @@ fn chain(robot_name: &str, joints: &[RawJoint]) -> Result<Robot, String> {
                     speed,
                 });
             }
-            other => {
-                return Err(format!(
-                    "{}: joint {:?} is {other}; only revolute arms are supported",
-                    j.at, j.name
-                ))
-            }
+            other => return Err(refuse(JointProblem::Kind(other.to_string()))),
         }
     }
     if out.len() != 6 {
-        return Err(format!(
-            "the arm from {root} has {} revolute joints ({}); a six-axis arm is needed",
-            out.len(),
-            out.iter()
-                .map(|j| j.name.as_str())
-                .collect::<Vec<_>>()
-                .join(", ")
-        ));
+        return Err(UrdfError::NotSixAxes {
+            root: root.to_string(),
+            joints: out.iter().map(|j| j.name.clone()).collect(),
+        });
     }
     // rpy → matrix → rpy loses nothing a pose needs, but tiny values from the round trip
     // would make a plain origin look rotated to the closed-form check: snap them.
@@ -359,14 +412,21 @@ mod tests {
     #[test]
     fn unfit_urdfs_say_where_and_why() {
         let e = parse_urdf("<robot name=\"r\"><joint name=\"j\" type=\"prismatic\"><parent link=\"a\"/><child link=\"b\"/><limit lower=\"0\" upper=\"1\" velocity=\"1\"/></joint></robot>").unwrap_err();
+        assert!(
+            matches!(&e, UrdfError::Joint { problem: JointProblem::Kind(k), .. } if k == "prismatic"),
+            "{e}"
+        );
+        let e = e.to_string();
         assert!(e.contains("1:17: joint \"j\" is prismatic"), "{e}");
-        let e = parse_urdf("<robot><joint name=\"j\" type=\"revolute\"><parent link=\"a\"/><child link=\"b\"/></joint></robot>").unwrap_err();
+        let e = parse_urdf("<robot><joint name=\"j\" type=\"revolute\"><parent link=\"a\"/><child link=\"b\"/></joint></robot>").unwrap_err().to_string();
         assert!(e.contains("joint \"j\" has no <limit>"), "{e}");
-        let e = parse_urdf("<robot><joint name=\"j\" type=\"revolute\"><parent link=\"a\"/><child link=\"b\"/><origin xyz=\"0 nan 0\"/></joint></robot>").unwrap_err();
+        let e = parse_urdf("<robot><joint name=\"j\" type=\"revolute\"><parent link=\"a\"/><child link=\"b\"/><origin xyz=\"0 nan 0\"/></joint></robot>").unwrap_err().to_string();
         assert!(e.contains("origin xyz"), "{e}");
-        let e = parse_urdf("<robt/>").unwrap_err();
+        let e = parse_urdf("<robt/>").unwrap_err().to_string();
         assert!(e.contains("not <robot>"), "{e}");
-        let e = parse_urdf("<!DOCTYPE r [<!ENTITY a \"aaaa\">]><robot/>").unwrap_err();
+        let e = parse_urdf("<!DOCTYPE r [<!ENTITY a \"aaaa\">]><robot/>")
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("not a URDF"), "{e}");
     }
 }

@@ -25,11 +25,12 @@ pub trait Io {
     fn write(&mut self, router: &str, text: &str);
     /// One line of standard input without its newline; None at the end.
     fn read_line(&mut self) -> Option<String>;
-    /// Read a file named by `load` or `batch`.
-    fn read_file(&mut self, path: &str) -> std::result::Result<String, String>;
+    /// Read a file named by `load` or `batch`. The error gives the reason; the
+    /// engine's message adds the path.
+    fn read_file(&mut self, path: &str) -> std::io::Result<String>;
     /// Open a file router for writing; the engine has already confined the
     /// path to the output directory.
-    fn open(&mut self, path: &str, router: &str, append: bool) -> std::result::Result<(), String>;
+    fn open(&mut self, path: &str, router: &str, append: bool) -> std::io::Result<()>;
     fn close(&mut self, router: &str) -> bool;
     /// Flushes everything written; the first write error since the start, if any.
     fn finish(&mut self) -> std::result::Result<(), std::io::Error> {
@@ -56,19 +57,16 @@ impl Io for BufferIo {
     fn read_line(&mut self) -> Option<String> {
         self.input.pop_front()
     }
-    fn read_file(&mut self, path: &str) -> std::result::Result<String, String> {
-        self.files
-            .get(path)
-            .cloned()
-            .ok_or_else(|| format!("no file {path}"))
+    fn read_file(&mut self, path: &str) -> std::io::Result<String> {
+        self.files.get(path).cloned().ok_or_else(|| {
+            std::io::Error::new(std::io::ErrorKind::NotFound, format!("no file {path}"))
+        })
     }
-    fn open(
-        &mut self,
-        _path: &str,
-        _router: &str,
-        _append: bool,
-    ) -> std::result::Result<(), String> {
-        Err("this engine has no output directory".into())
+    fn open(&mut self, _path: &str, _router: &str, _append: bool) -> std::io::Result<()> {
+        Err(std::io::Error::new(
+            std::io::ErrorKind::PermissionDenied,
+            "this engine has no output directory",
+        ))
     }
     fn close(&mut self, _router: &str) -> bool {
         false

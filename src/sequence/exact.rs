@@ -280,6 +280,14 @@ struct Arrival {
     entry: usize,
 }
 
+/// Why [`Search::offer`] could not keep a state: the search is out of states or of
+/// time, and ends with the bound of what it kept.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Halt {
+    States,
+    Time,
+}
+
 /// What one layered search ended with.
 enum Outcome {
     /// Searched to the end: the best sequence found that the pruning let through (none
@@ -319,7 +327,7 @@ impl Search<'_> {
         first: usize,
         a: Arrival,
         parent: Option<&Prepared>,
-    ) -> Result<(), ()> {
+    ) -> Result<(), Halt> {
         let rest = self.bounds.full & !a.set;
         let layer = &mut layers[a.set.count_ones() as usize - 1 - first];
         match layer
@@ -352,11 +360,11 @@ impl Search<'_> {
                     return Ok(());
                 }
                 if self.states >= self.max_states {
-                    return Err(());
+                    return Err(Halt::States);
                 }
                 if self.states.is_multiple_of(4096) && self.budget.exhausted() {
                     self.timed_out = true;
-                    return Err(());
+                    return Err(Halt::Time);
                 }
                 self.states += 1;
                 e.insert(layer.score.len() as u32);

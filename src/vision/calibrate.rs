@@ -214,12 +214,30 @@ fn apply(h: &Matrix3<f64>, p: [f64; 2]) -> [f64; 2] {
     [v[0] / v[2], v[1] / v[2]]
 }
 
+/// Why a set of points gives no calibration, or a calibration file is unfit.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CalibrationError {
+    /// The points are too few, too many, out of range, repeated or collinear;
+    /// `point` is the first offending one (from 0) where there is one.
+    #[error("{why}")]
+    Points { point: Option<usize>, why: String },
+    /// The points pass the checks but the least-squares fit has no unique answer.
+    #[error("the points do not fix a homography ({0})")]
+    NoFit(&'static str),
+    #[error("homography: every entry must be a finite number")]
+    NotFinite,
+    #[error("homography: H[2][2] is {0}, but asmplan calibrate writes it as 1")]
+    NotNormalized(f64),
+    #[error("homography: singular (it maps the image onto a line or a point); run asmplan calibrate again")]
+    Singular,
+}
+
 /// Fits the homography by the normalized DLT.
 ///
 /// # Errors
 /// A degenerate set (see [`parse_points`]), or one whose fit is singular.
-pub fn fit(pairs: &[Pair]) -> Result<Calibration, String> {
-    check_geometry(pairs).map_err(|(_, why)| why)?;
+pub fn fit(pairs: &[Pair]) -> Result<Calibration, CalibrationError> {
+    check_geometry(pairs).map_err(|(point, why)| CalibrationError::Points { point, why })?;
     let px: Vec<[f64; 2]> = pairs.iter().map(|p| p.pixel).collect();
     let wd: Vec<[f64; 2]> = pairs.iter().map(|p| p.world).collect();
     let (tp, tw) = (normalizer(&px), normalizer(&wd));
@@ -245,21 +263,25 @@ pub fn fit(pairs: &[Pair]) -> Result<Calibration, String> {
     // (Four points give 8 rows; a zero row pads A to 10 × 9 so the SVD has all 9
     // right singular vectors.)
     let svd = nalgebra::linalg::SVD::try_new(a, false, true, f64::EPSILON, MAX_SVD_ITERATIONS)
-        .ok_or("the points do not fix a homography (the fit did not converge)")?;
-    let vt = svd.v_t.ok_or("the SVD did not converge")?;
+        .ok_or(CalibrationError::NoFit("the fit did not converge"))?;
+    let vt = svd
+        .v_t
+        .ok_or(CalibrationError::NoFit("the fit did not converge"))?;
     let (k, _) = svd
         .singular_values
         .iter()
         .enumerate()
         .min_by(|a, b| a.1.total_cmp(b.1))
-        .ok_or("empty SVD")?;
+        .ok_or(CalibrationError::NoFit("no singular values"))?;
     let h = vt.row(k);
     let hn = Matrix3::new(h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], h[8]);
-    let inv = tw.try_inverse().ok_or("singular world normalization")?;
+    let inv = tw
+        .try_inverse()
+        .ok_or(CalibrationError::NoFit("the world points coincide"))?;
     let mut hm = inv * hn * tp;
     let scale = hm[(2, 2)];
     if scale.abs() < 1e-300 || !hm.iter().all(|x| x.is_finite()) {
-        return Err("the points do not fix a homography (the fit is singular)".into());
+        return Err(CalibrationError::NoFit("the fit is singular"));
     }
     hm /= scale;
     let points: Vec<Residual> = pairs
@@ -299,22 +321,19 @@ impl Calibration {
     ///
     /// # Errors
     /// Says which condition fails.
-    pub fn check(&self) -> Result<(), String> {
+    pub fn check(&self) -> Result<(), CalibrationError> {
         let m = self.matrix();
         if !m.iter().all(|x| x.is_finite() && x.abs() <= 1e12) {
-            return Err("homography: every entry must be a finite number".into());
+            return Err(CalibrationError::NotFinite);
         }
         if (m[(2, 2)] - 1.0).abs() > 1e-9 {
-            return Err(format!(
-                "homography: H[2][2] is {}, but asmplan calibrate writes it as 1",
-                m[(2, 2)]
-            ));
+            return Err(CalibrationError::NotNormalized(m[(2, 2)]));
         }
         // The determinant against the size of the linear part: near 0, the homography
         // folds the image onto a line (an all-zero matrix puts every part at one spot).
         let scale = m.fixed_view::<2, 2>(0, 0).norm().max(1e-300);
         if m.determinant().abs() <= 1e-9 * scale * scale {
-            return Err("homography: singular (it maps the image onto a line or a point); run asmplan calibrate again".into());
+            return Err(CalibrationError::Singular);
         }
         Ok(())
     }
@@ -417,7 +436,8 @@ mod tests {
             [200.0, 0.0],
             [50.0, 80.0],
         ]))
-        .unwrap_err();
+        .unwrap_err()
+        .to_string();
         assert!(
             e.contains("points 1, 2 and 3 are collinear in pixel coordinates"),
             "{e}"
@@ -430,14 +450,22 @@ mod tests {
         ]))
         .unwrap_err();
         assert!(
+            matches!(&e, CalibrationError::Points { point: Some(2), .. }),
+            "{e}"
+        );
+        let e = e.to_string();
+        assert!(
             e.contains("point 3 repeats the pixel position of point 2"),
             "{e}"
         );
-        let e = fit(&pairs(&[[0.0, 0.0], [100.0, 0.0], [50.0, 80.0]])).unwrap_err();
+        let e = fit(&pairs(&[[0.0, 0.0], [100.0, 0.0], [50.0, 80.0]]))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("four or more"), "{e}");
         let line: Vec<[f64; 2]> = (0..6).map(|i| [i as f64 * 10.0, i as f64 * 5.0]).collect();
         assert!(fit(&pairs(&line))
             .unwrap_err()
+            .to_string()
             .contains("all points are collinear"));
     }
 

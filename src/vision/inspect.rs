@@ -68,6 +68,22 @@ fn tile_spans(total: usize, tile: usize) -> Vec<(usize, usize)> {
     spans
 }
 
+/// Why two images cannot be compared.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum InspectError {
+    #[error("the stage image is {}×{} but the reference is {}×{}", stage.0, stage.1, reference.0, reference.1)]
+    Sizes {
+        stage: (usize, usize),
+        reference: (usize, usize),
+    },
+    #[error("--roi {},{},{},{} does not fit the {}×{} images", roi[0], roi[1], roi[2], roi[3], size.0, size.1)]
+    RegionOutside { roi: Roi, size: (usize, usize) },
+    #[error("the region {}×{} is too small for a ±{search} px alignment search", size.0, size.1)]
+    RegionTooSmall { size: (usize, usize), search: usize },
+    #[error("the reference region is flat: nothing to compare")]
+    Flat,
+}
+
 /// Compares `stage` with `reference` inside `roi` (the whole reference by default),
 /// searching shifts up to ±`search` pixels.
 ///
@@ -81,30 +97,31 @@ pub fn inspect(
     search: usize,
     tile: usize,
     threshold: f64,
-) -> Result<Inspection, String> {
+) -> Result<Inspection, InspectError> {
     if (stage.width, stage.height) != (reference.width, reference.height) {
-        return Err(format!(
-            "the stage image is {}×{} but the reference is {}×{}",
-            stage.width, stage.height, reference.width, reference.height
-        ));
+        return Err(InspectError::Sizes {
+            stage: (stage.width, stage.height),
+            reference: (reference.width, reference.height),
+        });
     }
     let roi = roi.unwrap_or([0, 0, reference.width, reference.height]);
     let [x, y, w, h] = roi;
     let fits =
         |at: usize, len: usize, limit: usize| at.checked_add(len).is_some_and(|e| e <= limit);
     if w == 0 || h == 0 || !fits(x, w, reference.width) || !fits(y, h, reference.height) {
-        return Err(format!(
-            "--roi {x},{y},{w},{h} does not fit the {}×{} images",
-            reference.width, reference.height
-        ));
+        return Err(InspectError::RegionOutside {
+            roi,
+            size: (reference.width, reference.height),
+        });
     }
     // The reference region, shrunk by the search margin so every shift stays inside.
     let m = search;
     let needed = m.saturating_mul(2).saturating_add(4);
     if w <= needed || h <= needed {
-        return Err(format!(
-            "the region {w}×{h} is too small for a ±{m} px alignment search"
-        ));
+        return Err(InspectError::RegionTooSmall {
+            size: (w, h),
+            search: m,
+        });
     }
     let (tw, th) = (w - 2 * m, h - 2 * m);
     let mut tpl = Plane::new(tw, th);
@@ -112,7 +129,7 @@ pub fn inspect(
         tpl.data[r * tw..(r + 1) * tw]
             .copy_from_slice(&reference.row(y + m + r)[x + m..x + m + tw]);
     }
-    let rendered = as_template(&tpl).ok_or("the reference region is flat: nothing to compare")?;
+    let rendered = as_template(&tpl).ok_or(InspectError::Flat)?;
     // The shrunk region sits at (x + m, y + m); shifts of ±m put its corner anywhere
     // from (x, y) to (x + 2m, y + 2m), clipped at the image border.
     let (x0, y0) = (x, y);
@@ -319,18 +336,33 @@ mod tests {
     fn bad_regions_and_sizes_are_errors() {
         let a = plane(&spec(1));
         let small = Plane::new(10, 10);
-        assert!(inspect(&small, &a, None, 4, 64, 900.0)
-            .unwrap_err()
-            .contains("the stage image is 10×10"));
-        assert!(inspect(&a, &a, Some([390, 0, 20, 20]), 4, 64, 900.0)
-            .unwrap_err()
-            .contains("does not fit"));
-        assert!(inspect(&a, &a, Some([0, 0, 10, 10]), 4, 64, 900.0)
-            .unwrap_err()
-            .contains("too small"));
+        let e = inspect(&small, &a, None, 4, 64, 900.0).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                InspectError::Sizes {
+                    stage: (10, 10),
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        assert!(e.to_string().contains("the stage image is 10×10"), "{e}");
+        let e = inspect(&a, &a, Some([390, 0, 20, 20]), 4, 64, 900.0).unwrap_err();
+        assert!(matches!(e, InspectError::RegionOutside { .. }), "{e}");
+        assert!(e.to_string().contains("does not fit"), "{e}");
+        let e = inspect(&a, &a, Some([0, 0, 10, 10]), 4, 64, 900.0).unwrap_err();
+        assert_eq!(
+            e,
+            InspectError::RegionTooSmall {
+                size: (10, 10),
+                search: 4
+            }
+        );
+        assert!(e.to_string().contains("too small"), "{e}");
         let flat = Plane::new(400, 300);
-        assert!(inspect(&flat, &flat, None, 4, 64, 900.0)
-            .unwrap_err()
-            .contains("flat"));
+        let e = inspect(&flat, &flat, None, 4, 64, 900.0).unwrap_err();
+        assert_eq!(e, InspectError::Flat);
+        assert!(e.to_string().contains("flat"), "{e}");
     }
 }

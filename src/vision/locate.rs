@@ -119,6 +119,41 @@ fn reference_work(scene: &Plane, cfg: &Config) -> f64 {
 /// The most templates one search takes.
 pub const MAX_TEMPLATES: usize = 1_000;
 
+/// Templates that [`locate`] refuses before searching, each named.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LocateError {
+    #[error("{0} templates; locate searches at most {MAX_TEMPLATES} parts at once")]
+    TooManyTemplates(usize),
+    #[error("template {name} is {}×{} pixels; a part needs at least {MIN_TEMPLATE_PX}×{MIN_TEMPLATE_PX} to be told from the background", size.0, size.1)]
+    TooSmall { name: String, size: (usize, usize) },
+    #[error("template {name} ({}×{}) is larger than the image ({}×{})", size.0, size.1, scene.0, scene.1)]
+    LargerThanScene {
+        name: String,
+        size: (usize, usize),
+        scene: (usize, usize),
+    },
+    #[error(
+        "template {name} ({}×{} px) is too thin or too large for the scales searched: its \
+         coarse sweep would try {poses} poses at 1/{factor:.1} resolution, {times:.0} times the \
+         work of a 60×120 px part (at most {MAX_TEMPLATE_WORK:.0}); crop it to the part, \
+         or narrow --scales",
+        size.0,
+        size.1
+    )]
+    TooMuchWork {
+        name: String,
+        size: (usize, usize),
+        poses: usize,
+        factor: f64,
+        times: f64,
+    },
+    #[error(
+        "the {templates} templates together would cost {times:.0} times the coarse work of a \
+         60×120 px part (at most {MAX_TOTAL_WORK:.0}); search fewer parts at once"
+    )]
+    TooMuchTotalWork { templates: usize, times: f64 },
+}
+
 /// Locates every template in the scene.
 ///
 /// # Errors
@@ -129,51 +164,44 @@ pub fn locate(
     cfg: &Config,
     threshold: f64,
     calibration: Option<&Calibration>,
-) -> Result<PartsDoc, String> {
+) -> Result<PartsDoc, LocateError> {
     if templates.len() > MAX_TEMPLATES {
-        return Err(format!(
-            "{} templates; locate searches at most {MAX_TEMPLATES} parts at once",
-            templates.len()
-        ));
+        return Err(LocateError::TooManyTemplates(templates.len()));
     }
     let reference = reference_work(scene, cfg);
     let mut total = 0.0;
     for t in templates {
         if t.plane.width < MIN_TEMPLATE_PX || t.plane.height < MIN_TEMPLATE_PX {
-            return Err(format!(
-                "template {} is {}×{} pixels; a part needs at least {MIN_TEMPLATE_PX}×{MIN_TEMPLATE_PX} to be told from the background",
-                t.name, t.plane.width, t.plane.height
-            ));
+            return Err(LocateError::TooSmall {
+                name: t.name.clone(),
+                size: (t.plane.width, t.plane.height),
+            });
         }
         if t.plane.width > scene.width || t.plane.height > scene.height {
-            return Err(format!(
-                "template {} ({}×{}) is larger than the image ({}×{})",
-                t.name, t.plane.width, t.plane.height, scene.width, scene.height
-            ));
+            return Err(LocateError::LargerThanScene {
+                name: t.name.clone(),
+                size: (t.plane.width, t.plane.height),
+                scene: (scene.width, scene.height),
+            });
         }
         let (poses, factor) = coarse_size(t.plane.width, t.plane.height, cfg);
         let work = poses as f64 * (scene.width * scene.height) as f64 / (factor * factor);
         if work > MAX_TEMPLATE_WORK * reference {
-            return Err(format!(
-                "template {} ({}×{} px) is too thin or too large for the scales searched: its \
-                 coarse sweep would try {poses} poses at 1/{factor:.1} resolution, {:.0} times the \
-                 work of a 60×120 px part (at most {MAX_TEMPLATE_WORK:.0}); crop it to the part, \
-                 or narrow --scales",
-                t.name,
-                t.plane.width,
-                t.plane.height,
-                work / reference
-            ));
+            return Err(LocateError::TooMuchWork {
+                name: t.name.clone(),
+                size: (t.plane.width, t.plane.height),
+                poses,
+                factor,
+                times: work / reference,
+            });
         }
         total += work;
     }
     if total > MAX_TOTAL_WORK * reference {
-        return Err(format!(
-            "the {} templates together would cost {:.0} times the coarse work of a 60×120 px \
-             part (at most {MAX_TOTAL_WORK:.0}); search fewer parts at once",
-            templates.len(),
-            total / reference
-        ));
+        return Err(LocateError::TooMuchTotalWork {
+            templates: templates.len(),
+            times: total / reference,
+        });
     }
     let search_cfg = Config {
         spare: SPARE,
