@@ -7,7 +7,7 @@ use clap::Parser;
 /// The stack of the thread that runs a command of the rule engine (the others run on
 /// the main thread: starting this one costs about a millisecond). The engine recurses
 /// once per level of expression nesting and deffunction call, up to
-/// `rules::actions::MAX_EVAL_DEPTH` levels of about 2.5 KB each; only the pages a
+/// `rules::engine`'s `MAX_EVAL_DEPTH` levels of about 2.5 KB each; only the pages a
 /// command touches are ever committed.
 const STACK_BYTES: usize = 512 << 20;
 

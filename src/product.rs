@@ -454,7 +454,7 @@ fn check_symbol(s: &str) -> Result<(), SymbolError> {
     Ok(())
 }
 
-/// Why a name cannot be a CLIPS symbol (see [`check_symbol`]).
+/// Why a name cannot be a CLIPS symbol.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum SymbolError {
     #[error("is empty; give a symbol such as \"shaft\"")]

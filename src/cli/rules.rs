@@ -328,7 +328,7 @@ pub fn run(args: &RulesArgs) -> Result<()> {
         max_steps: args.max_steps,
         ..Limits::default()
     };
-    engine.out_dir = out_dir;
+    engine.router.out_dir = out_dir;
     let mut result = Ok(());
     for (name, text) in &programs {
         match engine.batch(text) {
@@ -342,9 +342,9 @@ pub fn run(args: &RulesArgs) -> Result<()> {
     }
     // The process ends here: flush the output, and leave the network to the OS
     // rather than free it token by token (a few percent of a short program).
-    let finished = engine.io.finish();
+    let finished = engine.router.io.finish();
     drop(std::mem::replace(
-        &mut engine.io,
+        &mut engine.router.io,
         Box::new(BufferIo::default()),
     ));
     std::mem::forget(engine);

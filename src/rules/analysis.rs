@@ -3,9 +3,10 @@
 //! (constants) and the part a join tests (variables), and the shared
 //! variables a join hashes on (CLIPS's analysis.c, reorder.c, rulebld.c).
 
+use super::ast::{Ce, Expr, Field, Pattern, PatternPart, RuleAst, TermKind};
 use super::error::{Result, RuleError};
 use super::facts::Templates;
-use super::parser::{self, Ce, Ctx, Expr, Field, Pattern, PatternPart, Scope, TermKind};
+use super::parser::{self, Ctx, Scope};
 use super::value::Value;
 
 /// A field test. `Eq`/`Pred` reference slots of the join's environment.
@@ -199,7 +200,7 @@ fn disjuncts(ces: &[Ce]) -> Result<Vec<Vec<Ce>>> {
 pub fn analyse(
     templates: &mut Templates,
     functions: &dyn Fn(&str) -> bool,
-    rule: &parser::RuleAst,
+    rule: &RuleAst,
 ) -> Result<Vec<Disjunct>> {
     let mut result = Vec::new();
     // The logical CEs expanded apart, so each disjunct knows how many of its CEs
@@ -465,7 +466,7 @@ fn with_what(mut e: RuleError, what: &str) -> RuleError {
     e
 }
 
-fn unsupported(rule: &parser::RuleAst, what: &str) -> RuleError {
+fn unsupported(rule: &RuleAst, what: &str) -> RuleError {
     RuleError::at(
         rule.pos,
         "",

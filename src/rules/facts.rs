@@ -1,12 +1,15 @@
 //! Templates and facts: deftemplate slots with their constraints and
 //! defaults, ordered facts as implied templates (CLIPS tmpltdef.c, factmngr.c).
 
+use std::collections::BTreeMap;
 use std::fmt;
 use std::rc::Rc;
 
+use rustc_hash::FxHashMap;
+
+use super::ast::Expr;
 use super::error::{Result, RuleError};
 use super::modules::{split_name, Kind, Module};
-use super::parser::Expr;
 use super::value::Value;
 
 #[derive(Clone, Debug)]
@@ -152,6 +155,104 @@ impl Template {
 /// A fact: its index (`f-N`), its template and one value per slot (a
 /// multislot holds a `Value::Multi`; an ordered fact's fields are its one
 /// multislot).
+/// The fact-list (CLIPS factmngr.c): the live facts by index, each fact's
+/// index by its contents (for the duplicate check), the next index to give,
+/// and how many fields the live facts hold (see [`fields_weight`]).
+#[derive(Debug, Default)]
+pub struct FactList {
+    live: BTreeMap<u64, Fact>,
+    by_contents: FxHashMap<(usize, Rc<[Value]>), u64>,
+    next: u64,
+    fields: u64,
+}
+
+impl FactList {
+    pub fn get(&self, id: u64) -> Option<&Fact> {
+        self.live.get(&id)
+    }
+
+    pub fn contains(&self, id: u64) -> bool {
+        self.live.contains_key(&id)
+    }
+
+    pub fn len(&self) -> usize {
+        self.live.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.live.is_empty()
+    }
+
+    /// The live facts, oldest first.
+    pub fn values(&self) -> impl Iterator<Item = &Fact> {
+        self.live.values()
+    }
+
+    /// The live facts' indices, oldest first.
+    pub fn ids(&self) -> Vec<u64> {
+        self.live.keys().copied().collect()
+    }
+
+    /// The live fact with these contents, if any.
+    pub fn find(&self, template: usize, fields: &Rc<[Value]>) -> Option<u64> {
+        self.by_contents.get(&(template, fields.clone())).copied()
+    }
+
+    /// The fields the live facts hold, as [`fields_weight`] counts them.
+    pub fn fields_held(&self) -> u64 {
+        self.fields
+    }
+
+    /// Adds a fact under the next index. Of equal facts (duplication on), the
+    /// contents index keeps the oldest.
+    pub fn add(&mut self, template: usize, fields: Rc<[Value]>) -> &Fact {
+        let id = self.next;
+        self.next += 1;
+        self.fields += fields_weight(&fields);
+        self.by_contents
+            .entry((template, fields.clone()))
+            .or_insert(id);
+        self.live.entry(id).or_insert(Fact {
+            id,
+            template,
+            fields,
+        })
+    }
+
+    pub fn remove(&mut self, id: u64) -> Option<Fact> {
+        let fact = self.live.remove(&id)?;
+        self.fields -= fields_weight(&fact.fields);
+        let key = (fact.template, fact.fields.clone());
+        if self.by_contents.get(&key) == Some(&id) {
+            self.by_contents.remove(&key);
+        }
+        Some(fact)
+    }
+
+    /// `reset` numbers facts from 0 again (the list is empty by then).
+    pub fn restart_numbering(&mut self) {
+        self.next = 0;
+    }
+}
+
+/// What a fact's fields count against the engine's field limit: one per field
+/// and per field of a multifield, and one per 16 bytes of a string or symbol.
+pub fn fields_weight(fields: &[Value]) -> u64 {
+    fn one(v: &Value) -> u64 {
+        match v {
+            Value::Str(s) | Value::Symbol(s) => 1 + s.len() as u64 / 16,
+            _ => 1,
+        }
+    }
+    fields
+        .iter()
+        .map(|v| match v {
+            Value::Multi(m) => 1 + m.iter().map(one).sum::<u64>(),
+            v => one(v),
+        })
+        .sum()
+}
+
 #[derive(Clone, Debug)]
 pub struct Fact {
     pub id: u64,

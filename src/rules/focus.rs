@@ -5,126 +5,80 @@
 //! leaves MAIN alone on the stack. The current module follows the top. With
 //! `(watch focus)` every change prints as CLIPS prints it.
 
-use super::engine::Engine;
-use super::error::{Pos, Result, RuleError};
-use super::lexer::Sexp;
-use super::modules::parse_defmodule;
-use super::value::Value;
+/// The focus stack, top last, and whether the firing rule's RHS has said
+/// `return`.
+#[derive(Debug, Default)]
+pub struct FocusStack {
+    stack: Vec<usize>,
+    /// Set by `return` in a rule's RHS: the rule's module loses the focus.
+    pub returned: bool,
+}
 
-impl Engine {
-    fn module_name(&self, module: usize) -> &str {
-        &self.templates.modules[module].name
-    }
-
-    /// A module's name as a symbol (what the focus functions return).
-    pub(crate) fn module_symbol(&self, module: usize) -> Value {
-        Value::sym(self.module_name(module))
-    }
-
-    /// Under `(watch focus)`: `==> Focus A from B`, `<== Focus A to B`, or the
-    /// same without the other module.
-    fn trace_focus(&mut self, arrow: &str, module: usize, word: &str, other: Option<usize>) {
-        if !self.watch.focus {
-            return;
-        }
-        let name = self.module_name(module);
-        let text = match other {
-            Some(o) => format!("{arrow} Focus {name} {word} {}\n", self.module_name(o)),
-            None => format!("{arrow} Focus {name}\n"),
-        };
-        self.io.write("wtrace", &text);
-    }
-
-    /// Push a module onto the focus stack, unless it is on top already.
-    pub(crate) fn focus_on(&mut self, module: usize) {
-        self.templates.current = module;
-        if self.focus.last() == Some(&module) {
-            return;
-        }
-        self.trace_focus("==>", module, "from", self.focus.last().copied());
-        self.focus.push(module);
-    }
-
-    /// Pop the top of the focus stack; the module popped.
-    pub(crate) fn pop_focus(&mut self) -> Option<usize> {
-        let module = self.focus.pop()?;
-        self.trace_focus("<==", module, "to", self.focus.last().copied());
-        if let Some(&top) = self.focus.last() {
-            self.templates.current = top;
-        }
-        Some(module)
-    }
-
-    /// Take a module's topmost entry off the focus stack (`return` in a RHS).
-    pub(crate) fn remove_focus(&mut self, module: usize) {
-        let Some(at) = self.focus.iter().rposition(|&m| m == module) else {
-            return;
-        };
-        if at + 1 == self.focus.len() {
-            self.pop_focus();
-        } else {
-            self.focus.remove(at);
-            self.trace_focus("<==", module, "to", None);
+impl FocusStack {
+    /// MAIN alone, as a new engine starts.
+    pub fn main() -> FocusStack {
+        FocusStack {
+            stack: vec![0],
+            returned: false,
         }
     }
 
-    /// `reset` and `clear-focus-stack`: empty the stack, top first.
-    pub(crate) fn clear_focus(&mut self) {
-        while self.pop_focus().is_some() {}
+    /// The module on top.
+    pub fn top(&self) -> Option<usize> {
+        self.stack.last().copied()
     }
 
-    /// `reset`: the stack holds MAIN alone (auto-focus rules that the reset
-    /// activates push theirs on it; the reset ends with MAIN current).
-    pub(crate) fn reset_focus(&mut self) {
-        self.clear_focus();
-        self.focus_on(0);
+    pub fn is_empty(&self) -> bool {
+        self.stack.is_empty()
     }
 
-    /// The module a name means, or CLIPS's error for an unknown one.
-    pub(crate) fn find_module(&self, name: &str) -> Result<usize> {
-        self.templates.module(name).ok_or_else(|| {
-            RuleError::new(
-                "MODULDEF1",
-                format!("The module {name} does not exist (define it with defmodule first)"),
-            )
-        })
+    /// The modules, top first.
+    pub fn top_first(&self) -> impl Iterator<Item = usize> + '_ {
+        self.stack.iter().rev().copied()
     }
 
-    /// Make a module the current one (a construct named `M::x`, `set-current-module`).
-    pub(crate) fn enter_module(&mut self, name: &str, pos: Pos) -> Result<()> {
-        let m = self.find_module(name).map_err(|e| e.or_at(pos))?;
-        self.templates.current = m;
-        Ok(())
+    /// Pushes a module unless it is on top already; when pushed, the module it
+    /// covers (None on an empty stack).
+    pub fn push(&mut self, module: usize) -> Option<Option<usize>> {
+        if self.top() == Some(module) {
+            return None;
+        }
+        let from = self.top();
+        self.stack.push(module);
+        Some(from)
     }
 
-    /// `(defmodule ...)`: MAIN may be given its exports once (CLIPS warns that it
-    /// redefines it); any other name is new. The module becomes the current one.
-    pub(crate) fn define_module(&mut self, items: &[Sexp], pos: Pos) -> Result<()> {
-        let templates = &self.templates;
-        let module = parse_defmodule(items, pos, &|n| templates.module(n))?;
-        match self.templates.module(&module.name) {
-            Some(0) => {
-                self.echo_construct("defmodule", "MAIN", true, "");
-                self.templates.modules[0] = module;
-                self.templates.current = 0;
+    pub fn pop(&mut self) -> Option<usize> {
+        self.stack.pop()
+    }
+
+    /// Takes a module's topmost entry off the stack; whether it was there.
+    pub fn remove(&mut self, module: usize) -> bool {
+        match self.stack.iter().rposition(|&m| m == module) {
+            Some(at) => {
+                self.stack.remove(at);
+                true
             }
-            Some(_) => {
-                return Err(RuleError::at(
-                    pos,
-                    "CSTRCPSR4",
-                    format!(
-                        "Cannot redefine defmodule {} while it is in use",
-                        module.name
-                    ),
-                ))
-            }
-            None => {
-                let name = module.name.clone();
-                self.templates.modules.push(module);
-                self.templates.current = self.templates.modules.len() - 1;
-                self.echo_definition("defmodule", &name);
-            }
+            None => false,
         }
-        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_module_on_top_is_not_pushed_again_and_remove_takes_the_topmost() {
+        let mut f = FocusStack::default();
+        assert_eq!(f.push(0), Some(None));
+        assert_eq!(f.push(0), None);
+        assert_eq!(f.push(1), Some(Some(0)));
+        assert_eq!(f.push(0), Some(Some(1)));
+        assert!(f.remove(0));
+        assert_eq!(f.top_first().collect::<Vec<_>>(), [1, 0]);
+        assert!(!f.remove(2));
+        assert_eq!(f.pop(), Some(1));
+        assert_eq!(f.top(), Some(0));
     }
 }

@@ -8,24 +8,40 @@
 //! rule without logical CEs) is unconditional, even if it had support before;
 //! a logical rule asserting an unconditional fact again leaves it unconditional.
 
-use super::engine::Engine;
-use super::error::Result;
+use rustc_hash::FxHashMap;
+
 use super::network::TokRef;
 
-impl Engine {
+/// The supports: each supported fact's partial matches, each supporting
+/// partial match's facts (newest first), the facts that lost their last
+/// support and wait to be retracted, and the partial match that supports what
+/// the firing rule asserts.
+#[derive(Debug, Default)]
+pub struct Support {
+    /// The firing rule's logical partial match, if it has logical CEs.
+    pub firing: Option<TokRef>,
+    of_fact: FxHashMap<u64, Vec<TokRef>>,
+    dependents: FxHashMap<TokRef, Vec<u64>>,
+    unsupported: Vec<u64>,
+    /// The engine is retracting the unsupported facts (see [`Support::next_unsupported`]).
+    pub forcing: bool,
+}
+
+impl Support {
     /// Link a new fact to the partial match that supports it.
-    pub(crate) fn add_support(&mut self, fact: u64, token: TokRef) {
-        self.support.insert(fact, vec![token]);
+    pub fn add(&mut self, fact: u64, token: TokRef) {
+        self.of_fact.insert(fact, vec![token]);
         self.dependents.entry(token).or_default().insert(0, fact);
     }
 
     /// An assert of a fact that exists already (duplication off): a logical rule
-    /// adds its support to a supported fact; anything else makes it unconditional.
-    pub(crate) fn support_existing(&mut self, fact: u64) {
-        match self.logical_bind {
-            None => self.drop_support(fact),
-            Some(token) if self.net.is_live(token) => {
-                if let Some(list) = self.support.get_mut(&fact) {
+    /// whose partial match is still `live` adds its support to a supported fact;
+    /// anything else makes the fact unconditional.
+    pub fn existing(&mut self, fact: u64, live: bool) {
+        match self.firing {
+            None => self.drop(fact),
+            Some(token) if live => {
+                if let Some(list) = self.of_fact.get_mut(&fact) {
                     list.insert(0, token);
                     self.dependents.entry(token).or_default().insert(0, fact);
                 }
@@ -35,8 +51,8 @@ impl Engine {
     }
 
     /// Forget a fact's supports (it is retracted, or now unconditional).
-    pub(crate) fn drop_support(&mut self, fact: u64) {
-        let Some(tokens) = self.support.remove(&fact) else {
+    pub fn drop(&mut self, fact: u64) {
+        let Some(tokens) = self.of_fact.remove(&fact) else {
             return;
         };
         for t in tokens {
@@ -49,39 +65,43 @@ impl Engine {
         }
     }
 
+    /// Whether any partial match supports a fact (the matcher skips the
+    /// bookkeeping of deleted tokens when none does).
+    pub fn any(&self) -> bool {
+        !self.dependents.is_empty()
+    }
+
     /// A partial match is deleted: the facts it supported lose that support, and
     /// those left with none are queued for retraction.
-    pub(crate) fn token_gone(&mut self, token: TokRef) {
+    pub fn token_gone(&mut self, token: TokRef) {
         let Some(facts) = self.dependents.remove(&token) else {
             return;
         };
         for f in facts {
-            let Some(list) = self.support.get_mut(&f) else {
+            let Some(list) = self.of_fact.get_mut(&f) else {
                 continue;
             };
             list.retain(|&t| t != token);
             if list.is_empty() {
-                self.support.remove(&f);
+                self.of_fact.remove(&f);
                 self.unsupported.push(f);
             }
         }
     }
 
-    /// Retract the facts that lost their support, last queued first; the
-    /// retractions may queue more, which this same loop takes.
-    pub(crate) fn force_logical_retractions(&mut self) -> Result<()> {
-        if self.forcing_retractions || self.unsupported.is_empty() {
-            return Ok(());
-        }
-        self.forcing_retractions = true;
-        let mut result = Ok(());
-        while let Some(f) = self.unsupported.pop() {
-            if let Err(e) = self.retract_fact(f) {
-                result = Err(e);
-                break;
-            }
-        }
-        self.forcing_retractions = false;
-        result
+    /// The next fact to retract for lack of support: the last queued first.
+    pub fn next_unsupported(&mut self) -> Option<u64> {
+        self.unsupported.pop()
+    }
+
+    pub fn has_unsupported(&self) -> bool {
+        !self.unsupported.is_empty()
+    }
+
+    /// `reset`: no fact is supported.
+    pub fn clear(&mut self) {
+        self.of_fact.clear();
+        self.dependents.clear();
+        self.unsupported.clear();
     }
 }

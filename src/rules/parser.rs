@@ -5,95 +5,13 @@
 
 use std::rc::Rc;
 
+use super::ast::{
+    Call, Ce, Expr, FactSpec, Field, Op, Pattern, PatternPart, RuleAst, Target, Term, TermKind,
+};
 use super::error::{Pos, Result, RuleError};
 use super::facts::{SlotDef, SlotDefault, Template, Templates};
-use super::functions::is_function;
 use super::lexer::{Atom, Sexp};
 use super::value::Value;
-
-/// A compiled expression; variables are slots of the rule or function frame.
-#[derive(Clone, Debug)]
-pub enum Expr {
-    Const(Value),
-    Local(usize),
-    /// `$?x` in an expression: like Local, but spliced into facts and create$.
-    MultiLocal(usize),
-    Global(Rc<str>),
-    Call(Box<Call>),
-    If(Box<Expr>, Vec<Expr>, Vec<Expr>),
-    While(Box<Expr>, Vec<Expr>),
-    /// (loop-for-count (?i from to) do ...); the slot is None without a variable.
-    Loop(Option<usize>, Box<Expr>, Box<Expr>, Vec<Expr>),
-    /// (progn$ (?x list) ...): the item slot, the index slot (?x-index).
-    Progn(usize, usize, Box<Expr>, Vec<Expr>),
-    Switch(Box<Expr>, Vec<(Expr, Vec<Expr>)>, Vec<Expr>),
-    Bind(Target, Vec<Expr>),
-    Assert(Vec<FactSpec>, Pos),
-    /// (modify ?f (slot v...)) or (duplicate ...) when the flag is set.
-    Modify(bool, Box<Expr>, Vec<(Rc<str>, Vec<Expr>)>, Pos),
-}
-
-#[derive(Clone, Debug)]
-pub enum Target {
-    Local(usize),
-    Global(Rc<str>),
-}
-
-#[derive(Clone, Debug)]
-pub struct Call {
-    pub name: Rc<str>,
-    pub args: Vec<Expr>,
-    pub pos: Pos,
-    /// Comparisons and arithmetic on two arguments, decided at compile
-    /// time so the hot path of matching needs no name lookup.
-    pub op: Option<Op>,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Op {
-    Lt,
-    Gt,
-    Le,
-    Ge,
-    NumEq,
-    NumNe,
-    Eq,
-    Neq,
-    Add,
-    Sub,
-    Mul,
-}
-
-impl Op {
-    fn of(name: &str, args: usize) -> Option<Op> {
-        if args != 2 {
-            return None;
-        }
-        Some(match name {
-            "<" => Op::Lt,
-            ">" => Op::Gt,
-            "<=" => Op::Le,
-            ">=" => Op::Ge,
-            "=" => Op::NumEq,
-            "<>" | "!=" => Op::NumNe,
-            "eq" => Op::Eq,
-            "neq" => Op::Neq,
-            "+" => Op::Add,
-            "-" => Op::Sub,
-            "*" => Op::Mul,
-            _ => return None,
-        })
-    }
-}
-
-/// A fact to assert: its template and the expressions of each given slot
-/// (an ordered fact gives slot 0, its fields).
-#[derive(Clone, Debug)]
-pub struct FactSpec {
-    pub template: usize,
-    pub slots: Vec<(usize, Vec<Expr>)>,
-    pub pos: Pos,
-}
 
 /// Variable names of one frame (rule or function), in slot order.
 #[derive(Clone, Debug, Default)]
@@ -115,7 +33,7 @@ impl Scope {
 }
 
 /// What expression compilation may consult: templates (created for new
-/// ordered facts) and the user's functions.
+/// ordered facts) and whether a name is a function (built in or the user's).
 pub struct Ctx<'a> {
     pub templates: &'a mut Templates,
     pub functions: &'a dyn Fn(&str) -> bool,
@@ -314,7 +232,7 @@ fn call(ctx: &mut Ctx, scope: &mut Scope, name: &str, args: &[Sexp], pos: Pos) -
             ))
         }
         _ => {
-            if !is_function(name) && !(ctx.functions)(name) {
+            if !(ctx.functions)(name) {
                 return Err(RuleError::at(
                     pos,
                     "EXPRNPSR3",
@@ -393,69 +311,6 @@ pub fn fact_spec(ctx: &mut Ctx, scope: &mut Scope, form: &Sexp) -> Result<FactSp
 }
 
 // ---------------------------------------------------------------- constructs
-
-/// A term of a field constraint, with `~` in front when `negated`.
-#[derive(Clone, Debug)]
-pub struct Term {
-    pub negated: bool,
-    pub kind: TermKind,
-}
-
-#[derive(Clone, Debug)]
-pub enum TermKind {
-    Literal(Value),
-    Var(String),
-    Predicate(Sexp),
-    ReturnValue(Sexp),
-}
-
-/// One field of a pattern: `?x&~red|blue`, `$?rest`, `?`, a literal...
-#[derive(Clone, Debug)]
-pub struct Field {
-    pub multi: bool,
-    /// The variable the whole field binds (a leading `?x` or `?x&...`).
-    pub bind: Option<String>,
-    /// Alternatives (`|`) of conjunctions (`&`); empty means "anything".
-    pub alternatives: Vec<Vec<Term>>,
-    pub pos: Pos,
-}
-
-#[derive(Clone, Debug)]
-pub enum PatternPart {
-    Single(usize, Field),
-    Multi(usize, Vec<Field>),
-}
-
-#[derive(Clone, Debug)]
-pub struct Pattern {
-    pub address: Option<String>,
-    pub template: usize,
-    pub parts: Vec<PatternPart>,
-    pub pos: Pos,
-}
-
-#[derive(Clone, Debug)]
-pub enum Ce {
-    Pattern(Pattern),
-    Not(Box<Ce>),
-    Exists(Vec<Ce>),
-    And(Vec<Ce>),
-    Or(Vec<Ce>),
-    Test(Sexp),
-}
-
-#[derive(Clone, Debug)]
-pub struct RuleAst {
-    pub name: String,
-    pub comment: Option<String>,
-    pub salience: Option<Sexp>,
-    pub auto_focus: bool,
-    pub lhs: Vec<Ce>,
-    /// How many CEs at the start of `lhs` were inside `(logical ...)`.
-    pub logical: usize,
-    pub rhs: Vec<Sexp>,
-    pub pos: Pos,
-}
 
 pub fn deftemplate(form: &[Sexp], pos: Pos) -> Result<Template> {
     let name = form

@@ -153,7 +153,7 @@ pub fn plan(
         .map_err(|e| e.in_file("the emitted facts"))?;
     engine.reset()?;
     engine.run(None)?;
-    let text = engine.io.take_output();
+    let text = engine.router.io.take_output();
     let mut steps: Vec<(i64, Step)> = Vec::new();
     if let Some(template) = engine.templates.get("step") {
         for fact in engine.facts.values().filter(|f| f.template == template) {

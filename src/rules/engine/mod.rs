@@ -1,80 +1,36 @@
-//! The engine: facts, rules, functions and globals; the top-level commands
-//! of a batch file (load, reset, run, facts, watch...) and the run loop
-//! (CLIPS's engine.c, factmngr.c, commline.c). Everything outside the
-//! process goes through [`Io`], so the core stays pure and testable.
+//! The engine: it owns the templates and the fact-list, the network, the
+//! agenda, the focus stack, the supports and the router, with the rules,
+//! deffunctions and globals; it runs the top-level commands of a batch file
+//! (load, reset, run, facts, watch...) and the run loop (CLIPS's engine.c,
+//! commline.c). Its children: `matcher` (asserts and retracts through the
+//! network), `actions` (evaluation), [`functions`] (the built-ins) and
+//! `modules` (focus and defmodule commands). Everything outside the process
+//! goes through [`Io`], so the core stays pure and testable.
 
-use std::collections::BTreeMap;
+pub mod actions;
+pub mod functions;
+pub mod matcher;
+mod modules;
+
 use std::rc::Rc;
 
 use rustc_hash::{FxHashMap, FxHashSet};
 
-use super::agenda::{Activation, Agenda};
-use super::analysis::{self, CondKind, Disjunct};
-use super::error::{Result, RuleError};
-use super::facts::{Fact, FactText, Templates};
-use super::lexer::{read_all, Sexp};
-use super::modules::split_name;
-use super::network::{Child, Network, TokRef, ROOT};
-use super::parser::{self, Ctx, Expr, FactSpec, Scope};
-use super::value::Value;
-
-/// The world outside the engine: output routers, stdin, files.
-pub trait Io {
-    /// Text for a router: `t`/`stdout` and CLIPS's w* routers go to
-    /// standard output; other names are files opened with `open`.
-    fn write(&mut self, router: &str, text: &str);
-    /// One line of standard input without its newline; None at the end.
-    fn read_line(&mut self) -> Option<String>;
-    /// Read a file named by `load` or `batch`. The error gives the reason; the
-    /// engine's message adds the path.
-    fn read_file(&mut self, path: &str) -> std::io::Result<String>;
-    /// Open a file router for writing; the engine has already confined the
-    /// path to the output directory.
-    fn open(&mut self, path: &str, router: &str, append: bool) -> std::io::Result<()>;
-    fn close(&mut self, router: &str) -> bool;
-    /// Flushes everything written; the first write error since the start, if any.
-    fn finish(&mut self) -> std::result::Result<(), std::io::Error> {
-        Ok(())
-    }
-    /// What was written to standard output so far, for an Io that keeps it.
-    fn take_output(&mut self) -> String {
-        String::new()
-    }
-}
-
-/// An [`Io`] that keeps standard output in a string and reads scripted input.
-#[derive(Debug, Default)]
-pub struct BufferIo {
-    pub output: String,
-    pub input: std::collections::VecDeque<String>,
-    pub files: BTreeMap<String, String>,
-}
-
-impl Io for BufferIo {
-    fn write(&mut self, _router: &str, text: &str) {
-        self.output.push_str(text);
-    }
-    fn read_line(&mut self) -> Option<String> {
-        self.input.pop_front()
-    }
-    fn read_file(&mut self, path: &str) -> std::io::Result<String> {
-        self.files.get(path).cloned().ok_or_else(|| {
-            std::io::Error::new(std::io::ErrorKind::NotFound, format!("no file {path}"))
-        })
-    }
-    fn open(&mut self, _path: &str, _router: &str, _append: bool) -> std::io::Result<()> {
-        Err(std::io::Error::new(
-            std::io::ErrorKind::PermissionDenied,
-            "this engine has no output directory",
-        ))
-    }
-    fn close(&mut self, _router: &str) -> bool {
-        false
-    }
-    fn take_output(&mut self) -> String {
-        std::mem::take(&mut self.output)
-    }
-}
+use crate::rules::agenda::{Activation, Agenda};
+use crate::rules::analysis::{self, CondKind, Disjunct};
+use crate::rules::ast::{Expr, FactSpec};
+use crate::rules::error::{Result, RuleError};
+use crate::rules::facts::{fields_weight, Fact, FactList, FactText, Templates};
+use crate::rules::focus::FocusStack;
+use crate::rules::lexer::{read_all, Sexp};
+use crate::rules::logical::Support;
+use crate::rules::modules::split_name;
+use crate::rules::network::{Child, Network, TokRef, ROOT};
+use crate::rules::parser::{self, Ctx, Scope};
+use crate::rules::router::Router;
+pub use crate::rules::router::{BufferIo, Io};
+use crate::rules::value::Value;
+use functions::is_function;
 
 /// Limits on a run, so that no program loops forever.
 #[derive(Clone, Debug)]
@@ -150,24 +106,6 @@ pub struct Function {
 /// The deepest nesting of `batch` and `load` files: each level reads a whole file.
 pub const MAX_BATCH_DEPTH: usize = 32;
 
-/// What a fact's fields count against [`Limits::max_fact_fields`]: one per field
-/// and per field of a multifield, and one per 16 bytes of a string or symbol.
-fn fields_weight(fields: &[Value]) -> u64 {
-    fn one(v: &Value) -> u64 {
-        match v {
-            Value::Str(s) | Value::Symbol(s) => 1 + s.len() as u64 / 16,
-            _ => 1,
-        }
-    }
-    fields
-        .iter()
-        .map(|v| match v {
-            Value::Multi(m) => 1 + m.iter().map(one).sum::<u64>(),
-            v => one(v),
-        })
-        .sum()
-}
-
 /// What a top-level command asks the batch loop to do next.
 #[derive(Debug, PartialEq)]
 pub enum Flow {
@@ -177,9 +115,7 @@ pub enum Flow {
 
 pub struct Engine {
     pub templates: Templates,
-    pub facts: BTreeMap<u64, Fact>,
-    fact_ids: FxHashMap<(usize, Rc<[Value]>), u64>,
-    next_fact: u64,
+    pub facts: FactList,
     pub(crate) net: Network,
     pub agenda: Agenda,
     pub rules: Vec<Rule>,
@@ -192,7 +128,8 @@ pub struct Engine {
     globals: Vec<(Rc<str>, Expr)>,
     pub(crate) global_values: FxHashMap<Rc<str>, Value>,
     pub watch: Watch,
-    pub io: Box<dyn Io>,
+    /// Output routers, standard input and files ([`crate::rules::router`]).
+    pub router: Router,
     pub limits: Limits,
     pub(crate) fact_duplication: bool,
     pub(crate) halted: bool,
@@ -205,42 +142,25 @@ pub struct Engine {
     pub(crate) eval_depth: usize,
     /// Loop iterations and function calls so far ([`Limits::max_steps`]).
     pub(crate) steps: u64,
-    /// Fields of the live facts ([`Limits::max_fact_fields`]).
-    fact_fields: u64,
     /// Nesting of `batch` and `load` files.
     batch_depth: usize,
     /// The file whose constructs are being defined ([`Engine::load_file`]).
     loading: Option<Rc<str>>,
-    /// Unread rest of the current line of standard input.
-    pub(crate) input: String,
-    pub(crate) input_at: usize,
-    pub(crate) open_routers: Vec<String>,
-    /// Where `open` may write; None forbids it.
-    pub out_dir: Option<String>,
     firings: u64,
     pub(crate) next_gensym: u64,
     /// A reused buffer for join bindings.
     pub(crate) scratch: Vec<Vec<Value>>,
     /// Reused lists of right entries and of left tokens to walk.
-    pub(crate) candidate_pool: Vec<Vec<super::network::EntryId>>,
+    pub(crate) candidate_pool: Vec<Vec<crate::rules::network::EntryId>>,
     pub(crate) token_pool: Vec<Vec<TokRef>>,
     /// `load` echoes definitions; `batch*` and `load*` do not.
     echo: bool,
     /// `load` printed construct marks (compilations unwatched) and owes a newline.
     marks_printed: bool,
-    /// The focus stack, top last ([`super::focus`]).
-    pub(crate) focus: Vec<usize>,
-    /// Set by `return` in a rule's RHS: the rule's module loses the focus.
-    pub(crate) rule_returned: bool,
-    /// Truth maintenance ([`super::logical`]): the partial match that supports
-    /// what the firing rule asserts, each supported fact's supports, each
-    /// supporting partial match's facts (newest first), and the facts that lost
-    /// their last support, to be retracted (last lost first, as CLIPS does).
-    pub(crate) logical_bind: Option<TokRef>,
-    pub(crate) support: FxHashMap<u64, Vec<TokRef>>,
-    pub(crate) dependents: FxHashMap<TokRef, Vec<u64>>,
-    pub(crate) unsupported: Vec<u64>,
-    pub(crate) forcing_retractions: bool,
+    /// The focus stack ([`crate::rules::focus`]).
+    pub(crate) focus: FocusStack,
+    /// Truth maintenance ([`crate::rules::logical`]).
+    pub(crate) support: Support,
     initial_fact: usize,
 }
 
@@ -248,9 +168,7 @@ impl Engine {
     pub fn new(io: Box<dyn Io>) -> Engine {
         let mut engine = Engine {
             templates: Templates::default(),
-            facts: BTreeMap::new(),
-            fact_ids: FxHashMap::default(),
-            next_fact: 0,
+            facts: FactList::default(),
             net: Network::new(),
             agenda: Agenda::default(),
             rules: Vec::new(),
@@ -264,7 +182,7 @@ impl Engine {
                 compilations: true,
                 ..Watch::default()
             },
-            io,
+            router: Router::new(io),
             limits: Limits::default(),
             fact_duplication: false,
             halted: false,
@@ -273,13 +191,8 @@ impl Engine {
             depth: 0,
             eval_depth: 0,
             steps: 0,
-            fact_fields: 0,
             batch_depth: 0,
             loading: None,
-            input: String::new(),
-            input_at: 0,
-            open_routers: Vec::new(),
-            out_dir: None,
             firings: 0,
             next_gensym: 0,
             scratch: Vec::new(),
@@ -287,13 +200,8 @@ impl Engine {
             token_pool: Vec::new(),
             echo: false,
             marks_printed: false,
-            focus: vec![0],
-            rule_returned: false,
-            logical_bind: None,
-            support: FxHashMap::default(),
-            dependents: FxHashMap::default(),
-            unsupported: Vec::new(),
-            forcing_retractions: false,
+            focus: FocusStack::main(),
+            support: Support::default(),
             initial_fact: 0,
         };
         // CLIPS 6.30 starts (and clears) with (initial-fact) as f-0.
@@ -324,13 +232,14 @@ impl Engine {
         let fields: Rc<[Value]> = Rc::from(fields);
         let weight = fields_weight(&fields);
         if !self.fact_duplication {
-            if let Some(&existing) = self.fact_ids.get(&(template, fields.clone())) {
-                self.support_existing(existing);
+            if let Some(existing) = self.facts.find(template, &fields) {
+                let live = self.support.firing.is_some_and(|t| self.net.is_live(t));
+                self.support.existing(existing, live);
                 return Ok(None);
             }
         }
         // A fact whose logical support went away earlier in the RHS is not asserted.
-        if self.logical_bind.is_some_and(|t| !self.net.is_live(t)) {
+        if self.support.firing.is_some_and(|t| !self.net.is_live(t)) {
             return Ok(None);
         }
         if self.facts.len() >= self.limits.max_facts {
@@ -342,7 +251,7 @@ impl Engine {
                 ),
             ));
         }
-        if self.fact_fields + weight > self.limits.max_fact_fields {
+        if self.facts.fields_held() + weight > self.limits.max_fact_fields {
             return Err(RuleError::new(
                 "",
                 format!(
@@ -351,43 +260,48 @@ impl Engine {
                 ),
             ));
         }
-        self.fact_fields += weight;
-        let id = self.next_fact;
-        self.next_fact += 1;
-        let fact = Fact {
-            id,
-            template,
-            fields: fields.clone(),
-        };
+        let fact = self.facts.add(template, fields).clone();
+        let id = fact.id;
         if self.watch.facts {
             let text = format!("==> f-{id:<5} {}\n", self.fact_text(&fact));
-            self.io.write("wtrace", &text);
+            self.router.io.write("wtrace", &text);
         }
-        self.fact_ids.entry((template, fields)).or_insert(id);
-        self.facts.insert(id, fact.clone());
-        if let Some(t) = self.logical_bind {
-            self.add_support(id, t);
+        if let Some(t) = self.support.firing {
+            self.support.add(id, t);
         }
         self.match_assert(&fact)?;
         self.force_logical_retractions()?;
         Ok(Some(id))
     }
 
+    /// Retract the facts that lost their logical support, last queued first; the
+    /// retractions may queue more, which this same loop takes.
+    fn force_logical_retractions(&mut self) -> Result<()> {
+        if self.support.forcing || !self.support.has_unsupported() {
+            return Ok(());
+        }
+        self.support.forcing = true;
+        let mut result = Ok(());
+        while let Some(f) = self.support.next_unsupported() {
+            if let Err(e) = self.retract_fact(f) {
+                result = Err(e);
+                break;
+            }
+        }
+        self.support.forcing = false;
+        result
+    }
+
     /// Retract a fact; false when it does not exist.
     pub fn retract_fact(&mut self, id: u64) -> Result<bool> {
-        let Some(fact) = self.facts.remove(&id) else {
+        let Some(fact) = self.facts.remove(id) else {
             return Ok(false);
         };
         if self.watch.facts {
             let text = format!("<== f-{id:<5} {}\n", self.fact_text(&fact));
-            self.io.write("wtrace", &text);
+            self.router.io.write("wtrace", &text);
         }
-        self.fact_fields -= fields_weight(&fact.fields);
-        let key = (fact.template, fact.fields.clone());
-        if self.fact_ids.get(&key) == Some(&id) {
-            self.fact_ids.remove(&key);
-        }
-        self.drop_support(id);
+        self.support.drop(id);
         self.match_retract(id)?;
         self.force_logical_retractions()?;
         Ok(true)
@@ -411,13 +325,13 @@ impl Engine {
                     Value::Void => {}
                     v => values.push(v),
                 }
-                if values.len() > super::actions::MAX_MULTIFIELD {
+                if values.len() > actions::MAX_MULTIFIELD {
                     return Err(RuleError::at(
                         spec.pos,
                         "",
                         format!(
                             "a slot of more than {} fields; a value may hold at most that many",
-                            super::actions::MAX_MULTIFIELD
+                            actions::MAX_MULTIFIELD
                         ),
                     ));
                 }
@@ -450,7 +364,7 @@ impl Engine {
         &mut self,
         template: usize,
         fields: Vec<Option<Value>>,
-        pos: super::error::Pos,
+        pos: crate::rules::error::Pos,
     ) -> Result<(usize, Vec<Value>)> {
         let mut out = Vec::with_capacity(fields.len());
         for (slot, given) in fields.into_iter().enumerate() {
@@ -458,8 +372,8 @@ impl Engine {
             let value = match given {
                 Some(v) => v,
                 None => match &def.default {
-                    super::facts::SlotDefault::Derive => def.derived(),
-                    super::facts::SlotDefault::Required => {
+                    crate::rules::facts::SlotDefault::Derive => def.derived(),
+                    crate::rules::facts::SlotDefault::Required => {
                         return Err(RuleError::at(
                             pos,
                             "TMPLTRHS1",
@@ -469,10 +383,10 @@ impl Engine {
                             ),
                         ))
                     }
-                    super::facts::SlotDefault::Static(values) => {
+                    crate::rules::facts::SlotDefault::Static(values) => {
                         default_value(def.multi, values.clone())
                     }
-                    super::facts::SlotDefault::Dynamic(exprs) => {
+                    crate::rules::facts::SlotDefault::Dynamic(exprs) => {
                         let mut frame = Vec::new();
                         let mut values = Vec::new();
                         for e in exprs {
@@ -493,12 +407,12 @@ impl Engine {
 
     // ------------------------------------------------------------ rules
 
-    fn define_rule(&mut self, form: &[Sexp], pos: super::error::Pos) -> Result<()> {
+    fn define_rule(&mut self, form: &[Sexp], pos: crate::rules::error::Pos) -> Result<()> {
         let ast = parser::defrule(&mut self.templates, form, pos)?;
         let functions = self.function_names();
         let disjuncts = analysis::analyse(
             &mut self.templates,
-            &|n| functions.iter().any(|f| &**f == n),
+            &|n| is_function(n) || functions.iter().any(|f| &**f == n),
             &ast,
         )?;
         let salience = match &ast.salience {
@@ -656,7 +570,7 @@ impl Engine {
                 self.rules[rule].name,
                 self.basis_text(token)
             );
-            self.io.write("wtrace", &text);
+            self.router.io.write("wtrace", &text);
         }
     }
 
@@ -669,7 +583,7 @@ impl Engine {
                     self.rules[a.rule].name,
                     self.basis_text(a.token)
                 );
-                self.io.write("wtrace", &text);
+                self.router.io.write("wtrace", &text);
             }
         }
     }
@@ -693,7 +607,7 @@ impl Engine {
         compile: impl FnOnce(&mut Ctx) -> Result<T>,
     ) -> Result<T> {
         let functions = self.function_names();
-        let known = |n: &str| functions.iter().any(|f| &**f == n);
+        let known = |n: &str| is_function(n) || functions.iter().any(|f| &**f == n);
         let mut ctx = Ctx {
             templates: &mut self.templates,
             functions: &known,
@@ -718,7 +632,7 @@ impl Engine {
         }
         while limit.is_none_or(|l| l < 0 || (fired as i64) < l) && !self.halted {
             // The module with the focus fires; an empty agenda gives the focus back.
-            let Some(&module) = self.focus.last() else {
+            let Some(module) = self.focus.top() else {
                 break;
             };
             let Some((key, act)) = self.agenda.pop(module) else {
@@ -748,7 +662,7 @@ impl Engine {
                     rule.name,
                     self.basis_text(token)
                 );
-                self.io.write("wtrace", &text);
+                self.router.io.write("wtrace", &text);
             }
             let disjunct = &rule.disjuncts[act.disjunct];
             let rhs = disjunct.rhs.clone();
@@ -762,8 +676,8 @@ impl Engine {
                 .max(self.net.joins[last].cond.out_len);
             let mut frame = self.net.frame(token, len);
             let name = rule.name.clone();
-            let saved_bind = std::mem::replace(&mut self.logical_bind, logical);
-            self.rule_returned = false;
+            let saved_bind = std::mem::replace(&mut self.support.firing, logical);
+            self.focus.returned = false;
             let mut result = Ok(());
             for e in rhs.iter() {
                 if let Err(e) = self.eval(e, &mut frame) {
@@ -781,10 +695,10 @@ impl Engine {
                     break;
                 }
             }
-            self.logical_bind = saved_bind;
+            self.support.firing = saved_bind;
             self.returning = None;
             result?;
-            if std::mem::take(&mut self.rule_returned) {
+            if std::mem::take(&mut self.focus.returned) {
                 self.remove_focus(self.rules[act.rule].module);
             }
         }
@@ -859,15 +773,12 @@ impl Engine {
             self.net.joins[j].blocked.clear();
         }
         self.reset_focus();
-        let ids: Vec<u64> = self.facts.keys().copied().collect();
-        for id in ids {
+        for id in self.facts.ids() {
             self.retract_fact(id)?;
         }
         self.agenda.clear();
         self.support.clear();
-        self.dependents.clear();
-        self.unsupported.clear();
-        self.next_fact = 0;
+        self.facts.restart_numbering();
         let globals = self.globals.clone();
         for (name, e) in globals {
             let v = self.eval(&e, &mut Vec::new())?;
@@ -906,14 +817,14 @@ impl Engine {
             "For a total of {n} fact{}.\n",
             if n == 1 { "" } else { "s" }
         ));
-        self.io.write("wdisplay", &text);
+        self.router.io.write("wdisplay", &text);
     }
 
     // ------------------------------------------------------------ commands
 
     /// Run every form of a source text as top-level commands (`batch*`).
     pub fn batch(&mut self, text: &str) -> Result<Flow> {
-        let mut reader = super::lexer::Reader::new(text);
+        let mut reader = crate::rules::lexer::Reader::new(text);
         while let Some(form) = reader.next_form()? {
             if self.command(&form)? == Flow::Exit {
                 return Ok(Flow::Exit);
@@ -955,7 +866,7 @@ impl Engine {
         })();
         self.echo = saved;
         if std::mem::take(&mut self.marks_printed) {
-            self.io.write("wdialog", "\n");
+            self.router.io.write("wdialog", "\n");
         }
         result
     }
@@ -969,7 +880,9 @@ impl Engine {
         self.net.recycle_entries();
         let arg_text = |i: usize| -> Option<String> {
             match items.get(i) {
-                Some(Sexp::Atom(super::lexer::Atom::Value(v), _)) => v.lexeme().map(str::to_string),
+                Some(Sexp::Atom(crate::rules::lexer::Atom::Value(v), _)) => {
+                    v.lexeme().map(str::to_string)
+                }
                 _ => None,
             }
         };
@@ -981,9 +894,9 @@ impl Engine {
                 "exit" => return Ok(Flow::Exit),
                 "reset" => self.reset()?,
                 "clear" => {
-                    let io = std::mem::replace(&mut self.io, Box::new(BufferIo::default()));
+                    let io = std::mem::replace(&mut self.router.io, Box::new(BufferIo::default()));
                     let limits = self.limits.clone();
-                    let out_dir = self.out_dir.take();
+                    let out_dir = self.router.out_dir.take();
                     let watch = self.watch;
                     let (steps, firings, batch_depth) =
                         (self.steps, self.firings, self.batch_depth);
@@ -991,7 +904,7 @@ impl Engine {
                     // What is watched survives a clear, as in CLIPS; the limits
                     // bound the whole process, so what was spent stays spent.
                     self.limits = limits;
-                    self.out_dir = out_dir;
+                    self.router.out_dir = out_dir;
                     self.watch = watch;
                     (self.steps, self.firings, self.batch_depth) = (steps, firings, batch_depth);
                 }
@@ -1066,7 +979,7 @@ impl Engine {
                             ),
                         ));
                     }
-                    let text = self.io.read_file(&path).map_err(|e| {
+                    let text = self.router.io.read_file(&path).map_err(|e| {
                         RuleError::new("", format!("{head}: cannot read {path}: {e}"))
                     })?;
                     self.batch_depth += 1;
@@ -1141,7 +1054,10 @@ impl Engine {
                 let mut scope = Scope::default();
                 let start = if matches!(
                     items.get(2),
-                    Some(Sexp::Atom(super::lexer::Atom::Value(Value::Str(_)), _))
+                    Some(Sexp::Atom(
+                        crate::rules::lexer::Atom::Value(Value::Str(_)),
+                        _
+                    ))
                 ) {
                     3
                 } else {
@@ -1171,7 +1087,7 @@ impl Engine {
                 }
                 while i < items.len() {
                     let name = match &items[i] {
-                        Sexp::Atom(super::lexer::Atom::Global(g), _) => g.clone(),
+                        Sexp::Atom(crate::rules::lexer::Atom::Global(g), _) => g.clone(),
                         other => {
                             return Err(RuleError::at(
                                 other.pos(),
@@ -1233,7 +1149,7 @@ impl Engine {
                 "defglobal" => ":",
                 _ => "+",
             };
-            self.io.write("wdialog", mark);
+            self.router.io.write("wdialog", mark);
             self.marks_printed = true;
         } else if self.echo {
             let text = if redefining {
@@ -1241,11 +1157,11 @@ impl Engine {
             } else {
                 format!("Defining {kind}: {name}{marks}\n")
             };
-            self.io.write("wdialog", &text);
+            self.router.io.write("wdialog", &text);
         }
     }
 
-    fn define_function(&mut self, items: &[Sexp], pos: super::error::Pos) -> Result<()> {
+    fn define_function(&mut self, items: &[Sexp], pos: crate::rules::error::Pos) -> Result<()> {
         let name = items.get(1).and_then(Sexp::symbol).ok_or_else(|| {
             RuleError::at(pos, "PRNTUTIL2", "Syntax Error: deffunction needs a name")
         })?;
@@ -1253,7 +1169,10 @@ impl Engine {
         let mut at = 2;
         if matches!(
             items.get(at),
-            Some(Sexp::Atom(super::lexer::Atom::Value(Value::Str(_)), _))
+            Some(Sexp::Atom(
+                crate::rules::lexer::Atom::Value(Value::Str(_)),
+                _
+            ))
         ) {
             at += 1;
         }
@@ -1268,10 +1187,10 @@ impl Engine {
         let mut rest = false;
         for p in params {
             match p {
-                Sexp::Atom(super::lexer::Atom::Var(v), _) if !rest => {
+                Sexp::Atom(crate::rules::lexer::Atom::Var(v), _) if !rest => {
                     scope.add(v);
                 }
-                Sexp::Atom(super::lexer::Atom::MultiVar(v), _) if !rest => {
+                Sexp::Atom(crate::rules::lexer::Atom::MultiVar(v), _) if !rest => {
                     scope.add(v);
                     rest = true;
                 }

@@ -11,13 +11,13 @@ use std::rc::Rc;
 use rustc_hash::FxHasher;
 
 use super::actions::fast_op;
-use super::analysis::{AlphaPart, AlphaSpec, CondKind, Condition, Test};
-use super::engine::Engine;
-use super::error::Result;
-use super::facts::Fact;
-use super::network::{elems_key, is_live_in, Child, EntryId, JoinId, TokRef, ROOT};
-use super::parser::Expr;
-use super::value::Value;
+use super::Engine;
+use crate::rules::analysis::{AlphaPart, AlphaSpec, CondKind, Condition, Test};
+use crate::rules::ast::Expr;
+use crate::rules::error::Result;
+use crate::rules::facts::Fact;
+use crate::rules::network::{elems_key, is_live_in, Child, EntryId, JoinId, TokRef, ROOT};
+use crate::rules::value::Value;
 
 /// Every way a fact matches an alpha node's constant tests, leftmost and
 /// shortest multifield segments first; each is the list of element values.
@@ -746,8 +746,8 @@ impl Engine {
         for key in more.into_iter().flatten().rev().chain(first) {
             self.deactivate(key);
         }
-        if !self.dependents.is_empty() {
-            self.token_gone(t);
+        if self.support.any() {
+            self.support.token_gone(t);
         }
         self.net.free_token(t);
     }
@@ -916,9 +916,9 @@ impl Own<'_> {
 
 #[cfg(test)]
 mod tests {
-    use super::super::analysis::Test;
-    use super::super::engine::{BufferIo, Engine};
-    use super::super::network::{EntryId, Memory};
+    use crate::rules::analysis::Test;
+    use crate::rules::engine::{BufferIo, Engine};
+    use crate::rules::network::{EntryId, Memory};
 
     fn engine(program: &str) -> Engine {
         let mut e = Engine::new(Box::<BufferIo>::default());
@@ -926,7 +926,7 @@ mod tests {
         e
     }
 
-    const CHURN: &str = include_str!("../../tests/rules/probes/joins.clp");
+    const CHURN: &str = include_str!("../../../tests/rules/probes/joins.clp");
 
     fn conjuncts(t: &Option<Test>) -> Vec<Test> {
         match t {

@@ -3,10 +3,10 @@
 //! (assert, retract, modify, duplicate) and user deffunctions (CLIPS's
 //! prccode.c, factrhs.c, dffnxexe.c).
 
-use super::engine::Engine;
-use super::error::{Result, RuleError};
-use super::parser::{Expr, Op, Target};
-use super::value::Value;
+use super::Engine;
+use crate::rules::ast::{Expr, Op, Target};
+use crate::rules::error::{Result, RuleError};
+use crate::rules::value::Value;
 
 /// The deepest nesting of evaluation: expressions within expressions, through
 /// deffunction calls (three levels per call of a recursive function, so that
@@ -238,7 +238,7 @@ impl Engine {
                         ))
                     }
                 };
-                let Some(old) = self.facts.get(&id).cloned() else {
+                let Some(old) = self.facts.get(id).cloned() else {
                     return Err(RuleError::at(
                         *pos,
                         "PRNTUTIL1",
@@ -318,11 +318,7 @@ impl Engine {
         }
     }
 
-    pub(crate) fn call_function(
-        &mut self,
-        f: &super::engine::Function,
-        args: Vec<Value>,
-    ) -> Result<Value> {
+    pub(crate) fn call_function(&mut self, f: &super::Function, args: Vec<Value>) -> Result<Value> {
         if args.len() < f.required || (!f.rest && args.len() > f.required) {
             return Err(RuleError::new(
                 "ARGACCES4",
@@ -364,7 +360,7 @@ impl Engine {
                 Value::Fact(id) => id,
                 Value::Int(i) if i >= 0 => i as u64,
                 Value::Symbol(s) if &*s == "*" => {
-                    let ids: Vec<u64> = self.facts.keys().copied().collect();
+                    let ids = self.facts.ids();
                     for id in ids {
                         self.retract_fact(id)?;
                     }

@@ -5,11 +5,11 @@
 //! them, as CLIPS's `DefineFunction` calls are: name, arity and function, so that the
 //! parser's list of known functions is the table itself.
 
-use super::agenda::{Strategy, OTHER_STRATEGIES};
-use super::engine::Engine;
-use super::error::{Result, RuleError};
-use super::lexer::number;
-use super::value::{float_text, format_e, format_g, Value};
+use super::Engine;
+use crate::rules::agenda::{Strategy, OTHER_STRATEGIES};
+use crate::rules::error::{Result, RuleError};
+use crate::rules::router::read_token;
+use crate::rules::value::{float_text, format_e, format_g, Value};
 use std::cmp::Ordering::{Equal, Greater, Less};
 
 /// Every built-in function of the subset.
@@ -455,12 +455,15 @@ pub const BUILTINS: &[Builtin] = &[
             Ok({
                 let s = text(name, &a[0])?;
                 let forms =
-                    super::lexer::read_all(&s).map_err(|e| RuleError::new("", e.message))?;
+                    crate::rules::lexer::read_all(&s).map_err(|e| RuleError::new("", e.message))?;
                 Value::multi(
                     forms
                         .into_iter()
                         .filter_map(|f| match f {
-                            super::lexer::Sexp::Atom(super::lexer::Atom::Value(v), _) => Some(v),
+                            crate::rules::lexer::Sexp::Atom(
+                                crate::rules::lexer::Atom::Value(v),
+                                _,
+                            ) => Some(v),
                             _ => None,
                         })
                         .collect(),
@@ -599,8 +602,8 @@ pub const BUILTINS: &[Builtin] = &[
         arity: Arity::Own,
         call: |e, _name, a| {
             Ok(match a.first() {
-                Some(Value::Fact(id)) => Value::bool(e.facts.contains_key(id)),
-                Some(Value::Int(i)) => Value::bool(*i >= 0 && e.facts.contains_key(&(*i as u64))),
+                Some(Value::Fact(id)) => Value::bool(e.facts.contains(*id)),
+                Some(Value::Int(i)) => Value::bool(*i >= 0 && e.facts.contains(*i as u64)),
                 _ => Value::bool(false),
             })
         },
@@ -626,7 +629,7 @@ pub const BUILTINS: &[Builtin] = &[
                         v => out.push_str(&v.display().to_string()),
                     }
                 }
-                e.route(&router, &out)?;
+                e.router.route(&router, &out)?;
                 Value::Void
             })
         },
@@ -642,7 +645,7 @@ pub const BUILTINS: &[Builtin] = &[
                     Value::Symbol(r) if &**r == "nil" => {}
                     r => {
                         let router = text(name, r)?;
-                        e.route(&router, &s)?;
+                        e.router.route(&router, &s)?;
                     }
                 }
                 Value::string(&s)
@@ -652,13 +655,13 @@ pub const BUILTINS: &[Builtin] = &[
     Builtin {
         names: &["read"],
         arity: Arity::Own,
-        call: |e, _name, _a| Ok(e.read_value()),
+        call: |e, _name, _a| Ok(e.router.read_value()),
     },
     Builtin {
         names: &["readline"],
         arity: Arity::Own,
         call: |e, _name, _a| {
-            Ok(match e.read_rest_of_line() {
+            Ok(match e.router.read_rest_of_line() {
                 Some(line) => Value::string(&line),
                 None => Value::sym("EOF"),
             })
@@ -679,7 +682,7 @@ pub const BUILTINS: &[Builtin] = &[
                 if !matches!(mode.as_str(), "w" | "a") {
                     return Err(RuleError::new("", format!("open {path}: only the modes \"w\" and \"a\" are supported (files are written into the output directory)")));
                 }
-                let Some(dir) = e.out_dir.clone() else {
+                let Some(dir) = e.router.out_dir.clone() else {
                     return Err(RuleError::new(
                         "",
                         format!(
@@ -695,9 +698,9 @@ pub const BUILTINS: &[Builtin] = &[
                     return Err(RuleError::new("", format!("open {path}: only plain relative paths inside the output directory are allowed (no absolute paths or ..)")));
                 }
                 let full = format!("{dir}/{path}");
-                match e.io.open(&full, &router, mode == "a") {
+                match e.router.io.open(&full, &router, mode == "a") {
                     Ok(()) => {
-                        e.open_routers.push(router);
+                        e.router.opened(router);
                         Value::bool(true)
                     }
                     Err(e) => return Err(RuleError::new("", format!("open {path}: {e}"))),
@@ -712,12 +715,11 @@ pub const BUILTINS: &[Builtin] = &[
             Ok({
                 let routers = match a.first() {
                     Some(r) => vec![text(name, r)?],
-                    None => e.open_routers.clone(),
+                    None => e.router.open_names(),
                 };
                 let mut any = false;
                 for r in routers {
-                    any |= e.io.close(&r);
-                    e.open_routers.retain(|x| *x != r);
+                    any |= e.router.close(&r);
                 }
                 Value::bool(any)
             })
@@ -741,7 +743,7 @@ pub const BUILTINS: &[Builtin] = &[
                 e.returning = Some(a.first().cloned().unwrap_or(Value::Void));
                 // Outside a deffunction, `return` ends the rule and its module's focus.
                 if e.depth == 0 {
-                    e.rule_returned = true;
+                    e.focus.returned = true;
                 }
                 Value::Void
             })
@@ -801,11 +803,10 @@ pub const BUILTINS: &[Builtin] = &[
             Ok({
                 let names: Vec<String> = e
                     .focus
-                    .iter()
-                    .rev()
-                    .map(|&m| format!("{}\n", e.templates.modules[m].name))
+                    .top_first()
+                    .map(|m| format!("{}\n", e.templates.modules[m].name))
                     .collect();
-                e.io.write("wdisplay", &names.concat());
+                e.router.io.write("wdisplay", &names.concat());
                 Value::Void
             })
         },
@@ -815,7 +816,7 @@ pub const BUILTINS: &[Builtin] = &[
         arity: Arity::Own,
         call: |e, _name, _a| {
             Ok(Value::multi(
-                e.focus.iter().rev().map(|&m| e.module_symbol(m)).collect(),
+                e.focus.top_first().map(|m| e.module_symbol(m)).collect(),
             ))
         },
     },
@@ -823,8 +824,8 @@ pub const BUILTINS: &[Builtin] = &[
         names: &["get-focus"],
         arity: Arity::Own,
         call: |e, _name, _a| {
-            Ok(match e.focus.last() {
-                Some(&m) => e.module_symbol(m),
+            Ok(match e.focus.top() {
+                Some(m) => e.module_symbol(m),
                 None => Value::bool(false),
             })
         },
@@ -950,7 +951,7 @@ pub const BUILTINS: &[Builtin] = &[
                         if lines.len() == 1 { "" } else { "s" }
                     ));
                 }
-                e.route("t", &s)?;
+                e.router.route("t", &s)?;
                 Value::Void
             })
         },
@@ -1223,7 +1224,7 @@ pub const BUILTINS: &[Builtin] = &[
         arity: Arity::Between(0, 1),
         call: |e, _name, _a| {
             Ok(Value::multi(
-                e.facts.keys().map(|&id| Value::Fact(id)).collect(),
+                e.facts.ids().into_iter().map(Value::Fact).collect(),
             ))
         },
     },
@@ -1249,7 +1250,7 @@ pub const BUILTINS: &[Builtin] = &[
             };
             // The string is read as the pattern of an `assert`, as CLIPS reads it.
             let text = format!("(assert {fact})");
-            let form = super::lexer::Reader::new(&text)
+            let form = crate::rules::lexer::Reader::new(&text)
                 .next_form()?
                 .ok_or_else(|| RuleError::new("", "assert-string: an empty fact"))?;
             e.eval_top(&form)
@@ -1260,12 +1261,12 @@ pub const BUILTINS: &[Builtin] = &[
         arity: Arity::Exactly(1),
         call: |e, name, a| {
             let path = text(name, &a[0])?;
-            let facts = e.io.read_file(&path).map_err(|why| {
+            let facts = e.router.io.read_file(&path).map_err(|why| {
                 RuleError::new("", format!("load-facts: cannot read {path}: {why}"))
             })?;
             // The file is a list of facts; one assert of all of them asserts them in order.
             let text = format!("(assert {facts}\n)");
-            let mut reader = super::lexer::Reader::new(&text);
+            let mut reader = crate::rules::lexer::Reader::new(&text);
             if let Some(form) = reader.next_form()? {
                 if form.list().is_some_and(|items| items.len() > 1) {
                     e.eval_top(&form)?;
@@ -1279,7 +1280,7 @@ pub const BUILTINS: &[Builtin] = &[
         arity: Arity::Exactly(1),
         call: |e, name, a| {
             let text = text(name, &a[0])?;
-            let mut reader = super::lexer::Reader::new(&text);
+            let mut reader = crate::rules::lexer::Reader::new(&text);
             match reader.next_form()? {
                 Some(form) => e.eval_top(&form),
                 None => Err(RuleError::new("", "eval: an empty expression")),
@@ -1318,7 +1319,7 @@ pub const BUILTINS: &[Builtin] = &[
                 let mut text: String = names.iter().map(|n| format!("{n}\n")).collect();
                 let word = if names.len() == 1 { kind } else { plural };
                 text += &format!("For a total of {} {word}.\n", names.len());
-                e.io.write("wdisplay", &text);
+                e.router.io.write("wdisplay", &text);
             }
             Ok(Value::Void)
         },
@@ -1390,7 +1391,7 @@ fn call_by_name(e: &mut Engine, name: &str, args: Vec<Value>) -> Result<Value> {
 
 /// CLIPS's `sort`: a stable merge sort in which `(order a b)` being TRUE puts `b`
 /// before `a` (so `>` sorts ascending). Each comparison counts as a step
-/// ([`super::engine::Limits::max_steps`]).
+/// ([`super::Limits::max_steps`]).
 fn merge_sort(e: &mut Engine, order: &str, mut items: Vec<Value>) -> Result<Vec<Value>> {
     if items.len() < 2 {
         return Ok(items);
@@ -1410,13 +1411,13 @@ fn merge_sort(e: &mut Engine, order: &str, mut items: Vec<Value>) -> Result<Vec<
 }
 
 /// The live fact a fact address (or fact index) names.
-fn fact_of<'e>(e: &'e Engine, name: &str, v: &Value) -> Result<&'e super::facts::Fact> {
+fn fact_of<'e>(e: &'e Engine, name: &str, v: &Value) -> Result<&'e crate::rules::facts::Fact> {
     let id = match v {
         Value::Fact(id) => *id,
         Value::Int(i) if *i >= 0 => *i as u64,
         v => return Err(wrong(name, "a fact address", v)),
     };
-    e.facts.get(&id).ok_or_else(|| {
+    e.facts.get(id).ok_or_else(|| {
         RuleError::new(
             "",
             format!("{name}: fact f-{id} does not exist (it was retracted)"),
@@ -1591,100 +1592,6 @@ impl Engine {
         f.arity.check(name, &args)?;
         (f.call)(self, name, &args)
     }
-
-    fn route(&mut self, router: &str, text: &str) -> Result<()> {
-        match router {
-            "nil" => Ok(()),
-            "t" | "stdout" | "wdisplay" | "wdialog" | "wtrace" | "werror" | "wwarning"
-            | "wprompt" => {
-                self.io.write("t", text);
-                Ok(())
-            }
-            r if self.open_routers.iter().any(|x| x == r) => {
-                self.io.write(r, text);
-                Ok(())
-            }
-            r => Err(RuleError::new(
-                "ROUTER1",
-                format!("Logical name {r} was not recognized by any routers"),
-            )),
-        }
-    }
-
-    /// One line of input, pulled when the current one is used up.
-    fn fill_input(&mut self) -> bool {
-        if self.input_at < self.input.len() {
-            return true;
-        }
-        match self.io.read_line() {
-            Some(line) => {
-                self.input = line;
-                self.input.push('\n');
-                self.input_at = 0;
-                true
-            }
-            None => false,
-        }
-    }
-
-    /// `(read)`: the next token of standard input (CLIPS leaves the rest of
-    /// the line for the next read).
-    fn read_value(&mut self) -> Value {
-        loop {
-            if !self.fill_input() {
-                return Value::sym("EOF");
-            }
-            let rest = &self.input[self.input_at..];
-            let trimmed = rest.trim_start();
-            if trimmed.is_empty() {
-                self.input_at = self.input.len();
-                continue;
-            }
-            let skipped = rest.len() - trimmed.len();
-            let (value, used) = read_token(trimmed);
-            self.input_at += skipped + used;
-            // CLIPS consumes the rest of the line after a read from the terminal.
-            self.input_at = self.input.len();
-            return value;
-        }
-    }
-
-    fn read_rest_of_line(&mut self) -> Option<String> {
-        if !self.fill_input() {
-            return None;
-        }
-        let line = self.input[self.input_at..]
-            .trim_end_matches('\n')
-            .to_string();
-        self.input_at = self.input.len();
-        Some(line)
-    }
-}
-
-/// The first token of a text as `read` sees it, and the bytes it used.
-fn read_token(s: &str) -> (Value, usize) {
-    let s_trim = s.trim_start();
-    let skipped = s.len() - s_trim.len();
-    if s_trim.is_empty() {
-        return (Value::sym("EOF"), s.len());
-    }
-    if let Some(body) = s_trim.strip_prefix('"') {
-        let end = body.find('"').unwrap_or(body.len());
-        return (Value::string(&body[..end]), skipped + end + 2);
-    }
-    let end = s_trim
-        .find(|c: char| c.is_whitespace() || matches!(c, '(' | ')' | '"' | ';' | '&' | '|' | '~'))
-        .unwrap_or(s_trim.len());
-    let end = if end == 0 {
-        s_trim.chars().next().map_or(0, char::len_utf8)
-    } else {
-        end
-    };
-    let word = &s_trim[..end];
-    (
-        number(word).unwrap_or_else(|| Value::sym(word)),
-        skipped + end,
-    )
 }
 
 /// A directive's width or precision: None when absent, `usize::MAX` when too large to
@@ -1812,7 +1719,7 @@ mod tests {
         assert_eq!(names.len(), all, "a name in two entries");
         assert!(names.iter().chain(SPECIAL_FORMS).all(|n| is_function(n)));
         assert!(!is_function("no-such-function"));
-        let mut engine = Engine::new(Box::new(super::super::BufferIo::default()));
+        let mut engine = Engine::new(Box::new(crate::rules::BufferIo::default()));
         let e = engine.builtin("nth$", vec![Value::Int(1)]).unwrap_err();
         assert_eq!(
             (e.id, e.message.as_str()),
@@ -1871,7 +1778,7 @@ mod tests {
     /// What CLIPS 6.30 prints for arguments outside a math function's domain.
     #[test]
     fn math_errors_are_clips_messages() {
-        let mut engine = Engine::new(Box::new(super::super::BufferIo::default()));
+        let mut engine = Engine::new(Box::new(crate::rules::BufferIo::default()));
         let mut error =
             |name: &str, x: Value| engine.builtin(name, vec![x]).unwrap_err().to_string();
         assert_eq!(

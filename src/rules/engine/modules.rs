@@ -1,0 +1,122 @@
+//! The engine's side of modules and the focus stack: the focus functions
+//! with their `(watch focus)` trace, and `defmodule`. The stack itself is
+//! [`crate::rules::focus::FocusStack`].
+
+use crate::rules::error::{Pos, Result, RuleError};
+use crate::rules::lexer::Sexp;
+use crate::rules::modules::parse_defmodule;
+use crate::rules::value::Value;
+
+use super::Engine;
+
+impl Engine {
+    fn module_name(&self, module: usize) -> &str {
+        &self.templates.modules[module].name
+    }
+
+    /// A module's name as a symbol (what the focus functions return).
+    pub(crate) fn module_symbol(&self, module: usize) -> Value {
+        Value::sym(self.module_name(module))
+    }
+
+    /// Under `(watch focus)`: `==> Focus A from B`, `<== Focus A to B`, or the
+    /// same without the other module.
+    fn trace_focus(&mut self, arrow: &str, module: usize, word: &str, other: Option<usize>) {
+        if !self.watch.focus {
+            return;
+        }
+        let name = self.module_name(module);
+        let text = match other {
+            Some(o) => format!("{arrow} Focus {name} {word} {}\n", self.module_name(o)),
+            None => format!("{arrow} Focus {name}\n"),
+        };
+        self.router.io.write("wtrace", &text);
+    }
+
+    /// Push a module onto the focus stack, unless it is on top already.
+    pub(crate) fn focus_on(&mut self, module: usize) {
+        self.templates.current = module;
+        if let Some(from) = self.focus.push(module) {
+            self.trace_focus("==>", module, "from", from);
+        }
+    }
+
+    /// Pop the top of the focus stack; the module popped.
+    pub(crate) fn pop_focus(&mut self) -> Option<usize> {
+        let module = self.focus.pop()?;
+        self.trace_focus("<==", module, "to", self.focus.top());
+        if let Some(top) = self.focus.top() {
+            self.templates.current = top;
+        }
+        Some(module)
+    }
+
+    /// Take a module's topmost entry off the focus stack (`return` in a RHS).
+    pub(crate) fn remove_focus(&mut self, module: usize) {
+        if self.focus.top() == Some(module) {
+            self.pop_focus();
+        } else if self.focus.remove(module) {
+            self.trace_focus("<==", module, "to", None);
+        }
+    }
+
+    /// `reset` and `clear-focus-stack`: empty the stack, top first.
+    pub(crate) fn clear_focus(&mut self) {
+        while self.pop_focus().is_some() {}
+    }
+
+    /// `reset`: the stack holds MAIN alone (auto-focus rules that the reset
+    /// activates push theirs on it; the reset ends with MAIN current).
+    pub(crate) fn reset_focus(&mut self) {
+        self.clear_focus();
+        self.focus_on(0);
+    }
+
+    /// The module a name means, or CLIPS's error for an unknown one.
+    pub(crate) fn find_module(&self, name: &str) -> Result<usize> {
+        self.templates.module(name).ok_or_else(|| {
+            RuleError::new(
+                "MODULDEF1",
+                format!("The module {name} does not exist (define it with defmodule first)"),
+            )
+        })
+    }
+
+    /// Make a module the current one (a construct named `M::x`, `set-current-module`).
+    pub(crate) fn enter_module(&mut self, name: &str, pos: Pos) -> Result<()> {
+        let m = self.find_module(name).map_err(|e| e.or_at(pos))?;
+        self.templates.current = m;
+        Ok(())
+    }
+
+    /// `(defmodule ...)`: MAIN may be given its exports once (CLIPS warns that it
+    /// redefines it); any other name is new. The module becomes the current one.
+    pub(crate) fn define_module(&mut self, items: &[Sexp], pos: Pos) -> Result<()> {
+        let templates = &self.templates;
+        let module = parse_defmodule(items, pos, &|n| templates.module(n))?;
+        match self.templates.module(&module.name) {
+            Some(0) => {
+                self.echo_construct("defmodule", "MAIN", true, "");
+                self.templates.modules[0] = module;
+                self.templates.current = 0;
+            }
+            Some(_) => {
+                return Err(RuleError::at(
+                    pos,
+                    "CSTRCPSR4",
+                    format!(
+                        "Cannot redefine defmodule {} while it is in use",
+                        module.name
+                    ),
+                ))
+            }
+            None => {
+                let name = module.name.clone();
+                self.templates.modules.push(module);
+                self.templates.current = self.templates.modules.len() - 1;
+                self.echo_definition("defmodule", &name);
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,202 @@
+//! The I/O router (CLIPS router.c): the logical names a program prints to,
+//! standard input as `read` and `readline` take it, and the files `open`
+//! adds. Everything outside the process goes through [`Io`], so the engine
+//! stays pure and testable.
+
+use std::collections::BTreeMap;
+
+use super::error::{Result, RuleError};
+use super::lexer::number;
+use super::value::Value;
+
+/// The world outside the engine: output routers, stdin, files.
+pub trait Io {
+    /// Text for a router: `t`/`stdout` and CLIPS's w* routers go to
+    /// standard output; other names are files opened with `open`.
+    fn write(&mut self, router: &str, text: &str);
+    /// One line of standard input without its newline; None at the end.
+    fn read_line(&mut self) -> Option<String>;
+    /// Read a file named by `load` or `batch`. The error gives the reason; the
+    /// engine's message adds the path.
+    fn read_file(&mut self, path: &str) -> std::io::Result<String>;
+    /// Open a file router for writing; the engine has already confined the
+    /// path to the output directory.
+    fn open(&mut self, path: &str, router: &str, append: bool) -> std::io::Result<()>;
+    fn close(&mut self, router: &str) -> bool;
+    /// Flushes everything written; the first write error since the start, if any.
+    fn finish(&mut self) -> std::result::Result<(), std::io::Error> {
+        Ok(())
+    }
+    /// What was written to standard output so far, for an Io that keeps it.
+    fn take_output(&mut self) -> String {
+        String::new()
+    }
+}
+
+/// An [`Io`] that keeps standard output in a string and reads scripted input.
+#[derive(Debug, Default)]
+pub struct BufferIo {
+    pub output: String,
+    pub input: std::collections::VecDeque<String>,
+    pub files: BTreeMap<String, String>,
+}
+
+impl Io for BufferIo {
+    fn write(&mut self, _router: &str, text: &str) {
+        self.output.push_str(text);
+    }
+    fn read_line(&mut self) -> Option<String> {
+        self.input.pop_front()
+    }
+    fn read_file(&mut self, path: &str) -> std::io::Result<String> {
+        self.files.get(path).cloned().ok_or_else(|| {
+            std::io::Error::new(std::io::ErrorKind::NotFound, format!("no file {path}"))
+        })
+    }
+    fn open(&mut self, _path: &str, _router: &str, _append: bool) -> std::io::Result<()> {
+        Err(std::io::Error::new(
+            std::io::ErrorKind::PermissionDenied,
+            "this engine has no output directory",
+        ))
+    }
+    fn close(&mut self, _router: &str) -> bool {
+        false
+    }
+    fn take_output(&mut self) -> String {
+        std::mem::take(&mut self.output)
+    }
+}
+
+/// The routers' state: the [`Io`], the unread rest of the current input line,
+/// the logical names of the files `open` opened, and where `open` may write
+/// (None forbids it).
+pub struct Router {
+    pub io: Box<dyn Io>,
+    line: String,
+    at: usize,
+    open: Vec<String>,
+    pub out_dir: Option<String>,
+}
+
+impl Router {
+    pub fn new(io: Box<dyn Io>) -> Router {
+        Router {
+            io,
+            line: String::new(),
+            at: 0,
+            open: Vec::new(),
+            out_dir: None,
+        }
+    }
+
+    /// A file router `open` has opened.
+    pub fn opened(&mut self, name: String) {
+        self.open.push(name);
+    }
+
+    /// The open file routers, oldest first.
+    pub fn open_names(&self) -> Vec<String> {
+        self.open.clone()
+    }
+
+    /// Closes a file router; whether one was open under that name.
+    pub fn close(&mut self, name: &str) -> bool {
+        self.open.retain(|x| x != name);
+        self.io.close(name)
+    }
+
+    /// Writes to a logical name: standard output for `t` and CLIPS's w* names,
+    /// nothing for `nil`, an opened file, or CLIPS's ROUTER1 error.
+    pub fn route(&mut self, router: &str, text: &str) -> Result<()> {
+        match router {
+            "nil" => Ok(()),
+            "t" | "stdout" | "wdisplay" | "wdialog" | "wtrace" | "werror" | "wwarning"
+            | "wprompt" => {
+                self.io.write("t", text);
+                Ok(())
+            }
+            r if self.open.iter().any(|x| x == r) => {
+                self.io.write(r, text);
+                Ok(())
+            }
+            r => Err(RuleError::new(
+                "ROUTER1",
+                format!("Logical name {r} was not recognized by any routers"),
+            )),
+        }
+    }
+
+    /// One line of input, pulled when the current one is used up.
+    fn fill_input(&mut self) -> bool {
+        if self.at < self.line.len() {
+            return true;
+        }
+        match self.io.read_line() {
+            Some(line) => {
+                self.line = line;
+                self.line.push('\n');
+                self.at = 0;
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// `(read)`: the next token of standard input (CLIPS leaves the rest of
+    /// the line for the next read).
+    pub fn read_value(&mut self) -> Value {
+        loop {
+            if !self.fill_input() {
+                return Value::sym("EOF");
+            }
+            let rest = &self.line[self.at..];
+            let trimmed = rest.trim_start();
+            if trimmed.is_empty() {
+                self.at = self.line.len();
+                continue;
+            }
+            let skipped = rest.len() - trimmed.len();
+            let (value, used) = read_token(trimmed);
+            self.at += skipped + used;
+            // CLIPS consumes the rest of the line after a read from the terminal.
+            self.at = self.line.len();
+            return value;
+        }
+    }
+
+    /// `(readline)`: the rest of the current line of standard input.
+    pub fn read_rest_of_line(&mut self) -> Option<String> {
+        if !self.fill_input() {
+            return None;
+        }
+        let line = self.line[self.at..].trim_end_matches('\n').to_string();
+        self.at = self.line.len();
+        Some(line)
+    }
+}
+
+/// The first token of a text as `read` sees it, and the bytes it used.
+pub(crate) fn read_token(s: &str) -> (Value, usize) {
+    let s_trim = s.trim_start();
+    let skipped = s.len() - s_trim.len();
+    if s_trim.is_empty() {
+        return (Value::sym("EOF"), s.len());
+    }
+    if let Some(body) = s_trim.strip_prefix('"') {
+        let end = body.find('"').unwrap_or(body.len());
+        return (Value::string(&body[..end]), skipped + end + 2);
+    }
+    let end = s_trim
+        .find(|c: char| c.is_whitespace() || matches!(c, '(' | ')' | '"' | ';' | '&' | '|' | '~'))
+        .unwrap_or(s_trim.len());
+    let end = if end == 0 {
+        s_trim.chars().next().map_or(0, char::len_utf8)
+    } else {
+        end
+    };
+    let word = &s_trim[..end];
+    (
+        number(word).unwrap_or_else(|| Value::sym(word)),
+        skipped + end,
+    )
+}
