@@ -199,6 +199,7 @@ fn disjuncts(ces: &[Ce]) -> Result<Vec<Vec<Ce>>> {
 
 pub fn analyse(
     templates: &mut Templates,
+    builtin: fn(&str) -> bool,
     functions: &dyn Fn(&str) -> bool,
     rule: &RuleAst,
 ) -> Result<Vec<Disjunct>> {
@@ -224,6 +225,7 @@ pub fn analyse(
             }
             let mut ctx = Ctx {
                 templates,
+                builtin,
                 functions,
                 strict: true,
                 what: &what,
@@ -303,6 +305,7 @@ pub fn analyse(
         let mut rhs_scope = scope.clone();
         let mut ctx = Ctx {
             templates,
+            builtin,
             functions,
             strict: true,
             what: &what,

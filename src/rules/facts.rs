@@ -167,23 +167,28 @@ pub struct FactList {
 }
 
 impl FactList {
+    #[inline]
     pub fn get(&self, id: u64) -> Option<&Fact> {
         self.live.get(&id)
     }
 
+    #[inline]
     pub fn contains(&self, id: u64) -> bool {
         self.live.contains_key(&id)
     }
 
+    #[inline]
     pub fn len(&self) -> usize {
         self.live.len()
     }
 
+    #[inline]
     pub fn is_empty(&self) -> bool {
         self.live.is_empty()
     }
 
     /// The live facts, oldest first.
+    #[inline]
     pub fn values(&self) -> impl Iterator<Item = &Fact> {
         self.live.values()
     }
@@ -194,11 +199,13 @@ impl FactList {
     }
 
     /// The live fact with these contents, if any.
+    #[inline]
     pub fn find(&self, template: usize, fields: &Rc<[Value]>) -> Option<u64> {
         self.by_contents.get(&(template, fields.clone())).copied()
     }
 
     /// The fields the live facts hold, as [`fields_weight`] counts them.
+    #[inline]
     pub fn fields_held(&self) -> u64 {
         self.fields
     }

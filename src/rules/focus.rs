@@ -24,21 +24,25 @@ impl FocusStack {
     }
 
     /// The module on top.
+    #[inline]
     pub fn top(&self) -> Option<usize> {
         self.stack.last().copied()
     }
 
+    #[inline]
     pub fn is_empty(&self) -> bool {
         self.stack.is_empty()
     }
 
     /// The modules, top first.
+    #[inline]
     pub fn top_first(&self) -> impl Iterator<Item = usize> + '_ {
         self.stack.iter().rev().copied()
     }
 
     /// Pushes a module unless it is on top already; when pushed, the module it
     /// covers (None on an empty stack).
+    #[inline]
     pub fn push(&mut self, module: usize) -> Option<Option<usize>> {
         if self.top() == Some(module) {
             return None;
@@ -48,6 +52,7 @@ impl FocusStack {
         Some(from)
     }
 
+    #[inline]
     pub fn pop(&mut self) -> Option<usize> {
         self.stack.pop()
     }

@@ -67,6 +67,7 @@ impl Support {
 
     /// Whether any partial match supports a fact (the matcher skips the
     /// bookkeeping of deleted tokens when none does).
+    #[inline]
     pub fn any(&self) -> bool {
         !self.dependents.is_empty()
     }
@@ -90,10 +91,12 @@ impl Support {
     }
 
     /// The next fact to retract for lack of support: the last queued first.
+    #[inline]
     pub fn next_unsupported(&mut self) -> Option<u64> {
         self.unsupported.pop()
     }
 
+    #[inline]
     pub fn has_unsupported(&self) -> bool {
         !self.unsupported.is_empty()
     }

@@ -33,9 +33,12 @@ impl Scope {
 }
 
 /// What expression compilation may consult: templates (created for new
-/// ordered facts) and whether a name is a function (built in or the user's).
+/// ordered facts), whether a name is a built-in function, and whether it is
+/// one of the user's (a deffunction of a built-in's name replaces it, and
+/// its calls are not compiled to an [`Op`]).
 pub struct Ctx<'a> {
     pub templates: &'a mut Templates,
+    pub builtin: fn(&str) -> bool,
     pub functions: &'a dyn Fn(&str) -> bool,
     /// In a rule RHS, unbound variables are errors; at the top level they
     /// are not (CLIPS binds them on use).
@@ -232,7 +235,7 @@ fn call(ctx: &mut Ctx, scope: &mut Scope, name: &str, args: &[Sexp], pos: Pos) -
             ))
         }
         _ => {
-            if !(ctx.functions)(name) {
+            if !(ctx.builtin)(name) && !(ctx.functions)(name) {
                 return Err(RuleError::at(
                     pos,
                     "EXPRNPSR3",
@@ -380,6 +383,7 @@ pub fn deftemplate(form: &[Sexp], pos: Pos) -> Result<Template> {
                             let mut templates = Templates::default();
                             let mut ctx = Ctx {
                                 templates: &mut templates,
+                                builtin: |_| true,
                                 functions: &|_| true,
                                 strict: true,
                                 what: "a default",
@@ -409,6 +413,7 @@ pub fn deftemplate(form: &[Sexp], pos: Pos) -> Result<Template> {
                     let mut templates = Templates::default();
                     let mut ctx = Ctx {
                         templates: &mut templates,
+                        builtin: |_| true,
                         functions: &|_| true,
                         strict: true,
                         what: "a default",

@@ -418,6 +418,9 @@ impl Engine {
     }
 
     /// As [`Self::join_test`], with the left bindings already in `env`.
+    /// Inlined: it is the inner loop of every join, and code placement
+    /// otherwise decides whether LLVM inlines it.
+    #[inline]
     fn join_test_on(
         &mut self,
         cond: &Condition,

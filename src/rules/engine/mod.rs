@@ -412,7 +412,8 @@ impl Engine {
         let functions = self.function_names();
         let disjuncts = analysis::analyse(
             &mut self.templates,
-            &|n| is_function(n) || functions.iter().any(|f| &**f == n),
+            is_function,
+            &|n| functions.iter().any(|f| &**f == n),
             &ast,
         )?;
         let salience = match &ast.salience {
@@ -421,6 +422,7 @@ impl Engine {
                 let mut scope = Scope::default();
                 let mut ctx = Ctx {
                     templates: &mut self.templates,
+                    builtin: |_| true,
                     functions: &|_| true,
                     strict: false,
                     what: "a salience",
@@ -607,9 +609,10 @@ impl Engine {
         compile: impl FnOnce(&mut Ctx) -> Result<T>,
     ) -> Result<T> {
         let functions = self.function_names();
-        let known = |n: &str| is_function(n) || functions.iter().any(|f| &**f == n);
+        let known = |n: &str| functions.iter().any(|f| &**f == n);
         let mut ctx = Ctx {
             templates: &mut self.templates,
+            builtin: is_function,
             functions: &known,
             strict,
             what,
@@ -1256,5 +1259,37 @@ fn default_value(multi: bool, values: Vec<Value>) -> Value {
             .into_iter()
             .next()
             .unwrap_or_else(|| Value::sym("nil"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rules::ast::Op;
+
+    /// The matcher's fast path needs the operator decided at compile time: a
+    /// call of a built-in comparison or arithmetic function on two arguments
+    /// compiles to its [`Op`], in a deffunction and in a rule's test alike.
+    #[test]
+    fn built_in_operators_compile_to_their_op() {
+        let mut e = Engine::new(Box::new(BufferIo::default()));
+        e.load_text(
+            "(deffunction f (?x) (< ?x 3) (+ ?x 1) (str-cat ?x))\n\
+             (defrule r (n ?x&:(>= ?x 2)) (test (eq ?x 4)) =>)",
+            false,
+        )
+        .unwrap();
+        let ops: Vec<Option<Op>> = e.functions["f"]
+            .body
+            .iter()
+            .map(|x| match x {
+                Expr::Call(c) => c.op,
+                other => panic!("{other:?}"),
+            })
+            .collect();
+        assert_eq!(ops, [Some(Op::Lt), Some(Op::Add), None]);
+        let tests = format!("{:?}", e.rules[0].disjuncts);
+        assert!(tests.contains("op: Some(Ge)"), "{tests}");
+        assert!(tests.contains("op: Some(Eq)"), "{tests}");
     }
 }
