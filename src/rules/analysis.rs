@@ -458,6 +458,11 @@ fn expr_slots(e: &Expr, out: &mut Vec<usize>) {
             expr_slots(f, out);
             slots.iter().for_each(|(_, es)| all(es, out));
         }
+        Expr::Query(q) => {
+            expr_slots(&q.query, out);
+            all(&q.actions, out);
+        }
+        Expr::FactSlot(s, _, _) => out.push(*s),
     }
 }
 

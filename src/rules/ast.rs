@@ -30,6 +30,60 @@ pub enum Expr {
     Assert(Vec<FactSpec>, Pos),
     /// (modify ?f (slot v...)) or (duplicate ...) when the flag is set.
     Modify(bool, Box<Expr>, Vec<(Rc<str>, Vec<Expr>)>, Pos),
+    /// A fact-set query: `(do-for-all-facts ((?f person)) (> ?f:age 30) ...)`.
+    Query(Box<Query>),
+    /// `?f:slot` inside a fact-set query: the slot of the fact in the frame
+    /// slot (`implied` for an ordered fact's fields).
+    FactSlot(usize, Rc<str>, Pos),
+}
+
+/// CLIPS's fact-set query functions (factqury.c).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum QueryKind {
+    /// `any-factp`: TRUE when some fact set satisfies the query.
+    Any,
+    /// `find-fact`: the first such fact set, as a multifield.
+    Find,
+    /// `find-all-facts`: all of them, one after another in one multifield.
+    FindAll,
+    /// `do-for-fact`: the actions for the first such fact set.
+    DoFor,
+    /// `do-for-all-facts`: the actions for each, as each is found.
+    DoForAll,
+    /// `delayed-do-for-all-facts`: the actions for each, after all are found.
+    DelayedDoForAll,
+}
+
+impl QueryKind {
+    pub fn of(name: &str) -> Option<QueryKind> {
+        Some(match name {
+            "any-factp" => QueryKind::Any,
+            "find-fact" => QueryKind::Find,
+            "find-all-facts" => QueryKind::FindAll,
+            "do-for-fact" => QueryKind::DoFor,
+            "do-for-all-facts" => QueryKind::DoForAll,
+            "delayed-do-for-all-facts" => QueryKind::DelayedDoForAll,
+            _ => return None,
+        })
+    }
+
+    /// Whether the function takes actions after its query.
+    pub fn acts(self) -> bool {
+        matches!(
+            self,
+            QueryKind::DoFor | QueryKind::DoForAll | QueryKind::DelayedDoForAll
+        )
+    }
+}
+
+/// A fact-set query: each member's frame slot with the templates its facts
+/// are drawn from (in the order given), the query, and the actions.
+#[derive(Clone, Debug)]
+pub struct Query {
+    pub kind: QueryKind,
+    pub members: Vec<(usize, Vec<usize>)>,
+    pub query: Expr,
+    pub actions: Vec<Expr>,
 }
 
 #[derive(Clone, Debug)]

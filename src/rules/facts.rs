@@ -193,6 +193,21 @@ impl FactList {
         self.live.values()
     }
 
+    /// The oldest live fact of a template after fact `after` (from the start
+    /// when None), and how many facts were passed over to find it (the caller
+    /// counts them against its step limit).
+    pub fn next_of(&self, template: usize, after: Option<u64>) -> (Option<u64>, u64) {
+        let from = after.map_or(0, |a| a.saturating_add(1));
+        let mut passed = 0;
+        for (&id, f) in self.live.range(from..) {
+            if f.template == template {
+                return (Some(id), passed);
+            }
+            passed += 1;
+        }
+        (None, passed)
+    }
+
     /// The live facts' indices, oldest first.
     pub fn ids(&self) -> Vec<u64> {
         self.live.keys().copied().collect()

@@ -6,7 +6,8 @@
 use std::rc::Rc;
 
 use super::ast::{
-    Call, Ce, Expr, FactSpec, Field, Op, Pattern, PatternPart, RuleAst, Target, Term, TermKind,
+    Call, Ce, Expr, FactSpec, Field, Op, Pattern, PatternPart, Query, QueryKind, RuleAst, Target,
+    Term, TermKind,
 };
 use super::error::{Pos, Result, RuleError};
 use super::facts::{SlotDef, SlotDefault, Template, Templates};
@@ -17,6 +18,8 @@ use super::value::Value;
 #[derive(Clone, Debug, Default)]
 pub struct Scope {
     pub names: Vec<Rc<str>>,
+    /// The slots of the members of the fact-set queries being compiled.
+    pub members: Vec<usize>,
 }
 
 impl Scope {
@@ -29,6 +32,10 @@ impl Scope {
     }
     pub fn find_or_add(&mut self, name: &str) -> usize {
         self.find(name).unwrap_or_else(|| self.add(name))
+    }
+    /// Whether a name is a member of a fact-set query being compiled.
+    pub fn is_member(&self, name: &str) -> bool {
+        self.find(name).is_some_and(|s| self.members.contains(&s))
     }
 }
 
@@ -61,6 +68,16 @@ pub fn expr(ctx: &mut Ctx, scope: &mut Scope, form: &Sexp) -> Result<Expr> {
             Atom::Var(name) | Atom::MultiVar(name) => match scope.find(name) {
                 Some(slot) if matches!(atom, Atom::MultiVar(_)) => Ok(Expr::MultiLocal(slot)),
                 Some(slot) => Ok(Expr::Local(slot)),
+                // `?f:slot`, where ?f is a fact-set query's member.
+                None if matches!(atom, Atom::Var(_))
+                    && name
+                        .split_once(':')
+                        .is_some_and(|(v, s)| !s.is_empty() && scope.is_member(v)) =>
+                {
+                    let (var, slot) = name.split_once(':').unwrap_or_default();
+                    let at = scope.find(var).unwrap_or_default();
+                    Ok(Expr::FactSlot(at, Rc::from(slot), *pos))
+                }
                 None if ctx.strict => Err(RuleError::at(
                     *pos,
                     "PRCCODE3",
@@ -177,6 +194,7 @@ fn call(ctx: &mut Ctx, scope: &mut Scope, name: &str, args: &[Sexp], pos: Pos) -
                 exprs(ctx, scope, body)?,
             ))
         }
+        _ if QueryKind::of(name).is_some() => query(ctx, scope, name, args, pos),
         "switch" => {
             let value = expr(
                 ctx,
@@ -256,6 +274,77 @@ fn call(ctx: &mut Ctx, scope: &mut Scope, name: &str, args: &[Sexp], pos: Pos) -
             })))
         }
     }
+}
+
+/// The most members a fact-set query may have: each adds a nested loop over
+/// the facts.
+pub const MAX_QUERY_MEMBERS: usize = 32;
+
+/// `(any-factp ((?f t1 t2) (?g t3)) query)` and its kin (see [`QueryKind`]).
+/// The members are variables of the frame while the query and the actions
+/// are compiled, and named nowhere after.
+fn query(ctx: &mut Ctx, scope: &mut Scope, name: &str, args: &[Sexp], pos: Pos) -> Result<Expr> {
+    let kind = QueryKind::of(name).ok_or_else(|| syntax(pos, name))?;
+    let enough = if kind.acts() {
+        args.len() >= 2
+    } else {
+        args.len() == 2
+    };
+    let restrictions = args
+        .first()
+        .and_then(Sexp::list)
+        .filter(|r| enough && !r.is_empty() && r.len() <= MAX_QUERY_MEMBERS)
+        .ok_or_else(|| syntax(pos, name))?;
+    let mut members = Vec::new();
+    for r in restrictions {
+        let items = r.list().ok_or_else(|| syntax(r.pos(), name))?;
+        let var = items
+            .first()
+            .and_then(|v| match v {
+                Sexp::Atom(Atom::Var(n), _) => Some(n.as_str()),
+                _ => None,
+            })
+            .ok_or_else(|| syntax(r.pos(), name))?;
+        if items.len() < 2 {
+            return Err(syntax(r.pos(), name));
+        }
+        let mut templates = Vec::new();
+        for t in &items[1..] {
+            let t_name = t.symbol().ok_or_else(|| syntax(t.pos(), name))?;
+            let id = ctx.templates.get(t_name).ok_or_else(|| {
+                RuleError::at(
+                    t.pos(),
+                    "PRNTUTIL1",
+                    format!("Unable to find deftemplate {t_name}."),
+                )
+            })?;
+            templates.push(id);
+        }
+        members.push((var, templates));
+    }
+    let outer = scope.members.len();
+    let mut compiled = Vec::new();
+    for (var, templates) in members {
+        let slot = scope.add(var);
+        scope.members.push(slot);
+        compiled.push((slot, templates));
+    }
+    let result = (|| {
+        let query = expr(ctx, scope, &args[1])?;
+        let actions = exprs(ctx, scope, &args[2..])?;
+        Ok((query, actions))
+    })();
+    for &(slot, _) in &compiled {
+        scope.names[slot] = Rc::from("");
+    }
+    scope.members.truncate(outer);
+    let (query, actions) = result?;
+    Ok(Expr::Query(Box::new(Query {
+        kind,
+        members: compiled,
+        query,
+        actions,
+    })))
 }
 
 /// `(rel f1 f2 ...)` or `(template (slot v...) ...)` in assert and deffacts.

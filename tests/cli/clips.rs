@@ -263,6 +263,62 @@ fn probes_print_what_clips_prints() {
     same_bytes(&dir, "sort", &load_reset_run("sort.clp"), "");
 }
 
+/// The fact-set query functions, with `?f:slot`, against CLIPS 6.30. The
+/// probe also checks that printout prints each argument as it is evaluated:
+/// a query inside printout that prints comes between the texts around it.
+#[test]
+fn fact_set_queries_print_what_clips_prints() {
+    if !have_clips() {
+        return;
+    }
+    let dir = probes(&["query"]);
+    let batch = "(load \"query.clp\")\n(reset)\n\
+        (printout t (any-factp ((?p person)) (> ?p:age 40)) \" \" (any-factp ((?p person)) (> ?p:age 50)) crlf)\n\
+        (printout t (find-fact ((?p person)) (< ?p:age 35)) \" \" (find-fact ((?p person)) (> ?p:age 100)) crlf)\n\
+        (printout t (find-all-facts ((?p person)) (< ?p:age 35)) crlf)\n\
+        (printout t (owners) crlf)\n\
+        (printout t (find-all-facts ((?p person) (?q person)) (< ?p:age ?q:age)) crlf)\n\
+        (printout t (do-for-fact ((?p person)) (> ?p:age 20) (printout t ?p:name crlf) 7) crlf)\n\
+        (printout t (do-for-all-facts ((?p person)) TRUE ?p:age) \" \" (do-for-all-facts ((?p person)) (> ?p:age 100) 1) crlf)\n\
+        (do-for-all-facts ((?p person)) TRUE (printout t ?p:name \" \" ?p:age \" \" ?p:kids crlf))\n\
+        (do-for-all-facts ((?x person pet)) TRUE (printout t (fact-relation ?x) \" \" ?x:name crlf))\n\
+        (printout t (oldest) crlf)\n(run)\n(assert (n 1) (n 2))\n\
+        (printout t (find-all-facts ((?f n)) TRUE) \" \" (do-for-all-facts ((?f n)) TRUE (printout t ?f:implied crlf)) crlf)\n\
+        (do-for-all-facts ((?p person)) (> ?p:age 26) (retract ?p))\n(facts)\n\
+        (printout t (delayed-do-for-all-facts ((?p person) (?q pet)) TRUE (retract ?q) (printout t ?p:name crlf) 5) crlf)\n\
+        (facts)\n(exit)\n";
+    same_bytes(&dir, "query", batch, "");
+}
+
+/// A query that asserts facts of the template it walks reaches them too, as
+/// CLIPS does (CLIPS runs forever there); asmplan stops at --max-steps. A
+/// member's unknown template is CLIPS's PRNTUTIL1 error.
+#[test]
+fn a_query_that_feeds_itself_stops_at_the_step_limit() {
+    let dir = Dir::new();
+    std::fs::write(
+        dir.path("grow.bat"),
+        "(assert (n 1))\n(do-for-all-facts ((?f n)) TRUE (assert (n (+ (nth$ 1 ?f:implied) 1))))\n(exit)\n",
+    )
+    .expect("writing the batch");
+    let run = asmplan(&["rules", "--max-steps", "1000", "grow.bat"], &dir.path(""));
+    assert_eq!(run.code, 1, "{}", run.stderr);
+    assert!(run.stderr.contains("--max-steps"), "{}", run.stderr);
+    std::fs::write(
+        dir.path("unknown.bat"),
+        "(do-for-all-facts ((?f nosuch)) TRUE (printout t x crlf))\n(exit)\n",
+    )
+    .expect("writing the batch");
+    let run = asmplan(&["rules", "unknown.bat"], &dir.path(""));
+    assert_eq!(run.code, 1, "{}", run.stderr);
+    assert!(
+        run.stderr
+            .contains("[PRNTUTIL1] Unable to find deftemplate nosuch."),
+        "{}",
+        run.stderr
+    );
+}
+
 /// Modules and the focus stack under `watch focus`, and truth maintenance
 /// under `watch facts`: what CLIPS prints, byte for byte.
 #[test]

@@ -3,8 +3,9 @@
 //! (assert, retract, modify, duplicate) and user deffunctions (CLIPS's
 //! prccode.c, factrhs.c, dffnxexe.c).
 
+use super::functions::{printed, text};
 use super::Engine;
-use crate::rules::ast::{Expr, Op, Target};
+use crate::rules::ast::{Expr, Op, Query, QueryKind, Target};
 use crate::rules::error::{Result, RuleError};
 use crate::rules::value::Value;
 
@@ -19,6 +20,10 @@ pub const MAX_EVAL_DEPTH: usize = 40_000;
 /// instead of exhausting memory.
 pub const MAX_MULTIFIELD: usize = 1_000_000;
 pub const MAX_STRING_BYTES: usize = 16 << 20;
+
+/// How many facts a fact-set query passes over, looking for a member's next
+/// fact, for one step of `--max-steps`.
+pub const FACTS_PER_STEP: u64 = 64;
 
 impl Engine {
     /// Evaluates an expression, within [`MAX_EVAL_DEPTH`]; a value it makes must fit
@@ -120,6 +125,41 @@ impl Engine {
                         }
                         return Ok(Value::bool(false));
                     }
+                    // CLIPS prints each argument as it is evaluated, so what an
+                    // argument prints itself comes between the ones around it.
+                    // Text is gathered while the arguments cannot print.
+                    "printout" if !call.args.is_empty() => {
+                        let first = self.eval(&call.args[0], frame)?;
+                        let router = text("printout", &first).map_err(|e| e.or_at(call.pos))?;
+                        // An unknown router is refused before any argument runs.
+                        self.router
+                            .route(&router, "")
+                            .map_err(|e| e.or_at(call.pos))?;
+                        let mut out = String::new();
+                        for a in &call.args[1..] {
+                            let quiet = matches!(
+                                a,
+                                Expr::Const(_)
+                                    | Expr::Local(_)
+                                    | Expr::MultiLocal(_)
+                                    | Expr::Global(_)
+                            );
+                            if !quiet && !out.is_empty() {
+                                self.router
+                                    .route(&router, &std::mem::take(&mut out))
+                                    .map_err(|e| e.or_at(call.pos))?;
+                            }
+                            let v = self.eval(a, frame)?;
+                            if self.returning.is_some() {
+                                return Ok(Value::Void);
+                            }
+                            printed(&mut out, &v);
+                        }
+                        self.router
+                            .route(&router, &out)
+                            .map_err(|e| e.or_at(call.pos))?;
+                        return Ok(Value::Void);
+                    }
                     _ => {}
                 }
                 let mut args = Vec::with_capacity(call.args.len());
@@ -188,6 +228,36 @@ impl Engine {
                     }
                 }
                 Ok(last)
+            }
+            Expr::Query(q) => self.query(q, frame),
+            Expr::FactSlot(at, slot, pos) => {
+                let fact = match frame.get(*at) {
+                    Some(Value::Fact(id)) => self.facts.get(*id),
+                    _ => None,
+                };
+                let Some(fact) = fact else {
+                    return Err(RuleError::at(
+                        *pos,
+                        "INSFUN3",
+                        format!("No such slot {slot} in function fact-set query."),
+                    ));
+                };
+                let template = &self.templates.list[fact.template];
+                let k = if template.implied && &**slot == "implied" {
+                    Some(0)
+                } else if template.implied {
+                    None
+                } else {
+                    template.slot(slot)
+                };
+                match k {
+                    Some(k) => Ok(fact.fields[k].clone()),
+                    None => Err(RuleError::at(
+                        *pos,
+                        "INSFUN3",
+                        format!("No such slot {slot} in function fact-set query."),
+                    )),
+                }
             }
             Expr::Switch(value, cases, default) => {
                 let v = self.eval(value, frame)?;
@@ -293,6 +363,110 @@ impl Engine {
                 })
             }
         }
+    }
+
+    /// Runs a fact-set query: every combination of the members' facts, the first
+    /// member outermost, each member's facts template by template in the order
+    /// given and oldest first. Facts asserted while the query runs are reached
+    /// when their turn comes and retracted ones are skipped, as in CLIPS, so a
+    /// query that asserts what it matches runs until `--max-steps`.
+    fn query(&mut self, q: &Query, frame: &mut Vec<Value>) -> Result<Value> {
+        let n = q.members.len();
+        // Per member: the index of its template in the list, and its fact.
+        let mut at: Vec<(usize, Option<u64>)> = vec![(0, None); n];
+        let mut found: Vec<Value> = Vec::new();
+        let mut delayed: Vec<Vec<u64>> = Vec::new();
+        let mut last = Value::bool(false);
+        let mut m = 0;
+        loop {
+            let (slot, templates) = &q.members[m];
+            let next = self.next_member_fact(templates, &mut at[m])?;
+            let Some(id) = next else {
+                if m == 0 {
+                    break;
+                }
+                m -= 1;
+                continue;
+            };
+            set(frame, *slot, Value::Fact(id));
+            if m + 1 < n {
+                m += 1;
+                at[m] = (0, None);
+                continue;
+            }
+            self.step()?;
+            // A member retracted by an action since it was reached is passed over.
+            let live = at
+                .iter()
+                .all(|(_, f)| f.is_some_and(|f| self.facts.contains(f)));
+            if !live || !self.eval(&q.query, frame)?.is_true() {
+                continue;
+            }
+            let set_ids = || at.iter().filter_map(|(_, f)| *f);
+            match q.kind {
+                QueryKind::Any => return Ok(Value::bool(true)),
+                QueryKind::Find => return Ok(Value::multi(set_ids().map(Value::Fact).collect())),
+                QueryKind::FindAll => {
+                    found.extend(set_ids().map(Value::Fact));
+                    if found.len() > MAX_MULTIFIELD {
+                        break;
+                    }
+                }
+                QueryKind::DoFor => return self.sequence(&q.actions, frame),
+                QueryKind::DoForAll => {
+                    last = self.sequence(&q.actions, frame)?;
+                    if self.returning.is_some() {
+                        return Ok(last);
+                    }
+                }
+                QueryKind::DelayedDoForAll => {
+                    delayed.push(set_ids().collect());
+                    if delayed.len() > MAX_MULTIFIELD {
+                        break;
+                    }
+                }
+            }
+        }
+        match q.kind {
+            QueryKind::Any => Ok(Value::bool(false)),
+            QueryKind::Find | QueryKind::FindAll => Ok(Value::multi(found)),
+            QueryKind::DoFor | QueryKind::DoForAll => Ok(last),
+            QueryKind::DelayedDoForAll => {
+                for ids in delayed {
+                    self.step()?;
+                    for ((slot, _), id) in q.members.iter().zip(ids) {
+                        set(frame, *slot, Value::Fact(id));
+                    }
+                    last = self.sequence(&q.actions, frame)?;
+                    if self.returning.is_some() {
+                        break;
+                    }
+                }
+                Ok(last)
+            }
+        }
+    }
+
+    /// Moves a query member to its next fact: the next one of its current
+    /// template after its current fact, else the first of the next template.
+    /// Every [`FACTS_PER_STEP`] facts passed over count as a step, so a query
+    /// over a large fact-list stays within `--max-steps` however it nests.
+    fn next_member_fact(
+        &mut self,
+        templates: &[usize],
+        at: &mut (usize, Option<u64>),
+    ) -> Result<Option<u64>> {
+        while let Some(&t) = templates.get(at.0) {
+            let (next, passed) = self.facts.next_of(t, at.1);
+            self.steps += passed / FACTS_PER_STEP;
+            self.step()?;
+            if let Some(id) = next {
+                at.1 = Some(id);
+                return Ok(Some(id));
+            }
+            *at = (at.0 + 1, None);
+        }
+        Ok(None)
     }
 
     /// Evaluate a body; its value is the last expression's.

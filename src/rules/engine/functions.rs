@@ -621,13 +621,7 @@ pub const BUILTINS: &[Builtin] = &[
                 let router = text(name, &a[0])?;
                 let mut out = String::new();
                 for v in &a[1..] {
-                    match v {
-                        Value::Symbol(s) if &**s == "crlf" => out.push('\n'),
-                        Value::Symbol(s) if &**s == "tab" => out.push('\t'),
-                        Value::Symbol(s) if &**s == "vtab" => out.push('\u{b}'),
-                        Value::Symbol(s) if &**s == "ff" => out.push('\u{c}'),
-                        v => out.push_str(&v.display().to_string()),
-                    }
+                    printed(&mut out, v);
                 }
                 e.router.route(&router, &out)?;
                 Value::Void
@@ -1535,7 +1529,19 @@ fn index_range(name: &str, from: &Value, to: &Value, len: usize) -> Result<std::
     Ok(from as usize - 1..to as usize)
 }
 
-fn text(name: &str, v: &Value) -> Result<String> {
+/// How `printout` writes a value: `crlf`, `tab`, `vtab` and `ff` as control
+/// characters, anything else as it displays.
+pub(crate) fn printed(out: &mut String, v: &Value) {
+    match v {
+        Value::Symbol(s) if &**s == "crlf" => out.push('\n'),
+        Value::Symbol(s) if &**s == "tab" => out.push('\t'),
+        Value::Symbol(s) if &**s == "vtab" => out.push('\u{b}'),
+        Value::Symbol(s) if &**s == "ff" => out.push('\u{c}'),
+        v => out.push_str(&v.display().to_string()),
+    }
+}
+
+pub(crate) fn text(name: &str, v: &Value) -> Result<String> {
     match v {
         Value::Symbol(s) | Value::Str(s) => Ok(s.to_string()),
         Value::Int(_) | Value::Float(_) | Value::Fact(_) => Ok(v.display().to_string()),
