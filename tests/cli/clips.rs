@@ -217,6 +217,7 @@ fn probes_print_what_clips_prints() {
         "people",
         "eval",
         "sort",
+        "watch-calls",
     ]);
     for name in ["sharing", "functions"] {
         let batch = format!("(load \"{name}.clp\")\n(reset)\n(facts)\n(run)\n(exit)\n");
@@ -261,6 +262,8 @@ fn probes_print_what_clips_prints() {
                  (list-defrules)\n(exit)\n";
     same_bytes(&dir, "lists", batch, "");
     same_bytes(&dir, "sort", &load_reset_run("sort.clp"), "");
+    let batch = "(load \"watch-calls.clp\")\n(reset)\n(assert (go))\n(run)\n(facts)\n(exit)\n";
+    same_bytes(&dir, "watch-calls", batch, "");
 }
 
 /// The fact-set query functions, with `?f:slot`, against CLIPS 6.30. The

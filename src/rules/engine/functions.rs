@@ -614,6 +614,14 @@ pub const BUILTINS: &[Builtin] = &[
         call: |e, _name, a| e.retract_values(a.to_vec()),
     },
     Builtin {
+        names: &["watch", "unwatch"],
+        arity: Arity::AtLeast(1),
+        call: |e, name, a| {
+            e.set_watch(name == "watch", &text(name, &a[0])?)?;
+            Ok(Value::Void)
+        },
+    },
+    Builtin {
         names: &["printout"],
         arity: Arity::AtLeast(1),
         call: |e, name, a| {

@@ -804,6 +804,36 @@ impl Engine {
         Ok(())
     }
 
+    /// `(watch ITEM)` or `(unwatch ITEM)`, at the top level or in a function.
+    pub(crate) fn set_watch(&mut self, on: bool, what: &str) -> Result<()> {
+        let head = if on { "watch" } else { "unwatch" };
+        match what {
+            "facts" => self.watch.facts = on,
+            "rules" => self.watch.rules = on,
+            "activations" => self.watch.activations = on,
+            "compilations" => self.watch.compilations = on,
+            "focus" => self.watch.focus = on,
+            "all" => {
+                self.watch = Watch {
+                    facts: on,
+                    rules: on,
+                    activations: on,
+                    compilations: on,
+                    focus: on,
+                };
+            }
+            "statistics" | "globals" | "deffunctions" | "generic-functions" | "methods"
+            | "instances" | "slots" | "messages" | "message-handlers" => {}
+            other => {
+                return Err(RuleError::new(
+                    "ARGACCES2",
+                    format!("{head} does not know the item {other}"),
+                ))
+            }
+        }
+        Ok(())
+    }
+
     /// `(facts)`: every fact and the count.
     pub fn print_facts(&mut self) {
         let mut text = String::new();
@@ -928,32 +958,8 @@ impl Engine {
                 }
                 "facts" => self.print_facts(),
                 "watch" | "unwatch" => {
-                    let on = head == "watch";
                     let what = arg_text(1).unwrap_or_default();
-                    match what.as_str() {
-                        "facts" => self.watch.facts = on,
-                        "rules" => self.watch.rules = on,
-                        "activations" => self.watch.activations = on,
-                        "compilations" => self.watch.compilations = on,
-                        "focus" => self.watch.focus = on,
-                        "all" => {
-                            self.watch = Watch {
-                                facts: on,
-                                rules: on,
-                                activations: on,
-                                compilations: on,
-                                focus: on,
-                            };
-                        }
-                        "statistics" | "globals" | "deffunctions" | "generic-functions"
-                        | "methods" | "instances" | "slots" | "messages" | "message-handlers" => {}
-                        other => {
-                            return Err(RuleError::new(
-                                "ARGACCES2",
-                                format!("{head} does not know the item {other}"),
-                            ))
-                        }
-                    }
+                    self.set_watch(head == "watch", &what)?;
                 }
                 "load" | "load*" | "batch" | "batch*" => {
                     let path = match items.get(1) {
