@@ -6,7 +6,7 @@
 use super::ast::{Ce, Expr, Field, Pattern, PatternPart, RuleAst, TermKind};
 use super::error::{Result, RuleError};
 use super::facts::Templates;
-use super::parser::{self, Ctx, Scope};
+use super::parser::{self, Ctx, Scope, Settings};
 use super::value::Value;
 
 /// A field test. `Eq`/`Pred` reference slots of the join's environment.
@@ -201,6 +201,7 @@ pub fn analyse(
     templates: &mut Templates,
     builtin: fn(&str) -> bool,
     functions: &dyn Fn(&str) -> bool,
+    settings: Settings,
     rule: &RuleAst,
 ) -> Result<Vec<Disjunct>> {
     let mut result = Vec::new();
@@ -227,6 +228,7 @@ pub fn analyse(
                 templates,
                 builtin,
                 functions,
+                settings,
                 strict: true,
                 what: &what,
             };
@@ -307,6 +309,7 @@ pub fn analyse(
             templates,
             builtin,
             functions,
+            settings,
             strict: true,
             what: &what,
         };

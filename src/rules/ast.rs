@@ -100,6 +100,9 @@ pub struct Call {
     /// Comparisons and arithmetic on two arguments, decided at compile
     /// time so the hot path of matching needs no name lookup.
     pub op: Option<Op>,
+    /// `$?x` arguments are spliced into the call: compiled while
+    /// `set-sequence-operator-recognition` was on, as CLIPS decides it then.
+    pub splice: bool,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -2,8 +2,9 @@
 //! that agenda is empty the module is popped. `focus` pushes (a module already
 //! on top is not pushed again), auto-focus rules push their module when they are
 //! activated, `return` in a rule's RHS removes the rule's module, and `reset`
-//! leaves MAIN alone on the stack. The current module follows the top. With
-//! `(watch focus)` every change prints as CLIPS prints it.
+//! leaves MAIN alone on the stack. The current module follows the top. This
+//! is the stack alone; the engine's focus commands change it and, under
+//! `(watch focus)`, print each change as CLIPS prints it.
 
 /// The focus stack, top last, and whether the firing rule's RHS has said
 /// `return`.

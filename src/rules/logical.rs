@@ -108,3 +108,35 @@ impl Support {
         self.unsupported.clear();
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tok(id: u32) -> TokRef {
+        TokRef { id, gen: 0 }
+    }
+
+    #[test]
+    fn a_fact_lives_while_any_support_does_and_the_last_lost_goes_first() {
+        let mut s = Support::default();
+        s.add(1, tok(10));
+        s.add(2, tok(10));
+        s.firing = Some(tok(11));
+        s.existing(1, true);
+        s.firing = None;
+        assert!(s.any());
+        // Token 10 goes: fact 2 loses its only support, fact 1 keeps token 11's.
+        s.token_gone(tok(10));
+        assert_eq!(s.next_unsupported(), Some(2));
+        assert_eq!(s.next_unsupported(), None);
+        s.token_gone(tok(11));
+        assert_eq!(s.next_unsupported(), Some(1));
+        assert!(!s.any());
+        // An assert without logical support makes a supported fact unconditional.
+        s.add(3, tok(12));
+        s.existing(3, true);
+        s.token_gone(tok(12));
+        assert!(!s.has_unsupported());
+    }
+}

@@ -39,6 +39,32 @@ impl Scope {
     }
 }
 
+/// CLIPS's settings for constraint checks and multifield arguments, with its
+/// defaults.
+#[derive(Clone, Copy, Debug)]
+pub struct Settings {
+    /// Literal slot values of asserts and deffacts are checked against their
+    /// slot's constraints when the construct or command is read.
+    pub static_checks: bool,
+    /// Every slot value is checked when its fact is asserted or modified.
+    /// CLIPS leaves this off, so a rule may assert a value its deftemplate
+    /// does not allow.
+    pub dynamic_checks: bool,
+    /// `$?x` among any function's arguments is spliced into them (without it,
+    /// only `create$`, `str-cat` and the like splice).
+    pub sequence_operators: bool,
+}
+
+impl Default for Settings {
+    fn default() -> Settings {
+        Settings {
+            static_checks: true,
+            dynamic_checks: false,
+            sequence_operators: false,
+        }
+    }
+}
+
 /// What expression compilation may consult: templates (created for new
 /// ordered facts), whether a name is a built-in function, and whether it is
 /// one of the user's (a deffunction of a built-in's name replaces it, and
@@ -47,6 +73,8 @@ pub struct Ctx<'a> {
     pub templates: &'a mut Templates,
     pub builtin: fn(&str) -> bool,
     pub functions: &'a dyn Fn(&str) -> bool,
+    /// How CLIPS's settings say to compile.
+    pub settings: Settings,
     /// In a rule RHS, unbound variables are errors; at the top level they
     /// are not (CLIPS binds them on use).
     pub strict: bool,
@@ -261,7 +289,9 @@ fn call(ctx: &mut Ctx, scope: &mut Scope, name: &str, args: &[Sexp], pos: Pos) -
                 ));
             }
             let args = exprs(ctx, scope, args)?;
-            let op = if (ctx.functions)(name) {
+            let spliced = ctx.settings.sequence_operators
+                && args.iter().any(|a| matches!(a, Expr::MultiLocal(_)));
+            let op = if (ctx.functions)(name) || spliced {
                 None
             } else {
                 Op::of(name, args.len())
@@ -271,6 +301,7 @@ fn call(ctx: &mut Ctx, scope: &mut Scope, name: &str, args: &[Sexp], pos: Pos) -
                 args,
                 pos,
                 op,
+                splice: ctx.settings.sequence_operators,
             })))
         }
     }
@@ -383,7 +414,12 @@ pub fn fact_spec(ctx: &mut Ctx, scope: &mut Scope, form: &Sexp) -> Result<FactSp
                         format!("slot {slot_name} of {name} is a single-field slot; give it exactly one value"),
                     ));
                 }
-                slots.push((slot, exprs(ctx, scope, &parts[1..])?));
+                let values = exprs(ctx, scope, &parts[1..])?;
+                if ctx.settings.static_checks {
+                    let def = ctx.templates.list[id].slots.get(slot);
+                    check_literal(def, name, &values).map_err(|e| e.or_at(pair.pos()))?;
+                }
+                slots.push((slot, values));
             }
             Ok(FactSpec {
                 template: id,
@@ -400,6 +436,28 @@ pub fn fact_spec(ctx: &mut Ctx, scope: &mut Scope, form: &Sexp) -> Result<FactSp
             })
         }
     }
+}
+
+/// Static constraint checking: a slot given only constants must satisfy its
+/// constraints before the command or construct runs.
+fn check_literal(def: Option<&SlotDef>, template: &str, values: &[Expr]) -> Result<()> {
+    let Some(def) = def else { return Ok(()) };
+    let mut literal = Vec::with_capacity(values.len());
+    for v in values {
+        match v {
+            Expr::Const(c) => literal.push(c.clone()),
+            _ => return Ok(()),
+        }
+    }
+    let value = if def.multi {
+        Value::multi(literal)
+    } else {
+        match literal.pop() {
+            Some(v) => v,
+            None => return Ok(()),
+        }
+    };
+    def.check(template, &value)
 }
 
 // ---------------------------------------------------------------- constructs
@@ -474,6 +532,7 @@ pub fn deftemplate(form: &[Sexp], pos: Pos) -> Result<Template> {
                                 templates: &mut templates,
                                 builtin: |_| true,
                                 functions: &|_| true,
+                                settings: Settings::default(),
                                 strict: true,
                                 what: "a default",
                             };
@@ -504,6 +563,7 @@ pub fn deftemplate(form: &[Sexp], pos: Pos) -> Result<Template> {
                         templates: &mut templates,
                         builtin: |_| true,
                         functions: &|_| true,
+                        settings: Settings::default(),
                         strict: true,
                         what: "a default",
                     };

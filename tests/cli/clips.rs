@@ -293,6 +293,54 @@ fn fact_set_queries_print_what_clips_prints() {
     same_bytes(&dir, "query", batch, "");
 }
 
+/// CLIPS's settings: dynamic constraint checking is off by default, so a rule
+/// may assert a value its deftemplate does not allow; static checking refuses
+/// a literal one when the command or construct is read; sequence operator
+/// recognition splices `$?x` into calls compiled while it is on.
+#[test]
+fn constraint_and_sequence_settings_behave_as_in_clips() {
+    if !have_clips() {
+        return;
+    }
+    let dir = probes(&["settings"]);
+    let batch = "(load \"settings.clp\")\n\
+        (printout t (get-static-constraint-checking) \" \" (get-dynamic-constraint-checking) \" \" (get-sequence-operator-recognition) crlf)\n\
+        (reset)\n(assert (go y))\n(run)\n(facts)\n\
+        (printout t (set-sequence-operator-recognition TRUE) crlf)\n\
+        (deffunction total ($?x) (+ $?x 0))\n\
+        (printout t (total 1 2 3) \" \" (late a b) crlf)\n\
+        (printout t (set-sequence-operator-recognition FALSE) \" \" (get-sequence-operator-recognition) crlf)\n\
+        (printout t (set-dynamic-constraint-checking TRUE) \" \" (set-dynamic-constraint-checking FALSE) crlf)\n\
+        (printout t (set-static-constraint-checking FALSE) crlf)\n\
+        (assert (p (a w)))\n(facts)\n(exit)\n";
+    same_bytes(&dir, "settings", batch, "");
+    // What CLIPS refuses, asmplan refuses too (with its own message, and it
+    // stops there: error recovery is not built yet).
+    for (name, batch, place) in [
+        (
+            "literal",
+            "(load \"settings.clp\")\n(assert (p (a w)))\n(exit)\n",
+            "literal.bat:2:12:",
+        ),
+        (
+            "rule",
+            "(deftemplate q (multislot b (type SYMBOL)))\n(defrule r => (assert (q (b 1 2))))\n(exit)\n",
+            "rule.bat:2:",
+        ),
+        (
+            "dynamic",
+            "(load \"settings.clp\")\n(set-dynamic-constraint-checking TRUE)\n(reset)\n(assert (go y))\n(run)\n(exit)\n",
+            "while firing defrule r",
+        ),
+    ] {
+        std::fs::write(dir.path(&format!("{name}.bat")), batch).expect("writing the batch");
+        let run = asmplan(&["rules", &format!("{name}.bat")], &dir.path(""));
+        assert_eq!(run.code, 1, "{name}: {}", run.stderr);
+        assert!(run.stderr.contains("[CSTRNCHK1]"), "{name}: {}", run.stderr);
+        assert!(run.stderr.contains(place), "{name}: {}", run.stderr);
+    }
+}
+
 /// A query that asserts facts of the template it walks reaches them too, as
 /// CLIPS does (CLIPS runs forever there); asmplan stops at --max-steps. A
 /// member's unknown template is CLIPS's PRNTUTIL1 error.

@@ -167,7 +167,9 @@ impl Engine {
                     let v = self.eval(a, frame)?;
                     // $?x spliced into the arguments of create$ and friends.
                     match (a, v) {
-                        (Expr::MultiLocal(_), Value::Multi(items)) if splices(&call.name) => {
+                        (Expr::MultiLocal(_), Value::Multi(items))
+                            if call.splice || splices(&call.name) =>
+                        {
                             args.extend(items.iter().cloned())
                         }
                         (_, v) => args.push(v),
@@ -351,8 +353,10 @@ impl Engine {
                             format!("slot {name} needs exactly one value"),
                         ));
                     };
-                    def.check(&self.templates.list[template].name, &fields[slot])
-                        .map_err(|e| e.or_at(*pos))?;
+                    if self.settings.dynamic_checks {
+                        def.check(&self.templates.list[template].name, &fields[slot])
+                            .map_err(|e| e.or_at(*pos))?;
+                    }
                 }
                 if !duplicate {
                     self.retract_fact(id)?;
@@ -408,6 +412,7 @@ impl Engine {
                 QueryKind::Find => return Ok(Value::multi(set_ids().map(Value::Fact).collect())),
                 QueryKind::FindAll => {
                     found.extend(set_ids().map(Value::Fact));
+                    // Past the limit, `eval` refuses the value with its message.
                     if found.len() > MAX_MULTIFIELD {
                         break;
                     }
@@ -422,7 +427,12 @@ impl Engine {
                 QueryKind::DelayedDoForAll => {
                     delayed.push(set_ids().collect());
                     if delayed.len() > MAX_MULTIFIELD {
-                        break;
+                        return Err(RuleError::new(
+                            "",
+                            format!(
+                                "delayed-do-for-all-facts found more than {MAX_MULTIFIELD} fact sets"
+                            ),
+                        ));
                     }
                 }
             }

@@ -865,6 +865,48 @@ pub const BUILTINS: &[Builtin] = &[
         call: |e, _name, _a| Ok(Value::bool(e.fact_duplication)),
     },
     Builtin {
+        names: &["set-static-constraint-checking"],
+        arity: Arity::Exactly(1),
+        call: |e, _name, a| {
+            let old = e.settings.static_checks;
+            e.settings.static_checks = a[0].is_true();
+            Ok(Value::bool(old))
+        },
+    },
+    Builtin {
+        names: &["get-static-constraint-checking"],
+        arity: Arity::Exactly(0),
+        call: |e, _name, _a| Ok(Value::bool(e.settings.static_checks)),
+    },
+    Builtin {
+        names: &["set-dynamic-constraint-checking"],
+        arity: Arity::Exactly(1),
+        call: |e, _name, a| {
+            let old = e.settings.dynamic_checks;
+            e.settings.dynamic_checks = a[0].is_true();
+            Ok(Value::bool(old))
+        },
+    },
+    Builtin {
+        names: &["get-dynamic-constraint-checking"],
+        arity: Arity::Exactly(0),
+        call: |e, _name, _a| Ok(Value::bool(e.settings.dynamic_checks)),
+    },
+    Builtin {
+        names: &["set-sequence-operator-recognition"],
+        arity: Arity::Exactly(1),
+        call: |e, _name, a| {
+            let old = e.settings.sequence_operators;
+            e.settings.sequence_operators = a[0].is_true();
+            Ok(Value::bool(old))
+        },
+    },
+    Builtin {
+        names: &["get-sequence-operator-recognition"],
+        arity: Arity::Exactly(0),
+        call: |e, _name, _a| Ok(Value::bool(e.settings.sequence_operators)),
+    },
+    Builtin {
         names: &["progn"],
         arity: Arity::Own,
         call: |_e, _name, a| Ok(a.last().cloned().unwrap_or(Value::bool(false))),

@@ -26,7 +26,7 @@ use crate::rules::lexer::{read_all, Sexp};
 use crate::rules::logical::Support;
 use crate::rules::modules::split_name;
 use crate::rules::network::{Child, Network, TokRef, ROOT};
-use crate::rules::parser::{self, Ctx, Scope};
+use crate::rules::parser::{self, Ctx, Scope, Settings};
 use crate::rules::router::Router;
 pub use crate::rules::router::{BufferIo, Io};
 use crate::rules::value::Value;
@@ -132,6 +132,8 @@ pub struct Engine {
     pub router: Router,
     pub limits: Limits,
     pub(crate) fact_duplication: bool,
+    /// CLIPS's checking and parsing settings.
+    pub(crate) settings: Settings,
     pub(crate) halted: bool,
     /// A reset is running (see [`Engine::reset`]).
     resetting: bool,
@@ -185,6 +187,7 @@ impl Engine {
             router: Router::new(io),
             limits: Limits::default(),
             fact_duplication: false,
+            settings: Settings::default(),
             halted: false,
             resetting: false,
             returning: None,
@@ -396,7 +399,7 @@ impl Engine {
                     }
                 },
             };
-            if !self.templates.list[template].implied {
+            if self.settings.dynamic_checks && !self.templates.list[template].implied {
                 def.check(&self.templates.list[template].name, &value)
                     .map_err(|e| e.or_at(pos))?;
             }
@@ -414,6 +417,7 @@ impl Engine {
             &mut self.templates,
             is_function,
             &|n| functions.iter().any(|f| &**f == n),
+            self.settings,
             &ast,
         )?;
         let salience = match &ast.salience {
@@ -424,6 +428,7 @@ impl Engine {
                     templates: &mut self.templates,
                     builtin: |_| true,
                     functions: &|_| true,
+                    settings: Settings::default(),
                     strict: false,
                     what: "a salience",
                 };
@@ -614,6 +619,7 @@ impl Engine {
             templates: &mut self.templates,
             builtin: is_function,
             functions: &known,
+            settings: self.settings,
             strict,
             what,
         };
