@@ -9,6 +9,9 @@
 #
 # PATTERN (a shell glob, default '*') picks programs by name, for example
 # 'sudoku-*' or '[!w]*' (all but the workloads).
+# With PEER=path/to/another/asmplan, that binary runs in CLIPS's place, so two
+# builds are timed against each other (a change that must keep the speed);
+# the outputs must then be the same bytes too.
 # Needs Debian's clips and clips-common. Outputs are also compared byte for
 # byte; a difference is reported and fails the script.
 set -euo pipefail
@@ -16,6 +19,7 @@ rounds=${1:-5}
 pattern=${2:-*}
 root=$(cd "$(dirname "$0")/.." && pwd)
 asmplan=${ASMPLAN:-$root/target/release/asmplan}
+peer=${PEER:-}
 workload=$root/target/release/examples/workload
 examples=/usr/share/doc/clips-common/examples
 work=$(mktemp -d)
@@ -57,7 +61,8 @@ done
 now() { date +%s.%N; }
 median() { printf '%s\n' "$@" | sort -n | awk '{v[NR]=$1} END {print v[int((NR+1)/2)]}'; }
 status=0
-printf '%-22s %10s %10s %7s\n' program "CLIPS s" "asmplan s" ratio
+label="CLIPS s"; [ -n "$peer" ] && label="peer s"
+printf '%-22s %10s %10s %7s\n' program "$label" "asmplan s" ratio
 for p in "${programs[@]}"; do
   # shellcheck disable=SC2254
   case $p in $pattern) ;; *) continue ;; esac
@@ -65,7 +70,9 @@ for p in "${programs[@]}"; do
   n=$rounds
   case $p in workload-*) n=1 ;; esac # CLIPS needs minutes at N = 10000
   for _ in $(seq "$n"); do
-    s=$(now); clips -f2 "$p.bat" < "$p.in" > "$p.clips"; e=$(now); c+=("$(echo "$e - $s" | bc)")
+    s=$(now)
+    if [ -n "$peer" ]; then "$peer" rules "$p.bat" < "$p.in" > "$p.clips"; else clips -f2 "$p.bat" < "$p.in" > "$p.clips"; fi
+    e=$(now); c+=("$(echo "$e - $s" | bc)")
     s=$(now); "$asmplan" rules "$p.bat" < "$p.in" > "$p.ours"; e=$(now); a+=("$(echo "$e - $s" | bc)")
   done
   cm=$(median "${c[@]}"); am=$(median "${a[@]}")
