@@ -1278,6 +1278,207 @@ fn default_value(multi: bool, values: Vec<Value>) -> Value {
 mod tests {
     use super::*;
     use crate::rules::ast::Op;
+    use proptest::prelude::*;
+
+    /// A field of a generated pattern: one of three symbols, one of three
+    /// variables, or `?`.
+    #[derive(Clone, Copy, Debug)]
+    enum Field {
+        Const(u8),
+        Var(u8),
+        Wild,
+    }
+
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    enum Ce {
+        Positive,
+        Not,
+        Exists,
+    }
+
+    #[derive(Clone, Debug)]
+    struct Pattern {
+        ce: Ce,
+        relation: u8,
+        fields: [Field; 2],
+    }
+
+    fn field() -> impl Strategy<Value = Field> {
+        prop_oneof![
+            (0u8..3).prop_map(Field::Const),
+            (0u8..3).prop_map(Field::Var)
+        ]
+    }
+
+    fn pattern() -> impl Strategy<Value = Pattern> {
+        let ce = prop_oneof![6 => Just(Ce::Positive), 2 => Just(Ce::Not), 1 => Just(Ce::Exists)];
+        (ce, 0u8..3, field(), field()).prop_map(|(ce, relation, a, b)| Pattern {
+            ce,
+            relation,
+            fields: [a, b],
+        })
+    }
+
+    /// A rule's patterns, with every variable that a `not` or an `exists`
+    /// would bind first made `?` (a variable bound inside one is local to it,
+    /// and CLIPS refuses its use after).
+    fn rule() -> impl Strategy<Value = Vec<Pattern>> {
+        prop::collection::vec(pattern(), 1..=3).prop_map(|mut ps| {
+            let mut bound = [false; 3];
+            for p in &mut ps {
+                for f in &mut p.fields {
+                    if let Field::Var(v) = *f {
+                        if p.ce != Ce::Positive && !bound[v as usize] {
+                            *f = Field::Wild;
+                        }
+                    }
+                }
+                if p.ce == Ce::Positive {
+                    for f in &p.fields {
+                        if let Field::Var(v) = *f {
+                            bound[v as usize] = true;
+                        }
+                    }
+                }
+            }
+            ps
+        })
+    }
+
+    fn text(rules: &[Vec<Pattern>]) -> String {
+        let field = |f: &Field| match f {
+            Field::Const(c) => format!("c{c}"),
+            Field::Var(v) => format!("?x{v}"),
+            Field::Wild => "?".to_string(),
+        };
+        let mut out = String::new();
+        for (i, r) in rules.iter().enumerate() {
+            out.push_str(&format!("(defrule r{i}"));
+            for p in r {
+                let inner = format!(
+                    "(rel{} {} {})",
+                    p.relation,
+                    field(&p.fields[0]),
+                    field(&p.fields[1])
+                );
+                match p.ce {
+                    Ce::Positive => out.push_str(&format!(" {inner}")),
+                    Ce::Not => out.push_str(&format!(" (not {inner})")),
+                    Ce::Exists => out.push_str(&format!(" (exists {inner})")),
+                }
+            }
+            out.push_str(" =>)\n");
+        }
+        out
+    }
+
+    /// Every match of a rule by brute force: each positive pattern against
+    /// every live fact, with the bindings so far; a `not` holds when no fact
+    /// fits, an `exists` when one does (once, however many).
+    fn naive(rule: &[Pattern], facts: &[(u64, String, Vec<String>)]) -> Vec<Vec<u64>> {
+        fn fits(
+            p: &Pattern,
+            fact: &(u64, String, Vec<String>),
+            bound: &mut [Option<String>; 3],
+        ) -> bool {
+            if fact.1 != format!("rel{}", p.relation) || fact.2.len() != 2 {
+                return false;
+            }
+            for (f, v) in p.fields.iter().zip(&fact.2) {
+                match f {
+                    Field::Const(c) if *v != format!("c{c}") => return false,
+                    Field::Var(x) => match &bound[*x as usize] {
+                        Some(b) if b != v => return false,
+                        Some(_) => {}
+                        None => bound[*x as usize] = Some(v.clone()),
+                    },
+                    _ => {}
+                }
+            }
+            true
+        }
+        fn walk(
+            rule: &[Pattern],
+            facts: &[(u64, String, Vec<String>)],
+            bound: [Option<String>; 3],
+            chosen: Vec<u64>,
+            out: &mut Vec<Vec<u64>>,
+        ) {
+            let Some((p, rest)) = rule.split_first() else {
+                out.push(chosen);
+                return;
+            };
+            if p.ce != Ce::Positive {
+                let any = facts.iter().any(|f| fits(p, f, &mut bound.clone()));
+                if any == (p.ce == Ce::Exists) {
+                    walk(rest, facts, bound, chosen, out);
+                }
+                return;
+            }
+            for f in facts {
+                let mut b = bound.clone();
+                if fits(p, f, &mut b) {
+                    let mut c = chosen.clone();
+                    c.push(f.0);
+                    walk(rest, facts, b, c, out);
+                }
+            }
+        }
+        let mut out = Vec::new();
+        walk(rule, facts, [None, None, None], Vec::new(), &mut out);
+        out
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(1000))]
+        /// The agenda after every assert and retract is what matching every
+        /// rule against the whole fact-list from scratch gives: the Rete
+        /// network's incremental bookkeeping (joins, hashed memories, negation,
+        /// deletion) loses and invents nothing.
+        #[test]
+        fn the_agenda_is_what_matching_from_scratch_gives(
+            rules in prop::collection::vec(rule(), 1..=4),
+            ops in prop::collection::vec((any::<bool>(), 0u8..3, 0u8..3, 0u8..3), 1..60),
+        ) {
+            let mut e = Engine::new(Box::new(BufferIo::default()));
+            e.load_text(&text(&rules), false).unwrap();
+            e.batch("(reset)").unwrap();
+            for (assert, relation, a, b) in ops {
+                let live: Vec<u64> = e.facts.ids().into_iter().filter(|&id| id != 0).collect();
+                if assert || live.is_empty() {
+                    e.batch(&format!("(assert (rel{relation} c{a} c{b}))")).unwrap();
+                } else {
+                    let id = live[(a as usize * 3 + b as usize) % live.len()];
+                    e.batch(&format!("(retract {id})")).unwrap();
+                }
+                let facts: Vec<(u64, String, Vec<String>)> = e
+                    .facts
+                    .values()
+                    .map(|f| {
+                        let values = f.fields.iter().flat_map(|v| v.fields()).map(|v| v.display().to_string()).collect();
+                        (f.id, e.templates.list[f.template].name.to_string(), values)
+                    })
+                    .collect();
+                let mut expected: Vec<(String, Vec<u64>)> = Vec::new();
+                for (i, r) in rules.iter().enumerate() {
+                    for m in naive(r, &facts) {
+                        expected.push((format!("r{i}"), m));
+                    }
+                }
+                let mut got: Vec<(String, Vec<u64>)> = e
+                    .agenda
+                    .iter()
+                    .map(|(_, a)| {
+                        let facts = e.net.basis(a.token).into_iter().flatten().filter(|&f| f != 0).collect();
+                        (e.rules[a.rule].name.to_string(), facts)
+                    })
+                    .collect();
+                expected.sort();
+                got.sort();
+                prop_assert_eq!(got, expected, "rules:\n{}", text(&rules));
+            }
+        }
+    }
 
     /// The matcher's fast path needs the operator decided at compile time: a
     /// call of a built-in comparison or arithmetic function on two arguments
