@@ -42,7 +42,8 @@ impl Axis {
             text: text.to_string(),
             why,
         };
-        let form = || fail("not of that form".into());
+        const FORM: &str = "expected KEY=FROM:TO:STEPS, e.g. object.radius=0.01:0.03:21";
+        let form = || fail(FORM.into());
         let (key, range) = text.split_once('=').ok_or_else(form)?;
         let parts: Vec<&str> = range.split(':').collect();
         let [from, to, steps] = parts[..] else {
@@ -53,7 +54,7 @@ impl Axis {
                 .parse::<f64>()
                 .ok()
                 .filter(|x| x.is_finite())
-                .ok_or_else(|| fail(format!("{s:?} is not a number")))
+                .ok_or_else(|| fail(format!("{s:?} is not a number; {FORM}")))
         };
         let steps: usize = steps
             .trim()
@@ -83,7 +84,7 @@ impl Axis {
 /// Why a sweep cannot run.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SweepError {
-    #[error("{text:?}: {why}; expected KEY=FROM:TO:STEPS, e.g. object.radius=0.01:0.03:21")]
+    #[error("{text:?}: {why}")]
     Form { text: String, why: String },
     #[error(transparent)]
     Key(#[from] KeyError),

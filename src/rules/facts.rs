@@ -225,12 +225,14 @@ impl FactList {
         self.fields
     }
 
-    /// Adds a fact under the next index. Of equal facts (duplication on), the
-    /// contents index keeps the oldest.
-    pub fn add(&mut self, template: usize, fields: Rc<[Value]>) -> &Fact {
+    /// Adds a fact under the next index. `weight` is its [`fields_weight`],
+    /// which the caller has for its limit check. Of equal facts (duplication
+    /// on), the contents index keeps the oldest.
+    pub fn add(&mut self, template: usize, fields: Rc<[Value]>, weight: u64) -> &Fact {
+        debug_assert_eq!(weight, fields_weight(&fields));
         let id = self.next;
         self.next += 1;
-        self.fields += fields_weight(&fields);
+        self.fields += weight;
         self.by_contents
             .entry((template, fields.clone()))
             .or_insert(id);

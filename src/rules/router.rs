@@ -108,17 +108,22 @@ impl Router {
     /// Writes to a logical name: standard output for `t` and CLIPS's w* names,
     /// nothing for `nil`, an opened file, or CLIPS's ROUTER1 error.
     pub fn route(&mut self, router: &str, text: &str) -> Result<()> {
+        self.check(router)?;
         match router {
-            "nil" => Ok(()),
+            "nil" => {}
             "t" | "stdout" | "wdisplay" | "wdialog" | "wtrace" | "werror" | "wwarning"
-            | "wprompt" => {
-                self.io.write("t", text);
-                Ok(())
-            }
-            r if self.open.iter().any(|x| x == r) => {
-                self.io.write(r, text);
-                Ok(())
-            }
+            | "wprompt" => self.io.write("t", text),
+            r => self.io.write(r, text),
+        }
+        Ok(())
+    }
+
+    /// Whether a logical name has a router, or CLIPS's ROUTER1 error.
+    pub fn check(&self, router: &str) -> Result<()> {
+        match router {
+            "nil" | "t" | "stdout" | "wdisplay" | "wdialog" | "wtrace" | "werror" | "wwarning"
+            | "wprompt" => Ok(()),
+            r if self.open.iter().any(|x| x == r) => Ok(()),
             r => Err(RuleError::new(
                 "ROUTER1",
                 format!("Logical name {r} was not recognized by any routers"),

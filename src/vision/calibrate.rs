@@ -222,7 +222,7 @@ pub enum CalibrationError {
     #[error("{why}")]
     Points { point: Option<usize>, why: String },
     /// The points pass the checks but the least-squares fit has no unique answer.
-    #[error("the points do not fix a homography ({0})")]
+    #[error("{0}")]
     NoFit(&'static str),
     #[error("homography: every entry must be a finite number")]
     NotFinite,
@@ -263,25 +263,29 @@ pub fn fit(pairs: &[Pair]) -> Result<Calibration, CalibrationError> {
     // (Four points give 8 rows; a zero row pads A to 10 × 9 so the SVD has all 9
     // right singular vectors.)
     let svd = nalgebra::linalg::SVD::try_new(a, false, true, f64::EPSILON, MAX_SVD_ITERATIONS)
-        .ok_or(CalibrationError::NoFit("the fit did not converge"))?;
+        .ok_or(CalibrationError::NoFit(
+            "the points do not fix a homography (the fit did not converge)",
+        ))?;
     let vt = svd
         .v_t
-        .ok_or(CalibrationError::NoFit("the fit did not converge"))?;
+        .ok_or(CalibrationError::NoFit("the SVD did not converge"))?;
     let (k, _) = svd
         .singular_values
         .iter()
         .enumerate()
         .min_by(|a, b| a.1.total_cmp(b.1))
-        .ok_or(CalibrationError::NoFit("no singular values"))?;
+        .ok_or(CalibrationError::NoFit("empty SVD"))?;
     let h = vt.row(k);
     let hn = Matrix3::new(h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], h[8]);
     let inv = tw
         .try_inverse()
-        .ok_or(CalibrationError::NoFit("the world points coincide"))?;
+        .ok_or(CalibrationError::NoFit("singular world normalization"))?;
     let mut hm = inv * hn * tp;
     let scale = hm[(2, 2)];
     if scale.abs() < 1e-300 || !hm.iter().all(|x| x.is_finite()) {
-        return Err(CalibrationError::NoFit("the fit is singular"));
+        return Err(CalibrationError::NoFit(
+            "the points do not fix a homography (the fit is singular)",
+        ));
     }
     hm /= scale;
     let points: Vec<Residual> = pairs

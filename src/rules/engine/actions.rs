@@ -132,9 +132,7 @@ impl Engine {
                         let first = self.eval(&call.args[0], frame)?;
                         let router = text("printout", &first).map_err(|e| e.or_at(call.pos))?;
                         // An unknown router is refused before any argument runs.
-                        self.router
-                            .route(&router, "")
-                            .map_err(|e| e.or_at(call.pos))?;
+                        self.router.check(&router).map_err(|e| e.or_at(call.pos))?;
                         let mut out = String::new();
                         for a in &call.args[1..] {
                             let quiet = matches!(

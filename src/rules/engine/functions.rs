@@ -852,11 +852,8 @@ pub const BUILTINS: &[Builtin] = &[
         names: &["set-fact-duplication"],
         arity: Arity::Own,
         call: |e, _name, a| {
-            Ok({
-                let old = e.fact_duplication;
-                e.fact_duplication = a.first().is_some_and(Value::is_true);
-                Value::bool(old)
-            })
+            let on = a.first().cloned().unwrap_or(Value::bool(false));
+            Ok(swap(&mut e.fact_duplication, &on))
         },
     },
     Builtin {
@@ -867,11 +864,7 @@ pub const BUILTINS: &[Builtin] = &[
     Builtin {
         names: &["set-static-constraint-checking"],
         arity: Arity::Exactly(1),
-        call: |e, _name, a| {
-            let old = e.settings.static_checks;
-            e.settings.static_checks = a[0].is_true();
-            Ok(Value::bool(old))
-        },
+        call: |e, _name, a| Ok(swap(&mut e.settings.static_checks, &a[0])),
     },
     Builtin {
         names: &["get-static-constraint-checking"],
@@ -881,11 +874,7 @@ pub const BUILTINS: &[Builtin] = &[
     Builtin {
         names: &["set-dynamic-constraint-checking"],
         arity: Arity::Exactly(1),
-        call: |e, _name, a| {
-            let old = e.settings.dynamic_checks;
-            e.settings.dynamic_checks = a[0].is_true();
-            Ok(Value::bool(old))
-        },
+        call: |e, _name, a| Ok(swap(&mut e.settings.dynamic_checks, &a[0])),
     },
     Builtin {
         names: &["get-dynamic-constraint-checking"],
@@ -895,11 +884,7 @@ pub const BUILTINS: &[Builtin] = &[
     Builtin {
         names: &["set-sequence-operator-recognition"],
         arity: Arity::Exactly(1),
-        call: |e, _name, a| {
-            let old = e.settings.sequence_operators;
-            e.settings.sequence_operators = a[0].is_true();
-            Ok(Value::bool(old))
-        },
+        call: |e, _name, a| Ok(swap(&mut e.settings.sequence_operators, &a[0])),
     },
     Builtin {
         names: &["get-sequence-operator-recognition"],
@@ -1577,6 +1562,12 @@ fn index_range(name: &str, from: &Value, to: &Value, len: usize) -> Result<std::
         ));
     }
     Ok(from as usize - 1..to as usize)
+}
+
+/// A CLIPS setting's `set-` function: the new value is whether `to` is not
+/// FALSE; the old one is returned.
+fn swap(flag: &mut bool, to: &Value) -> Value {
+    Value::bool(std::mem::replace(flag, to.is_true()))
 }
 
 /// How `printout` writes a value: `crlf`, `tab`, `vtab` and `ff` as control

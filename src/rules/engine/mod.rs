@@ -263,7 +263,7 @@ impl Engine {
                 ),
             ));
         }
-        let fact = self.facts.add(template, fields).clone();
+        let fact = self.facts.add(template, fields, weight).clone();
         let id = fact.id;
         if self.watch.facts {
             let text = format!("==> f-{id:<5} {}\n", self.fact_text(&fact));
