@@ -12,7 +12,7 @@ use std::fs::File;
 use std::io::{BufRead, BufWriter, Read, Write};
 use std::path::{Component, Path, PathBuf};
 
-use anyhow::{anyhow, Context, Result};
+use anyhow::{Context, Result};
 use clap::Args;
 
 use super::args::{count_in, u64_in, DEFAULT_MAX_FIRINGS};
@@ -52,6 +52,11 @@ pub struct RulesArgs {
     /// program's own.)
     #[arg(short, long, value_name = "FILE")]
     pub output: Option<PathBuf>,
+    /// Stop at the first error, with its place and exit status 1. Without it, a
+    /// CLIPS error is printed in the output as CLIPS prints it and the program
+    /// goes on, as CLIPS does (asmplan's own limits stop it either way).
+    #[arg(long)]
+    pub strict: bool,
 }
 
 /// Standard output, standard input, the file system, and files opened by rules.
@@ -237,6 +242,9 @@ impl Io for ProcessIo {
             .insert(router.to_string(), (path.to_string(), BufWriter::new(file)));
         Ok(())
     }
+    fn note(&mut self, text: &str) {
+        eprintln!("asmplan: note: {text}");
+    }
     fn close(&mut self, router: &str) -> bool {
         match self.files.remove(router) {
             Some((path, mut f)) => match f.flush() {
@@ -329,16 +337,25 @@ pub fn run(args: &RulesArgs) -> Result<()> {
         ..Limits::default()
     };
     engine.router.out_dir = out_dir;
+    engine.recover = !args.strict;
     let mut result = Ok(());
     for (name, text) in &programs {
-        match engine.batch(text) {
+        match engine.batch_file(name, text) {
             Ok(Flow::Exit) => break,
             Ok(Flow::Continue) => {}
             Err(e) => {
-                result = Err(anyhow!(e.in_file(name)));
+                result = Err(anyhow::Error::new(e));
                 break;
             }
         }
+    }
+    if engine.errors_reported > 0 && result.is_ok() {
+        let n = engine.errors_reported;
+        eprintln!(
+            "asmplan: note: the program went on after {n} error{} printed in its output, as \
+             CLIPS does (--strict stops at the first)",
+            if n == 1 { "" } else { "s" }
+        );
     }
     // The process ends here: flush the output, and leave the network to the OS
     // rather than free it token by token (a few percent of a short program).

@@ -4,8 +4,9 @@
 //! variables a join hashes on (CLIPS's analysis.c, reorder.c, rulebld.c).
 
 use super::ast::{Ce, Expr, Field, Pattern, PatternPart, RuleAst, TermKind};
-use super::error::{Result, RuleError};
+use super::error::{Echo, Result, RuleError};
 use super::facts::Templates;
+use super::lexer::{Atom, Sexp};
 use super::parser::{self, Ctx, Scope, Settings};
 use super::value::Value;
 
@@ -219,7 +220,7 @@ pub fn analyse(
         let mut scope = Scope::default();
         let mut conditions: Vec<Condition> = Vec::new();
         let mut logical_at = None;
-        let what = format!("the RHS of defrule {}", rule.name);
+        let what = "RHS of defrule";
         for (i, ce) in ces.iter().enumerate() {
             if i == n_logical && n_logical > 0 {
                 logical_at = conditions.len().checked_sub(1);
@@ -230,13 +231,12 @@ pub fn analyse(
                 functions,
                 settings,
                 strict: true,
-                what: &what,
+                what,
             };
             match ce {
                 Ce::Test(form) => {
-                    let test = parser::expr(&mut ctx, &mut scope, form).map_err(|e| {
-                        with_what(e, &format!("a test CE of defrule {}", rule.name))
-                    })?;
+                    let test = parser::expr(&mut ctx, &mut scope, form)
+                        .map_err(|e| undefined_in_test(e, form, &scope, i + 1))?;
                     if conditions.is_empty() {
                         conditions.push(top(&scope));
                     }
@@ -311,7 +311,7 @@ pub fn analyse(
             functions,
             settings,
             strict: true,
-            what: &what,
+            what,
         };
         let rhs = rule
             .rhs
@@ -469,12 +469,34 @@ fn expr_slots(e: &Expr, out: &mut Vec<usize>) {
     }
 }
 
-fn with_what(mut e: RuleError, what: &str) -> RuleError {
-    e.message = e
-        .message
-        .replace("the RHS of", &format!("{what} of"))
-        .replace(&format!("{what} of defrule"), what);
-    e
+/// A variable of a `test` CE that no earlier CE binds is CLIPS's ANALYSIS4,
+/// which names the expression and the CE (counted from 1).
+fn undefined_in_test(e: RuleError, form: &Sexp, scope: &Scope, ce: usize) -> RuleError {
+    fn unbound<'a>(form: &'a Sexp, scope: &Scope) -> Option<&'a str> {
+        match form {
+            Sexp::Atom(Atom::Var(n) | Atom::MultiVar(n), _) => {
+                scope.find(n).is_none().then_some(n.as_str())
+            }
+            Sexp::Atom(..) => None,
+            Sexp::List(items, _) => items.iter().find_map(|i| unbound(i, scope)),
+        }
+    }
+    if e.id != "PRCCODE3" {
+        return e;
+    }
+    let Some(name) = unbound(form, scope) else {
+        return e;
+    };
+    let mut analysis = RuleError::at(
+        e.pos.unwrap_or_default(),
+        "ANALYSIS4",
+        format!(
+            "Variable ?{name} found in the expression {}\nwas referenced in CE #{ce} before being defined.",
+            crate::rules::pretty::flat(form)
+        ),
+    );
+    analysis.echo = Echo::Whole;
+    analysis
 }
 
 fn unsupported(rule: &RuleAst, what: &str) -> RuleError {

@@ -74,6 +74,30 @@ impl SlotDef {
         }
     }
 
+    /// Which of the slot's constraints a value breaks, in the words CLIPS ends
+    /// its CSTRNCHK1 messages with ("does not match the allowed types for slot x").
+    pub fn violated(&self, template: &str, value: &Value) -> Option<(String, RuleError)> {
+        let e = self.check(template, value).err()?;
+        let why = if e.message.contains("its type is") {
+            "does not match the allowed types".to_string()
+        } else if e.message.contains("out of range") {
+            let bound = |b: Option<f64>| match b {
+                Some(x) if x.fract() == 0.0 && x.abs() < 1e15 => format!("{}", x as i64),
+                Some(x) => Value::Float(x).written().to_string(),
+                None => "?VARIABLE".to_string(),
+            };
+            let (lo, hi) = self.range.unwrap_or_default();
+            format!(
+                "does not fall in the allowed range {} to {}",
+                bound(lo),
+                bound(hi)
+            )
+        } else {
+            "does not match the allowed values".to_string()
+        };
+        Some((format!("{why} for slot {}.", self.name), e))
+    }
+
     /// Check a value against the slot's constraints (CLIPS's CSTRNCHK).
     pub fn check(&self, template: &str, value: &Value) -> Result<()> {
         for v in value.fields() {

@@ -4,7 +4,7 @@
 //! escapes, integers and floats in C syntax, `?x`, `$?x`, `?`, `$?`, `?*g*`,
 //! and the constraint connectives `&`, `|`, `~`, `:(`, `=(`.
 
-use super::error::{Pos, RuleError};
+use super::error::{Phase, Pos, RuleError};
 use super::value::Value;
 
 #[derive(Clone, Debug, PartialEq)]
@@ -128,6 +128,46 @@ impl<'a> Reader<'a> {
         }
     }
 
+    /// Skips what follows a command on its line, as CLIPS's batch files do: CLIPS
+    /// reads a command up to the end of the line it ends on and runs only that
+    /// command (commline.c's CompleteCommand). A string may carry the line on. The
+    /// place of the first word skipped, if any.
+    pub fn skip_rest_of_command(&mut self) -> Option<Pos> {
+        let mut skipped = None;
+        while let Some(c) = self.peek() {
+            match c {
+                b'\n' | b'\r' => {
+                    self.bump();
+                    break;
+                }
+                b';' => {
+                    while self.peek().is_some_and(|c| c != b'\n' && c != b'\r') {
+                        self.bump();
+                    }
+                }
+                c if c.is_ascii_whitespace() => {
+                    self.bump();
+                }
+                c => {
+                    skipped.get_or_insert(self.pos());
+                    self.bump();
+                    if c == b'"' {
+                        while let Some(c) = self.bump() {
+                            match c {
+                                b'"' => break,
+                                b'\\' => {
+                                    self.bump();
+                                }
+                                _ => {}
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        skipped
+    }
+
     /// The next complete form, or None at the end of the text.
     pub fn next_form(&mut self) -> Result<Option<Sexp>, RuleError> {
         self.skip_space();
@@ -136,13 +176,17 @@ impl<'a> Reader<'a> {
             None => Ok(None),
             Some(b')') => {
                 self.bump();
-                Err(RuleError::at(pos, "PRNTUTIL2", "unexpected `)`"))
+                let mut e =
+                    RuleError::at(pos, "COMMLINE1", "Expected a '(', constant, or variable");
+                e.phase = Phase::Command;
+                Err(e)
             }
             Some(b'(') => {
                 if self.depth >= MAX_NESTING {
+                    // asmplan's own bound (no CLIPS id): it always stops the run.
                     return Err(RuleError::at(
                         pos,
-                        "PRNTUTIL2",
+                        "",
                         format!("parentheses nested deeper than {MAX_NESTING} levels"),
                     ));
                 }

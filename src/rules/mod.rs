@@ -6,7 +6,8 @@
 //! any one can be read and tested without the ones after it:
 //!
 //! 1. [`value`] and [`error`]: values and CLIPS's numbered messages;
-//! 2. [`lexer`]: text to s-expressions;
+//! 2. [`lexer`]: text to s-expressions, and [`pretty`]: s-expressions laid
+//!    out as CLIPS lays out a construct;
 //! 3. [`ast`]: compiled expressions, facts to assert, rule conditions;
 //! 4. [`modules`] and [`facts`]: defmodules, templates with their slot
 //!    constraints, and the fact-list;
@@ -35,6 +36,7 @@ pub mod logical;
 pub mod modules;
 pub mod network;
 pub mod parser;
+pub mod pretty;
 pub mod router;
 pub mod value;
 

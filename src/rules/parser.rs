@@ -9,7 +9,7 @@ use super::ast::{
     Call, Ce, Expr, FactSpec, Field, Op, Pattern, PatternPart, Query, QueryKind, RuleAst, Target,
     Term, TermKind,
 };
-use super::error::{Pos, Result, RuleError};
+use super::error::{Echo, Pos, Result, RuleError};
 use super::facts::{SlotDef, SlotDefault, Template, Templates};
 use super::lexer::{Atom, Sexp};
 use super::value::Value;
@@ -81,12 +81,22 @@ pub struct Ctx<'a> {
     pub what: &'a str,
 }
 
+/// CLIPS's syntax error for `what`; a detail in parentheses after it, as in
+/// `"if (expected then)"`, is asmplan's hint.
 fn syntax(pos: Pos, what: &str) -> RuleError {
-    RuleError::at(
+    let (what, hint) = match what.split_once(" (") {
+        Some((what, hint)) => (what, Some(hint.trim_end_matches(')'))),
+        None => (what, None),
+    };
+    let e = RuleError::at(
         pos,
         "PRNTUTIL2",
-        format!("Syntax Error: check appropriate syntax for {what}"),
-    )
+        format!("Syntax Error:  Check appropriate syntax for {what}."),
+    );
+    match hint {
+        Some(hint) => e.hint(hint),
+        None => e,
+    }
 }
 
 pub fn expr(ctx: &mut Ctx, scope: &mut Scope, form: &Sexp) -> Result<Expr> {
@@ -109,8 +119,9 @@ pub fn expr(ctx: &mut Ctx, scope: &mut Scope, form: &Sexp) -> Result<Expr> {
                 None if ctx.strict => Err(RuleError::at(
                     *pos,
                     "PRCCODE3",
-                    format!("Undefined variable {name} referenced in {}", ctx.what),
-                )),
+                    format!("Undefined variable {name} referenced in {}.", ctx.what),
+                )
+                .echo(Echo::Whole)),
                 None => Ok(Expr::Local(scope.add(name))),
             },
             Atom::Global(name) => Ok(Expr::Global(Rc::from(name.as_str()))),
@@ -285,7 +296,7 @@ fn call(ctx: &mut Ctx, scope: &mut Scope, name: &str, args: &[Sexp], pos: Pos) -
                 return Err(RuleError::at(
                     pos,
                     "EXPRNPSR3",
-                    format!("Missing function declaration for {name}"),
+                    format!("Missing function declaration for {name}."),
                 ));
             }
             let args = exprs(ctx, scope, args)?;
@@ -417,7 +428,8 @@ pub fn fact_spec(ctx: &mut Ctx, scope: &mut Scope, form: &Sexp) -> Result<FactSp
                 let values = exprs(ctx, scope, &parts[1..])?;
                 if ctx.settings.static_checks {
                     let def = ctx.templates.list[id].slots.get(slot);
-                    check_literal(def, name, &values).map_err(|e| e.or_at(pair.pos()))?;
+                    check_literal(def, name, &values)
+                        .map_err(|e| e.or_at(pair.pos()).echo(Echo::Through(pair.pos())))?;
                 }
                 slots.push((slot, values));
             }
@@ -457,7 +469,14 @@ fn check_literal(def: Option<&SlotDef>, template: &str, values: &[Expr]) -> Resu
             None => return Ok(()),
         }
     };
-    def.check(template, &value)
+    match def.violated(template, &value) {
+        None => Ok(()),
+        Some((why, e)) => Err(RuleError::new(
+            "CSTRNCHK1",
+            format!("A literal slot value found in the assert command\n{why}"),
+        )
+        .hint(e.message.clone())),
+    }
 }
 
 // ---------------------------------------------------------------- constructs
@@ -634,11 +653,9 @@ pub fn defrule(templates: &mut Templates, form: &[Sexp], pos: Pos) -> Result<Rul
         .iter()
         .position(|f| f.symbol() == Some("=>"))
         .ok_or_else(|| {
-            RuleError::at(
-                pos,
-                "PRNTUTIL2",
-                format!("Syntax Error: defrule {name} has no =>"),
-            )
+            syntax(pos, "defrule")
+                .hint(format!("defrule {name} has no =>"))
+                .echo(Echo::Whole)
         })?
         + at;
     // Truth maintenance: the facts this rule asserts last only as long as the
@@ -893,6 +910,11 @@ fn field(atoms: &[Sexp]) -> Result<Field> {
                         .cloned()
                         .ok_or_else(|| syntax(pos, "a return-value constraint"))?,
                 )
+            }
+            // CLIPS reads the `(` and stops there.
+            other @ Sexp::List(..) => {
+                return Err(syntax(other.pos(), "defrule (a list inside a pattern)")
+                    .echo(Echo::Token(other.pos())))
             }
             other => return Err(syntax(other.pos(), "a field constraint")),
         };

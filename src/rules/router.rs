@@ -23,6 +23,10 @@ pub trait Io {
     /// path to the output directory.
     fn open(&mut self, path: &str, router: &str, append: bool) -> std::io::Result<()>;
     fn close(&mut self, router: &str) -> bool;
+    /// A remark for the person running the program, kept out of its output
+    /// (what CLIPS passes over without a word, such as a second command on a
+    /// line). Dropped unless the Io shows it.
+    fn note(&mut self, _text: &str) {}
     /// Flushes everything written; the first write error since the start, if any.
     fn finish(&mut self) -> std::result::Result<(), std::io::Error> {
         Ok(())

@@ -334,7 +334,7 @@ fn constraint_and_sequence_settings_behave_as_in_clips() {
         ),
     ] {
         std::fs::write(dir.path(&format!("{name}.bat")), batch).expect("writing the batch");
-        let run = asmplan(&["rules", &format!("{name}.bat")], &dir.path(""));
+        let run = asmplan(&["rules", "--strict", &format!("{name}.bat")], &dir.path(""));
         assert_eq!(run.code, 1, "{name}: {}", run.stderr);
         assert!(run.stderr.contains("[CSTRNCHK1]"), "{name}: {}", run.stderr);
         assert!(run.stderr.contains(place), "{name}: {}", run.stderr);
@@ -360,7 +360,7 @@ fn a_query_that_feeds_itself_stops_at_the_step_limit() {
         "(do-for-all-facts ((?f nosuch)) TRUE (printout t x crlf))\n(exit)\n",
     )
     .expect("writing the batch");
-    let run = asmplan(&["rules", "unknown.bat"], &dir.path(""));
+    let run = asmplan(&["rules", "--strict", "unknown.bat"], &dir.path(""));
     assert_eq!(run.code, 1, "{}", run.stderr);
     assert!(
         run.stderr
@@ -540,4 +540,87 @@ fn a_latin1_program_prints_its_own_bytes_as_clips_does() {
     );
     assert!(golden.windows(5).any(|w| w == b"se\xf1or"), "{golden:?}");
     assert_eq!(ours.stdout, golden);
+}
+
+/// Error recovery: a batch file and a loaded file with many errors each print
+/// CLIPS's messages (ids, text, blank lines, the `ERROR:` echo of the construct,
+/// the `[PRCCODE4]` lines of a run-time error) on standard output and go on,
+/// as CLIPS does; only the first command of a line runs.
+#[test]
+fn errors_are_printed_as_clips_prints_them_and_the_program_goes_on() {
+    if !have_clips() {
+        return;
+    }
+    let dir = probes(&["errors", "errors-load"]);
+    let batch = std::fs::read_to_string(dir.path("errors.clp")).expect("the probe");
+    same_bytes(&dir, "errors", &batch, "");
+    // Loaded twice: CLIPS watches compilations in load by default, then not.
+    let batch = "(load \"errors-load.clp\")\n(unwatch compilations)\n(clear)\n\
+                 (load \"errors-load.clp\")\n(watch compilations)\n(load \"errors-load.clp\")\n\
+                 (reset)\n(run)\n(facts)\n(exit)\n";
+    same_bytes(&dir, "errors-load", batch, "");
+}
+
+/// `ppdefrule` and its siblings print each construct as CLIPS's pretty-printer
+/// lays it out (the same layout as the `ERROR:` echo of a construct).
+#[test]
+fn ppdef_commands_print_what_clips_prints() {
+    if !have_clips() {
+        return;
+    }
+    let dir = probes(&["pretty"]);
+    let mut batch = String::from("(load* \"pretty.clp\")\n");
+    for (kind, names) in [
+        ("defrule", "s r u v"),
+        ("deftemplate", "f g"),
+        ("deffacts", "d e"),
+        ("defglobal", "g h"),
+        ("deffunction", "ff gg"),
+    ] {
+        for name in names.split(' ') {
+            batch += &format!("(pp{kind} {name})\n");
+        }
+    }
+    batch += "(ppdefrule nosuch)\n(exit)\n";
+    same_bytes(&dir, "pretty", &batch, "");
+}
+
+/// `save-facts` writes the facts one per line as CLIPS does (all of them, or
+/// those of the named templates), into the output directory only; `str-explode`
+/// and `wordp` are CLIPS's old names of `explode$` and `symbolp`.
+#[test]
+fn save_facts_writes_the_file_clips_writes() {
+    if !have_clips() {
+        return;
+    }
+    let dir = Dir::new();
+    let batch = "(deftemplate p (slot x) (multislot y))\n(reset)\n\
+                 (assert (a 1) (b \"x y\") (c 1.5 abc))\n(assert (p (x 1) (y a \"b c\")))\n\
+                 (printout t (save-facts \"all.txt\") crlf)\n\
+                 (printout t (save-facts \"some.txt\" local p a) crlf)\n\
+                 (printout t (str-explode \"a b 1\") (wordp abc) (wordp \"abc\") crlf)\n\
+                 (exit)\n";
+    std::fs::write(dir.path("save.bat"), batch).expect("writing the batch");
+    let golden = clips("save.bat", &dir.path(""), "");
+    let files = ["all.txt", "some.txt"].map(|f| std::fs::read(dir.path(f)).expect("CLIPS's file"));
+    for f in ["all.txt", "some.txt"] {
+        std::fs::remove_file(dir.path(f)).expect("removing CLIPS's file");
+    }
+    let ours = asmplan(&["rules", "--out-dir", ".", "save.bat"], &dir.path(""));
+    assert_eq!(ours.code, 0, "{}", ours.stderr);
+    assert_eq!(ours.stdout, golden);
+    for (f, theirs) in ["all.txt", "some.txt"].iter().zip(files) {
+        let mine = std::fs::read(dir.path(f)).expect("our file");
+        assert_eq!(
+            String::from_utf8_lossy(&mine),
+            String::from_utf8_lossy(&theirs),
+            "{f}"
+        );
+    }
+    // Without an output directory the program is refused, and nothing is written.
+    std::fs::remove_file(dir.path("all.txt")).expect("removing our file");
+    let refused = asmplan(&["rules", "save.bat"], &dir.path(""));
+    assert_eq!(refused.code, 1);
+    assert!(refused.stderr.contains("--out-dir"), "{}", refused.stderr);
+    assert!(!std::path::Path::new(&dir.path("all.txt")).exists());
 }

@@ -101,7 +101,10 @@ fn rules_writes_its_output_whole_or_not_at_all() {
         "bad.clp",
         "(printout t \"partial\" crlf)\n(no-such-function)\n",
     );
-    let run = asmplan(&["rules", "bad.clp", "-o", "out.txt"], dir.tmp.path());
+    let run = asmplan(
+        &["rules", "--strict", "bad.clp", "-o", "out.txt"],
+        dir.tmp.path(),
+    );
     assert_eq!(run.code, 1, "{}", run.stderr);
     assert_eq!(
         std::fs::read_to_string(dir.path("out.txt")).unwrap(),

@@ -10,7 +10,7 @@ fn malformed_clp_names_file_line_and_column() {
         "bad.clp",
         "(defrule ok => (printout t hi crlf))\n\n  (defrule broken (a ?x) =>\n",
     );
-    let run = asmplan(&["rules", "bad.clp"], &dir.path(""));
+    let run = asmplan(&["rules", "--strict", "bad.clp"], &dir.path(""));
     assert_eq!(run.code, 1);
     assert!(run.stderr.contains("bad.clp:3:3:"), "{}", run.stderr);
     assert!(run.stderr.contains("never closed"), "{}", run.stderr);
@@ -24,7 +24,7 @@ fn undefined_rhs_variable_has_clips_error_id() {
         "bad.clp",
         "(defrule r (a ?x)\n  =>\n  (printout t ?y crlf))\n",
     );
-    let run = asmplan(&["rules", "bad.clp"], &dir.path(""));
+    let run = asmplan(&["rules", "--strict", "bad.clp"], &dir.path(""));
     assert_eq!(run.code, 1);
     assert!(
         run.stderr
@@ -38,7 +38,7 @@ fn undefined_rhs_variable_has_clips_error_id() {
 fn unknown_function_and_slot_are_errors() {
     let dir = Dir::new();
     dir.write("f.clp", "(defrule r => (frobnicate 1))\n");
-    let run = asmplan(&["rules", "f.clp"], &dir.path(""));
+    let run = asmplan(&["rules", "--strict", "f.clp"], &dir.path(""));
     assert_eq!(run.code, 1);
     assert!(
         run.stderr
@@ -50,7 +50,7 @@ fn unknown_function_and_slot_are_errors() {
         "s.clp",
         "(deftemplate t (slot a))\n(defrule r (t (b 1)) => )\n",
     );
-    let run = asmplan(&["rules", "s.clp"], &dir.path(""));
+    let run = asmplan(&["rules", "--strict", "s.clp"], &dir.path(""));
     assert_eq!(run.code, 1);
     assert!(
         run.stderr.contains("s.clp:2:15:") && run.stderr.contains("slot b"),
@@ -236,7 +236,7 @@ fn bad_modules_and_logical_ces_name_the_place() {
     ];
     for (text, place, message) in cases {
         dir.write("bad.clp", text);
-        let run = asmplan(&["rules", "bad.clp"], &dir.path(""));
+        let run = asmplan(&["rules", "--strict", "bad.clp"], &dir.path(""));
         assert_eq!(run.code, 1, "{text}: {}", run.stderr);
         assert!(
             run.stderr.contains(&format!("bad.clp:{place}")),
@@ -246,4 +246,53 @@ fn bad_modules_and_logical_ces_name_the_place() {
         assert!(run.stderr.contains(message), "{text}: {}", run.stderr);
         assert!(!run.stderr.contains("panicked"));
     }
+}
+
+/// Without --strict a CLIPS error is printed in the output and the program goes
+/// on (exit 0, the count on stderr); with it the first error stops the program
+/// with its file, line and column and exit 1, and nothing after it runs.
+#[test]
+fn strict_stops_at_the_first_error_and_recovery_goes_on() {
+    let dir = Dir::new();
+    dir.write(
+        "p.bat",
+        "(printout t \"one\" crlf)\n(frobnicate 1)\n(printout t \"two\" crlf)\n\
+         (printout t \"three\" crlf) (printout t \"four\" crlf)\n(exit)\n",
+    );
+    let run = asmplan(&["rules", "p.bat"], &dir.path(""));
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    assert_eq!(
+        run.stdout,
+        "one\n\n[EXPRNPSR3] Missing function declaration for frobnicate.\ntwo\nthree\n"
+    );
+    assert!(run.stderr.contains("p.bat:4:27: not run"), "{}", run.stderr);
+    assert!(run.stderr.contains("after 1 error"), "{}", run.stderr);
+    let strict = asmplan(&["rules", "--strict", "p.bat"], &dir.path(""));
+    assert_eq!(strict.code, 1);
+    assert_eq!(strict.stdout, "one\n");
+    assert!(
+        strict
+            .stderr
+            .contains("p.bat:2:1: [EXPRNPSR3] Missing function declaration for frobnicate."),
+        "{}",
+        strict.stderr
+    );
+}
+
+/// asmplan's own limits stop a program even without --strict.
+#[test]
+fn limits_stop_a_recovering_program() {
+    let dir = Dir::new();
+    dir.write(
+        "loop.bat",
+        "(defrule again ?f <- (n ?x) => (retract ?f) (assert (n (+ ?x 1))))\n\
+         (assert (n 0))\n(run)\n(printout t \"not reached\" crlf)\n",
+    );
+    let run = asmplan(
+        &["rules", "--max-firings", "100", "loop.bat"],
+        &dir.path(""),
+    );
+    assert_eq!(run.code, 1);
+    assert!(run.stderr.contains("--max-firings"), "{}", run.stderr);
+    assert!(!run.stdout.contains("not reached"));
 }

@@ -336,9 +336,12 @@ def rules(name, program, exit, pattern, args=(), seconds=20, **extra):
 
 rules("nested-plus", "(printout t " + "(+ 1 " * 5000 + "0" + ")" * 5000 + " crlf)", 1, "nested deeper")
 rules("nested-parens", "(" * 50000 + ")" * 50000, 1, "nested deeper")
-rules("unclosed", "(printout t " * 20, 1, "never closed")
+# CLIPS waits for the rest of an unclosed form and so prints nothing; asmplan says why.
+rules("unclosed", "(printout t " * 20, 0, "the file ends inside this form")
+rules("unclosed-strict", "(printout t " * 20, 1, "never closed", args=["--strict"])
 rules("batch-self", '(batch "p.clp")', 1, "nested deeper than 32")
-rules("load-self", '(load "p.clp")', 1, "nested deeper than 32|Expected the beginning")
+rules("load-self", '(load "p.clp")', 1, "Expected the beginning", args=["--strict"])
+rules("load-self-recovers", '(load "p.clp")', 0, "went on after 1 error")
 rules("format-precision", '(printout t (format nil "%.2000000000f" 1.0))', 1, "more than 10000")
 rules("format-width", '(printout t (format nil "%2000000000d" 1))', 1, "more than 10000")
 rules("format-width-overflow", '(printout t (format nil "%99999999999999999999999d" 1))', 1, "more than 10000")

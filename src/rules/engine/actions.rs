@@ -6,7 +6,7 @@
 use super::functions::{printed, text};
 use super::Engine;
 use crate::rules::ast::{Expr, Op, Query, QueryKind, Target};
-use crate::rules::error::{Result, RuleError};
+use crate::rules::error::{Result, RuleError, Unwound};
 use crate::rules::value::Value;
 
 /// The deepest nesting of evaluation: expressions within expressions, through
@@ -99,8 +99,12 @@ impl Engine {
             }),
             Expr::Call(call) => {
                 if let Some(op) = call.op {
-                    let a = self.eval(&call.args[0], frame)?;
-                    let b = self.eval(&call.args[1], frame)?;
+                    let a = self
+                        .eval(&call.args[0], frame)
+                        .map_err(|e| returned_false(e, &call.name, 1))?;
+                    let b = self
+                        .eval(&call.args[1], frame)
+                        .map_err(|e| returned_false(e, &call.name, 2))?;
                     if let Some(v) = fast_op(op, &a, &b) {
                         return Ok(v);
                     }
@@ -162,7 +166,9 @@ impl Engine {
                 }
                 let mut args = Vec::with_capacity(call.args.len());
                 for a in &call.args {
-                    let v = self.eval(a, frame)?;
+                    let v = self
+                        .eval(a, frame)
+                        .map_err(|e| returned_false(e, &call.name, args.len() + 1))?;
                     // $?x spliced into the arguments of create$ and friends.
                     match (a, v) {
                         (Expr::MultiLocal(_), Value::Multi(items))
@@ -312,7 +318,7 @@ impl Engine {
                     return Err(RuleError::at(
                         *pos,
                         "PRNTUTIL1",
-                        format!("Unable to find fact f-{id}"),
+                        format!("Unable to find fact f-{id}."),
                     ));
                 };
                 let template = old.template;
@@ -505,13 +511,13 @@ impl Engine {
             return Err(RuleError::new(
                 "ARGACCES4",
                 format!(
-                    "Function {} expected {} {} argument(s), got {}",
+                    "Function {} expected {} {} argument(s)",
                     f.name,
                     if f.rest { "at least" } else { "exactly" },
                     f.required,
-                    args.len()
                 ),
-            ));
+            )
+            .hint(format!("got {}", args.len())));
         }
         self.step()?;
         if self.depth >= self.limits.max_depth {
@@ -531,7 +537,13 @@ impl Engine {
         self.depth += 1;
         let result = self.sequence(&f.body, &mut frame);
         self.depth -= 1;
-        let value = result?;
+        let value = result.map_err(|mut e| {
+            if e.is_recoverable() {
+                e.trail
+                    .push(Unwound::Halted(format!("deffunction {}", f.name)));
+            }
+            e
+        })?;
         Ok(self.returning.take().unwrap_or(value))
     }
 
@@ -561,7 +573,7 @@ impl Engine {
             if !self.retract_fact(id)? && matches!(a, Value::Int(_)) {
                 return Err(RuleError::new(
                     "PRNTUTIL1",
-                    format!("Unable to find fact f-{id}"),
+                    format!("Unable to find fact f-{id}."),
                 ));
             }
         }
@@ -594,6 +606,27 @@ pub(crate) fn fast_op(op: Op, a: &Value, b: &Value) -> Option<Value> {
         Op::Mul => Value::Int(x.checked_mul(*y)?),
         Op::Eq | Op::Neq => unreachable!("handled above"),
     })
+}
+
+/// An error met while evaluating argument `arg` of `function`: where the argument
+/// was a deffunction that stopped, CLIPS gives the function FALSE for it and goes
+/// on, so an arithmetic function reports it as not a number.
+#[cold]
+fn returned_false(mut e: RuleError, function: &str, arg: usize) -> RuleError {
+    let numeric = matches!(
+        function,
+        "+" | "-" | "*" | "/" | "<" | ">" | "<=" | ">=" | "=" | "<>" | "!="
+    );
+    if numeric
+        && e.is_recoverable()
+        && matches!(e.trail.last(), Some(Unwound::Halted(w)) if w.starts_with("deffunction"))
+    {
+        e.trail.push(Unwound::NotANumber {
+            function: function.to_string(),
+            arg,
+        });
+    }
+    e
 }
 
 fn set(frame: &mut Vec<Value>, slot: usize, v: Value) {

@@ -34,10 +34,10 @@ pub const BUILTINS: &[Builtin] = &[
         arity: Arity::AtLeast(2),
         call: |_e, name, a| {
             Ok({
-                let first = num(name, &a[0])?;
+                let first = number(name, 1, &a[0])?;
                 let mut all = true;
-                for v in &a[1..] {
-                    all &= num(name, v)? != first;
+                for (k, v) in a.iter().enumerate().skip(1) {
+                    all &= number(name, k + 1, v)? != first;
                 }
                 Value::bool(all)
             })
@@ -88,9 +88,9 @@ pub const BUILTINS: &[Builtin] = &[
         arity: Arity::AtLeast(1),
         call: |_e, name, a| {
             Ok({
-                let mut acc = num(name, &a[0])?;
-                for v in &a[1..] {
-                    let d = num(name, v)?;
+                let mut acc = number(name, 1, &a[0])?;
+                for (k, v) in a.iter().enumerate().skip(1) {
+                    let d = number(name, k + 1, v)?;
                     if d == 0.0 {
                         return Err(RuleError::new(
                             "PRNTUTIL7",
@@ -227,7 +227,7 @@ pub const BUILTINS: &[Builtin] = &[
         call: |_e, _name, a| Ok(Value::bool(a.first().is_some_and(|v| v.lexeme().is_some()))),
     },
     Builtin {
-        names: &["symbolp"],
+        names: &["symbolp", "wordp"],
         arity: Arity::Own,
         call: |_e, _name, a| Ok(Value::bool(matches!(a.first(), Some(Value::Symbol(_))))),
     },
@@ -449,13 +449,13 @@ pub const BUILTINS: &[Builtin] = &[
         },
     },
     Builtin {
-        names: &["explode$"],
+        names: &["explode$", "str-explode"],
         arity: Arity::Exactly(1),
         call: |_e, name, a| {
             Ok({
                 let s = text(name, &a[0])?;
-                let forms =
-                    crate::rules::lexer::read_all(&s).map_err(|e| RuleError::new("", e.message))?;
+                let forms = crate::rules::lexer::read_all(&s)
+                    .map_err(|e| RuleError::new("", e.message.clone()))?;
                 Value::multi(
                     forms
                         .into_iter()
@@ -684,22 +684,7 @@ pub const BUILTINS: &[Builtin] = &[
                 if !matches!(mode.as_str(), "w" | "a") {
                     return Err(RuleError::new("", format!("open {path}: only the modes \"w\" and \"a\" are supported (files are written into the output directory)")));
                 }
-                let Some(dir) = e.router.out_dir.clone() else {
-                    return Err(RuleError::new(
-                        "",
-                        format!(
-                            "open {path}: writing files needs an output directory (--out-dir DIR)"
-                        ),
-                    ));
-                };
-                let p = std::path::Path::new(&path);
-                if p.is_absolute()
-                    || p.components()
-                        .any(|c| !matches!(c, std::path::Component::Normal(_)))
-                {
-                    return Err(RuleError::new("", format!("open {path}: only plain relative paths inside the output directory are allowed (no absolute paths or ..)")));
-                }
-                let full = format!("{dir}/{path}");
+                let full = output_path(e, name, &path)?;
                 match e.router.io.open(&full, &router, mode == "a") {
                     Ok(()) => {
                         e.router.opened(router);
@@ -708,6 +693,41 @@ pub const BUILTINS: &[Builtin] = &[
                     Err(e) => return Err(RuleError::new("", format!("open {path}: {e}"))),
                 }
             })
+        },
+    },
+    Builtin {
+        names: &["save-facts"],
+        arity: Arity::AtLeast(1),
+        call: |e, name, a| {
+            let path = text(name, &a[0])?;
+            // `local` and `visible` differ only across modules; the templates
+            // named after them choose the facts.
+            let scope = a.get(1).map(|v| text(name, v)).transpose()?;
+            if scope
+                .as_deref()
+                .is_some_and(|s| s != "local" && s != "visible")
+            {
+                return Err(RuleError::new(
+                    "ARGACCES5",
+                    format!("Function {name} expected argument #2 to be of type symbol"),
+                )
+                .hint("local or visible"));
+            }
+            let only = a
+                .iter()
+                .skip(2)
+                .map(|v| text(name, v))
+                .collect::<Result<Vec<_>>>()?;
+            let mut out = String::new();
+            for fact in e.facts.values() {
+                let template = &e.templates.list[fact.template].name;
+                if only.is_empty() || only.iter().any(|t| **t == **template) {
+                    out += &e.fact_text(fact);
+                    out.push('\n');
+                }
+            }
+            write_whole_file(e, name, &path, &out)?;
+            Ok(Value::bool(true))
         },
     },
     Builtin {
@@ -1327,6 +1347,21 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &[
+            "ppdefrule",
+            "ppdeftemplate",
+            "ppdeffacts",
+            "ppdefglobal",
+            "ppdeffunction",
+        ],
+        arity: Arity::Exactly(1),
+        call: |e, name, a| {
+            let construct = text(name, &a[0])?;
+            e.print_construct(name.trim_start_matches("pp"), &construct)?;
+            Ok(Value::Void)
+        },
+    },
+    Builtin {
+        names: &[
             "list-defrules",
             "list-deftemplates",
             "list-deffacts",
@@ -1510,6 +1545,41 @@ fn lookup(name: &str) -> Option<&'static Builtin> {
         .copied()
 }
 
+/// Where `name` (`open`, `save-facts`) may write `path`: a plain relative path in
+/// the output directory, which the program's Io then opens without following
+/// links.
+fn output_path(e: &Engine, name: &str, path: &str) -> Result<String> {
+    let Some(dir) = e.router.out_dir.as_deref() else {
+        return Err(RuleError::new(
+            "",
+            format!("{name} {path}: writing files needs an output directory (--out-dir DIR)"),
+        ));
+    };
+    let p = std::path::Path::new(path);
+    if p.is_absolute()
+        || p.components()
+            .any(|c| !matches!(c, std::path::Component::Normal(_)))
+    {
+        return Err(RuleError::new("", format!("{name} {path}: only plain relative paths inside the output directory are allowed (no absolute paths or ..)")));
+    }
+    Ok(format!("{dir}/{path}"))
+}
+
+/// Write `text` to `path` in the output directory, as `open` would: the same
+/// sandbox, one private router, closed at once.
+fn write_whole_file(e: &mut Engine, name: &str, path: &str, text: &str) -> Result<()> {
+    let full = output_path(e, name, path)?;
+    // A router name no program can write: it starts with a space.
+    let router = format!(" {name}");
+    e.router
+        .io
+        .open(&full, &router, false)
+        .map_err(|why| RuleError::new("", format!("{name} {path}: {why}")))?;
+    e.router.io.write(&router, text);
+    e.router.io.close(&router);
+    Ok(())
+}
+
 fn wrong(name: &str, what: &str, v: &Value) -> RuleError {
     RuleError::new(
         "ARGACCES5",
@@ -1537,6 +1607,17 @@ fn count(name: &str, args: &[Value], min: usize, max: Option<usize>) -> Result<(
         ));
     }
     Ok(())
+}
+
+/// Argument `k` (from 1) of an arithmetic or comparison function, with CLIPS's
+/// message when it is not a number.
+fn number(name: &str, k: usize, v: &Value) -> Result<f64> {
+    v.as_number().ok_or_else(|| {
+        RuleError::new(
+            "ARGACCES5",
+            format!("Function {name} expected argument #{k} to be of type integer or float"),
+        )
+    })
 }
 
 fn num(name: &str, v: &Value) -> Result<f64> {
@@ -1599,14 +1680,14 @@ fn arith(
 ) -> Result<Value> {
     count(name, args, 1, None)?;
     let mut acc = args[0].clone();
-    num(name, &acc)?;
-    for v in &args[1..] {
+    number(name, 1, &acc)?;
+    for (k, v) in args.iter().enumerate().skip(1) {
         acc = match (&acc, v) {
             (Value::Int(a), Value::Int(b)) => match int_op(*a, *b) {
                 Some(r) => Value::Int(r),
                 None => Value::Float(float_op(*a as f64, *b as f64)),
             },
-            _ => Value::Float(float_op(num(name, &acc)?, num(name, v)?)),
+            _ => Value::Float(float_op(number(name, k, &acc)?, number(name, k + 1, v)?)),
         };
     }
     Ok(acc)
@@ -1614,8 +1695,8 @@ fn arith(
 
 fn compare(name: &str, args: &[Value], ok: fn(std::cmp::Ordering) -> bool) -> Result<Value> {
     count(name, args, 1, None)?;
-    for w in args.windows(2) {
-        let (a, b) = (num(name, &w[0])?, num(name, &w[1])?);
+    for (k, w) in args.windows(2).enumerate() {
+        let (a, b) = (number(name, k + 1, &w[0])?, number(name, k + 2, &w[1])?);
         let ord = match (&w[0], &w[1]) {
             (Value::Int(x), Value::Int(y)) => x.cmp(y),
             _ => a.partial_cmp(&b).unwrap_or(std::cmp::Ordering::Equal),

@@ -19,7 +19,7 @@ use rustc_hash::{FxHashMap, FxHashSet};
 use crate::rules::agenda::{Activation, Agenda};
 use crate::rules::analysis::{self, CondKind, Disjunct};
 use crate::rules::ast::{Expr, FactSpec};
-use crate::rules::error::{Result, RuleError};
+use crate::rules::error::{Phase, Result, RuleError, Unwound};
 use crate::rules::facts::{fields_weight, Fact, FactList, FactText, Templates};
 use crate::rules::focus::FocusStack;
 use crate::rules::lexer::{read_all, Sexp};
@@ -157,6 +157,13 @@ pub struct Engine {
     pub(crate) token_pool: Vec<Vec<TokRef>>,
     /// `load` echoes definitions; `batch*` and `load*` do not.
     echo: bool,
+    /// Go on after a CLIPS error, printing it as CLIPS does (`asmplan rules`
+    /// without `--strict`); otherwise the first error ends the run.
+    pub recover: bool,
+    /// The errors printed and gone on after.
+    pub errors_reported: u64,
+    /// What `ppdefrule` and its siblings print, by kind and name ("defrule r").
+    pub(crate) pretty: FxHashMap<String, String>,
     /// `load` printed construct marks (compilations unwatched) and owes a newline.
     marks_printed: bool,
     /// The focus stack ([`crate::rules::focus`]).
@@ -202,6 +209,9 @@ impl Engine {
             candidate_pool: Vec::new(),
             token_pool: Vec::new(),
             echo: false,
+            recover: false,
+            errors_reported: 0,
+            pretty: FxHashMap::default(),
             marks_printed: false,
             focus: FocusStack::main(),
             support: Support::default(),
@@ -691,7 +701,9 @@ impl Engine {
             for e in rhs.iter() {
                 if let Err(e) = self.eval(e, &mut frame) {
                     let mut e = e;
-                    e.message = format!("{} (while firing defrule {name})", e.message);
+                    if e.is_recoverable() {
+                        e.trail.push(Unwound::Halted(format!("defrule {name}")));
+                    }
                     if let Some(file) = &self.rules[act.rule].file {
                         e = e.in_file(file);
                     }
@@ -861,15 +873,79 @@ impl Engine {
 
     // ------------------------------------------------------------ commands
 
-    /// Run every form of a source text as top-level commands (`batch*`).
+    /// Run a source text as top-level commands (`batch*`): as CLIPS does, the first
+    /// command of each line, to the line's end (see
+    /// [`crate::rules::lexer::Reader::skip_rest_of_command`]).
+    ///
+    /// With [`Engine::recover`], a CLIPS error is printed as CLIPS prints it and
+    /// the next command runs; otherwise it ends the batch.
     pub fn batch(&mut self, text: &str) -> Result<Flow> {
         let mut reader = crate::rules::lexer::Reader::new(text);
-        while let Some(form) = reader.next_form()? {
-            if self.command(&form)? == Flow::Exit {
-                return Ok(Flow::Exit);
+        loop {
+            let form = match reader.next_form() {
+                Ok(Some(form)) => form,
+                Ok(None) => return Ok(Flow::Continue),
+                Err(e) if self.recover && e.phase == Phase::Command => {
+                    self.report(&e, None);
+                    reader.skip_rest_of_command();
+                    continue;
+                }
+                Err(e) if self.recover && e.is_recoverable() => {
+                    // Only an unclosed `(` or string ends a file early; CLIPS
+                    // waits for the rest, so it prints nothing.
+                    self.note_at(e.pos, "the file ends inside this form, which is not run");
+                    return Ok(Flow::Continue);
+                }
+                Err(e) => return Err(e),
+            };
+            if let Some(p) = reader.skip_rest_of_command() {
+                self.note_at(
+                    Some(p),
+                    "not run: CLIPS runs only the first command of a line",
+                );
+            }
+            match self.command(&form) {
+                Ok(Flow::Exit) => return Ok(Flow::Exit),
+                Ok(Flow::Continue) => {}
+                Err(e) if self.recover && e.is_recoverable() => {
+                    let construct = form.head().is_some_and(is_construct);
+                    self.report(&e, construct.then_some(&form));
+                }
+                Err(e) => return Err(e),
             }
         }
-        Ok(Flow::Continue)
+    }
+
+    /// Print a CLIPS error as CLIPS does, on its error router (standard output),
+    /// echoing the construct it was found in, and count it.
+    fn report(&mut self, e: &RuleError, construct: Option<&Sexp>) {
+        let mut text = e.clips_text();
+        if let (Phase::Parse, Some(form)) = (e.phase, construct) {
+            let module = self.templates.modules[self.templates.current].name.clone();
+            text.push_str("\nERROR:\n");
+            text.push_str(&crate::rules::pretty::echo(form, &module, e.echo, e.pos));
+            text.push('\n');
+        }
+        self.router.io.write("werror", &text);
+        self.errors_reported += 1;
+    }
+
+    /// [`Engine::batch`] for a named file: errors and notes name it.
+    pub fn batch_file(&mut self, name: &str, text: &str) -> Result<Flow> {
+        let saved = self.loading.replace(Rc::from(name));
+        let result = self.batch(text);
+        self.loading = saved;
+        result.map_err(|e| e.in_file(name))
+    }
+
+    /// A note on the place `pos` of the file being read.
+    fn note_at(&mut self, pos: Option<crate::rules::error::Pos>, what: &str) {
+        let file = self.loading.as_deref().unwrap_or("");
+        let place = pos
+            .map(|p| format!("{}:{}", p.line, p.col))
+            .unwrap_or_default();
+        let text = format!("{file}:{place}: {what}");
+        self.router.io.note(&text);
     }
 
     /// [`Engine::load_text`] for a named file: errors name it, and so do run-time
@@ -882,23 +958,82 @@ impl Engine {
     }
 
     /// Define every construct of a text, echoing as `load` does when `echo`.
+    ///
+    /// With [`Engine::recover`], an error is printed as CLIPS prints it, and
+    /// what follows up to the next construct is passed over, as CLIPS does.
     pub fn load_text(&mut self, text: &str, echo: bool) -> Result<()> {
-        let forms = read_all(text)?;
+        let forms = if self.recover {
+            let mut reader = crate::rules::lexer::Reader::new(text);
+            let mut forms = Vec::new();
+            loop {
+                match reader.next_form() {
+                    Ok(Some(form)) => forms.push(Ok(form)),
+                    Ok(None) => break,
+                    Err(e) if e.phase == Phase::Command => forms.push(Err(e)),
+                    Err(e) if e.is_recoverable() => {
+                        self.note_at(e.pos, "the file ends inside this form, which is not read");
+                        break;
+                    }
+                    Err(e) => return Err(e),
+                }
+            }
+            forms
+        } else {
+            read_all(text)?.into_iter().map(Ok).collect()
+        };
         let saved = self.echo;
         self.echo = echo;
         let result = (|| {
+            // After an error CLIPS looks for the next `(def...` without a word.
+            let mut skipping = false;
             for form in &forms {
-                match form.head() {
-                    Some(h) if h.starts_with("def") => {
-                        self.construct(form)?;
-                    }
-                    _ => {
-                        return Err(RuleError::at(
-                            form.pos(),
+                let construct = match form {
+                    Ok(form) if form.head().is_some_and(is_construct) => form,
+                    other => {
+                        let pos = match other {
+                            Ok(form) => form.pos(),
+                            Err(e) => e.pos.unwrap_or_default(),
+                        };
+                        let e = RuleError::at(
+                            pos,
                             "CSTRCPSR1",
-                            "Expected the beginning of a construct (a file given to load holds only def... forms)",
-                        ))
+                            "Expected the beginning of a construct.",
+                        )
+                        .parsing();
+                        if !self.recover {
+                            return Err(e);
+                        }
+                        if !std::mem::replace(&mut skipping, true) {
+                            self.report(&e, None);
+                        }
+                        continue;
                     }
+                };
+                skipping = false;
+                if let Err(e) = self.construct(construct) {
+                    let e = e.parsing();
+                    if !(self.recover && e.is_recoverable()) {
+                        return Err(e);
+                    }
+                    // CLIPS names the construct before parsing it, except when it
+                    // refuses a redefinition, which it checks first.
+                    let kind = construct.head().unwrap_or("");
+                    if self.echo && !self.watch.compilations && e.id != "CSTRCPSR4" {
+                        self.print_mark(kind);
+                    } else if self.echo && e.id != "CSTRCPSR4" {
+                        let name = construct
+                            .list()
+                            .and_then(|l| l.get(1))
+                            .and_then(Sexp::symbol);
+                        // A defrule's join marks would follow on its line.
+                        let space = if kind == "defrule" { " " } else { "\n" };
+                        self.router.io.write(
+                            "wdialog",
+                            &format!("Defining {kind}: {}{space}", name.unwrap_or("")),
+                        );
+                    }
+                    self.report(&e, Some(construct));
+                    skipping = true;
                 }
             }
             Ok(())
@@ -928,7 +1063,7 @@ impl Engine {
         let result: Result<Flow> = (|| {
             match head {
                 h if h.starts_with("def") => {
-                    self.construct(form)?;
+                    self.construct(form).map_err(RuleError::parsing)?;
                 }
                 "exit" => return Ok(Flow::Exit),
                 "reset" => self.reset()?,
@@ -939,7 +1074,10 @@ impl Engine {
                     let watch = self.watch;
                     let (steps, firings, batch_depth) =
                         (self.steps, self.firings, self.batch_depth);
+                    let (recover, errors, loading) =
+                        (self.recover, self.errors_reported, self.loading.take());
                     *self = Engine::new(io);
+                    (self.recover, self.errors_reported, self.loading) = (recover, errors, loading);
                     // What is watched survives a clear, as in CLIPS; the limits
                     // bound the whole process, so what was spent stays spent.
                     self.limits = limits;
@@ -999,10 +1137,10 @@ impl Engine {
                     })?;
                     self.batch_depth += 1;
                     let r = if head.starts_with("load") {
-                        self.load_text(&text, head == "load")
+                        self.load_file(&path, &text, head == "load")
                             .map(|()| Flow::Continue)
                     } else {
-                        self.batch(&text)
+                        self.batch_file(&path, &text)
                     };
                     self.batch_depth -= 1;
                     let flow = r.map_err(|e| e.in_file(&path))?;
@@ -1022,9 +1160,11 @@ impl Engine {
     /// Evaluate a form at the top level (variables are not errors there).
     pub fn eval_top(&mut self, form: &Sexp) -> Result<Value> {
         let mut scope = Scope::default();
-        let e = self.with_ctx(false, "a command", |ctx| {
-            parser::expr(ctx, &mut scope, form)
-        })?;
+        let e = self
+            .with_ctx(false, "a command", |ctx| {
+                parser::expr(ctx, &mut scope, form)
+            })
+            .map_err(RuleError::parsing)?;
         let mut frame = vec![Value::Void; scope.names.len()];
         let v = self.eval(&e, &mut frame);
         self.returning = None;
@@ -1057,8 +1197,9 @@ impl Engine {
                         return Err(RuleError::at(
                             pos,
                             "CSTRCPSR4",
-                            format!("Cannot redefine deftemplate {name} while it is in use"),
-                        ));
+                            format!("Cannot redefine deftemplate {name} while it is in use."),
+                        )
+                        .echo(crate::rules::error::Echo::Token(items[1].pos())));
                     }
                 }
                 let redefining = self.templates.own(&template.name).is_some();
@@ -1078,7 +1219,7 @@ impl Engine {
                 } else {
                     2
                 };
-                let specs = self.with_ctx(true, &format!("deffacts {name}"), |ctx| {
+                let specs = self.with_ctx(true, "deffacts", |ctx| {
                     items[start..]
                         .iter()
                         .map(|f| parser::fact_spec(ctx, &mut scope, f))
@@ -1120,7 +1261,7 @@ impl Engine {
                         ));
                     }
                     let mut scope = Scope::default();
-                    let e = self.with_ctx(true, "a defglobal", |ctx| {
+                    let e = self.with_ctx(true, "defglobal", |ctx| {
                         parser::expr(ctx, &mut scope, &items[i + 2])
                     })?;
                     let v = self.eval(&e, &mut Vec::new())?;
@@ -1130,20 +1271,51 @@ impl Engine {
                     self.globals.retain(|(n, _)| *n != name);
                     let redefining = self.globals.len() < before;
                     self.globals.push((name.clone(), e));
+                    let module = self.templates.modules[self.templates.current].name.clone();
+                    let value = crate::rules::pretty::flat(&items[i + 2]);
+                    self.pretty.insert(
+                        format!("defglobal {name}"),
+                        format!("(defglobal {module} ?*{name}* = {value})"),
+                    );
                     self.echo_construct("defglobal", &name, redefining, "");
                     i += 3;
                 }
             }
             "defmodule" => self.define_module(items, pos)?,
+            // COOL's constructs are not defined, so CLIPS without COOL reads
+            // them as calls of unknown functions.
             _ => {
                 return Err(RuleError::at(
                     pos,
-                    "",
-                    format!("{head} is outside asmplan's CLIPS subset (no COOL)"),
-                ))
+                    "EXPRNPSR3",
+                    format!("Missing function declaration for {head}."),
+                )
+                .hint("COOL (defclass, definstances, defmessage-handler, defgeneric, defmethod) is outside asmplan's CLIPS subset"))
             }
         }
+        if matches!(head, "deftemplate" | "deffacts" | "defrule" | "deffunction") {
+            let module = self.templates.modules[self.templates.current].name.clone();
+            let text = crate::rules::pretty::construct(form, &module);
+            self.pretty.insert(format!("{head} {name}"), text);
+        }
         Ok(())
+    }
+
+    /// `ppdefrule` and its siblings: the construct as CLIPS prints it.
+    pub(crate) fn print_construct(&mut self, kind: &str, name: &str) -> Result<()> {
+        let bare = split_name(name).1;
+        let defined = self.construct_names(kind).iter().any(|n| &**n == bare);
+        match self.pretty.get(&format!("{kind} {bare}")) {
+            Some(text) if defined => {
+                let text = format!("{text}\n");
+                self.router.io.write("wdisplay", &text);
+                Ok(())
+            }
+            _ => Err(RuleError::new(
+                "PRNTUTIL1",
+                format!("Unable to find {kind} {name}."),
+            )),
+        }
     }
 
     pub(crate) fn echo_definition(&mut self, kind: &str, name: &str) {
@@ -1154,18 +1326,7 @@ impl Engine {
     /// `marks` follows a defrule's name (its joins, `+j` new and `=j` shared).
     pub(crate) fn echo_construct(&mut self, kind: &str, name: &str, redefining: bool, marks: &str) {
         if self.echo && !self.watch.compilations {
-            // Unwatched, `load` prints one character per construct, and a newline
-            // after the file.
-            let mark = match kind {
-                "defrule" => "*",
-                "deftemplate" => "%",
-                "deffacts" => "$",
-                "deffunction" => "!",
-                "defglobal" => ":",
-                _ => "+",
-            };
-            self.router.io.write("wdialog", mark);
-            self.marks_printed = true;
+            self.print_mark(kind);
         } else if self.echo {
             let text = if redefining {
                 format!("\n[CSTRCPSR1] WARNING: Redefining {kind}: {name}{marks}\n")
@@ -1174,6 +1335,21 @@ impl Engine {
             };
             self.router.io.write("wdialog", &text);
         }
+    }
+
+    /// Unwatched, `load` prints one character per construct, and a newline after
+    /// the file.
+    fn print_mark(&mut self, kind: &str) {
+        let mark = match kind {
+            "defrule" => "*",
+            "deftemplate" => "%",
+            "deffacts" => "$",
+            "deffunction" => "!",
+            "defglobal" => ":",
+            _ => "+",
+        };
+        self.router.io.write("wdialog", mark);
+        self.marks_printed = true;
     }
 
     fn define_function(&mut self, items: &[Sexp], pos: crate::rules::error::Pos) -> Result<()> {
@@ -1232,7 +1408,7 @@ impl Engine {
                 body: Vec::new(),
             }),
         );
-        let body = self.with_ctx(true, &format!("deffunction {name}"), |ctx| {
+        let body = self.with_ctx(true, "deffunction", |ctx| {
             items[at + 1..]
                 .iter()
                 .map(|f| parser::expr(ctx, &mut scope, f))
@@ -1272,6 +1448,14 @@ fn default_value(multi: bool, values: Vec<Value>) -> Value {
             .next()
             .unwrap_or_else(|| Value::sym("nil"))
     }
+}
+
+/// The constructs asmplan defines (COOL's are not among them).
+fn is_construct(head: &str) -> bool {
+    matches!(
+        head,
+        "deftemplate" | "deffacts" | "defrule" | "deffunction" | "defglobal" | "defmodule"
+    )
 }
 
 #[cfg(test)]

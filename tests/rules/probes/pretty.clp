@@ -1,0 +1,12 @@
+;; ppdefrule and its siblings: each construct laid out as CLIPS lays it out.
+(deftemplate f "c" (slot x (type INTEGER) (default 3)) (multislot y))
+(deftemplate g)
+(defrule s (a) => )
+(defrule r "comment" (declare (salience 10)) (or (a) (and (b) (c))) (not (d)) (test (> 1 2)) ?f <- (e ?x&~1|2 $?y) (f (x ?x) (y $?z)) (exists (a)) => (printout t "x" crlf) (if (> 1 2) then (printout t 1) else (printout t 2) (printout t 3)) (bind ?x 3) (while (> ?x 1) do (bind ?x (- ?x 1))) (retract ?f))
+(defrule u (f (x 1)) (not (f (x 2))) => (printout t "u" crlf) (printout t (+ 1 (* 2 3)) crlf))
+(defrule v ?f<-(f (x ?x&:(> ?x 1))) (f (x =(+ 1 2))) => (loop-for-count (?i 1 3) do (printout t ?i)) (progn$ (?v (create$ a b)) (printout t ?v)))
+(deffacts d (a 1) (f (x 1)))
+(deffacts e)
+(defglobal ?*g* = 3 ?*h* = (+ 1 2))
+(deffunction ff (?a $?b) "doc" (bind ?a 1) (printout t ?a))
+(deffunction gg ())
