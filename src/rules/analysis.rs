@@ -200,7 +200,7 @@ fn disjuncts(ces: &[Ce]) -> Result<Vec<Vec<Ce>>> {
 
 pub fn analyse(
     templates: &mut Templates,
-    builtin: fn(&str) -> bool,
+    builtin: fn(&str) -> Option<super::ast::Arity>,
     functions: &dyn Fn(&str) -> bool,
     settings: Settings,
     rule: &RuleAst,

@@ -214,3 +214,33 @@ pub struct RuleAst {
     pub rhs: Vec<Sexp>,
     pub pos: Pos,
 }
+
+/// How many arguments a built-in function takes. CLIPS counts them when it reads
+/// the call, and asmplan again when it runs it (a `$?x` spliced in may change the
+/// count). `Own`: the function checks its arguments itself.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Arity {
+    Exactly(usize),
+    AtLeast(usize),
+    Between(usize, usize),
+    Own,
+}
+
+impl Arity {
+    /// CLIPS's message when `name` is called with `n` arguments it does not take.
+    pub fn refuses(self, name: &str, n: usize) -> Option<String> {
+        let (min, max) = match self {
+            Arity::Exactly(k) => (k, Some(k)),
+            Arity::AtLeast(k) => (k, None),
+            Arity::Between(lo, hi) => (lo, Some(hi)),
+            Arity::Own => return None,
+        };
+        let expected = match max {
+            Some(m) if m == min && n != m => format!("exactly {m}"),
+            _ if n < min => format!("at least {min}"),
+            Some(m) if n > m => format!("no more than {m}"),
+            _ => return None,
+        };
+        Some(format!("Function {name} expected {expected} argument(s)"))
+    }
+}

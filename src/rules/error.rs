@@ -18,6 +18,9 @@ pub enum Phase {
     /// While parsing a construct or a command: CLIPS opens with a blank line and,
     /// for a construct, echoes what it had read.
     Parse,
+    /// While counting a call's arguments as it is parsed: no blank line, but a
+    /// construct is echoed.
+    Counted,
     /// While evaluating.
     #[default]
     Run,

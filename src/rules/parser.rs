@@ -6,10 +6,10 @@
 use std::rc::Rc;
 
 use super::ast::{
-    Call, Ce, Expr, FactSpec, Field, Op, Pattern, PatternPart, Query, QueryKind, RuleAst, Target,
-    Term, TermKind,
+    Arity, Call, Ce, Expr, FactSpec, Field, Op, Pattern, PatternPart, Query, QueryKind, RuleAst,
+    Target, Term, TermKind,
 };
-use super::error::{Echo, Pos, Result, RuleError};
+use super::error::{Echo, Phase, Pos, Result, RuleError};
 use super::facts::{SlotDef, SlotDefault, Template, Templates};
 use super::lexer::{Atom, Sexp};
 use super::value::Value;
@@ -71,7 +71,8 @@ impl Default for Settings {
 /// its calls are not compiled to an [`Op`]).
 pub struct Ctx<'a> {
     pub templates: &'a mut Templates,
-    pub builtin: fn(&str) -> bool,
+    /// The arity of a built-in function; None for a name that is not one.
+    pub builtin: fn(&str) -> Option<Arity>,
     pub functions: &'a dyn Fn(&str) -> bool,
     /// How CLIPS's settings say to compile.
     pub settings: Settings,
@@ -292,7 +293,9 @@ fn call(ctx: &mut Ctx, scope: &mut Scope, name: &str, args: &[Sexp], pos: Pos) -
             ))
         }
         _ => {
-            if !(ctx.builtin)(name) && !(ctx.functions)(name) {
+            let users = (ctx.functions)(name);
+            let arity = (ctx.builtin)(name).filter(|_| !users);
+            if arity.is_none() && !users {
                 return Err(RuleError::at(
                     pos,
                     "EXPRNPSR3",
@@ -300,6 +303,16 @@ fn call(ctx: &mut Ctx, scope: &mut Scope, name: &str, args: &[Sexp], pos: Pos) -
                 ));
             }
             let args = exprs(ctx, scope, args)?;
+            // A `$?x` spliced in changes the count when the call runs.
+            let fixed = !args.iter().any(|a| matches!(a, Expr::MultiLocal(_)));
+            if let Some(message) = arity
+                .and_then(|a| a.refuses(name, args.len()))
+                .filter(|_| fixed)
+            {
+                let mut e = RuleError::at(pos, "ARGACCES4", message).echo(Echo::Through(pos));
+                e.phase = Phase::Counted;
+                return Err(e);
+            }
             let spliced = ctx.settings.sequence_operators
                 && args.iter().any(|a| matches!(a, Expr::MultiLocal(_)));
             let op = if (ctx.functions)(name) || spliced {
@@ -549,7 +562,7 @@ pub fn deftemplate(form: &[Sexp], pos: Pos) -> Result<Template> {
                             let mut templates = Templates::default();
                             let mut ctx = Ctx {
                                 templates: &mut templates,
-                                builtin: |_| true,
+                                builtin: |_| Some(Arity::Own),
                                 functions: &|_| true,
                                 settings: Settings::default(),
                                 strict: true,
@@ -580,7 +593,7 @@ pub fn deftemplate(form: &[Sexp], pos: Pos) -> Result<Template> {
                     let mut templates = Templates::default();
                     let mut ctx = Ctx {
                         templates: &mut templates,
-                        builtin: |_| true,
+                        builtin: |_| Some(Arity::Own),
                         functions: &|_| true,
                         settings: Settings::default(),
                         strict: true,

@@ -368,6 +368,10 @@ rules("batch-allowed-dir", '(batch "{outside}/secret.clp")', 0, "", args=["--all
 rules("open-without-out-dir", '(open "x.txt" f "w")', 1, "out-dir")
 rules("open-dotdot", '(open "../x.txt" f "w")', 1, "plain relative", args=["--out-dir", "out"])
 rules("open-absolute", '(open "/tmp/x.txt" f "w")', 1, "plain relative", args=["--out-dir", "out"])
+rules("save-facts-without-out-dir", '(save-facts "x.txt")', 1, "out-dir")
+rules("save-facts-dotdot", '(save-facts "../x.txt")', 1, "plain relative", args=["--out-dir", "out"])
+rules("save-facts-link-file", '(save-facts "l")', 1, "symbolic link",
+      args=["--out-dir", "out"], files=[{"path": "out/l", "link": "{outside}/victim"}])
 rules("open-link-file", '(open "l" f "w") (printout f "PWNED" crlf) (close f)', 1, "symbolic link",
       args=["--out-dir", "out"], files=[{"path": "out/l", "link": "{outside}/victim"}])
 rules("open-link-dir", '(open "ldir/x" f "w") (printout f "PWNED" crlf) (close f)', 1, "symbolic link",

@@ -7,6 +7,7 @@
 
 use super::Engine;
 use crate::rules::agenda::{Strategy, OTHER_STRATEGIES};
+pub use crate::rules::ast::Arity;
 use crate::rules::error::{Result, RuleError};
 use crate::rules::router::read_token;
 use crate::rules::value::{float_text, format_e, format_g, Value};
@@ -26,7 +27,7 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["="],
-        arity: Arity::Own,
+        arity: Arity::AtLeast(2),
         call: |_e, name, a| compare(name, a, |o| o == Equal),
     },
     Builtin {
@@ -45,22 +46,22 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["<"],
-        arity: Arity::Own,
+        arity: Arity::AtLeast(2),
         call: |_e, name, a| compare(name, a, |o| o == Less),
     },
     Builtin {
         names: &["<="],
-        arity: Arity::Own,
+        arity: Arity::AtLeast(2),
         call: |_e, name, a| compare(name, a, |o| o != Greater),
     },
     Builtin {
         names: &[">"],
-        arity: Arity::Own,
+        arity: Arity::AtLeast(2),
         call: |_e, name, a| compare(name, a, |o| o == Greater),
     },
     Builtin {
         names: &[">="],
-        arity: Arity::Own,
+        arity: Arity::AtLeast(2),
         call: |_e, name, a| compare(name, a, |o| o != Less),
     },
     Builtin {
@@ -70,7 +71,7 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["+"],
-        arity: Arity::Own,
+        arity: Arity::AtLeast(2),
         call: |_e, name, a| arith(name, a, i64::checked_add, |x, y| x + y),
     },
     Builtin {
@@ -80,12 +81,12 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["*"],
-        arity: Arity::Own,
+        arity: Arity::AtLeast(2),
         call: |_e, name, a| arith(name, a, i64::checked_mul, |x, y| x * y),
     },
     Builtin {
         names: &["/"],
-        arity: Arity::AtLeast(1),
+        arity: Arity::AtLeast(2),
         call: |_e, name, a| {
             Ok({
                 let mut acc = number(name, 1, &a[0])?;
@@ -693,6 +694,14 @@ pub const BUILTINS: &[Builtin] = &[
                     Err(e) => return Err(RuleError::new("", format!("open {path}: {e}"))),
                 }
             })
+        },
+    },
+    Builtin {
+        names: &["check-syntax"],
+        arity: Arity::Exactly(1),
+        call: |e, name, a| {
+            let source = text(name, &a[0])?;
+            Ok(e.check_syntax(&source))
         },
     },
     Builtin {
@@ -1500,23 +1509,22 @@ pub fn is_function(name: &str) -> bool {
 /// arguments first.
 const SPECIAL_FORMS: &[&str] = &["and", "or"];
 
-/// How many arguments a built-in takes; the dispatcher checks it before the call, with
-/// CLIPS's message. `Own`: the function checks its arguments itself.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Arity {
-    Exactly(usize),
-    AtLeast(usize),
-    Between(usize, usize),
-    Own,
+/// The arity of a built-in function, or None for a name that is not one (the
+/// parser counts a call's arguments with it, as CLIPS does when it reads the call).
+pub fn builtin_arity(name: &str) -> Option<Arity> {
+    if SPECIAL_FORMS.contains(&name) {
+        return Some(Arity::Own);
+    }
+    lookup(name).map(|b| b.arity)
 }
 
 impl Arity {
     fn check(self, name: &str, args: &[Value]) -> Result<()> {
-        match self {
-            Arity::Exactly(n) => count(name, args, n, Some(n)),
-            Arity::AtLeast(n) => count(name, args, n, None),
-            Arity::Between(lo, hi) => count(name, args, lo, Some(hi)),
-            Arity::Own => Ok(()),
+        match self.refuses(name, args.len()) {
+            None => Ok(()),
+            Some(message) => {
+                Err(RuleError::new("ARGACCES4", message).hint(format!("got {}", args.len())))
+            }
         }
     }
 }
@@ -1592,21 +1600,12 @@ fn wrong(name: &str, what: &str, v: &Value) -> RuleError {
 }
 
 fn count(name: &str, args: &[Value], min: usize, max: Option<usize>) -> Result<()> {
-    if args.len() < min || max.is_some_and(|m| args.len() > m) {
-        let expect = match max {
-            Some(m) if m == min => format!("exactly {min}"),
-            Some(m) => format!("{min} to {m}"),
-            None => format!("at least {min}"),
-        };
-        return Err(RuleError::new(
-            "ARGACCES4",
-            format!(
-                "Function {name} expected {expect} argument(s), got {}",
-                args.len()
-            ),
-        ));
-    }
-    Ok(())
+    let arity = match max {
+        Some(m) if m == min => Arity::Exactly(m),
+        Some(m) => Arity::Between(min, m),
+        None => Arity::AtLeast(min),
+    };
+    arity.check(name, args)
 }
 
 /// Argument `k` (from 1) of an arithmetic or comparison function, with CLIPS's
@@ -1850,10 +1849,11 @@ mod tests {
         let mut engine = Engine::new(Box::new(crate::rules::BufferIo::default()));
         let e = engine.builtin("nth$", vec![Value::Int(1)]).unwrap_err();
         assert_eq!(
-            (e.id, e.message.as_str()),
+            (e.id, e.message.as_str(), e.hint.as_deref()),
             (
                 "ARGACCES4",
-                "Function nth$ expected exactly 2 argument(s), got 1"
+                "Function nth$ expected exactly 2 argument(s)",
+                Some("got 1")
             )
         );
         let e = engine.builtin("no-such-function", vec![]).unwrap_err();

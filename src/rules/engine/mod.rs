@@ -30,7 +30,6 @@ use crate::rules::parser::{self, Ctx, Scope, Settings};
 use crate::rules::router::Router;
 pub use crate::rules::router::{BufferIo, Io};
 use crate::rules::value::Value;
-use functions::is_function;
 
 /// Limits on a run, so that no program loops forever.
 #[derive(Clone, Debug)]
@@ -162,6 +161,8 @@ pub struct Engine {
     pub recover: bool,
     /// The errors printed and gone on after.
     pub errors_reported: u64,
+    /// `check-syntax` is reading a construct: parse and check it, define nothing.
+    checking_only: bool,
     /// What `ppdefrule` and its siblings print, by kind and name ("defrule r").
     pub(crate) pretty: FxHashMap<String, String>,
     /// `load` printed construct marks (compilations unwatched) and owes a newline.
@@ -212,6 +213,7 @@ impl Engine {
             recover: false,
             errors_reported: 0,
             pretty: FxHashMap::default(),
+            checking_only: false,
             marks_printed: false,
             focus: FocusStack::main(),
             support: Support::default(),
@@ -425,7 +427,7 @@ impl Engine {
         let functions = self.function_names();
         let disjuncts = analysis::analyse(
             &mut self.templates,
-            is_function,
+            functions::builtin_arity,
             &|n| functions.iter().any(|f| &**f == n),
             self.settings,
             &ast,
@@ -436,7 +438,7 @@ impl Engine {
                 let mut scope = Scope::default();
                 let mut ctx = Ctx {
                     templates: &mut self.templates,
-                    builtin: |_| true,
+                    builtin: |_| Some(crate::rules::ast::Arity::Own),
                     functions: &|_| true,
                     settings: Settings::default(),
                     strict: false,
@@ -458,6 +460,9 @@ impl Engine {
                 }
             }
         };
+        if self.checking_only {
+            return Ok(());
+        }
         let name: Rc<str> = Rc::from(split_name(&ast.name).1);
         let redefining = self.rule_ids.contains_key(&name);
         if let Some(&old) = self.rule_ids.get(&name) {
@@ -627,7 +632,7 @@ impl Engine {
         let known = |n: &str| functions.iter().any(|f| &**f == n);
         let mut ctx = Ctx {
             templates: &mut self.templates,
-            builtin: is_function,
+            builtin: functions::builtin_arity,
             functions: &known,
             settings: self.settings,
             strict,
@@ -919,15 +924,56 @@ impl Engine {
     /// Print a CLIPS error as CLIPS does, on its error router (standard output),
     /// echoing the construct it was found in, and count it.
     fn report(&mut self, e: &RuleError, construct: Option<&Sexp>) {
-        let mut text = e.clips_text();
-        if let (Phase::Parse, Some(form)) = (e.phase, construct) {
-            let module = self.templates.modules[self.templates.current].name.clone();
-            text.push_str("\nERROR:\n");
-            text.push_str(&crate::rules::pretty::echo(form, &module, e.echo, e.pos));
-            text.push('\n');
-        }
+        let text = self.error_text(e, construct);
         self.router.io.write("werror", &text);
         self.errors_reported += 1;
+    }
+
+    /// What CLIPS prints for an error, with the echo of the construct it was
+    /// found in.
+    fn error_text(&self, e: &RuleError, construct: Option<&Sexp>) -> String {
+        let mut text = e.clips_text();
+        if let (Phase::Parse | Phase::Counted, Some(form)) = (e.phase, construct) {
+            let module = &self.templates.modules[self.templates.current].name;
+            text.push_str("\nERROR:\n");
+            text.push_str(&crate::rules::pretty::echo(form, module, e.echo, e.pos));
+            text.push('\n');
+        }
+        text
+    }
+
+    /// `check-syntax`: FALSE when the text reads as a construct or a command
+    /// without error, else CLIPS's pair of the error text, as it would have been
+    /// printed, and FALSE (asmplan gives no warnings). Nothing is defined.
+    pub(crate) fn check_syntax(&mut self, text: &str) -> Value {
+        let module = self.templates.current;
+        let form = match crate::rules::lexer::Reader::new(text).next_form() {
+            Ok(Some(form @ Sexp::List(..))) => form,
+            Ok(_) | Err(_) => return Value::sym("MISSING-LEFT-PARENTHESIS"),
+        };
+        let construct = form.head().is_some_and(is_construct);
+        let result = if construct {
+            self.checking_only = true;
+            let r = self.construct(&form);
+            self.checking_only = false;
+            r
+        } else {
+            let mut scope = Scope::default();
+            self.with_ctx(false, "a command", |ctx| {
+                parser::expr(ctx, &mut scope, &form)
+            })
+            .map(drop)
+        };
+        self.templates.current = module;
+        match result {
+            Ok(()) => Value::bool(false),
+            Err(e) => self.syntax_error(&e.parsing(), construct.then_some(&form)),
+        }
+    }
+
+    fn syntax_error(&self, e: &RuleError, construct: Option<&Sexp>) -> Value {
+        let text = self.error_text(e, construct);
+        Value::multi(vec![Value::string(&text), Value::bool(false)])
     }
 
     /// [`Engine::batch`] for a named file: errors and notes name it.
@@ -1189,6 +1235,9 @@ impl Engine {
         match head {
             "deftemplate" => {
                 let mut template = parser::deftemplate(items, pos)?;
+                if self.checking_only {
+                    return Ok(());
+                }
                 template.name = Rc::from(name.as_str());
                 if let Some(id) = self.templates.own(&template.name) {
                     if self.facts.values().any(|f| f.template == id)
@@ -1225,6 +1274,9 @@ impl Engine {
                         .map(|f| parser::fact_spec(ctx, &mut scope, f))
                         .collect::<Result<Vec<_>>>()
                 })?;
+                if self.checking_only {
+                    return Ok(());
+                }
                 let name: Rc<str> = Rc::from(name.as_str());
                 let module = self.templates.current;
                 let before = self.deffacts.len();
@@ -1264,6 +1316,10 @@ impl Engine {
                     let e = self.with_ctx(true, "defglobal", |ctx| {
                         parser::expr(ctx, &mut scope, &items[i + 2])
                     })?;
+                    if self.checking_only {
+                        i += 3;
+                        continue;
+                    }
                     let v = self.eval(&e, &mut Vec::new())?;
                     let name: Rc<str> = Rc::from(name.as_str());
                     self.global_values.insert(name.clone(), v);
@@ -1281,6 +1337,7 @@ impl Engine {
                     i += 3;
                 }
             }
+            "defmodule" if self.checking_only => return Ok(()),
             "defmodule" => self.define_module(items, pos)?,
             // COOL's constructs are not defined, so CLIPS without COOL reads
             // them as calls of unknown functions.
@@ -1293,7 +1350,9 @@ impl Engine {
                 .hint("COOL (defclass, definstances, defmessage-handler, defgeneric, defmethod) is outside asmplan's CLIPS subset"))
             }
         }
-        if matches!(head, "deftemplate" | "deffacts" | "defrule" | "deffunction") {
+        if !self.checking_only
+            && matches!(head, "deftemplate" | "deffacts" | "defrule" | "deffunction")
+        {
             let module = self.templates.modules[self.templates.current].name.clone();
             let text = crate::rules::pretty::construct(form, &module);
             self.pretty.insert(format!("{head} {name}"), text);
@@ -1397,6 +1456,7 @@ impl Engine {
         let required = scope.names.len() - usize::from(rest);
         let name_rc: Rc<str> = Rc::from(name);
         let redefining = self.functions.contains_key(&name_rc);
+        let old = self.functions.get(&name_rc).cloned();
         // Declare first, so the body may call itself.
         self.functions.insert(
             name_rc.clone(),
@@ -1414,13 +1474,22 @@ impl Engine {
                 .map(|f| parser::expr(ctx, &mut scope, f))
                 .collect::<Result<Vec<_>>>()
         });
-        let body = match body {
-            Ok(b) => b,
-            Err(e) => {
-                self.functions.remove(&name_rc);
-                return Err(e);
+        // A redefinition that fails leaves no deffunction of the name, as in
+        // CLIPS; a check leaves what was there.
+        match old {
+            Some(f) if self.checking_only => {
+                self.functions.insert(name_rc.clone(), f);
             }
-        };
+            _ if body.is_err() || self.checking_only => {
+                self.functions.remove(&name_rc);
+                self.function_order.retain(|n| *n != name_rc);
+            }
+            _ => {}
+        }
+        let body = body?;
+        if self.checking_only {
+            return Ok(());
+        }
         if !self.function_order.contains(&name_rc) {
             self.function_order.push(name_rc.clone());
         }
