@@ -57,6 +57,10 @@ pub struct AlphaSpec {
     /// as text with slots counted from the pattern's first. CLIPS tests
     /// these in the pattern network, so they make the node different.
     pub own_tests: String,
+    /// The same tests as they are run: on the alpha node, before an entry
+    /// is made, as (element, test with slots counted from the first
+    /// element). Their join no longer runs them.
+    pub own: Vec<(usize, Test)>,
 }
 
 #[derive(Clone, Debug)]
@@ -366,6 +370,59 @@ fn own_tests(elems: &[ElemJoin], left: usize) -> String {
     without_positions(&text)
 }
 
+/// Takes out of each element's test the conjuncts that read only this
+/// pattern's elements (slots from `first`, the first element), renumbered
+/// from it, for the alpha node to run. Hash keys are chosen before this, and
+/// the conjuncts that read earlier slots, which keys stand for, stay.
+fn take_own_tests(elems: &mut [ElemJoin], first: usize) -> Vec<(usize, Test)> {
+    let mut own = Vec::new();
+    for (i, e) in elems.iter_mut().enumerate() {
+        let Some(test) = e.test.take() else {
+            continue;
+        };
+        let conjuncts = match test {
+            Test::And(ts) => ts,
+            t => vec![t],
+        };
+        let mut rest = Vec::new();
+        for t in conjuncts {
+            let mut slots = Vec::new();
+            test_slots(&t, &mut slots);
+            if slots.iter().all(|&s| s >= first) && shiftable_test(&t) {
+                let mut t = t;
+                shift_test(&mut t, first);
+                own.push((i, t));
+            } else {
+                rest.push(t);
+            }
+        }
+        e.test = match rest.len() {
+            0 => None,
+            1 => rest.pop(),
+            _ => Some(Test::And(rest)),
+        };
+    }
+    own
+}
+
+/// Whether [`shift_test`] renumbers every slot the test reads.
+fn shiftable_test(t: &Test) -> bool {
+    fn shiftable(e: &Expr) -> bool {
+        match e {
+            Expr::Const(_) | Expr::Global(_) | Expr::Local(_) | Expr::MultiLocal(_) => true,
+            Expr::Call(c) => c.args.iter().all(shiftable),
+            Expr::If(c, a, b) => shiftable(c) && a.iter().chain(b.iter()).all(shiftable),
+            _ => false,
+        }
+    }
+    match t {
+        Test::Literal(_) | Test::Var(_) => true,
+        Test::Predicate(e) | Test::ReturnValue(e) => shiftable(e),
+        Test::Not(t) => shiftable_test(t),
+        Test::And(ts) | Test::Or(ts) => ts.iter().all(shiftable_test),
+    }
+}
+
 /// Renumber the slots a test reads, counting from `by`.
 fn shift_test(t: &mut Test, by: usize) {
     match t {
@@ -619,12 +676,25 @@ fn pattern(ctx: &mut Ctx, scope: &mut Scope, p: &Pattern, kind: CondKind) -> Res
     };
     // The element layout: every single slot of the template in slot order
     // (mentioned or not), then the elements of each mentioned multislot.
+    // A multislot of a deftemplate given as a bare `$?` is not mentioned:
+    // it tests and binds nothing, and CLIPS shares such a pattern with one
+    // that leaves the slot out.
     let template = &ctx.templates.list[p.template];
+    let parts: Vec<&PatternPart> = p
+        .parts
+        .iter()
+        .filter(|part| match part {
+            PatternPart::Multi(_, fields) => {
+                template.implied
+                    || !matches!(fields.as_slice(), [f] if f.multi && f.bind.is_none() && f.alternatives.is_empty())
+            }
+            PatternPart::Single(..) => true,
+        })
+        .collect();
     let singles: Vec<usize> = (0..template.slots.len())
         .filter(|&s| !template.slots[s].multi)
         .collect();
-    let n_multi: usize = p
-        .parts
+    let n_multi: usize = parts
         .iter()
         .map(|part| match part {
             PatternPart::Multi(_, fields) => fields.len(),
@@ -646,7 +716,7 @@ fn pattern(ctx: &mut Ctx, scope: &mut Scope, p: &Pattern, kind: CondKind) -> Res
     let mut single_tests: Vec<Option<Test>> = vec![None; singles.len()];
     let mut next_multi = singles.len();
     let mut multis = Vec::new();
-    for part in &p.parts {
+    for part in parts {
         match part {
             PatternPart::Single(slot, f) => {
                 let k = singles
@@ -713,6 +783,7 @@ fn pattern(ctx: &mut Ctx, scope: &mut Scope, p: &Pattern, kind: CondKind) -> Res
             parts,
             right_hash: keys.iter().map(|&(_, elem)| elem).collect(),
             own_tests: own_tests(&elems, left),
+            own: take_own_tests(&mut elems, left + usize::from(address.is_some())),
         }),
         address,
         elems,

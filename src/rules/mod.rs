@@ -13,7 +13,8 @@
 //!    constraints, and the fact-list;
 //! 5. [`parser`]: s-expressions to constructs and expressions;
 //! 6. [`analysis`]: a rule's conditions as the network's joins and tests;
-//! 7. [`network`]: the Rete network's memories and tokens;
+//! 7. [`network`]: the Rete network's memories and tokens, and
+//!    [`alpha_index`]: which of its alpha nodes a new fact visits;
 //! 8. [`agenda`], [`focus`] and [`logical`]: activations in strategy order,
 //!    the focus stack, and the supports of truth maintenance;
 //! 9. [`router`]: the logical names, standard input and files;
@@ -25,6 +26,7 @@
 //!     function, a deffunction that asserts included.
 
 pub mod agenda;
+pub mod alpha_index;
 pub mod analysis;
 pub mod ast;
 pub mod engine;

@@ -9,6 +9,7 @@ use std::hash::{Hash, Hasher};
 
 use rustc_hash::{FxHashMap, FxHashSet, FxHasher};
 
+use super::alpha_index::{NodeKeys, TemplateAlphas};
 use super::analysis::{AlphaPart, AlphaSpec, CondKind, Condition};
 use super::value::Value;
 
@@ -32,6 +33,8 @@ pub struct AlphaNode {
     pub spec: Rc<AlphaSpec>,
     /// Joins fed by this node from the right, in creation order.
     pub joins: Vec<JoinId>,
+    /// Its constants and its place in the pattern network's order.
+    pub keys: NodeKeys,
     /// Live entries in insertion order (lazily cleaned).
     pub entries: Vec<EntryId>,
     /// The alpha memory, bucketed by the spec's `right_hash` elements: the
@@ -225,8 +228,8 @@ impl Token {
 pub struct Network {
     pub alphas: Vec<AlphaNode>,
     alpha_by_key: FxHashMap<String, AlphaId>,
-    /// Alpha nodes per template, in creation order.
-    pub alphas_of_template: FxHashMap<usize, Vec<AlphaId>>,
+    /// Alpha nodes per template, with the index of their constants.
+    pub alphas_of_template: FxHashMap<usize, TemplateAlphas>,
     pub joins: Vec<Join>,
     join_by_key: FxHashMap<(Option<JoinId>, String), JoinId>,
     pub entries: Vec<Entry>,
@@ -285,6 +288,7 @@ impl Network {
         let id = self.alphas.len();
         self.alphas.push(AlphaNode {
             spec: Rc::new(spec.clone()),
+            keys: NodeKeys::of(spec),
             joins: Vec::new(),
             entries: Vec::new(),
             memory: Memory::default(),
@@ -295,6 +299,16 @@ impl Network {
             .or_default()
             .push(id);
         (id, true, false)
+    }
+
+    /// The alpha nodes a fact of a template with these fields visits,
+    /// in the pattern network's order ([`TemplateAlphas::visited`]).
+    pub fn alphas_visited(&mut self, template: usize, fields: &[Value]) -> Vec<AlphaId> {
+        let Some(of_template) = self.alphas_of_template.get_mut(&template) else {
+            return Vec::new();
+        };
+        let alphas = &self.alphas;
+        of_template.visited(fields, &|a| &alphas[a].keys)
     }
 
     /// The join for a condition under a parent, and whether it is new.

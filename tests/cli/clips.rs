@@ -218,6 +218,7 @@ fn probes_print_what_clips_prints() {
         "eval",
         "sort",
         "watch-calls",
+        "constants",
     ]);
     for name in ["sharing", "functions"] {
         let batch = format!("(load \"{name}.clp\")\n(reset)\n(facts)\n(run)\n(exit)\n");
@@ -264,6 +265,13 @@ fn probes_print_what_clips_prints() {
     same_bytes(&dir, "sort", &load_reset_run("sort.clp"), "");
     let batch = "(load \"watch-calls.clp\")\n(reset)\n(assert (go))\n(run)\n(facts)\n(exit)\n";
     same_bytes(&dir, "watch-calls", batch, "");
+    // Rules defined after their facts exist fill their memories from them.
+    let batch = "(load \"constants.clp\")\n(watch activations)\n(reset)\n(run)\n(unwatch all)\n\
+                 (assert (data (index 0) (value 5) (kind p)) (pair 2 5))\n\
+                 (defrule late-5 (data (index 0) (value 5)) => (printout t \"late-5\" crlf))\n\
+                 (defrule late-pair (pair 2 ?x) => (printout t \"late-pair \" ?x crlf))\n\
+                 (run)\n(assert (data2 (index 1) (value 5) (kind p) (tags 1 2)))\n(run)\n(facts)\n(exit)\n";
+    same_bytes(&dir, "constants", batch, "");
 }
 
 /// The fact-set query functions, with `?f:slot`, against CLIPS 6.30. The

@@ -1,6 +1,7 @@
 //! Incremental matching: how an asserted or retracted fact flows through
 //! the network, in the order CLIPS 6.30 creates activations (drive.c):
-//! a fact visits the newest alpha node first; a node feeds its newest join
+//! a fact visits the alpha nodes in the pattern network's order
+//! ([`crate::rules::alpha_index`]); a node feeds its newest join
 //! first; a fact arriving from the right pairs with the newest partial
 //! matches first; a partial match arriving from the left pairs with the
 //! oldest facts first; `not` and `exists` activate when they become true.
@@ -118,8 +119,28 @@ fn segment(
 }
 
 impl Engine {
-    /// Constant tests need no bindings; they still may call functions.
-    fn alpha_entries_for(&mut self, spec: &AlphaSpec, fact: &Fact) -> Result<Vec<Vec<Value>>> {
+    /// The entries of a fact in an alpha node. Constant tests need no
+    /// bindings; they still may call functions, but the constants checked
+    /// first call none.
+    fn alpha_entries_for(&mut self, alpha: usize, fact: &Fact) -> Result<Vec<Vec<Value>>> {
+        let node = &self.net.alphas[alpha];
+        if node
+            .keys
+            .constants
+            .iter()
+            .any(|(place, v)| place.of(&fact.fields) != Some(v))
+        {
+            return Ok(Vec::new());
+        }
+        let spec = node.spec.clone();
+        let spec = &*spec;
+        if let Some(pass) = whole_fact_test(spec, fact) {
+            return Ok(if pass {
+                vec![fact.fields.to_vec()]
+            } else {
+                Vec::new()
+            });
+        }
         let mut error = None;
         let mut env = Vec::new();
         let matches = alpha_matches(
@@ -133,23 +154,44 @@ impl Engine {
                 }
             },
         );
-        match error {
-            Some(e) => Err(e),
-            None => Ok(matches),
+        if let Some(e) = error {
+            return Err(e);
         }
+        if spec.own.is_empty() {
+            return Ok(matches);
+        }
+        let mut kept = Vec::with_capacity(matches.len());
+        for values in matches {
+            if self.own_tests_pass(&spec.own, &values)? {
+                kept.push(values);
+            }
+        }
+        Ok(kept)
+    }
+
+    /// Whether an alpha match passes the tests that read only its own
+    /// elements (the frame is its values, so slots count from the first).
+    fn own_tests_pass(&mut self, own: &[(usize, Test)], values: &[Value]) -> Result<bool> {
+        let mut env = values.to_vec();
+        for (i, t) in own {
+            if !self.field_test(t, &values[*i], &mut env)? {
+                return Ok(false);
+            }
+        }
+        Ok(true)
     }
 
     /// Fill a new alpha node's memory from the facts already asserted.
     pub(crate) fn prime_alpha(&mut self, alpha: usize) -> Result<()> {
-        let spec = self.net.alphas[alpha].spec.clone();
+        let template = self.net.alphas[alpha].spec.template;
         let facts: Vec<Fact> = self
             .facts
             .values()
-            .filter(|f| f.template == spec.template)
+            .filter(|f| f.template == template)
             .cloned()
             .collect();
         for fact in facts {
-            for values in self.alpha_entries_for(&spec, &fact)?.into_iter().rev() {
+            for values in self.alpha_entries_for(alpha, &fact)?.into_iter().rev() {
                 self.net.new_entry(fact.id, alpha, Rc::from(values));
             }
         }
@@ -159,7 +201,6 @@ impl Engine {
     /// Recompute the values of a node's live entries after it started
     /// keeping segments it used to skip (same facts, same match order).
     pub(crate) fn rekeep_alpha(&mut self, alpha: usize) -> Result<()> {
-        let spec = self.net.alphas[alpha].spec.clone();
         let facts: Vec<Fact> = self.facts.values().cloned().collect();
         for fact in facts {
             let Some(entries) = self.net.fact_entries.get(&fact.id) else {
@@ -173,7 +214,7 @@ impl Engine {
             if mine.is_empty() {
                 continue;
             }
-            let matches = self.alpha_entries_for(&spec, &fact)?;
+            let matches = self.alpha_entries_for(alpha, &fact)?;
             for (e, values) in mine.into_iter().zip(matches.into_iter().rev()) {
                 self.net.entries[e].values = Rc::from(values);
             }
@@ -207,15 +248,8 @@ impl Engine {
 
     /// Send a new fact through the network.
     pub(crate) fn match_assert(&mut self, fact: &Fact) -> Result<()> {
-        let alphas = self
-            .net
-            .alphas_of_template
-            .get(&fact.template)
-            .cloned()
-            .unwrap_or_default();
-        for &a in alphas.iter().rev() {
-            let spec = self.net.alphas[a].spec.clone();
-            for values in self.alpha_entries_for(&spec, fact)?.into_iter().rev() {
+        for a in self.net.alphas_visited(fact.template, &fact.fields) {
+            for values in self.alpha_entries_for(a, fact)?.into_iter().rev() {
                 let e = self.net.new_entry(fact.id, a, Rc::from(values));
                 let joins = self.net.alphas[a].joins.clone();
                 for &j in joins.iter().rev() {
@@ -455,9 +489,19 @@ impl Engine {
                 }
             }
         }
-        if matches!(cond.kind, CondKind::Positive | CondKind::Top) && !cond.tests.is_empty() {
-            own.push(env);
-            return self.cond_tests(cond, env);
+        if matches!(cond.kind, CondKind::Positive | CondKind::Top) {
+            for t in &cond.tests {
+                let pass = match quick_predicate(t, env, &own) {
+                    Some(pass) => pass,
+                    None => {
+                        own.push(env);
+                        self.eval(t, env)?.is_true()
+                    }
+                };
+                if !pass {
+                    return Ok(false);
+                }
+            }
         }
         Ok(true)
     }
@@ -786,6 +830,39 @@ fn quick_test(t: &Test, v: &Value, env: &[Value], own: &Own) -> Option<bool> {
         }
         _ => None,
     }
+}
+
+/// The alpha tests of a fact of a template without multislots, decided on
+/// its fields in place (its one match is its fields, in slot order); None
+/// when the template has multislots or a test needs the evaluator.
+fn whole_fact_test(spec: &AlphaSpec, fact: &Fact) -> Option<bool> {
+    let fields = &fact.fields[..];
+    if spec.parts.len() != fields.len() {
+        return None;
+    }
+    let own = Own {
+        base: 0,
+        address: false,
+        fact: fact.id,
+        values: fields,
+        pushed: false,
+    };
+    let mut pass = true;
+    for (i, part) in spec.parts.iter().enumerate() {
+        let AlphaPart::Single(slot, test) = part else {
+            return None;
+        };
+        if *slot != i {
+            return None;
+        }
+        if let Some(t) = test {
+            pass = pass && quick_test(t, &fields[i], &[], &own)?;
+        }
+    }
+    for (i, t) in &spec.own {
+        pass = pass && quick_test(t, &fields[*i], &[], &own)?;
+    }
+    Some(pass)
 }
 
 /// The key of a left token in a join's memories: a hash of the left
