@@ -5,16 +5,27 @@
 # the ratio (asmplan / CLIPS), each the median of ROUNDS runs (default 5;
 # the workloads run once, as CLIPS takes about six minutes at N = 10000).
 #
-#   cargo build --release --examples && benches/compare-clips.sh [ROUNDS] [PATTERN]
+#   cargo build --release --examples && benches/compare-clips.sh [--with FOLDER] [ROUNDS] [PATTERN]
 #
 # PATTERN (a shell glob, default '*') picks programs by name, for example
 # 'sudoku-*' or '[!w]*' (all but the workloads).
+# --with FOLDER adds the classic benchmarks found anywhere under FOLDER, which
+# holds copies of other people's repositories (not part of asmplan): the
+# manners*.bat and waltz*.bat of smarr/CLIPS's examples, each run unchanged
+# in its own folder (with an (exit) after it, where CLIPS would otherwise
+# wait at its prompt), and river.clp and constant-*.clp of noxdafox/clips's
+# examples/benchmarks, each loaded, reset and run.
 # With PEER=path/to/another/asmplan, that binary runs in CLIPS's place, so two
 # builds are timed against each other (a change that must keep the speed);
 # the outputs must then be the same bytes too.
 # Needs Debian's clips and clips-common. Outputs are also compared byte for
 # byte; a difference is reported and fails the script.
 set -euo pipefail
+with=""
+if [ "${1:-}" = --with ]; then
+  with=$(cd "${2:?--with needs a folder}" && pwd)
+  shift 2
+fi
 rounds=${1:-5}
 pattern=${2:-*}
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -58,6 +69,23 @@ for n in 1000 10000; do
   "$workload" "$n" > "workload-$n.bat"; : > "workload-$n.in"; programs+=("workload-$n")
 done
 
+# Programs from --with: each runs in a copy of its own folder.
+declare -A dir_of=()
+if [ -n "$with" ]; then
+  while IFS= read -r f; do
+    name=$(basename "$f" .bat); home="ext-$(basename "$(dirname "$f")")"
+    [ -d "$home" ] || cp -r "$(dirname "$f")" "$home"
+    { cat "$f"; printf '\n(exit)\n'; } > "$home/$name-run.bat"
+    programs+=("$name"); dir_of[$name]="$home"; : > "$home/$name-run.in"
+  done < <(find "$with" \( -name 'manners*.bat' -o -name 'waltz*.bat' \) | sort -V)
+  while IFS= read -r f; do
+    name=$(basename "$f" .clp); home="ext-$(basename "$(dirname "$f")")"
+    [ -d "$home" ] || cp -r "$(dirname "$f")" "$home"
+    lrr "$name.clp" > "$home/$name-run.bat"
+    programs+=("$name"); dir_of[$name]="$home"; : > "$home/$name-run.in"
+  done < <(find "$with" \( -name river.clp -o -name 'constant-[cpt]-*.clp' \) | sort -V)
+fi
+
 now() { date +%s.%N; }
 median() { printf '%s\n' "$@" | sort -n | awk '{v[NR]=$1} END {print v[int((NR+1)/2)]}'; }
 status=0
@@ -69,14 +97,17 @@ for p in "${programs[@]}"; do
   c=(); a=()
   n=$rounds
   case $p in workload-*) n=1 ;; esac # CLIPS needs minutes at N = 10000
+  home=${dir_of[$p]:-.}; b=$p; [ "$home" = . ] || b=$p-run
   for _ in $(seq "$n"); do
     s=$(now)
-    if [ -n "$peer" ]; then "$peer" rules "$p.bat" < "$p.in" > "$p.clips"; else clips -f2 "$p.bat" < "$p.in" > "$p.clips"; fi
+    if [ -n "$peer" ]; then (cd "$home" && "$peer" rules "$b.bat" < "$b.in" > "$b.clips")
+    else (cd "$home" && clips -f2 "$b.bat" < "$b.in" > "$b.clips"); fi
     e=$(now); c+=("$(echo "$e - $s" | bc)")
-    s=$(now); "$asmplan" rules "$p.bat" < "$p.in" > "$p.ours"; e=$(now); a+=("$(echo "$e - $s" | bc)")
+    s=$(now); (cd "$home" && "$asmplan" rules "$b.bat" < "$b.in" > "$b.ours"); e=$(now)
+    a+=("$(echo "$e - $s" | bc)")
   done
   cm=$(median "${c[@]}"); am=$(median "${a[@]}")
-  same=""; cmp -s "$p.clips" "$p.ours" || { same="  OUTPUT DIFFERS"; status=1; }
+  same=""; cmp -s "$home/$b.clips" "$home/$b.ours" || { same="  OUTPUT DIFFERS"; status=1; }
   printf '%-22s %10.3f %10.3f %7.2f%s\n' "$p" "$cm" "$am" "$(echo "$am / $cm" | bc -l)" "$same"
 done
 exit $status

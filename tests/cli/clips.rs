@@ -219,6 +219,7 @@ fn probes_print_what_clips_prints() {
         "sort",
         "watch-calls",
         "constants",
+        "statistics",
     ]);
     for name in ["sharing", "functions"] {
         let batch = format!("(load \"{name}.clp\")\n(reset)\n(facts)\n(run)\n(exit)\n");
@@ -272,6 +273,12 @@ fn probes_print_what_clips_prints() {
                  (defrule late-pair (pair 2 ?x) => (printout t \"late-pair \" ?x crlf))\n\
                  (run)\n(assert (data2 (index 1) (value 5) (kind p) (tags 1 2)))\n(run)\n(facts)\n(exit)\n";
     same_bytes(&dir, "constants", batch, "");
+    let batch = "(watch statistics)\n(run)\n(load \"statistics.clp\")\n(assert (x 0))\n(run)\n\
+                 (run)\n(reset)\n(assert (x 0))\n(run 3)\n(focus OTHER)\n(run)\n(unwatch statistics)\n\
+                 (run)\n(watch all)\n(unwatch activations)\n(unwatch facts)\n(unwatch rules)\n\
+                 (unwatch focus)\n(unwatch instances)\n(unwatch messages)\n(unwatch message-handlers)\n\
+                 (reset)\n(run)\n(exit)\n";
+    same_bytes(&dir, "statistics", batch, "");
 }
 
 /// The fact-set query functions, with `?f:slot`, against CLIPS 6.30. The

@@ -78,6 +78,54 @@ pub struct Watch {
     pub activations: bool,
     pub compilations: bool,
     pub focus: bool,
+    pub statistics: bool,
+}
+
+/// What `(watch statistics)` reports after a run: the rules fired, and the
+/// facts and activations, counted when the run starts and after each firing
+/// (CLIPS's EnvRun), as mean and maximum.
+struct RunStatistics {
+    counts: u64,
+    facts: (u64, u64),
+    activations: (u64, u64),
+}
+
+impl RunStatistics {
+    fn new() -> RunStatistics {
+        RunStatistics {
+            counts: 0,
+            facts: (0, 0),
+            activations: (0, 0),
+        }
+    }
+
+    fn count(&mut self, facts: usize, activations: usize) {
+        self.counts += 1;
+        for (sum_max, n) in [
+            (&mut self.facts, facts),
+            (&mut self.activations, activations),
+        ] {
+            sum_max.0 += n as u64;
+            sum_max.1 = sum_max.1.max(n as u64);
+        }
+    }
+
+    /// CLIPS's lines. Debian's CLIPS 6.30 prints no run time (its build has
+    /// no timer), which keeps the lines the same from run to run. CLIPS's
+    /// object system always holds its initial-object instance; asmplan has
+    /// no objects and prints the line CLIPS prints for that one instance.
+    fn text(&self, fired: u64) -> String {
+        let mean = |sum: u64| (sum as f64 / self.counts.max(1) as f64 + 0.5) as u64;
+        format!(
+            "{fired} rules fired\n{} mean number of facts ({} maximum).\n\
+             1 mean number of instances (1 maximum).\n\
+             {} mean number of activations ({} maximum).\n",
+            mean(self.facts.0),
+            self.facts.1,
+            mean(self.activations.0),
+            self.activations.1
+        )
+    }
 }
 
 pub struct Rule {
@@ -651,6 +699,10 @@ impl Engine {
     pub fn run(&mut self, limit: Option<i64>) -> Result<u64> {
         self.halted = false;
         let mut fired = 0u64;
+        let mut statistics = self.watch.statistics.then(RunStatistics::new);
+        if let Some(s) = &mut statistics {
+            s.count(self.facts.len(), self.agenda.len());
+        }
         if self.focus.is_empty() {
             self.focus_on(0);
         }
@@ -727,6 +779,12 @@ impl Engine {
             if std::mem::take(&mut self.focus.returned) {
                 self.remove_focus(self.rules[act.rule].module);
             }
+            if let Some(s) = &mut statistics {
+                s.count(self.facts.len(), self.agenda.len());
+            }
+        }
+        if let Some(s) = statistics {
+            self.router.io.write("wdialog", &s.text(fired));
         }
         Ok(fired)
     }
@@ -843,10 +901,12 @@ impl Engine {
                     activations: on,
                     compilations: on,
                     focus: on,
+                    statistics: on,
                 };
             }
-            "statistics" | "globals" | "deffunctions" | "generic-functions" | "methods"
-            | "instances" | "slots" | "messages" | "message-handlers" => {}
+            "statistics" => self.watch.statistics = on,
+            "globals" | "deffunctions" | "generic-functions" | "methods" | "instances"
+            | "slots" | "messages" | "message-handlers" => {}
             other => {
                 return Err(RuleError::new(
                     "ARGACCES2",
