@@ -1,114 +1,228 @@
-//! The agendas (CLIPS 6.30's strategy.c): higher salience first; among equal
-//! salience, by the strategy, the most recently created activation first (depth,
-//! the default) or the oldest first (breadth).
+//! The agendas (CLIPS 6.30's crstrtgy.c): higher salience first; among equal
+//! salience, by the strategy:
+//! - depth (the default): the newest activation first;
+//! - breadth: the oldest first;
+//! - lex: by the recency of the facts matched, most recent first (OPS5's
+//!   LEX): their time tags sorted newest first and compared one by one, a
+//!   longer list first where one begins the other, then the more complex
+//!   rule, then the oldest activation;
+//! - mea: as lex, but first by the recency of the fact that the first
+//!   pattern matched;
+//! - complexity / simplicity: the more / less complex rule first
+//!   ([`crate::rules::analysis::Disjunct::complexity`]), then the oldest;
+//! - random: by a number the C library's `rand()` gave the activation when
+//!   it was made, then the oldest.
+//!
+//! CLIPS places each new activation by walking its list; asmplan keeps each
+//! agenda sorted by a key that gives the same order.
 
 use std::cmp::Reverse;
 use std::collections::BTreeMap;
+use std::rc::Rc;
+
+use rustc_hash::FxHashMap;
 
 use super::network::TokRef;
 
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct Activation {
     pub rule: usize,
     pub disjunct: usize,
     pub token: TokRef,
+    /// The rule's complexity, for lex, mea, complexity and simplicity.
+    pub complexity: u32,
+    /// Its `rand()` number, drawn when it was made (CLIPS draws one for
+    /// every activation, whatever the strategy).
+    pub random: i32,
+    /// The recency of what it matched, for lex and mea: filled when the
+    /// strategy needs it.
+    pub recency: Option<Rc<Recency>>,
 }
 
-/// One module's agenda: activations by (salience, creation), next first.
-type Queue = BTreeMap<(Reverse<i32>, Reverse<u64>), Activation>;
+/// The time tags of the facts an activation matched (0 for a pattern that
+/// matched none, as `not`), newest first, and the first pattern's.
+#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub struct Recency {
+    pub first: Option<u64>,
+    pub sorted: Vec<u64>,
+}
+
+impl Recency {
+    /// From the facts of each pattern, first pattern first (None where a
+    /// pattern matched no fact). Time tags count from 1, as CLIPS's do.
+    pub fn of(basis: &[Option<u64>]) -> Recency {
+        let tag = |f: &Option<u64>| f.map_or(0, |id| id + 1);
+        let mut sorted: Vec<u64> = basis.iter().map(tag).collect();
+        sorted.sort_unstable_by(|a, b| b.cmp(a));
+        Recency {
+            first: basis.first().copied().flatten().map(|id| id + 1),
+            sorted,
+        }
+    }
+}
+
+/// Where an activation sorts within its salience: each variant orders as
+/// its strategy does, and holds the activation's creation number.
+#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
+enum Order {
+    Newest(Reverse<u64>),
+    Oldest(u64),
+    /// Lex: the most recent facts, then the more complex rule, first.
+    Lex(Reverse<(Rc<[u64]>, u32)>, u64),
+    /// Mea: the most recent first-pattern fact (None last), then as lex.
+    Mea(Reverse<(Option<u64>, Rc<[u64]>, u32)>, u64),
+    MoreComplex(Reverse<u32>, u64),
+    LessComplex(u32, u64),
+    Random(i32, u64),
+}
+
+impl Order {
+    fn created(&self) -> u64 {
+        match *self {
+            Order::Newest(Reverse(c)) => c,
+            Order::Oldest(c)
+            | Order::Lex(_, c)
+            | Order::Mea(_, c)
+            | Order::MoreComplex(_, c)
+            | Order::LessComplex(_, c)
+            | Order::Random(_, c) => c,
+        }
+    }
+}
+
+/// One module's agenda: activations by (salience, order), next first.
+type Queue = BTreeMap<(Reverse<i32>, Order), Activation>;
 
 /// One agenda per module (CLIPS keeps them apart: a rule fires only while its
-/// module has the focus), each keyed by (salience, creation number); the first
-/// key of a module's agenda is next. Creation numbers are global, so a key
-/// names one activation whatever its module.
+/// module has the focus). Creation numbers are global, so a key
+/// (salience, creation number) names one activation whatever its module.
 #[derive(Debug, Default)]
 pub struct Agenda {
     queues: Vec<Queue>,
     created: u64,
     strategy: Strategy,
+    /// The order of each activation, by creation number, under the
+    /// strategies whose order the key alone does not give.
+    orders: FxHashMap<u64, Order>,
 }
 
 crate::vocabulary! {
-    /// The conflict resolution strategies asmplan has (CLIPS's `set-strategy`).
+    /// The conflict resolution strategies (CLIPS's `set-strategy`).
     #[derive(Default)]
     pub enum Strategy("strategy") {
         #[default]
         Depth = "depth",
         Breadth = "breadth",
+        Lex = "lex",
+        Mea = "mea",
+        Complexity = "complexity",
+        Simplicity = "simplicity",
+        Random = "random",
     }
 }
 
-/// Where an activation created `created`th sorts within one salience under
-/// `strategy`: first for the newest under depth, for the oldest under breadth.
-fn order_under(strategy: Strategy, created: u64) -> Reverse<u64> {
+impl Strategy {
+    /// Whether its order reads the recency of the facts matched.
+    pub fn needs_recency(self) -> bool {
+        matches!(self, Strategy::Lex | Strategy::Mea)
+    }
+}
+
+/// An activation's order under a strategy (the recency must be there for
+/// lex and mea).
+fn order_under(strategy: Strategy, created: u64, a: &Activation) -> Order {
+    let recency = || a.recency.clone().expect("recency for lex and mea");
     match strategy {
-        Strategy::Depth => Reverse(created),
-        Strategy::Breadth => Reverse(u64::MAX - created),
+        Strategy::Depth => Order::Newest(Reverse(created)),
+        Strategy::Breadth => Order::Oldest(created),
+        Strategy::Lex => {
+            let r = recency();
+            Order::Lex(
+                Reverse((Rc::from(r.sorted.as_slice()), a.complexity)),
+                created,
+            )
+        }
+        Strategy::Mea => {
+            let r = recency();
+            Order::Mea(
+                Reverse((r.first, Rc::from(r.sorted.as_slice()), a.complexity)),
+                created,
+            )
+        }
+        Strategy::Complexity => Order::MoreComplex(Reverse(a.complexity), created),
+        Strategy::Simplicity => Order::LessComplex(a.complexity, created),
+        Strategy::Random => Order::Random(a.random, created),
     }
 }
-
-/// The strategies CLIPS has and asmplan has not yet.
-pub const OTHER_STRATEGIES: &[&str] = &["lex", "mea", "complexity", "simplicity", "random"];
 
 impl Agenda {
-    /// The queue's order for an activation created `created`th ([`order_under`]).
-    fn order(&self, created: u64) -> Reverse<u64> {
-        order_under(self.strategy, created)
-    }
-
-    /// The creation number back from a queue's order.
-    fn created(&self, order: Reverse<u64>) -> u64 {
-        match self.strategy {
-            Strategy::Depth => order.0,
-            Strategy::Breadth => u64::MAX - order.0,
-        }
-    }
-
     pub fn strategy(&self) -> Strategy {
         self.strategy
     }
 
-    /// Changes the strategy and reorders every agenda by it, as CLIPS does.
-    pub fn set_strategy(&mut self, strategy: Strategy) {
-        let old: Vec<Vec<((i32, u64), Activation)>> = self
-            .queues
-            .iter()
-            .map(|q| {
-                q.iter()
-                    .map(|(&(Reverse(s), o), a)| ((s, self.created(o)), *a))
-                    .collect()
-            })
-            .collect();
+    /// The queue key of an activation created `created`th, as it is now.
+    fn queue_key(&self, salience: i32, created: u64) -> Option<(Reverse<i32>, Order)> {
+        let order = match self.strategy {
+            Strategy::Depth => Order::Newest(Reverse(created)),
+            Strategy::Breadth => Order::Oldest(created),
+            _ => self.orders.get(&created)?.clone(),
+        };
+        Some((Reverse(salience), order))
+    }
+
+    /// Changes the strategy and reorders every agenda by it, as CLIPS does;
+    /// `recency` gives a token's recency when the new strategy reads it.
+    pub fn set_strategy(&mut self, strategy: Strategy, recency: &dyn Fn(TokRef) -> Recency) {
         self.strategy = strategy;
-        for (queue, items) in self.queues.iter_mut().zip(old) {
-            queue.clear();
-            for ((s, c), a) in items {
-                queue.insert((Reverse(s), order_under(strategy, c)), a);
+        self.orders.clear();
+        for queue in &mut self.queues {
+            let items: Vec<((Reverse<i32>, Order), Activation)> =
+                std::mem::take(queue).into_iter().collect();
+            for ((s, order), mut a) in items {
+                if strategy.needs_recency() && a.recency.is_none() {
+                    a.recency = Some(Rc::new(recency(a.token)));
+                }
+                let created = order.created();
+                let order = order_under(strategy, created, &a);
+                if !matches!(strategy, Strategy::Depth | Strategy::Breadth) {
+                    self.orders.insert(created, order.clone());
+                }
+                queue.insert((s, order), a);
             }
         }
     }
 
-    /// Queue an activation on its module's agenda; returns its key.
+    /// Queue an activation on its module's agenda; returns its key. Its
+    /// recency must be there when the strategy reads it.
     pub fn add(&mut self, module: usize, salience: i32, activation: Activation) -> (i32, u64) {
         self.created += 1;
         if self.queues.len() <= module {
             self.queues.resize_with(module + 1, Queue::new);
         }
-        let order = self.order(self.created);
+        let order = order_under(self.strategy, self.created, &activation);
+        if !matches!(self.strategy, Strategy::Depth | Strategy::Breadth) {
+            self.orders.insert(self.created, order.clone());
+        }
         self.queues[module].insert((Reverse(salience), order), activation);
         (salience, self.created)
     }
 
     /// Take an activation off whichever agenda holds it (there are few modules).
     pub fn remove(&mut self, key: (i32, u64)) -> Option<Activation> {
-        let k = (Reverse(key.0), self.order(key.1));
-        self.queues.iter_mut().find_map(|q| q.remove(&k))
+        let k = self.queue_key(key.0, key.1)?;
+        let found = self.queues.iter_mut().find_map(|q| q.remove(&k));
+        if found.is_some() {
+            self.orders.remove(&key.1);
+        }
+        found
     }
 
     /// The next activation of a module to fire, taken off its agenda.
     pub fn pop(&mut self, module: usize) -> Option<((i32, u64), Activation)> {
         let ((Reverse(s), o), a) = self.queues.get_mut(module)?.pop_first()?;
-        Some(((s, self.created(o)), a))
+        let created = o.created();
+        self.orders.remove(&created);
+        Some(((s, created), a))
     }
 
     pub fn len(&self) -> usize {
@@ -125,7 +239,7 @@ impl Agenda {
             .get(module)
             .into_iter()
             .flatten()
-            .map(|(&(Reverse(s), o), a)| ((s, self.created(o)), a))
+            .map(|((Reverse(s), o), a)| ((*s, o.created()), a))
     }
 
     /// Every activation, module by module.
@@ -135,6 +249,7 @@ impl Agenda {
 
     pub fn clear(&mut self) {
         self.queues.iter_mut().for_each(BTreeMap::clear);
+        self.orders.clear();
     }
 }
 
@@ -150,6 +265,9 @@ mod tests {
             rule,
             disjunct: 0,
             token: ROOT,
+            complexity: 0,
+            random: 0,
+            recency: None,
         };
         agenda.add(0, 0, act(1));
         agenda.add(0, 10, act(2));
@@ -169,12 +287,15 @@ mod tests {
             rule,
             disjunct: 0,
             token: ROOT,
+            complexity: 0,
+            random: 0,
+            recency: None,
         };
         for rule in 1..=3 {
             agenda.add(0, 0, act(rule));
         }
         agenda.add(0, 10, act(4));
-        agenda.set_strategy(Strategy::Breadth);
+        agenda.set_strategy(Strategy::Breadth, &|_| unreachable!());
         let (key, first) = agenda.pop(0).unwrap();
         assert_eq!(
             (key, first.rule),
@@ -188,8 +309,42 @@ mod tests {
         agenda.add(0, 0, act(5));
         let order: Vec<usize> = agenda.of(0).map(|(_, a)| a.rule).collect();
         assert_eq!(order, vec![1, 3, 5]);
-        agenda.set_strategy(Strategy::Depth);
+        agenda.set_strategy(Strategy::Depth, &|_| unreachable!());
         let order: Vec<usize> = agenda.of(0).map(|(_, a)| a.rule).collect();
         assert_eq!(order, vec![5, 3, 1]);
+    }
+
+    /// Lex and mea on hand-made recencies, as crstrtgy.c compares them.
+    #[test]
+    fn lex_and_mea_order_by_the_recency_of_the_facts() {
+        let mut agenda = Agenda::default();
+        let act = |rule, basis: &[Option<u64>], complexity| Activation {
+            rule,
+            disjunct: 0,
+            token: ROOT,
+            complexity,
+            random: 0,
+            recency: Some(Rc::new(Recency::of(basis))),
+        };
+        agenda.set_strategy(Strategy::Lex, &|_| unreachable!());
+        agenda.add(0, 0, act(1, &[Some(5), Some(2)], 3));
+        agenda.add(0, 0, act(2, &[Some(2), Some(5), None], 3));
+        agenda.add(0, 0, act(3, &[Some(9)], 1));
+        agenda.add(0, 0, act(4, &[Some(5), Some(2)], 4));
+        agenda.add(0, 0, act(5, &[Some(5), Some(2)], 3));
+        agenda.add(0, 0, act(6, &[Some(2), Some(7)], 3));
+        let order: Vec<usize> = agenda.of(0).map(|(_, a)| a.rule).collect();
+        // 9 first; then [7 2] before [5 2 0] before [5 2]; among equal
+        // facts the more complex rule, then the older activation.
+        assert_eq!(order, vec![3, 6, 2, 4, 1, 5]);
+        agenda.set_strategy(Strategy::Mea, &|_| unreachable!());
+        let order: Vec<usize> = agenda.of(0).map(|(_, a)| a.rule).collect();
+        // The first pattern's fact first (9, then 5, then 2), then as lex.
+        assert_eq!(order, vec![3, 4, 1, 5, 6, 2]);
+        assert!(
+            agenda.remove((0, 4)).is_some(),
+            "keys still name activations"
+        );
+        assert_eq!(agenda.len(), 5);
     }
 }

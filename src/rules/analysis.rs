@@ -172,6 +172,51 @@ pub struct Disjunct {
     pub scope: Scope,
     /// Shared, so firing the rule does not copy its actions.
     pub rhs: std::rc::Rc<[Expr]>,
+    /// CLIPS's complexity of the rule ([`complexity`]).
+    pub complexity: u32,
+}
+
+/// CLIPS's complexity of a rule (rulepsr.c's RuleComplexity), which the
+/// lex, mea, complexity and simplicity strategies order by: 1 for each
+/// pattern, and 1 for each test in it or after it: a constant or a
+/// variable compared, or a function called (`and`, `or` and `not` count
+/// only their arguments; a call's arguments do not count).
+pub fn complexity(conditions: &[Condition]) -> u32 {
+    fn test(t: &Test) -> u32 {
+        match t {
+            Test::Literal(_) | Test::Var(_) | Test::ReturnValue(_) => 1,
+            Test::Predicate(e) => expr(e),
+            Test::Not(t) => test(t),
+            Test::And(ts) | Test::Or(ts) => ts.iter().map(test).sum(),
+        }
+    }
+    fn expr(e: &Expr) -> u32 {
+        match e {
+            Expr::Const(_) | Expr::Local(_) | Expr::MultiLocal(_) | Expr::Global(_) => 0,
+            Expr::Call(c) if matches!(&*c.name, "and" | "or" | "not") => {
+                c.args.iter().map(expr).sum()
+            }
+            _ => 1,
+        }
+    }
+    let tests = |t: &Option<Test>| t.as_ref().map_or(0, test);
+    conditions
+        .iter()
+        .map(|c| {
+            let mut n = u32::from(c.kind != CondKind::Top);
+            if let Some(alpha) = &c.alpha {
+                for part in &alpha.parts {
+                    n += match part {
+                        AlphaPart::Single(_, t) => tests(t),
+                        AlphaPart::Multi(_, elems) => elems.iter().map(|e| tests(&e.1)).sum(),
+                    };
+                }
+                n += alpha.own.iter().map(|(_, t)| test(t)).sum::<u32>();
+            }
+            n + c.elems.iter().map(|e| tests(&e.test)).sum::<u32>()
+                + c.tests.iter().map(expr).sum::<u32>()
+        })
+        .sum()
 }
 
 /// Expand `or` (and flatten `and`) into a list of CE lists.
@@ -323,6 +368,7 @@ pub fn analyse(
             .map(|f| parser::expr(&mut ctx, &mut rhs_scope, f))
             .collect::<Result<std::rc::Rc<[Expr]>>>()?;
         result.push(Disjunct {
+            complexity: complexity(&conditions),
             conditions,
             logical: logical_at,
             scope: rhs_scope,

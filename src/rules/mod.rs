@@ -5,7 +5,8 @@
 //! The modules are layered, each using only those listed before it, so that
 //! any one can be read and tested without the ones after it:
 //!
-//! 1. [`value`] and [`error`]: values and CLIPS's numbered messages;
+//! 1. [`value`] and [`error`]: values and CLIPS's numbered messages, and
+//!    [`clib_rand`]: the C library's random numbers, which CLIPS uses;
 //! 2. [`lexer`]: text to s-expressions, and [`pretty`]: s-expressions laid
 //!    out as CLIPS lays out a construct;
 //! 3. [`ast`]: compiled expressions, facts to assert, rule conditions;
@@ -29,6 +30,7 @@ pub mod agenda;
 pub mod alpha_index;
 pub mod analysis;
 pub mod ast;
+pub mod clib_rand;
 pub mod engine;
 pub mod error;
 pub mod facts;

@@ -178,6 +178,10 @@ pub struct Token {
     /// The agenda key of its first activation; the rare others (rules with
     /// an identical left-hand side) are in `Network::more_activations`.
     activation: AgendaKey,
+    /// Its join's first slot and end of slots (`cond.base`, `cond.out_len`),
+    /// kept here so that walks up a chain need not visit the joins.
+    base: u32,
+    out_len: u32,
     first_child: u32,
     last_child: u32,
     prev_sibling: u32,
@@ -204,6 +208,8 @@ impl Token {
             fact: fact.unwrap_or(NO_FACT),
             entry: entry.map_or(NO_ENTRY, |e| e as u32),
             activation: NO_ACTIVATION,
+            base: 0,
+            out_len: 0,
             first_child: NONE,
             last_child: NONE,
             prev_sibling: NONE,
@@ -401,6 +407,11 @@ impl Network {
             }
         };
         let id = t.id;
+        let cond = &self.joins[join].cond;
+        let (base, out_len) = (cond.base as u32, cond.out_len as u32);
+        let tok = &mut self.tokens[id as usize];
+        tok.base = base;
+        tok.out_len = out_len;
         if parent != ROOT {
             let last = self.tokens[parent.id as usize].last_child;
             self.tokens[id as usize].prev_sibling = last;
@@ -691,17 +702,17 @@ impl Network {
         let mut cur = t;
         while i > 0 && cur != ROOT {
             let tok = &self.tokens[cur.id as usize];
-            let c = &self.joins[tok.join()].cond;
+            let (base, out_len) = (tok.base as usize, tok.out_len as usize);
             // Slots grow down the chain: the ones at or above this token's
             // base are its own, or bound nowhere.
-            while i > 0 && needs[i - 1] >= c.base {
+            while i > 0 && needs[i - 1] >= base {
                 let slot = needs[i - 1];
-                env[slot] = if slot >= c.out_len {
+                env[slot] = if slot >= out_len {
                     Value::Void
-                } else if slot == c.base {
+                } else if slot == base {
                     tok.fact().map_or(Value::Void, Value::Fact)
                 } else {
-                    self.own(tok)[slot - c.base - 1].clone()
+                    self.own(tok)[slot - base - 1].clone()
                 };
                 i -= 1;
             }

@@ -220,6 +220,7 @@ fn probes_print_what_clips_prints() {
         "watch-calls",
         "constants",
         "statistics",
+        "strategies",
     ]);
     for name in ["sharing", "functions"] {
         let batch = format!("(load \"{name}.clp\")\n(reset)\n(facts)\n(run)\n(exit)\n");
@@ -279,6 +280,17 @@ fn probes_print_what_clips_prints() {
                  (unwatch focus)\n(unwatch instances)\n(unwatch messages)\n(unwatch message-handlers)\n\
                  (reset)\n(run)\n(exit)\n";
     same_bytes(&dir, "statistics", batch, "");
+    // The other strategies, on one agenda and as rules fire; the random
+    // strategy and `random` share the C library's rand(), one number per
+    // activation, transient ones of a reset's retractions included.
+    let batch = "(load \"strategies.clp\")\n(reset)\n(printout t (set-strategy lex) crlf)\n(agenda)\n\
+                 (set-strategy mea)\n(agenda)\n(set-strategy complexity)\n(agenda)\n\
+                 (set-strategy simplicity)\n(agenda)\n(set-strategy random)\n(agenda)\n\
+                 (set-strategy lex)\n(run 6)\n(assert (a 7) (b 7) (c 9))\n(agenda)\n(set-strategy mea)\n\
+                 (run 8)\n(assert (b 8) (a 8))\n(agenda)\n(set-strategy random)\n(reset)\n(agenda)\n\
+                 (printout t (random) \" \" (random 1 6) \" \" (get-strategy) crlf)\n(seed 42)\n\
+                 (printout t (random) crlf)\n(set-strategy simplicity)\n(run)\n(exit)\n";
+    same_bytes(&dir, "strategies", batch, "");
 }
 
 /// The fact-set query functions, with `?f:slot`, against CLIPS 6.30. The
@@ -458,7 +470,7 @@ fn dilemma1_cam_wine_and_animal_print_what_clips_prints() {
 /// The other Debian examples without COOL, with scripted answers (rpc is left
 /// out: it plays with `(set-strategy random)`).
 #[test]
-fn usedcar_ttt_nematode_and_rx7_with_scripted_answers() {
+fn usedcar_ttt_nematode_rx7_and_rpc_with_scripted_answers() {
     if !have_clips() {
         return;
     }
@@ -471,6 +483,10 @@ fn usedcar_ttt_nematode_and_rx7_with_scripted_answers() {
     same_bytes(&dir, "nematode", &load_reset_run("nematode.clp"), &answers);
     let answers = format!("1\n{}7\n", "no\n".repeat(30));
     same_bytes(&dir, "rx7", &load_reset_run("rx7.clp"), &answers);
+    // The computer's moves come from the random strategy, so from the C
+    // library's rand() as CLIPS calls it.
+    let moves = "r\np\ns\nr\nr\np\nx\ns\np\np\nr\ns\nq\nn\nno\n";
+    same_bytes(&dir, "rpc", &load_reset_run("rpc.clp"), moves);
 }
 
 /// `taskplan --format text` equals CLIPS running taskplan.clp on the

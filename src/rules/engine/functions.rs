@@ -6,8 +6,9 @@
 //! parser's list of known functions is the table itself.
 
 use super::Engine;
-use crate::rules::agenda::{Strategy, OTHER_STRATEGIES};
+use crate::rules::agenda::Strategy;
 pub use crate::rules::ast::Arity;
+use crate::rules::clib_rand::ClibRand;
 use crate::rules::error::{Result, RuleError};
 use crate::rules::router::read_token;
 use crate::rules::value::{float_text, format_e, format_g, Value};
@@ -942,8 +943,46 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["seed"],
-        arity: Arity::Own,
-        call: |_e, _name, _a| Ok(Value::Void),
+        arity: Arity::Exactly(1),
+        // CLIPS's genseed: srand((unsigned) (int) n).
+        call: |e, name, a| {
+            e.rng = ClibRand::seeded(int(name, &a[0])? as i32 as u32);
+            Ok(Value::Void)
+        },
+    },
+    Builtin {
+        names: &["random"],
+        arity: Arity::Between(0, 2),
+        // CLIPS's RandomFunction: rand(), or begin + rand() % (end - begin + 1).
+        call: |e, name, a| {
+            let rv = i64::from(e.rng.rand());
+            Ok(Value::Int(match a {
+                [] => rv,
+                [begin, end] => {
+                    let integer = |k: usize, v: &Value| match v {
+                        Value::Int(i) => Ok(i128::from(*i)),
+                        _ => Err(RuleError::new(
+                            "ARGACCES5",
+                            format!("Function {name} expected argument #{k} to be of type integer"),
+                        )),
+                    };
+                    let (begin, end) = (integer(1, begin)?, integer(2, end)?);
+                    if end < begin {
+                        return Err(RuleError::new(
+                            "MISCFUN3",
+                            "Function random expected argument #1 to be less than argument #2",
+                        ));
+                    }
+                    (begin + i128::from(rv) % (end - begin + 1)) as i64
+                }
+                _ => {
+                    return Err(RuleError::new(
+                        "MISCFUN2",
+                        "Function random expected either 0 or 2 arguments",
+                    ))
+                }
+            }))
+        },
     },
     Builtin {
         names: &["time"],
@@ -1015,7 +1054,7 @@ pub const BUILTINS: &[Builtin] = &[
         },
     },
     Builtin {
-        names: &["random", "symbol-to-instance-name"],
+        names: &["symbol-to-instance-name"],
         arity: Arity::Own,
         call: |_e, name, _a| {
             Err(RuleError::new(
@@ -1030,17 +1069,7 @@ pub const BUILTINS: &[Builtin] = &[
         call: |e, _name, a| {
             let old = e.agenda.strategy();
             match a[0].lexeme().and_then(Strategy::parse) {
-                Some(strategy) => e.agenda.set_strategy(strategy),
-                None if a[0].lexeme().is_some_and(|w| OTHER_STRATEGIES.contains(&w)) => {
-                    return Err(RuleError::new(
-                        "",
-                        format!(
-                            "strategy {} is outside asmplan's CLIPS subset (it has {})",
-                            a[0].display(),
-                            Strategy::WORDS.join(" and ")
-                        ),
-                    ))
-                }
+                Some(strategy) => e.set_strategy(strategy),
                 None => {
                     return Err(RuleError::new(
                         "ARGACCES5",

@@ -16,9 +16,10 @@ use std::rc::Rc;
 
 use rustc_hash::{FxHashMap, FxHashSet};
 
-use crate::rules::agenda::{Activation, Agenda};
+use crate::rules::agenda::{self, Activation, Agenda, Recency};
 use crate::rules::analysis::{self, CondKind, Disjunct};
 use crate::rules::ast::{Expr, FactSpec};
+use crate::rules::clib_rand::ClibRand;
 use crate::rules::error::{Phase, Result, RuleError, Unwound};
 use crate::rules::facts::{fields_weight, Fact, FactList, FactText, Templates};
 use crate::rules::focus::FocusStack;
@@ -175,6 +176,9 @@ pub struct Engine {
     globals: Vec<(Rc<str>, Expr)>,
     pub(crate) global_values: FxHashMap<Rc<str>, Value>,
     pub watch: Watch,
+    /// The C library's `rand()`, as CLIPS calls it: for `random`, and once
+    /// for every activation (the random strategy's order).
+    pub rng: ClibRand,
     /// Output routers, standard input and files ([`crate::rules::router`]).
     pub router: Router,
     pub limits: Limits,
@@ -240,6 +244,7 @@ impl Engine {
                 compilations: true,
                 ..Watch::default()
             },
+            rng: ClibRand::default(),
             router: Router::new(io),
             limits: Limits::default(),
             fact_duplication: false,
@@ -624,6 +629,11 @@ impl Engine {
         if self.rules[rule].auto_focus {
             self.focus_on(module);
         }
+        let recency = self
+            .agenda
+            .strategy()
+            .needs_recency()
+            .then(|| Rc::new(Recency::of(&self.net.basis(token))));
         let key = self.agenda.add(
             module,
             salience,
@@ -631,6 +641,9 @@ impl Engine {
                 rule,
                 disjunct,
                 token,
+                complexity: self.rules[rule].disjuncts[disjunct].complexity,
+                random: self.rng.rand(),
+                recency,
             },
         );
         self.net.add_activation(token, key);
@@ -642,6 +655,13 @@ impl Engine {
             );
             self.router.io.write("wtrace", &text);
         }
+    }
+
+    /// `set-strategy`: the agendas are reordered by the new strategy.
+    pub(crate) fn set_strategy(&mut self, strategy: agenda::Strategy) {
+        let net = &self.net;
+        self.agenda
+            .set_strategy(strategy, &|t| Recency::of(&net.basis(t)));
     }
 
     pub(crate) fn deactivate(&mut self, key: (i32, u64)) {
@@ -847,9 +867,15 @@ impl Engine {
     }
 
     fn reset_now(&mut self) -> Result<()> {
-        // Partial matches that need no fact go first, then every fact.
+        // Partial matches that need no fact go first (the first joins of rules
+        // without patterns or beginning with `not`), then every fact, oldest
+        // first, each through the network as a retraction, transient
+        // activations included, as in CLIPS.
         let roots: Vec<usize> = self.net.root_joins().collect();
         for &j in roots.iter().rev() {
+            if self.net.joins[j].cond.kind == CondKind::Positive {
+                continue;
+            }
             for t in self.net.live_outputs(j) {
                 self.delete_token(t);
             }
@@ -868,7 +894,13 @@ impl Engine {
             let v = self.eval(&e, &mut Vec::new())?;
             self.global_values.insert(name, v);
         }
-        for &j in roots.iter().rev() {
+        // CLIPS 6.30 primes the joins of rules without patterns first (its
+        // right-prime joins), then those of rules that begin with `not`
+        // (its left-prime joins), each list newest rule first.
+        let (empty, negated): (Vec<usize>, Vec<usize>) = roots
+            .iter()
+            .partition(|&&j| self.net.joins[j].cond.kind == CondKind::Top);
+        for &j in empty.iter().rev().chain(negated.iter().rev()) {
             self.left_activate(j, ROOT)?;
         }
         self.assert_fact(self.initial_fact, vec![Value::multi(Vec::new())])?;

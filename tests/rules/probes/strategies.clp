@@ -1,0 +1,20 @@
+;;; The lex, mea, complexity, simplicity and random strategies: the same
+;;; agenda listed under each, and rules fired under lex and mea.
+(deftemplate item (slot id) (slot size) (multislot tags))
+(defrule one (a ?x) => (printout t "one " ?x crlf))
+(defrule two (a ?x) (b ?x) => (printout t "two " ?x crlf))
+(defrule three (a ?x) (b ?y&~?x) (c ?z&:(> ?z ?y)) => (printout t "three" crlf))
+(defrule consts (a 1) (b 2|3) => (printout t "consts" crlf))
+(defrule tested (a ?x) (test (and (> ?x 0) (< ?x 10))) => (printout t "tested " ?x crlf))
+(defrule negated (a ?x) (not (b ?x)) => (printout t "negated " ?x crlf))
+(defrule exists-b (exists (b ?)) (c ?z) => (printout t "exists-b " ?z crlf))
+(defrule items (item (size ?s&:(> ?s 2)) (tags big $?)) => (printout t "items " ?s crlf))
+(defrule item-pair ?i <- (item (id ?n) (size ?s)) (item (id ~?n) (size ?s)) => (printout t "item-pair " ?n crlf))
+(defrule ret (a ?x) (b =(+ ?x 1)) => (printout t "ret " ?x crlf))
+(defrule none => (printout t "none" crlf))
+(defrule lone-not (not (z)) => (printout t "lone-not" crlf))
+(deffacts data
+  (a 1) (b 2) (c 5) (a 2) (b 1) (c 0) (a 3) (b 3)
+  (item (id 1) (size 3) (tags big red))
+  (item (id 2) (size 3) (tags small))
+  (item (id 3) (size 4) (tags big)))
