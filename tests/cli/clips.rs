@@ -282,14 +282,16 @@ fn probes_print_what_clips_prints() {
     same_bytes(&dir, "statistics", batch, "");
     // The other strategies, on one agenda and as rules fire; the random
     // strategy and `random` share the C library's rand(), one number per
-    // activation, transient ones of a reset's retractions included.
+    // activation, transient ones of a reset's retractions included, and a
+    // clear keeps its sequence (and traces its initial-fact).
     let batch = "(load \"strategies.clp\")\n(reset)\n(printout t (set-strategy lex) crlf)\n(agenda)\n\
                  (set-strategy mea)\n(agenda)\n(set-strategy complexity)\n(agenda)\n\
                  (set-strategy simplicity)\n(agenda)\n(set-strategy random)\n(agenda)\n\
                  (set-strategy lex)\n(run 6)\n(assert (a 7) (b 7) (c 9))\n(agenda)\n(set-strategy mea)\n\
                  (run 8)\n(assert (b 8) (a 8))\n(agenda)\n(set-strategy random)\n(reset)\n(agenda)\n\
                  (printout t (random) \" \" (random 1 6) \" \" (get-strategy) crlf)\n(seed 42)\n\
-                 (printout t (random) crlf)\n(set-strategy simplicity)\n(run)\n(exit)\n";
+                 (printout t (random) crlf)\n(set-strategy simplicity)\n(run)\n\
+                 (watch facts)\n(clear)\n(unwatch facts)\n(printout t (random) crlf)\n(exit)\n";
     same_bytes(&dir, "strategies", batch, "");
 }
 

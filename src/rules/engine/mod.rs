@@ -1206,6 +1206,14 @@ impl Engine {
                 "exit" => return Ok(Flow::Exit),
                 "reset" => self.reset()?,
                 "clear" => {
+                    // CLIPS's clear retracts the facts through the network first,
+                    // unwatched: the activations this makes for a moment each
+                    // draw their rand() number.
+                    let watch = std::mem::take(&mut self.watch);
+                    for id in self.facts.ids() {
+                        self.retract_fact(id)?;
+                    }
+                    self.watch = watch;
                     let io = std::mem::replace(&mut self.router.io, Box::new(BufferIo::default()));
                     let limits = self.limits.clone();
                     let out_dir = self.router.out_dir.take();
@@ -1214,7 +1222,10 @@ impl Engine {
                         (self.steps, self.firings, self.batch_depth);
                     let (recover, errors, loading) =
                         (self.recover, self.errors_reported, self.loading.take());
+                    let rng = self.rng.clone();
                     *self = Engine::new(io);
+                    // CLIPS never reseeds rand(): a clear keeps its sequence.
+                    self.rng = rng;
                     (self.recover, self.errors_reported, self.loading) = (recover, errors, loading);
                     // What is watched survives a clear, as in CLIPS; the limits
                     // bound the whole process, so what was spent stays spent.
@@ -1222,6 +1233,20 @@ impl Engine {
                     self.router.out_dir = out_dir;
                     self.watch = watch;
                     (self.steps, self.firings, self.batch_depth) = (steps, firings, batch_depth);
+                    // The new initial-fact is asserted under the old watch.
+                    if self.watch.facts {
+                        let text = self.facts.values().next().map(|f| {
+                            format!(
+                                "==> f-{:<5} {}
+",
+                                f.id,
+                                self.fact_text(f)
+                            )
+                        });
+                        if let Some(text) = text {
+                            self.router.io.write("wtrace", &text);
+                        }
+                    }
                 }
                 "run" => {
                     let limit = match items.get(1) {
