@@ -41,7 +41,7 @@ pub struct Activation {
 
 /// The time tags of the facts an activation matched (0 for a pattern that
 /// matched none, as `not`), newest first, and the first pattern's.
-#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
+#[derive(Clone, Debug, Default, PartialEq, Eq, PartialOrd, Ord)]
 pub struct Recency {
     pub first: Option<u64>,
     pub sorted: Vec<u64>,
@@ -128,10 +128,11 @@ impl Strategy {
     }
 }
 
-/// An activation's order under a strategy (the recency must be there for
-/// lex and mea).
+/// An activation's order under a strategy. The recency is there whenever
+/// the strategy reads it ([`Agenda::add`], [`Agenda::set_strategy`]); were it
+/// not, the activation would sort as one that matched no fact.
 fn order_under(strategy: Strategy, created: u64, a: &Activation) -> Order {
-    let recency = || a.recency.clone().expect("recency for lex and mea");
+    let recency = || a.recency.clone().unwrap_or_default();
     match strategy {
         Strategy::Depth => Order::Newest(Reverse(created)),
         Strategy::Breadth => Order::Oldest(created),
