@@ -167,7 +167,7 @@ pub fn network_path(spec: &AlphaSpec) -> Vec<String> {
 /// The order a fact visits these nodes in ([`network_path`] gives each
 /// node's steps): the tree of their steps walked depth first, a node's
 /// own pattern before the longer ones below it, newest alternative first.
-fn visiting_order(alphas: &[usize], path: &dyn Fn(usize) -> Vec<String>) -> Vec<usize> {
+fn visiting_order<'p>(alphas: &[usize], path: &dyn Fn(usize) -> &'p [String]) -> Vec<usize> {
     #[derive(Default)]
     struct Node {
         children: Vec<(String, usize)>,
@@ -177,12 +177,12 @@ fn visiting_order(alphas: &[usize], path: &dyn Fn(usize) -> Vec<String>) -> Vec<
     for &a in alphas {
         let mut at = 0;
         for step in path(a) {
-            at = match tree[at].children.iter().find(|(s, _)| *s == step) {
+            at = match tree[at].children.iter().find(|(s, _)| s == step) {
                 Some(&(_, child)) => child,
                 None => {
                     tree.push(Node::default());
                     let child = tree.len() - 1;
-                    tree[at].children.push((step, child));
+                    tree[at].children.push((step.clone(), child));
                     child
                 }
             };
@@ -249,7 +249,7 @@ impl TemplateAlphas {
     /// Rebuilds the order and the index after nodes were added.
     fn rebuild<'k>(&mut self, keys: &dyn Fn(usize) -> &'k NodeKeys) {
         self.stale = false;
-        self.order = visiting_order(&self.all, &|a| keys(a).path.clone());
+        self.order = visiting_order(&self.all, &|a| keys(a).path.as_slice());
         let mut counts: FxHashMap<Place, usize> = FxHashMap::default();
         for &a in &self.all {
             for (place, _) in &keys(a).constants {
@@ -367,9 +367,15 @@ mod tests {
             vec!["tags[?$]0:pred"],
             vec!["value=5", "tags[$?]1=2"],
         ];
-        let path = |a: usize| paths[a].iter().map(|s| s.to_string()).collect();
+        let paths: Vec<Vec<String>> = paths
+            .iter()
+            .map(|p| p.iter().map(|s| s.to_string()).collect())
+            .collect();
         let all: Vec<usize> = (0..paths.len()).collect();
-        assert_eq!(visiting_order(&all, &path), vec![5, 4, 3, 2, 1, 0, 6]);
+        assert_eq!(
+            visiting_order(&all, &|a| paths[a].as_slice()),
+            vec![5, 4, 3, 2, 1, 0, 6]
+        );
     }
 
     /// The index visits exactly the nodes whose constants the fact carries
@@ -399,7 +405,7 @@ mod tests {
         }
         let lookup = |a: usize| &keys[a];
         let all: Vec<usize> = (0..40).collect();
-        let order = visiting_order(&all, &|a| keys[a].path.clone());
+        let order = visiting_order(&all, &|a| keys[a].path.as_slice());
         let passes = |a: usize, fields: &[Value]| {
             keys[a]
                 .constants
