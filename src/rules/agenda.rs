@@ -17,7 +17,7 @@
 //! agenda sorted by a key that gives the same order.
 
 use std::cmp::Reverse;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, VecDeque};
 use std::rc::Rc;
 
 use rustc_hash::FxHashMap;
@@ -65,8 +65,6 @@ impl Recency {
 /// its strategy does, and holds the activation's creation number.
 #[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
 enum Order {
-    Newest(Reverse<u64>),
-    Oldest(u64),
     /// Lex: the most recent facts, then the more complex rule, first.
     Lex(Reverse<(Rc<[u64]>, u32)>, u64),
     /// Mea: the most recent first-pattern fact (None last), then as lex.
@@ -79,9 +77,7 @@ enum Order {
 impl Order {
     fn created(&self) -> u64 {
         match *self {
-            Order::Newest(Reverse(c)) => c,
-            Order::Oldest(c)
-            | Order::Lex(_, c)
+            Order::Lex(_, c)
             | Order::Mea(_, c)
             | Order::MoreComplex(_, c)
             | Order::LessComplex(_, c)
@@ -90,8 +86,31 @@ impl Order {
     }
 }
 
-/// One module's agenda: activations by (salience, order), next first.
-type Queue = BTreeMap<(Reverse<i32>, Order), Activation>;
+/// The activations of one salience on one module's agenda.
+#[derive(Debug)]
+enum Level {
+    /// Depth and breadth: in creation order, oldest at the front, so that
+    /// both the newest and the oldest are at an end. Taking one off from
+    /// the middle leaves a hole, swept when holes outnumber activations.
+    Chrono {
+        entries: VecDeque<(u64, Option<Activation>)>,
+        live: usize,
+    },
+    /// The other strategies: by their order.
+    Keyed(BTreeMap<Order, Activation>),
+}
+
+impl Level {
+    fn is_empty(&self) -> bool {
+        match self {
+            Level::Chrono { live, .. } => *live == 0,
+            Level::Keyed(map) => map.is_empty(),
+        }
+    }
+}
+
+/// One module's agenda: its saliences, highest first.
+type Queue = BTreeMap<Reverse<i32>, Level>;
 
 /// One agenda per module (CLIPS keeps them apart: a rule fires only while its
 /// module has the focus). Creation numbers are global, so a key
@@ -100,12 +119,12 @@ type Queue = BTreeMap<(Reverse<i32>, Order), Activation>;
 pub struct Agenda {
     queues: Vec<Queue>,
     created: u64,
+    len: usize,
     strategy: Strategy,
     /// The order of each activation, by creation number, under the
-    /// strategies whose order the key alone does not give.
+    /// strategies that keep their levels keyed.
     orders: FxHashMap<u64, Order>,
 }
-
 crate::vocabulary! {
     /// The conflict resolution strategies (CLIPS's `set-strategy`).
     #[derive(Default)]
@@ -128,14 +147,15 @@ impl Strategy {
     }
 }
 
-/// An activation's order under a strategy. The recency is there whenever
-/// the strategy reads it ([`Agenda::add`], [`Agenda::set_strategy`]); were it
-/// not, the activation would sort as one that matched no fact.
-fn order_under(strategy: Strategy, created: u64, a: &Activation) -> Order {
+/// An activation's order under a keyed strategy ([`Strategy::keeps_order`]
+/// is false): None under depth and breadth, whose order is the creation
+/// order. The recency is there whenever the strategy reads it
+/// ([`Agenda::add`], [`Agenda::set_strategy`]); were it not, the activation
+/// would sort as one that matched no fact.
+fn order_under(strategy: Strategy, created: u64, a: &Activation) -> Option<Order> {
     let recency = || a.recency.clone().unwrap_or_default();
-    match strategy {
-        Strategy::Depth => Order::Newest(Reverse(created)),
-        Strategy::Breadth => Order::Oldest(created),
+    Some(match strategy {
+        Strategy::Depth | Strategy::Breadth => return None,
         Strategy::Lex => {
             let r = recency();
             Order::Lex(
@@ -153,7 +173,7 @@ fn order_under(strategy: Strategy, created: u64, a: &Activation) -> Order {
         Strategy::Complexity => Order::MoreComplex(Reverse(a.complexity), created),
         Strategy::Simplicity => Order::LessComplex(a.complexity, created),
         Strategy::Random => Order::Random(a.random, created),
-    }
+    })
 }
 
 impl Agenda {
@@ -161,35 +181,45 @@ impl Agenda {
         self.strategy
     }
 
-    /// The queue key of an activation created `created`th, as it is now.
-    fn queue_key(&self, salience: i32, created: u64) -> Option<(Reverse<i32>, Order)> {
-        let order = match self.strategy {
-            Strategy::Depth => Order::Newest(Reverse(created)),
-            Strategy::Breadth => Order::Oldest(created),
-            _ => self.orders.get(&created)?.clone(),
-        };
-        Some((Reverse(salience), order))
+    fn new_level(&self) -> Level {
+        match self.strategy {
+            Strategy::Depth | Strategy::Breadth => Level::Chrono {
+                entries: VecDeque::new(),
+                live: 0,
+            },
+            _ => Level::Keyed(BTreeMap::new()),
+        }
     }
 
     /// Changes the strategy and reorders every agenda by it, as CLIPS does;
     /// `recency` gives a token's recency when the new strategy reads it.
     pub fn set_strategy(&mut self, strategy: Strategy, recency: &dyn Fn(TokRef) -> Recency) {
+        let mut all: Vec<(usize, i32, u64, Activation)> = Vec::with_capacity(self.len);
+        for (module, queue) in self.queues.iter_mut().enumerate() {
+            for (Reverse(salience), level) in std::mem::take(queue) {
+                match level {
+                    Level::Chrono { entries, .. } => all.extend(
+                        entries
+                            .into_iter()
+                            .filter_map(|(c, a)| Some((module, salience, c, a?))),
+                    ),
+                    Level::Keyed(map) => all.extend(
+                        map.into_iter()
+                            .map(|(o, a)| (module, salience, o.created(), a)),
+                    ),
+                }
+            }
+        }
         self.strategy = strategy;
         self.orders.clear();
-        for queue in &mut self.queues {
-            let items: Vec<((Reverse<i32>, Order), Activation)> =
-                std::mem::take(queue).into_iter().collect();
-            for ((s, order), mut a) in items {
-                if strategy.needs_recency() && a.recency.is_none() {
-                    a.recency = Some(Rc::new(recency(a.token)));
-                }
-                let created = order.created();
-                let order = order_under(strategy, created, &a);
-                if !matches!(strategy, Strategy::Depth | Strategy::Breadth) {
-                    self.orders.insert(created, order.clone());
-                }
-                queue.insert((s, order), a);
+        self.len = 0;
+        // Creation order, so that the chronological levels fill in order.
+        all.sort_unstable_by_key(|&(_, _, created, _)| created);
+        for (module, salience, created, mut a) in all {
+            if strategy.needs_recency() && a.recency.is_none() {
+                a.recency = Some(Rc::new(recency(a.token)));
             }
+            self.insert(module, salience, created, a);
         }
     }
 
@@ -197,50 +227,142 @@ impl Agenda {
     /// recency must be there when the strategy reads it.
     pub fn add(&mut self, module: usize, salience: i32, activation: Activation) -> (i32, u64) {
         self.created += 1;
-        if self.queues.len() <= module {
-            self.queues.resize_with(module + 1, Queue::new);
-        }
-        let order = order_under(self.strategy, self.created, &activation);
-        if !matches!(self.strategy, Strategy::Depth | Strategy::Breadth) {
-            self.orders.insert(self.created, order.clone());
-        }
-        self.queues[module].insert((Reverse(salience), order), activation);
+        self.insert(module, salience, self.created, activation);
         (salience, self.created)
     }
 
-    /// Take an activation off whichever agenda holds it (there are few modules).
-    pub fn remove(&mut self, key: (i32, u64)) -> Option<Activation> {
-        let k = self.queue_key(key.0, key.1)?;
-        let found = self.queues.iter_mut().find_map(|q| q.remove(&k));
-        if found.is_some() {
-            self.orders.remove(&key.1);
+    /// Queue an activation made `created`th; under depth and breadth, after
+    /// every one made before it.
+    fn insert(&mut self, module: usize, salience: i32, created: u64, activation: Activation) {
+        if self.queues.len() <= module {
+            self.queues.resize_with(module + 1, Queue::new);
         }
-        found
+        let order = order_under(self.strategy, created, &activation);
+        let fresh = self.new_level();
+        let level = self.queues[module]
+            .entry(Reverse(salience))
+            .or_insert(fresh);
+        match (level, order) {
+            (Level::Chrono { entries, live }, _) => {
+                entries.push_back((created, Some(activation)));
+                *live += 1;
+            }
+            (Level::Keyed(map), Some(order)) => {
+                self.orders.insert(created, order.clone());
+                map.insert(order, activation);
+            }
+            // A keyed level exists only under a keyed strategy.
+            (Level::Keyed(map), None) => {
+                map.insert(Order::Random(0, created), activation);
+            }
+        }
+        self.len += 1;
+    }
+
+    /// Take an activation off whichever agenda holds it (there are few modules).
+    pub fn remove(&mut self, (salience, created): (i32, u64)) -> Option<Activation> {
+        for queue in &mut self.queues {
+            let Some(level) = queue.get_mut(&Reverse(salience)) else {
+                continue;
+            };
+            let found = match level {
+                Level::Chrono { entries, live } => {
+                    let Ok(at) = entries.binary_search_by_key(&created, |e| e.0) else {
+                        continue;
+                    };
+                    let found = entries[at].1.take();
+                    if found.is_some() {
+                        *live -= 1;
+                        if entries.len() > 2 * *live + 32 {
+                            entries.retain(|e| e.1.is_some());
+                        }
+                    }
+                    found
+                }
+                Level::Keyed(map) => {
+                    let Some(order) = self.orders.get(&created) else {
+                        continue;
+                    };
+                    map.remove(order)
+                }
+            };
+            if let Some(a) = found {
+                if level.is_empty() {
+                    queue.remove(&Reverse(salience));
+                }
+                self.orders.remove(&created);
+                self.len -= 1;
+                return Some(a);
+            }
+        }
+        None
     }
 
     /// The next activation of a module to fire, taken off its agenda.
     pub fn pop(&mut self, module: usize) -> Option<((i32, u64), Activation)> {
-        let ((Reverse(s), o), a) = self.queues.get_mut(module)?.pop_first()?;
-        let created = o.created();
+        let newest = self.strategy == Strategy::Depth;
+        let queue = self.queues.get_mut(module)?;
+        let mut top = queue.first_entry()?;
+        let Reverse(salience) = *top.key();
+        let (created, a) = match top.get_mut() {
+            Level::Chrono { entries, live } => loop {
+                let next = if newest {
+                    entries.pop_back()
+                } else {
+                    entries.pop_front()
+                };
+                // A level holds at least one activation.
+                match next? {
+                    (c, Some(a)) => {
+                        *live -= 1;
+                        break (c, a);
+                    }
+                    (_, None) => continue,
+                }
+            },
+            Level::Keyed(map) => {
+                let (o, a) = map.pop_first()?;
+                (o.created(), a)
+            }
+        };
+        if top.get().is_empty() {
+            top.remove();
+        }
         self.orders.remove(&created);
-        Some(((s, created), a))
+        self.len -= 1;
+        Some(((salience, created), a))
     }
 
     pub fn len(&self) -> usize {
-        self.queues.iter().map(BTreeMap::len).sum()
+        self.len
     }
 
     pub fn is_empty(&self) -> bool {
-        self.queues.iter().all(BTreeMap::is_empty)
+        self.len == 0
     }
 
     /// A module's activations, next first.
-    pub fn of(&self, module: usize) -> impl Iterator<Item = ((i32, u64), &Activation)> {
-        self.queues
-            .get(module)
-            .into_iter()
-            .flatten()
-            .map(|((Reverse(s), o), a)| ((*s, o.created()), a))
+    pub fn of<'a>(&'a self, module: usize) -> impl Iterator<Item = ((i32, u64), &'a Activation)> {
+        let newest = self.strategy == Strategy::Depth;
+        self.queues.get(module).into_iter().flatten().flat_map(
+            move |(&Reverse(s), level)| -> Box<dyn Iterator<Item = _> + 'a> {
+                match level {
+                    Level::Chrono { entries, .. } => {
+                        let live = move |(c, a): &'a (u64, Option<Activation>)| {
+                            Some(((s, *c), a.as_ref()?))
+                        };
+                        if newest {
+                            Box::new(entries.iter().rev().filter_map(live))
+                        } else {
+                            Box::new(entries.iter().filter_map(live))
+                        }
+                    }
+                    Level::Keyed(map) => {
+                        Box::new(map.iter().map(move |(o, a)| ((s, o.created()), a)))
+                    }
+                }
+            },
+        )
     }
 
     /// Every activation, module by module.
@@ -251,6 +373,7 @@ impl Agenda {
     pub fn clear(&mut self) {
         self.queues.iter_mut().for_each(BTreeMap::clear);
         self.orders.clear();
+        self.len = 0;
     }
 }
 
@@ -347,5 +470,57 @@ mod tests {
             "keys still name activations"
         );
         assert_eq!(agenda.len(), 5);
+    }
+
+    /// Holes left by removals, and the sweep of them, keep the order of a
+    /// plain sorted list under depth and breadth (a naive model here).
+    #[test]
+    fn removals_in_the_middle_keep_the_order_of_a_sorted_list() {
+        for strategy in [Strategy::Depth, Strategy::Breadth] {
+            let mut agenda = Agenda::default();
+            agenda.set_strategy(strategy, &|_| unreachable!());
+            // (salience, creation number, rule) of what is queued.
+            let mut model: Vec<(i32, u64, usize)> = Vec::new();
+            let mut state = 12345_u64;
+            let mut next = |n: u64| {
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (state >> 33) % n
+            };
+            for step in 0..5000 {
+                let roll = next(10);
+                if roll < 6 || model.is_empty() {
+                    let salience = next(3) as i32 - 1;
+                    let act = Activation {
+                        rule: step,
+                        disjunct: 0,
+                        token: ROOT,
+                        complexity: 0,
+                        random: 0,
+                        recency: None,
+                    };
+                    let (s, created) = agenda.add(0, salience, act);
+                    model.push((s, created, step));
+                } else if roll < 9 {
+                    let (s, created, rule) = model.swap_remove(next(model.len() as u64) as usize);
+                    assert_eq!(agenda.remove((s, created)).map(|a| a.rule), Some(rule));
+                    assert!(agenda.remove((s, created)).is_none(), "removed once");
+                } else {
+                    // Higher salience first; then newest (depth) or oldest.
+                    let newest = strategy == Strategy::Depth;
+                    model.sort_by_key(|&(s, c, _)| {
+                        (Reverse(s), if newest { u64::MAX - c } else { c })
+                    });
+                    let expected: Vec<usize> = model.iter().map(|m| m.2).collect();
+                    let listed: Vec<usize> = agenda.of(0).map(|(_, a)| a.rule).collect();
+                    assert_eq!(listed, expected);
+                    let (key, a) = agenda.pop(0).expect("not empty");
+                    let (s, c, rule) = model.remove(0);
+                    assert_eq!((key, a.rule), ((s, c), rule));
+                }
+                assert_eq!(agenda.len(), model.len());
+            }
+        }
     }
 }

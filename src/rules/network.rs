@@ -3,11 +3,11 @@
 //! conditions are identical, as CLIPS shares them: `=j` in its load trace),
 //! tokens (partial matches) and the hashed memories that index them.
 
+use std::hash::{Hash, Hasher};
 use std::rc::Rc;
 
-use std::hash::{Hash, Hasher};
-
 use rustc_hash::{FxHashMap, FxHashSet, FxHasher};
+use smallvec::SmallVec;
 
 use super::alpha_index::{NodeKeys, TemplateAlphas};
 use super::analysis::{AlphaPart, AlphaSpec, CondKind, Condition};
@@ -61,6 +61,10 @@ pub enum Child {
 
 #[derive(Debug)]
 pub struct Join {
+    /// `cond.base` and `cond.out_len`, here for walks up a token chain,
+    /// which read them at every step.
+    pub base: u32,
+    pub out_len: u32,
     pub cond: Rc<Condition>,
     pub parent: Option<JoinId>,
     pub alpha: Option<AlphaId>,
@@ -92,7 +96,9 @@ pub struct Memory<T> {
 
 #[derive(Debug)]
 struct Bucket<T> {
-    items: Vec<T>,
+    /// Inline while small: most keys hold one or two items, and a bucket is
+    /// made and dropped as often as its key comes and goes.
+    items: SmallVec<[T; 3]>,
     live: usize,
 }
 
@@ -107,7 +113,7 @@ impl<T> Default for Memory<T> {
 impl<T: Copy> Memory<T> {
     pub fn insert(&mut self, key: u64, item: T) {
         let b = self.buckets.entry(key).or_insert_with(|| Bucket {
-            items: Vec::new(),
+            items: SmallVec::new(),
             live: 0,
         });
         b.items.push(item);
@@ -138,7 +144,7 @@ impl<T: Copy> Memory<T> {
     /// Keeps only the live items (empty buckets go).
     pub fn retain(&mut self, is_live: impl Fn(&T) -> bool) {
         self.buckets.retain(|_, b| {
-            b.items.retain(&is_live);
+            b.items.retain(|t| is_live(t));
             b.live = b.items.len();
             b.live > 0
         });
@@ -156,13 +162,30 @@ pub type AgendaKey = (i32, u64);
 
 /// No token (the end of an intrusive list).
 const NONE: u32 = u32::MAX;
-const NO_FACT: u64 = u64::MAX;
 const NO_ENTRY: u32 = u32::MAX;
-const NO_ACTIVATION: AgendaKey = (i32::MIN, u64::MAX);
+/// A token's packed first activation ([`pack_activation`]), or none, or one
+/// too large to pack, kept first in `Network::more_activations`.
+const NO_ACTIVATION: u64 = u64::MAX;
+const FIRST_IN_MORE: u64 = u64::MAX - 1;
+const CREATED_BITS: u32 = 48;
+
+/// An agenda key in one word: the salience (-10000 to 10000, as CLIPS
+/// allows) offset to 0..=20000 in the top 16 bits, the creation number in
+/// the 48 below. None for a key outside those ranges.
+fn pack_activation((salience, created): AgendaKey) -> Option<u64> {
+    let s = u64::try_from(i64::from(salience) + 10000).ok()?;
+    (s <= 20000 && created < 1 << CREATED_BITS).then_some(s << CREATED_BITS | created)
+}
+
+fn unpack_activation(packed: u64) -> AgendaKey {
+    let salience = (packed >> CREATED_BITS) as i64 - 10000;
+    (salience as i32, packed & ((1 << CREATED_BITS) - 1))
+}
 
 /// A partial match. Its children and the tokens of one fact are intrusive
 /// doubly linked lists (oldest first), as CLIPS keeps them: no allocation
-/// per token, and unlinking on deletion is O(1).
+/// per token, and unlinking on deletion is O(1). Kept to one cache line:
+/// matching is bound by memory, and every byte here slows every join.
 #[derive(Debug)]
 pub struct Token {
     pub gen: u32,
@@ -171,17 +194,12 @@ pub struct Token {
     /// ([`Network::live_outputs`]).
     pub seq: u64,
     pub parent: TokRef,
-    fact: u64,
-    /// The alpha entry whose values are this join's own (NO_ENTRY for
-    /// not/exists/top); earlier slots live in the parents.
+    /// The alpha entry whose fact and values are this join's own
+    /// (NO_ENTRY for not/exists/top); earlier slots live in the parents.
     entry: u32,
-    /// The agenda key of its first activation; the rare others (rules with
-    /// an identical left-hand side) are in `Network::more_activations`.
-    activation: AgendaKey,
-    /// Its join's first slot and end of slots (`cond.base`, `cond.out_len`),
-    /// kept here so that walks up a chain need not visit the joins.
-    base: u32,
-    out_len: u32,
+    /// Its first activation's agenda key, packed; the rare others (rules
+    /// with an identical left-hand side) are in `Network::more_activations`.
+    activation: u64,
     first_child: u32,
     last_child: u32,
     prev_sibling: u32,
@@ -191,25 +209,20 @@ pub struct Token {
     pub alive: bool,
 }
 
+const _: () = assert!(
+    std::mem::size_of::<Token>() <= 64,
+    "a token fits one cache line"
+);
+
 impl Token {
-    fn new(
-        gen: u32,
-        seq: u64,
-        parent: TokRef,
-        join: JoinId,
-        fact: Option<u64>,
-        entry: Option<EntryId>,
-    ) -> Token {
+    fn new(gen: u32, seq: u64, parent: TokRef, join: JoinId, entry: Option<EntryId>) -> Token {
         Token {
             gen,
             join: join as u32,
             seq,
             parent,
-            fact: fact.unwrap_or(NO_FACT),
             entry: entry.map_or(NO_ENTRY, |e| e as u32),
             activation: NO_ACTIVATION,
-            base: 0,
-            out_len: 0,
             first_child: NONE,
             last_child: NONE,
             prev_sibling: NONE,
@@ -218,11 +231,6 @@ impl Token {
             next_of_fact: NONE,
             alive: true,
         }
-    }
-
-    /// The fact this token's own pattern matched (None for not/exists/top).
-    pub fn fact(&self) -> Option<u64> {
-        (self.fact != NO_FACT).then_some(self.fact)
     }
 
     pub fn join(&self) -> JoinId {
@@ -240,7 +248,10 @@ pub struct Network {
     join_by_key: FxHashMap<(Option<JoinId>, String), JoinId>,
     pub entries: Vec<Entry>,
     pub tokens: Vec<Token>,
-    free_tokens: Vec<u32>,
+    /// Freed token slots with the generation their next token takes: a
+    /// slot is reused by writing it whole, without reading it first (it is
+    /// seldom in the cache by then, and a read would wait for it).
+    free_tokens: Vec<TokRef>,
     /// Live alpha entries of each live fact. Keyed, not indexed, by fact id: ids
     /// grow for ever, and a retraction removes its fact's key, so memory follows the
     /// live facts however many come and go.
@@ -264,8 +275,7 @@ impl Network {
             empty: Some(Rc::from(Vec::new())),
             ..Network::default()
         };
-        net.tokens
-            .push(Token::new(0, 0, ROOT, NONE as usize, None, None));
+        net.tokens.push(Token::new(0, 0, ROOT, NONE as usize, None));
         net
     }
 
@@ -330,6 +340,8 @@ impl Network {
         }
         let id = self.joins.len();
         self.joins.push(Join {
+            base: cond.base as u32,
+            out_len: cond.out_len as u32,
             cond: Rc::new(cond.clone()),
             parent,
             alpha,
@@ -392,14 +404,12 @@ impl Network {
         self.next_seq += 1;
         let seq = self.next_seq;
         let t = match self.free_tokens.pop() {
-            Some(id) => {
-                let gen = self.tokens[id as usize].gen.wrapping_add(1);
-                self.tokens[id as usize] = Token::new(gen, seq, parent, join, fact, entry);
-                TokRef { id, gen }
+            Some(t) => {
+                self.tokens[t.id as usize] = Token::new(t.gen, seq, parent, join, entry);
+                t
             }
             None => {
-                self.tokens
-                    .push(Token::new(0, seq, parent, join, fact, entry));
+                self.tokens.push(Token::new(0, seq, parent, join, entry));
                 TokRef {
                     id: (self.tokens.len() - 1) as u32,
                     gen: 0,
@@ -407,11 +417,6 @@ impl Network {
             }
         };
         let id = t.id;
-        let cond = &self.joins[join].cond;
-        let (base, out_len) = (cond.base as u32, cond.out_len as u32);
-        let tok = &mut self.tokens[id as usize];
-        tok.base = base;
-        tok.out_len = out_len;
         if parent != ROOT {
             let last = self.tokens[parent.id as usize].last_child;
             self.tokens[id as usize].prev_sibling = last;
@@ -513,25 +518,36 @@ impl Network {
     }
 
     pub fn add_activation(&mut self, t: TokRef, key: AgendaKey) {
-        let tok = &mut self.tokens[t.id as usize];
-        if tok.activation == NO_ACTIVATION {
-            tok.activation = key;
+        if self.tokens[t.id as usize].activation == NO_ACTIVATION {
+            self.set_first_activation(t, key);
         } else {
             self.more_activations.entry(t.id).or_default().push(key);
         }
     }
 
+    /// Makes `key` a token that has none's first activation.
+    fn set_first_activation(&mut self, t: TokRef, key: AgendaKey) {
+        self.tokens[t.id as usize].activation = match pack_activation(key) {
+            Some(packed) => packed,
+            None => {
+                self.more_activations
+                    .entry(t.id)
+                    .or_default()
+                    .insert(0, key);
+                FIRST_IN_MORE
+            }
+        };
+    }
+
     /// Forget one activation of a token (it fired).
     pub fn remove_activation(&mut self, t: TokRef, key: AgendaKey) {
-        let tok = &mut self.tokens[t.id as usize];
-        let more = self.more_activations.get_mut(&t.id);
-        if tok.activation == key {
-            tok.activation = match more {
-                Some(m) if !m.is_empty() => m.remove(0),
-                _ => NO_ACTIVATION,
-            };
-        } else if let Some(m) = more {
+        let (first, mut more) = self.take_activations(t);
+        if let Some(m) = &mut more {
             m.retain(|k| *k != key);
+        }
+        let rest = more.into_iter().flatten();
+        for k in first.filter(|&k| k != key).into_iter().chain(rest) {
+            self.add_activation(t, k);
         }
     }
 
@@ -539,11 +555,24 @@ impl Network {
     /// first.
     pub fn take_activations(&mut self, t: TokRef) -> (Option<AgendaKey>, Option<Vec<AgendaKey>>) {
         let tok = &mut self.tokens[t.id as usize];
-        if tok.activation == NO_ACTIVATION {
+        let packed = std::mem::replace(&mut tok.activation, NO_ACTIVATION);
+        if packed == NO_ACTIVATION {
             return (None, None);
         }
-        let first = std::mem::replace(&mut tok.activation, NO_ACTIVATION);
-        (Some(first), self.more_activations.remove(&t.id))
+        let mut more = self.more_activations.remove(&t.id);
+        let first = match packed {
+            FIRST_IN_MORE => more.as_mut().filter(|m| !m.is_empty()).map(|m| m.remove(0)),
+            p => Some(unpack_activation(p)),
+        };
+        (first, more)
+    }
+
+    /// The fact a token's own pattern matched (None for not/exists/top).
+    pub fn fact_of(&self, tok: &Token) -> Option<u64> {
+        match tok.entry {
+            NO_ENTRY => None,
+            e => Some(self.entries[e as usize].fact),
+        }
     }
 
     /// Unlink a token from its parent and its fact, and free its slot.
@@ -565,7 +594,7 @@ impl Network {
                 n => self.tokens[n as usize].prev_sibling = prev,
             }
         }
-        if let Some(f) = self.tokens[id].fact() {
+        if let Some(f) = self.fact_of(&self.tokens[id]) {
             let (prev, next) = (self.tokens[id].prev_of_fact, self.tokens[id].next_of_fact);
             match prev {
                 NONE => {
@@ -587,8 +616,12 @@ impl Network {
                 self.fact_tokens.remove(&f);
             }
         }
-        self.tokens[id].alive = false;
-        self.free_tokens.push(t.id);
+        let tok = &mut self.tokens[id];
+        tok.alive = false;
+        self.free_tokens.push(TokRef {
+            id: t.id,
+            gen: tok.gen.wrapping_add(1),
+        });
     }
 
     pub fn new_entry(&mut self, fact: u64, alpha: AlphaId, values: Rc<[Value]>) -> EntryId {
@@ -676,7 +709,7 @@ impl Network {
             let tok = &self.tokens[cur.id as usize];
             let cond = &self.joins[tok.join()].cond;
             if cond.out_len > cond.base && cond.out_len <= len {
-                frame[cond.base] = tok.fact().map_or(Value::Void, Value::Fact);
+                frame[cond.base] = self.fact_of(tok).map_or(Value::Void, Value::Fact);
                 frame[cond.base + 1..cond.out_len].clone_from_slice(self.own(tok));
             }
             cur = tok.parent;
@@ -702,7 +735,8 @@ impl Network {
         let mut cur = t;
         while i > 0 && cur != ROOT {
             let tok = &self.tokens[cur.id as usize];
-            let (base, out_len) = (tok.base as usize, tok.out_len as usize);
+            let join = &self.joins[tok.join()];
+            let (base, out_len) = (join.base as usize, join.out_len as usize);
             // Slots grow down the chain: the ones at or above this token's
             // base are its own, or bound nowhere.
             while i > 0 && needs[i - 1] >= base {
@@ -710,7 +744,7 @@ impl Network {
                 env[slot] = if slot >= out_len {
                     Value::Void
                 } else if slot == base {
-                    tok.fact().map_or(Value::Void, Value::Fact)
+                    self.fact_of(tok).map_or(Value::Void, Value::Fact)
                 } else {
                     self.own(tok)[slot - base - 1].clone()
                 };
@@ -731,7 +765,7 @@ impl Network {
             let tok = &self.tokens[cur.id as usize];
             let kind = self.joins[tok.join()].cond.kind;
             out.push(if kind == CondKind::Positive {
-                tok.fact()
+                self.fact_of(tok)
             } else {
                 None
             });
@@ -810,8 +844,74 @@ impl Network {
         for (id, tok) in self.tokens.iter().enumerate().skip(1) {
             if tok.alive {
                 assert_eq!(seen_child[id], u32::from(tok.parent != ROOT));
-                assert_eq!(seen_fact[id], u32::from(tok.fact().is_some()));
+                assert_eq!(seen_fact[id], u32::from(self.fact_of(tok).is_some()));
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn agenda_keys_pack_and_unpack_over_the_whole_salience_range() {
+        for key in [
+            (-10000, 0),
+            (0, 1),
+            (10000, (1 << CREATED_BITS) - 1),
+            (-3, 12345),
+        ] {
+            let packed = pack_activation(key).expect("in range");
+            assert!(packed < FIRST_IN_MORE);
+            assert_eq!(unpack_activation(packed), key);
+        }
+        assert_eq!(pack_activation((10001, 1)), None);
+        assert_eq!(pack_activation((0, 1 << CREATED_BITS)), None);
+    }
+
+    /// A key too large to pack is kept first among the others, and the
+    /// token's activations come back in the order they were added.
+    #[test]
+    fn activations_too_large_to_pack_keep_their_order() {
+        let mut net = Network::new();
+        let top = Condition {
+            kind: CondKind::Top,
+            alpha: None,
+            address: None,
+            elems: Vec::new(),
+            tests: Vec::new(),
+            keys: Vec::new(),
+            any_key: None,
+            base: 0,
+            out_len: 0,
+            needs: Vec::new(),
+            key_needs: Vec::new(),
+        };
+        let (j, _) = net.join(None, &top, None);
+        let t = net.new_token(ROOT, j, None);
+        let big = (5, 1 << CREATED_BITS);
+        for (keys, removed) in [
+            (vec![big, (1, 2), (3, 4)], Some((1, 2))),
+            (vec![(1, 2), big, (3, 4)], Some((1, 2))),
+            (vec![(1, 2), big], Some(big)),
+            (vec![big], None),
+        ] {
+            for &k in &keys {
+                net.add_activation(t, k);
+            }
+            let mut expected = keys.clone();
+            if let Some(r) = removed {
+                net.remove_activation(t, r);
+                expected.retain(|&k| k != r);
+            }
+            let (first, more) = net.take_activations(t);
+            let got: Vec<AgendaKey> = first
+                .into_iter()
+                .chain(more.into_iter().flatten())
+                .collect();
+            assert_eq!(got, expected, "{keys:?} less {removed:?}");
+            assert_eq!(net.take_activations(t), (None, None));
         }
     }
 }

@@ -51,7 +51,9 @@ impl Hash for Value {
     fn hash<H: Hasher>(&self, state: &mut H) {
         std::mem::discriminant(self).hash(state);
         match self {
-            Value::Symbol(s) | Value::Str(s) => s.hash(state),
+            // Interned: the pointer names the text, and is cheaper to hash.
+            Value::Symbol(s) => (Rc::as_ptr(s) as *const u8 as usize).hash(state),
+            Value::Str(s) => s.hash(state),
             Value::Int(i) => i.hash(state),
             // 0.0 and -0.0 are eq in CLIPS; hash them alike.
             Value::Float(f) => (if *f == 0.0 { 0 } else { f.to_bits() }).hash(state),
