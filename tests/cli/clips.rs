@@ -221,6 +221,7 @@ fn probes_print_what_clips_prints() {
         "constants",
         "statistics",
         "strategies",
+        "matches",
     ]);
     for name in ["sharing", "functions"] {
         let batch = format!("(load \"{name}.clp\")\n(reset)\n(facts)\n(run)\n(exit)\n");
@@ -274,6 +275,13 @@ fn probes_print_what_clips_prints() {
                  (defrule late-pair (pair 2 ?x) => (printout t \"late-pair \" ?x crlf))\n\
                  (run)\n(assert (data2 (index 1) (value 5) (kind p) (tags 1 2)))\n(run)\n(facts)\n(exit)\n";
     same_bytes(&dir, "constants", batch, "");
+    // What matches lists, in each detail, with its totals and its errors.
+    let batch = "(load \"matches.clp\")\n(reset)\n(assert (a 1) (a 2) (b (x 2)) (b (x 5)) (a 0) (d))\n\
+                 (matches pair)\n(matches one)\n(assert (c 2) (c 3))\n(matches one)\n(matches gate)\n\
+                 (matches empty)\n(printout t (matches some succinct) crlf)\n(matches either)\n\
+                 (printout t (matches pair terse) crlf)\n(run)\n(matches pair succinct)\n\
+                 (matches nope)\n(matches pair loud)\n(matches 3)\n(exit)\n";
+    same_bytes(&dir, "matches", batch, "");
     let batch = "(watch statistics)\n(run)\n(load \"statistics.clp\")\n(assert (x 0))\n(run)\n\
                  (run)\n(reset)\n(assert (x 0))\n(run 3)\n(focus OTHER)\n(run)\n(unwatch statistics)\n\
                  (run)\n(watch all)\n(unwatch activations)\n(unwatch facts)\n(unwatch rules)\n\

@@ -5,6 +5,7 @@
 //! them, as CLIPS's `DefineFunction` calls are: name, arity and function, so that the
 //! parser's list of known functions is the table itself.
 
+use super::matches::Detail;
 use super::Engine;
 use crate::rules::agenda::Strategy;
 pub use crate::rules::ast::Arity;
@@ -1078,6 +1079,28 @@ pub const BUILTINS: &[Builtin] = &[
                 }
             }
             Ok(Value::sym(old.as_str()))
+        },
+    },
+    Builtin {
+        names: &["matches"],
+        arity: Arity::Between(1, 2),
+        call: |e, name, a| {
+            let Value::Symbol(rule) = &a[0] else {
+                return Err(RuleError::new(
+                    "ARGACCES5",
+                    format!("Function {name} expected argument #1 to be of type symbol"),
+                ));
+            };
+            let detail = match a.get(1) {
+                None => Detail::Verbose,
+                Some(v) => v.lexeme().and_then(Detail::parse).ok_or_else(|| {
+                    RuleError::new(
+                        "ARGACCES5",
+                        format!("Function {name} expected argument #2 to be of type symbol with value verbose, succinct, or terse"),
+                    )
+                })?,
+            };
+            e.matches(rule, detail)
         },
     },
     Builtin {

@@ -10,6 +10,7 @@
 pub mod actions;
 pub mod functions;
 pub mod matcher;
+pub mod matches;
 mod modules;
 
 use std::rc::Rc;
