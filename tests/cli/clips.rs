@@ -222,6 +222,7 @@ fn probes_print_what_clips_prints() {
         "statistics",
         "strategies",
         "matches",
+        "listing",
     ]);
     for name in ["sharing", "functions"] {
         let batch = format!("(load \"{name}.clp\")\n(reset)\n(facts)\n(run)\n(exit)\n");
@@ -275,6 +276,14 @@ fn probes_print_what_clips_prints() {
                  (defrule late-pair (pair 2 ?x) => (printout t \"late-pair \" ?x crlf))\n\
                  (run)\n(assert (data2 (index 1) (value 5) (kind p) (tags 1 2)))\n(run)\n(facts)\n(exit)\n";
     same_bytes(&dir, "constants", batch, "");
+    // The listing commands for the current module, a named one and `*`.
+    let batch = "(load \"listing.clp\")\n(list-defrules)\n(list-defrules MAIN)\n(list-defrules *)\n\
+                 (list-defrules NOPE)\n(list-defrules 3)\n(list-defrules MAIN B)\n(list-deftemplates *)\n\
+                 (list-deffacts MAIN)\n(list-deffacts *)\n(list-deffunctions)\n(list-deffunctions *)\n\
+                 (list-defglobals MAIN)\n(list-defglobals *)\n(list-defmodules)\n(list-defmodules MAIN)\n\
+                 (agenda MAIN)\n(agenda *)\n(agenda NOPE)\n(set-current-module MAIN)\n(agenda)\n\
+                 (list-defrules)\n(exit)\n";
+    same_bytes(&dir, "listing", batch, "");
     // What matches lists, in each detail, with its totals and its errors.
     let batch = "(load \"matches.clp\")\n(reset)\n(assert (a 1) (a 2) (b (x 2)) (b (x 5)) (a 0) (d))\n\
                  (matches pair)\n(matches one)\n(assert (c 2) (c 3))\n(matches one)\n(matches gate)\n\

@@ -1022,36 +1022,33 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["agenda"],
-        arity: Arity::Own,
-        call: |e, _name, _a| {
-            Ok({
-                let mut s = String::new();
-                // The current module's agenda; nothing at all when it is empty.
-                let lines: Vec<String> = e
-                    .agenda
-                    .of(e.templates.current)
-                    .map(|(k, act)| {
+        arity: Arity::Between(0, 1),
+        call: |e, name, a| {
+            // A module's agenda (the current one's by default), or every
+            // module's under `*`; nothing at all when there is none.
+            let lists: Vec<(usize, Vec<String>)> = module_scope(e, name, a.first())?
+                .into_iter()
+                .map(|m| {
+                    let lines = e.agenda.of(m).map(|(k, act)| {
                         format!(
-                            "{:<6} {}: {}\n",
+                            "{:<6} {}: {}",
                             k.0,
                             e.rules[act.rule].name,
                             e.basis_text(act.token)
                         )
-                    })
-                    .collect();
-                for l in &lines {
-                    s.push_str(l);
-                }
-                if !lines.is_empty() {
-                    s.push_str(&format!(
-                        "For a total of {} activation{}.\n",
-                        lines.len(),
-                        if lines.len() == 1 { "" } else { "s" }
-                    ));
-                }
-                e.router.route("t", &s)?;
-                Value::Void
-            })
+                    });
+                    (m, lines.collect())
+                })
+                .collect();
+            let text = listing(
+                e,
+                a.first().is_some_and(is_star),
+                lists,
+                "activation",
+                "activations",
+            );
+            e.router.route("t", &text)?;
+            Ok(Value::Void)
         },
     },
     Builtin {
@@ -1422,30 +1419,46 @@ pub const BUILTINS: &[Builtin] = &[
         },
     },
     Builtin {
+        names: &["list-defmodules"],
+        arity: Arity::Exactly(0),
+        call: |e, _name, _a| {
+            let names = e.construct_names("defmodule");
+            let mut text: String = names.iter().map(|n| format!("{n}\n")).collect();
+            let word = if names.len() == 1 {
+                "defmodule"
+            } else {
+                "defmodules"
+            };
+            text += &format!("For a total of {} {word}.\n", names.len());
+            e.router.io.write("wdisplay", &text);
+            Ok(Value::Void)
+        },
+    },
+    Builtin {
         names: &[
             "list-defrules",
             "list-deftemplates",
             "list-deffacts",
             "list-defglobals",
             "list-deffunctions",
-            "list-defmodules",
         ],
-        arity: Arity::Exactly(0),
-        call: |e, name, _a| {
+        arity: Arity::Between(0, 1),
+        call: |e, name, a| {
             let plural = name.trim_start_matches("list-");
             // "deffacts" is its own singular.
             let kind = plural
                 .strip_suffix('s')
                 .filter(|k| *k != "deffact")
                 .unwrap_or(plural);
-            let names = e.construct_names(kind);
-            // Nothing at all for none, as CLIPS prints.
-            if !names.is_empty() {
-                let mut text: String = names.iter().map(|n| format!("{n}\n")).collect();
-                let word = if names.len() == 1 { kind } else { plural };
-                text += &format!("For a total of {} {word}.\n", names.len());
-                e.router.io.write("wdisplay", &text);
-            }
+            let lists: Vec<(usize, Vec<String>)> = module_scope(e, name, a.first())?
+                .into_iter()
+                .map(|m| {
+                    let names = e.construct_names_in(kind, m);
+                    (m, names.iter().map(|n| n.to_string()).collect())
+                })
+                .collect();
+            let text = listing(e, a.first().is_some_and(is_star), lists, kind, plural);
+            e.router.io.write("wdisplay", &text);
             Ok(Value::Void)
         },
     },
@@ -1459,6 +1472,62 @@ pub const BUILTINS: &[Builtin] = &[
         },
     },
 ];
+
+/// The modules a listing command covers: the current one, the one named,
+/// or every one for `*`; CLIPS's messages for anything else.
+fn module_scope(e: &Engine, name: &str, arg: Option<&Value>) -> Result<Vec<usize>> {
+    let Some(arg) = arg else {
+        return Ok(vec![e.templates.current]);
+    };
+    let Value::Symbol(module) = arg else {
+        return Err(RuleError::new(
+            "ARGACCES5",
+            format!("Function {name} expected argument #1 to be of type symbol"),
+        ));
+    };
+    if &**module == "*" {
+        return Ok((0..e.templates.modules.len()).collect());
+    }
+    match e.templates.modules.iter().position(|m| *m.name == **module) {
+        Some(m) => Ok(vec![m]),
+        None => Err(RuleError::new(
+            "ARGACCES5",
+            format!("Function {name} expected argument #1 to be of type defmodule name"),
+        )),
+    }
+}
+
+fn is_star(v: &Value) -> bool {
+    matches!(v, Value::Symbol(s) if &**s == "*")
+}
+
+/// What a listing command prints: the items one per line, under each
+/// module's name (indented) when it covers every module; then their total,
+/// unless there are none, where CLIPS prints nothing more.
+fn listing(
+    e: &Engine,
+    every: bool,
+    lists: Vec<(usize, Vec<String>)>,
+    one: &str,
+    many: &str,
+) -> String {
+    let mut text = String::new();
+    let mut total = 0;
+    for (m, items) in lists {
+        if every {
+            text += &format!("{}:\n", e.templates.modules[m].name);
+        }
+        for item in &items {
+            text += &format!("{}{item}\n", if every { "   " } else { "" });
+        }
+        total += items.len();
+    }
+    if total > 0 {
+        let word = if total == 1 { one } else { many };
+        text += &format!("For a total of {total} {word}.\n");
+    }
+    text
+}
 
 /// Why a math function refuses its argument, as CLIPS's emathfun.c says it.
 #[derive(Clone, Copy)]

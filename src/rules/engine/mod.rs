@@ -173,8 +173,10 @@ pub struct Engine {
     deffacts: Vec<(Rc<str>, usize, Vec<FactSpec>)>,
     pub functions: FxHashMap<Rc<str>, Rc<Function>>,
     /// The deffunctions' names in definition order (for `list-deffunctions`).
-    function_order: Vec<Rc<str>>,
-    globals: Vec<(Rc<str>, Expr)>,
+    /// Deffunction names in definition order, with their modules.
+    function_order: Vec<(Rc<str>, usize)>,
+    /// Defglobals: name, initial value and module, in definition order.
+    globals: Vec<(Rc<str>, Expr, usize)>,
     pub(crate) global_values: FxHashMap<Rc<str>, Value>,
     pub watch: Watch,
     /// The C library's `rand()`, as CLIPS calls it: for `random`, and once
@@ -816,7 +818,12 @@ impl Engine {
     /// Defglobals and deffunctions share one namespace here (see the README), so all
     /// of them are listed.
     pub(crate) fn construct_names(&self, kind: &str) -> Vec<Rc<str>> {
-        let current = self.templates.current;
+        self.construct_names_in(kind, self.templates.current)
+    }
+
+    /// The constructs of a kind defined in a module, in definition order
+    /// (every module for defmodule).
+    pub(crate) fn construct_names_in(&self, kind: &str, current: usize) -> Vec<Rc<str>> {
         match kind {
             "defrule" => self
                 .rules
@@ -843,8 +850,18 @@ impl Engine {
                         .map(|(n, _, _)| n.clone()),
                 )
                 .collect(),
-            "defglobal" => self.globals.iter().map(|(n, _)| n.clone()).collect(),
-            "deffunction" => self.function_order.clone(),
+            "defglobal" => self
+                .globals
+                .iter()
+                .filter(|(_, _, m)| *m == current)
+                .map(|(n, _, _)| n.clone())
+                .collect(),
+            "deffunction" => self
+                .function_order
+                .iter()
+                .filter(|(_, m)| *m == current)
+                .map(|(n, _)| n.clone())
+                .collect(),
             "defmodule" => self
                 .templates
                 .modules
@@ -891,7 +908,7 @@ impl Engine {
         self.support.clear();
         self.facts.restart_numbering();
         let globals = self.globals.clone();
-        for (name, e) in globals {
+        for (name, e, _) in globals {
             let v = self.eval(&e, &mut Vec::new())?;
             self.global_values.insert(name, v);
         }
@@ -1442,9 +1459,10 @@ impl Engine {
                     let name: Rc<str> = Rc::from(name.as_str());
                     self.global_values.insert(name.clone(), v);
                     let before = self.globals.len();
-                    self.globals.retain(|(n, _)| *n != name);
+                    self.globals.retain(|(n, _, _)| *n != name);
                     let redefining = self.globals.len() < before;
-                    self.globals.push((name.clone(), e));
+                    self.globals
+                        .push((name.clone(), e, self.templates.current));
                     let module = self.templates.modules[self.templates.current].name.clone();
                     let value = crate::rules::pretty::flat(&items[i + 2]);
                     self.pretty.insert(
@@ -1600,7 +1618,7 @@ impl Engine {
             }
             _ if body.is_err() || self.checking_only => {
                 self.functions.remove(&name_rc);
-                self.function_order.retain(|n| *n != name_rc);
+                self.function_order.retain(|(n, _)| *n != name_rc);
             }
             _ => {}
         }
@@ -1608,8 +1626,9 @@ impl Engine {
         if self.checking_only {
             return Ok(());
         }
-        if !self.function_order.contains(&name_rc) {
-            self.function_order.push(name_rc.clone());
+        if !self.function_order.iter().any(|(n, _)| *n == name_rc) {
+            self.function_order
+                .push((name_rc.clone(), self.templates.current));
         }
         self.functions.insert(
             name_rc.clone(),
