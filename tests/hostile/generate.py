@@ -352,10 +352,14 @@ rules("recursion-deep-allowed", "(deffunction f (?n) (if (> ?n 0) then (+ 1 (f (
       0, "", args=["--max-depth", "10000"])
 rules("multifield-doubling", "(deffacts d (m a))\n(defrule grow ?f <- (m $?x) => (retract ?f) (assert (m $?x $?x)))\n(reset)\n(run)",
       1, "at most|more than")
-rules("string-doubling", '(bind ?s "ab")\n(while TRUE (bind ?s (str-cat ?s ?s)))', 1, "longer than|max-steps")
+# The two heaviest rules cases (a string doubled up to the length limit; three million
+# firings) take 10-14 s on a busy 2-core machine while other cases run beside them:
+# their limit is a guard against a hang, with room for that.
+rules("string-doubling", '(bind ?s "ab")\n(while TRUE (bind ?s (str-cat ?s ?s)))', 1, "longer than|max-steps",
+      seconds=40)
 rules("create-doubling", "(deffunction grow () (bind ?m (create$ a)) (while TRUE (bind ?m (create$ ?m ?m))))\n(grow)", 1, "more than")
 rules("churn-flat-memory", "(deffacts d (n 0))\n(defrule r ?f <- (n ?i&:(< ?i 3000000)) => (retract ?f) (assert (n (+ ?i 1))))\n(reset)\n(run)",
-      0, "", seconds=20)
+      0, "", seconds=40)
 rules("facts-cap", "(loop-for-count (?i 1 3000000) (assert (x ?i)))", 1, "max-facts")
 rules("firings-cap", "(deffacts d (n 0))\n(defrule r ?f <- (n ?i) => (retract ?f) (assert (n (+ ?i 1))))\n(reset)\n(run)",
       1, "max-firings", args=["--max-firings", "100000"])
