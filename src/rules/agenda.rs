@@ -147,9 +147,8 @@ impl Strategy {
     }
 }
 
-/// An activation's order under a keyed strategy ([`Strategy::keeps_order`]
-/// is false): None under depth and breadth, whose order is the creation
-/// order. The recency is there whenever the strategy reads it
+/// An activation's order under a keyed strategy: None under depth and
+/// breadth, whose order is the creation order. The recency is there whenever the strategy reads it
 /// ([`Agenda::add`], [`Agenda::set_strategy`]); were it not, the activation
 /// would sort as one that matched no fact.
 fn order_under(strategy: Strategy, created: u64, a: &Activation) -> Option<Order> {
@@ -247,13 +246,12 @@ impl Agenda {
                 entries.push_back((created, Some(activation)));
                 *live += 1;
             }
-            (Level::Keyed(map), Some(order)) => {
+            (Level::Keyed(map), order) => {
+                // A keyed level exists only under a keyed strategy, so the
+                // order is there; the creation order stands in otherwise.
+                let order = order.unwrap_or(Order::Random(0, created));
                 self.orders.insert(created, order.clone());
                 map.insert(order, activation);
-            }
-            // A keyed level exists only under a keyed strategy.
-            (Level::Keyed(map), None) => {
-                map.insert(Order::Random(0, created), activation);
             }
         }
         self.len += 1;

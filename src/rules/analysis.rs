@@ -133,6 +133,23 @@ pub struct Condition {
 }
 
 impl Condition {
+    /// A join without a pattern or tests, its slots starting at `base`.
+    pub fn top_at(base: usize) -> Condition {
+        Condition {
+            kind: CondKind::Top,
+            alpha: None,
+            address: None,
+            elems: Vec::new(),
+            tests: Vec::new(),
+            keys: Vec::new(),
+            any_key: None,
+            base,
+            out_len: base,
+            needs: Vec::new(),
+            key_needs: Vec::new(),
+        }
+    }
+
     /// Text that is equal for joins CLIPS would share.
     pub fn share_key(&self) -> String {
         let tests: Vec<_> = self.elems.iter().map(|e| &e.test).collect();
@@ -614,19 +631,7 @@ fn unsupported(rule: &RuleAst, what: &str) -> RuleError {
 }
 
 fn top(scope: &Scope) -> Condition {
-    Condition {
-        kind: CondKind::Top,
-        alpha: None,
-        address: None,
-        elems: Vec::new(),
-        tests: Vec::new(),
-        keys: Vec::new(),
-        any_key: None,
-        base: scope.names.len(),
-        out_len: scope.names.len(),
-        needs: Vec::new(),
-        key_needs: Vec::new(),
-    }
+    Condition::top_at(scope.names.len())
 }
 
 fn pattern(ctx: &mut Ctx, scope: &mut Scope, p: &Pattern, kind: CondKind) -> Result<Condition> {

@@ -875,19 +875,7 @@ mod tests {
     #[test]
     fn activations_too_large_to_pack_keep_their_order() {
         let mut net = Network::new();
-        let top = Condition {
-            kind: CondKind::Top,
-            alpha: None,
-            address: None,
-            elems: Vec::new(),
-            tests: Vec::new(),
-            keys: Vec::new(),
-            any_key: None,
-            base: 0,
-            out_len: 0,
-            needs: Vec::new(),
-            key_needs: Vec::new(),
-        };
+        let top = Condition::top_at(0);
         let (j, _) = net.join(None, &top, None);
         let t = net.new_token(ROOT, j, None);
         let big = (5, 1 << CREATED_BITS);
