@@ -1,11 +1,16 @@
 //! The finger simulator: RK4 steps per second for one finger with contact (the bar:
 //! 5e6 per core, 30× MuJoCo's 1.7e5), measured on the whole simulation of a 2 s grasp
 //! (2000 steps, samples and events recorded), and a 1000-point sweep of 2 s grasps on
-//! all cores (the bar: under 1 s on 2 cores).
+//! all cores (the bar: under 1 s on 2 cores). Then the grasp-quality analysis of a
+//! three-finger spatial grasp (six contacts, 48 primitive wrenches): ε from the
+//! wrenches' convex hull, and the six disturbance limits, each a linear program. A
+//! 1000-point sweep of hand grasps runs this once per point, so it must stay well
+//! under a millisecond.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 
 use asmplan::gripper::config::{parse, Input, Setup};
+use asmplan::gripper::quality::{epsilon, max_disturbance, spatial_wrenches, Contact};
 use asmplan::gripper::sim::simulate;
 use asmplan::gripper::sweep::{sweep, Axis};
 
@@ -61,5 +66,42 @@ fn bench_sweep(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_steps, bench_sweep);
+/// Two contacts (middle and distal link) per finger on a 30 mm cylinder along z:
+/// the thumb at 0°, the two fingers at ±120°, at different heights.
+fn bench_quality(c: &mut Criterion) {
+    let contacts: Vec<Contact<3>> = [(0.0_f64, 0.0), (120.0, 0.012), (-120.0, -0.012)]
+        .iter()
+        .flat_map(|&(angle, z)| {
+            [(-15.0, 4.0), (15.0, 2.5)].map(|(offset, force)| {
+                let t = (angle + offset).to_radians();
+                Contact {
+                    point: [0.015 * t.cos(), 0.015 * t.sin(), z],
+                    normal: [-t.cos(), -t.sin(), 0.0],
+                    mu: 0.5,
+                    max_normal_force: force,
+                }
+            })
+        })
+        .collect();
+    let w = spatial_wrenches(&contacts, [0.0; 3], 0.015);
+    let mut group = c.benchmark_group("grasp/quality");
+    group.bench_function("epsilon-48-wrenches", |b| {
+        b.iter(|| epsilon(&w).expect("a hull"))
+    });
+    let load = [0.0, 0.0, -0.2 * 9.81, 0.0, 0.0, 0.0];
+    group.bench_function("disturbance-6-axes", |b| {
+        b.iter(|| {
+            (0..6)
+                .map(|k| {
+                    let mut d = [0.0; 6];
+                    d[k / 2] = if k % 2 == 0 { 1.0 } else { -1.0 };
+                    max_disturbance(&w, load, d).expect("an LP")
+                })
+                .collect::<Vec<_>>()
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench_steps, bench_sweep, bench_quality);
 criterion_main!(benches);

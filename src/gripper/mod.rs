@@ -2,7 +2,7 @@
 //! the finger's dynamics and tendons ([`model`]), penalty contact with the object
 //! ([`contact`]), the corrected two-phase impedance controller ([`control`]), the RK4
 //! simulation ([`sim`]), finger.toml and gripper.toml ([`config`]), the hand of three
-//! fingers ([`hand`]), parameter sweeps ([`sweep`]), grasp.json ([`document`]) and the
+//! fingers ([`hand`]), the grasp's quality ([`quality`], with the LP solver [`lp`]), parameter sweeps ([`sweep`]), grasp.json ([`document`]) and the
 //! pictures of Fig. 14–16 ([`draw`]).
 
 pub mod config;
@@ -11,6 +11,8 @@ pub mod control;
 pub mod document;
 pub mod draw;
 pub mod hand;
+pub mod lp;
 pub mod model;
+pub mod quality;
 pub mod sim;
 pub mod sweep;

@@ -340,3 +340,83 @@ fn bad_options_are_usage_errors() {
         run.stderr
     );
 }
+
+/// The grasp's disturbance limits (linear programs on the contacts' friction
+/// pyramids) against COIN-OR CLP (through OR-Tools) on the same programs
+/// (tests/reference/grasp_lp.py): random contacts on a sphere, a weight, and a
+/// disturbance along each axis in each sense.
+#[test]
+fn disturbance_limits_equal_clp_on_random_grasps() {
+    use asmplan::gripper::quality::{max_disturbance, spatial_wrenches, Contact};
+    use rand::{Rng, SeedableRng};
+    if !crate::harness::python_has(
+        "ortools.linear_solver.pywraplp",
+        "the grasp LP comparison",
+        "ortools",
+    ) {
+        return;
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let mut problems = Vec::new();
+    let mut ours = Vec::new();
+    for _ in 0..40 {
+        let contacts: Vec<Contact<3>> = (0..rng.gen_range(2..6))
+            .map(|_| {
+                let v: [f64; 3] = std::array::from_fn(|_| rng.gen_range(-1.0..1.0));
+                let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+                let n = v.map(|x| -x / l);
+                Contact {
+                    point: n.map(|x| -0.03 * x),
+                    normal: n,
+                    mu: rng.gen_range(0.2..1.0),
+                    max_normal_force: rng.gen_range(2.0..15.0),
+                }
+            })
+            .collect();
+        let w = spatial_wrenches(&contacts, [0.0; 3], 0.03);
+        let weight = rng.gen_range(0.05..1.0) * 9.81;
+        let load = [0.0, 0.0, -weight, 0.0, 0.0, 0.0];
+        for axis in 0..6 {
+            let mut direction = [0.0; 6];
+            direction[axis / 2] = if axis % 2 == 0 { 1.0 } else { -1.0 };
+            ours.push(max_disturbance(&w, load, direction).unwrap());
+            problems.push(serde_json::json!({
+                "wrenches": w.wrenches,
+                "contact_of": w.contact_of,
+                "max_normal_force": w.max_normal_force,
+                "load": load,
+                "direction": direction,
+            }));
+        }
+    }
+    let script = format!("{}/tests/reference/grasp_lp.py", env!("CARGO_MANIFEST_DIR"));
+    let mut child = std::process::Command::new("python3")
+        .arg(&script)
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .expect("running the CLP reference");
+    use std::io::Write;
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(serde_json::to_string(&problems).unwrap().as_bytes())
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success());
+    let theirs: Vec<Option<f64>> = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(theirs.len(), ours.len());
+    let held = ours.iter().filter(|o| o.is_some()).count();
+    assert!(held > 20 && held < ours.len() - 20, "both kinds: {held}");
+    for (i, (a, b)) in ours.iter().zip(&theirs).enumerate() {
+        match (a, b) {
+            (Some(a), Some(b)) => assert!(
+                (a - b).abs() < 1e-6 * (1.0 + b.abs()),
+                "problem {i}: asmplan {a} vs CLP {b}"
+            ),
+            (None, None) => {}
+            _ => panic!("problem {i}: asmplan {a:?} vs CLP {b:?}"),
+        }
+    }
+}
