@@ -2,8 +2,10 @@
 //! the finger's dynamics and tendons ([`model`]), penalty contact with the object
 //! ([`contact`]), the corrected two-phase impedance controller ([`control`]), the RK4
 //! simulation ([`sim`]), finger.toml and gripper.toml ([`config`]), the hand of three
-//! fingers ([`hand`]), the grasp's quality ([`quality`], with the LP solver [`lp`]), parameter sweeps ([`sweep`]), grasp.json ([`document`]) and the
-//! pictures of Fig. 14–16 ([`draw`]).
+//! fingers ([`hand`]), the fingers mounted on a palm in 3D ([`spatial`]), the grasp's
+//! quality from its contacts ([`quality`], with the LP solver [`lp`]), parameter
+//! sweeps ([`sweep`]), grasp.json ([`document`]) and the pictures of Fig. 14–16
+//! ([`draw`]).
 
 pub mod config;
 pub mod contact;
@@ -15,4 +17,5 @@ pub mod lp;
 pub mod model;
 pub mod quality;
 pub mod sim;
+pub mod spatial;
 pub mod sweep;

@@ -389,23 +389,11 @@ fn disturbance_limits_equal_clp_on_random_grasps() {
             }));
         }
     }
-    let script = format!("{}/tests/reference/grasp_lp.py", env!("CARGO_MANIFEST_DIR"));
-    let mut child = std::process::Command::new("python3")
-        .arg(&script)
-        .stdin(std::process::Stdio::piped())
-        .stdout(std::process::Stdio::piped())
-        .spawn()
-        .expect("running the CLP reference");
-    use std::io::Write;
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(serde_json::to_string(&problems).unwrap().as_bytes())
-        .unwrap();
-    let out = child.wait_with_output().unwrap();
-    assert!(out.status.success());
-    let theirs: Vec<Option<f64>> = serde_json::from_slice(&out.stdout).unwrap();
+    let theirs: Vec<Option<f64>> = serde_json::from_value(crate::harness::python_json(
+        "grasp_lp.py",
+        &serde_json::Value::from(problems),
+    ))
+    .expect("a list of optima");
     assert_eq!(theirs.len(), ours.len());
     let held = ours.iter().filter(|o| o.is_some()).count();
     assert!(held > 20 && held < ours.len() - 20, "both kinds: {held}");
@@ -419,4 +407,69 @@ fn disturbance_limits_equal_clp_on_random_grasps() {
             _ => panic!("problem {i}: asmplan {a:?} vs CLP {b:?}"),
         }
     }
+}
+
+/// The hand's kinematics in the palm against MuJoCo's (tests/reference/mujoco_hand.py
+/// writes the same hand as MJCF): every joint, fingertip and joint axis of three
+/// mounted fingers, for random spreads and joint angles, to 1e-9.
+#[test]
+fn palm_kinematics_equal_mujoco() {
+    use asmplan::gripper::model::Finger;
+    use asmplan::gripper::spatial::{Mount, Pose};
+    use rand::{Rng, SeedableRng};
+    if !crate::harness::python_has("mujoco", "the hand kinematics comparison", "mujoco") {
+        return;
+    }
+    let finger = Finger::default();
+    let half_pi = std::f64::consts::FRAC_PI_2;
+    let mounts = [
+        Mount {
+            base: [0.0, -0.03, 0.0],
+            heading: half_pi,
+        },
+        Mount {
+            base: [0.02, 0.03, 0.001],
+            heading: -half_pi,
+        },
+        Mount {
+            base: [-0.02, 0.03, -0.002],
+            heading: -half_pi + 0.05,
+        },
+    ];
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+    let poses: Vec<Vec<Pose>> = (0..25)
+        .map(|_| {
+            (0..3)
+                .map(|_| Pose {
+                    spread: rng.gen_range(-0.6..0.6),
+                    q: [rng.gen_range(-0.2..1.7), rng.gen_range(-0.2..1.7)],
+                })
+                .collect()
+        })
+        .collect();
+    let input = serde_json::json!({
+        "lengths": finger.lengths,
+        "mounts": mounts.iter().map(|m| serde_json::json!({"base": m.base, "heading": m.heading})).collect::<Vec<_>>(),
+        "poses": poses.iter().map(|p| p.iter().map(|f| [f.spread, f.q[0], f.q[1]]).collect::<Vec<_>>()).collect::<Vec<_>>(),
+    });
+    let theirs = crate::harness::python_json("mujoco_hand.py", &input);
+    let mut worst = 0.0_f64;
+    for (pose, reference) in poses.iter().zip(theirs.as_array().expect("a list")) {
+        for ((mount, f), r) in mounts.iter().zip(pose).zip(reference.as_array().unwrap()) {
+            let c = mount.chain(&finger, *f);
+            for (ours, key) in [
+                (c.base, "base"),
+                (c.middle_joint, "middle_joint"),
+                (c.distal_joint, "distal_joint"),
+                (c.tip, "tip"),
+                (c.axis, "axis"),
+            ] {
+                let theirs: [f64; 3] = serde_json::from_value(r[key].clone()).unwrap();
+                for k in 0..3 {
+                    worst = worst.max((ours[k] - theirs[k]).abs());
+                }
+            }
+        }
+    }
+    assert!(worst < 1e-9, "largest difference from MuJoCo {worst:e} m");
 }

@@ -97,3 +97,31 @@ pub fn python_has(modules: &str, what: &str, package: &str) -> bool {
     }
     ok
 }
+
+/// Runs the reference script tests/reference/`script` with `input` as JSON on its
+/// stdin and returns the JSON it prints.
+pub fn python_json(script: &str, input: &serde_json::Value) -> serde_json::Value {
+    use std::io::Write;
+    let path = format!("{}/tests/reference/{script}", env!("CARGO_MANIFEST_DIR"));
+    let mut child = std::process::Command::new("python3")
+        .arg(&path)
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("running {path}: {e}"));
+    let text = serde_json::to_string(input).expect("JSON");
+    child
+        .stdin
+        .take()
+        .expect("a stdin")
+        .write_all(text.as_bytes())
+        .expect("writing to the reference");
+    let out = child.wait_with_output().expect("the reference's output");
+    assert!(
+        out.status.success(),
+        "{script}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("the reference prints JSON")
+}
