@@ -2,7 +2,8 @@
 //! the finger's dynamics and tendons ([`model`]), penalty contact with the object
 //! ([`contact`]), the corrected two-phase impedance controller ([`control`]), the RK4
 //! simulation ([`sim`]), finger.toml and gripper.toml ([`config`]), the hand of three
-//! fingers ([`hand`]), the fingers mounted on a palm in 3D ([`spatial`]), the grasp's
+//! fingers ([`hand`]), the fingers mounted on a palm in 3D ([`spatial`]) with their
+//! links as capsules ([`geometry`]), the grasp's
 //! quality from its contacts ([`quality`], with the LP solver [`lp`]), parameter
 //! sweeps ([`sweep`]), grasp.json ([`document`]) and the pictures of Fig. 14–16
 //! ([`draw`]).
@@ -12,6 +13,7 @@ pub mod contact;
 pub mod control;
 pub mod document;
 pub mod draw;
+pub mod geometry;
 pub mod hand;
 pub mod lp;
 pub mod model;
