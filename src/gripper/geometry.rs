@@ -1,8 +1,13 @@
 //! Closest points for the hand's contacts in 3D: each link is a capsule (a segment
 //! swept by a ball of the link's radius), so link–link contact is a question about
-//! two segments, and a link against a sphere one about a segment and a point.
-//! A capsule pair touches when its segments come closer than the sum of the radii;
-//! the contact normal is along the line between the closest points.
+//! two segments: a capsule pair touches when its segments come closer than the sum
+//! of the radii, with the normal along the line between the closest points.
+//!
+//! The object is a sphere, a cylinder or a box ([`Solid`]). A link touches it where
+//! the object's signed distance along the link's axis falls below the link's radius.
+//! The signed distance of a convex body is a convex function of the point, hence of
+//! the position along a segment, so its minimum on the axis is found by a
+//! golden-section search ([`Solid::touch`]).
 
 /// A segment from `a` to `b`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -90,10 +95,298 @@ pub fn capsule_overlap(p: &Segment, rp: f64, q: &Segment, rq: f64) -> (f64, [f64
     (rp + rq - dot(v, v).sqrt(), x, y)
 }
 
+/// The object's shape, in its own frame: centred on the origin, a cylinder's axis
+/// along z.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Shape {
+    Sphere {
+        radius: f64,
+    },
+    Cylinder {
+        radius: f64,
+        half_length: f64,
+    },
+    /// Half sizes along x, y, z.
+    Box {
+        half: [f64; 3],
+    },
+}
+
+/// A shape placed in the palm frame: its centre and the columns of its rotation (the
+/// object's own axes in the palm frame).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Solid {
+    pub shape: Shape,
+    pub centre: [f64; 3],
+    pub axes: [[f64; 3]; 3],
+}
+
+/// Where a capsule presses into a solid.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Touch {
+    /// How deep the capsule's surface is inside the solid (m, > 0).
+    pub depth: f64,
+    /// The solid's outward unit normal there: the direction of the push on the link.
+    pub normal: [f64; 3],
+    /// The nearest point of the solid's surface to the capsule's axis.
+    pub point: [f64; 3],
+    /// Where along the capsule's axis (0 at `a`, 1 at `b`).
+    pub t: f64,
+}
+
+fn norm(v: [f64; 3]) -> f64 {
+    dot(v, v).sqrt()
+}
+
+impl Shape {
+    /// The signed distance of a point (in the shape's frame) and the outward unit
+    /// normal of the nearest surface point: p − distance·normal is that point.
+    pub fn signed_distance(&self, p: [f64; 3]) -> (f64, [f64; 3]) {
+        match *self {
+            Shape::Sphere { radius } => {
+                let r = norm(p);
+                let n = if r > 0.0 {
+                    p.map(|v| v / r)
+                } else {
+                    [0.0, 0.0, 1.0]
+                };
+                (r - radius, n)
+            }
+            Shape::Box { half } => {
+                let q = [0, 1, 2].map(|k| p[k].abs() - half[k]);
+                let sign = p.map(|v| if v < 0.0 { -1.0 } else { 1.0 });
+                if q.iter().any(|&v| v > 0.0) {
+                    let v = [0, 1, 2].map(|k| q[k].max(0.0) * sign[k]);
+                    let d = norm(v);
+                    (d, v.map(|x| x / d))
+                } else {
+                    let k = (0..3)
+                        .max_by(|&a, &b| q[a].total_cmp(&q[b]))
+                        .expect("three axes");
+                    let mut n = [0.0; 3];
+                    n[k] = sign[k];
+                    (q[k], n)
+                }
+            }
+            Shape::Cylinder {
+                radius,
+                half_length,
+            } => {
+                let rho = p[0].hypot(p[1]);
+                let u = if rho > 0.0 {
+                    [p[0] / rho, p[1] / rho]
+                } else {
+                    [1.0, 0.0]
+                };
+                let up = if p[2] < 0.0 { -1.0 } else { 1.0 };
+                let (dr, dz) = (rho - radius, p[2].abs() - half_length);
+                if dr > 0.0 || dz > 0.0 {
+                    let (wr, wz) = (dr.max(0.0), dz.max(0.0));
+                    let d = wr.hypot(wz);
+                    (d, [wr * u[0] / d, wr * u[1] / d, wz * up / d])
+                } else if dr > dz {
+                    (dr, [u[0], u[1], 0.0])
+                } else {
+                    (dz, [0.0, 0.0, up])
+                }
+            }
+        }
+    }
+}
+
+/// Golden-section steps of [`Solid::touch`]: 0.618^60 of a link is far below 1e-12 m.
+const GOLDEN_STEPS: usize = 60;
+
+impl Solid {
+    /// A point of the palm frame in the solid's frame.
+    fn local_point(&self, p: [f64; 3]) -> [f64; 3] {
+        let d = sub(p, self.centre);
+        self.axes.map(|axis| dot(axis, d))
+    }
+
+    /// A direction of the solid's frame in the palm frame.
+    fn palm_direction(&self, v: [f64; 3]) -> [f64; 3] {
+        [0, 1, 2].map(|k| (0..3).map(|j| self.axes[j][k] * v[j]).sum())
+    }
+
+    /// The signed distance of a palm-frame point and the outward normal (palm frame).
+    pub fn signed_distance(&self, p: [f64; 3]) -> (f64, [f64; 3]) {
+        let (d, n) = self.shape.signed_distance(self.local_point(p));
+        (d, self.palm_direction(n))
+    }
+
+    /// Where a capsule (axis `link`, radius `radius`) presses into the solid, or None.
+    pub fn touch(&self, link: &Segment, radius: f64) -> Option<Touch> {
+        let f = |t: f64| self.signed_distance(link.at(t)).0;
+        let golden = (5.0_f64.sqrt() - 1.0) / 2.0;
+        let (mut lo, mut hi) = (0.0, 1.0);
+        let mut x1 = hi - golden * (hi - lo);
+        let mut x2 = lo + golden * (hi - lo);
+        let (mut f1, mut f2) = (f(x1), f(x2));
+        for _ in 0..GOLDEN_STEPS {
+            if f1 <= f2 {
+                hi = x2;
+                (x2, f2) = (x1, f1);
+                x1 = hi - golden * (hi - lo);
+                f1 = f(x1);
+            } else {
+                lo = x1;
+                (x1, f1) = (x2, f2);
+                x2 = lo + golden * (hi - lo);
+                f2 = f(x2);
+            }
+        }
+        // The ends, where a convex function on [0, 1] often has its minimum.
+        let t = [0.0, (lo + hi) / 2.0, 1.0]
+            .into_iter()
+            .min_by(|&a, &b| f(a).total_cmp(&f(b)))
+            .expect("three candidates");
+        let p = link.at(t);
+        let (d, normal) = self.signed_distance(p);
+        (d < radius).then(|| Touch {
+            depth: radius - d,
+            normal,
+            point: [0, 1, 2].map(|k| p[k] - d * normal[k]),
+            t,
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
+
+    const SHAPES: [Shape; 3] = [
+        Shape::Sphere { radius: 0.02 },
+        Shape::Cylinder {
+            radius: 0.015,
+            half_length: 0.04,
+        },
+        Shape::Box {
+            half: [0.02, 0.03, 0.01],
+        },
+    ];
+
+    /// Points spread over the shape's surface, about 0.3 mm apart.
+    fn surface(shape: &Shape) -> Vec<[f64; 3]> {
+        let n = 160;
+        let mut out = Vec::new();
+        let grid = |i: usize| i as f64 / n as f64;
+        match *shape {
+            Shape::Sphere { radius } => {
+                for i in 0..=n {
+                    for j in 0..=2 * n {
+                        let (th, ph) = (
+                            std::f64::consts::PI * grid(i),
+                            std::f64::consts::PI * grid(j),
+                        );
+                        out.push([
+                            radius * th.sin() * ph.cos(),
+                            radius * th.sin() * ph.sin(),
+                            radius * th.cos(),
+                        ]);
+                    }
+                }
+            }
+            Shape::Cylinder {
+                radius,
+                half_length,
+            } => {
+                for i in 0..=2 * n {
+                    let ph = std::f64::consts::PI * grid(i);
+                    for j in 0..=n {
+                        out.push([
+                            radius * ph.cos(),
+                            radius * ph.sin(),
+                            half_length * (2.0 * grid(j) - 1.0),
+                        ]);
+                        for z in [-half_length, half_length] {
+                            out.push([radius * grid(j) * ph.cos(), radius * grid(j) * ph.sin(), z]);
+                        }
+                    }
+                }
+            }
+            Shape::Box { half } => {
+                for face in 0..6 {
+                    let (k, s) = (face / 2, if face % 2 == 0 { 1.0 } else { -1.0 });
+                    for i in 0..=n {
+                        for j in 0..=n {
+                            let mut p = [0.0; 3];
+                            p[k] = s * half[k];
+                            p[(k + 1) % 3] = half[(k + 1) % 3] * (2.0 * grid(i) - 1.0);
+                            p[(k + 2) % 3] = half[(k + 2) % 3] * (2.0 * grid(j) - 1.0);
+                            out.push(p);
+                        }
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn signed_distances_match_the_nearest_sampled_surface_point() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
+        for shape in SHAPES {
+            let samples = surface(&shape);
+            for _ in 0..40 {
+                let p: [f64; 3] = std::array::from_fn(|_| rng.gen_range(-0.06..0.06));
+                let (d, n) = shape.signed_distance(p);
+                let nearest = samples
+                    .iter()
+                    .map(|s| norm(sub(p, *s)))
+                    .fold(f64::INFINITY, f64::min);
+                // The samples are 0.3 mm apart at most, so the nearest is within
+                // about half of that of the true distance.
+                assert!(
+                    (d.abs() - nearest).abs() < 3e-4,
+                    "{shape:?} at {p:?}: {d} vs {nearest}"
+                );
+                // The foot p − d·n lies on the surface, and n is a unit vector.
+                let foot = [0, 1, 2].map(|k| p[k] - d * n[k]);
+                assert!(shape.signed_distance(foot).0.abs() < 1e-15);
+                assert!((norm(n) - 1.0).abs() < 1e-15);
+            }
+        }
+    }
+
+    #[test]
+    fn a_link_touches_where_its_axis_comes_nearest() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(6);
+        let angle: f64 = 0.7;
+        let (s, c) = angle.sin_cos();
+        for shape in SHAPES {
+            let solid = Solid {
+                shape,
+                centre: [0.01, -0.02, 0.03],
+                axes: [[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]],
+            };
+            for _ in 0..40 {
+                let mut end =
+                    || -> [f64; 3] { std::array::from_fn(|_| rng.gen_range(-0.05..0.08)) };
+                let link = Segment { a: end(), b: end() };
+                let radius = 0.006;
+                // A dense scan of the axis, the reference: its steps are up to 11 µm
+                // long and the distance changes by at most a step's length per step.
+                let best = (0..=20_000)
+                    .map(|i| solid.signed_distance(link.at(i as f64 / 20_000.0)).0)
+                    .fold(f64::INFINITY, f64::min);
+                match solid.touch(&link, radius) {
+                    Some(t) => {
+                        assert!(best < radius);
+                        let ours = radius - t.depth;
+                        assert!(
+                            ours <= best + 1e-12 && ours > best - 1.2e-5,
+                            "{ours} vs {best}"
+                        );
+                        assert!(solid.signed_distance(t.point).0.abs() < 1e-12);
+                    }
+                    None => assert!(best >= radius, "{shape:?}: missed {best}"),
+                }
+            }
+        }
+    }
 
     /// The distance by a fine grid over (s, t) then a local refinement: slow and
     /// independent of the edge reasoning above.
