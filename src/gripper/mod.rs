@@ -3,16 +3,19 @@
 //! ([`contact`]), the corrected two-phase impedance controller ([`control`]), the RK4
 //! simulation ([`sim`]), finger.toml and gripper.toml ([`config`]), the hand of three
 //! fingers ([`hand`]), the fingers mounted on a palm in 3D ([`spatial`]) with their
-//! links as capsules ([`geometry`]), the grasp's
+//! links as capsules ([`geometry`]) pressing with friction ([`friction`]) on a free
+//! object ([`body`]), the grasp's
 //! quality from its contacts ([`quality`], with the LP solver [`lp`]), parameter
 //! sweeps ([`sweep`]), grasp.json ([`document`]) and the pictures of Fig. 14–16
 //! ([`draw`]).
 
+pub mod body;
 pub mod config;
 pub mod contact;
 pub mod control;
 pub mod document;
 pub mod draw;
+pub mod friction;
 pub mod geometry;
 pub mod hand;
 pub mod lp;
