@@ -36,6 +36,16 @@ pub enum Outcome {
 /// Feasibility and optimality tolerance, relative to the tableau's largest entry.
 const TOLERANCE: f64 = 1e-10;
 
+/// Rounds of each phase, each ended by recomputing the tableau from the rows.
+const REFINEMENTS: usize = 2;
+
+/// Degenerate pivots in a row after which the entering rule becomes Bland's.
+const STALL: usize = 50;
+
+/// The smallest pivot, relative to the tableau's largest entry: dividing by less
+/// loses more digits than the answer can spare.
+const PIVOT: f64 = 1e-7;
+
 /// Maximises c·x over `rows` and x ≥ 0. Every row's `a` has `c.len()` entries.
 pub fn maximise(c: &[f64], rows: &[Row]) -> Outcome {
     let n = c.len();
@@ -70,6 +80,11 @@ pub fn maximise(c: &[f64], rows: &[Row]) -> Outcome {
         .flatten()
         .chain(c)
         .fold(1.0_f64, |s, v| s.max(v.abs()));
+    // The rows as built, and which of them are still in the tableau: each phase
+    // ends by recomputing the tableau from them and its basis (B⁻¹ [A | b]), which
+    // clears the rounding that pivoting on a dense tableau gathers.
+    let original = t.clone();
+    let mut kept: Vec<usize> = (0..m).collect();
     let tol = TOLERANCE * scale;
     let budget = 50 * (width + m) + 1000;
 
@@ -78,9 +93,23 @@ pub fn maximise(c: &[f64], rows: &[Row]) -> Outcome {
     for v in &mut phase1[n + slacks..] {
         *v = -1.0;
     }
-    let Some(()) = run(&mut t, &mut basis, &phase1, n + slacks + m, tol, budget) else {
-        return Outcome::GaveUp;
-    };
+    let pivot_tol = PIVOT * scale;
+    for _ in 0..REFINEMENTS {
+        let Some(()) = run(
+            &mut t,
+            &mut basis,
+            &phase1,
+            n + slacks + m,
+            [tol, pivot_tol],
+            budget,
+        ) else {
+            return Outcome::GaveUp;
+        };
+        match refactor(&original, &kept, &basis) {
+            Some(fresh) => t = fresh,
+            None => return Outcome::GaveUp,
+        }
+    }
     let infeasibility: f64 = basis
         .iter()
         .zip(&t)
@@ -95,11 +124,16 @@ pub fn maximise(c: &[f64], rows: &[Row]) -> Outcome {
     let mut i = 0;
     while i < t.len() {
         if basis[i] >= n + slacks {
-            match (0..n + slacks).find(|&j| t[i][j].abs() > tol) {
+            // The largest entry: a tiny pivot would blow the tableau up.
+            let best = (0..n + slacks)
+                .max_by(|&a, &b| t[i][a].abs().total_cmp(&t[i][b].abs()))
+                .filter(|&j| t[i][j].abs() > PIVOT * scale);
+            match best {
                 Some(j) => pivot(&mut t, &mut basis, i, j),
                 None => {
                     t.remove(i);
                     basis.remove(i);
+                    kept.remove(i);
                     continue;
                 }
             }
@@ -109,9 +143,26 @@ pub fn maximise(c: &[f64], rows: &[Row]) -> Outcome {
     // Phase 2 on the real objective, artificials barred from entering.
     let mut objective = vec![0.0; width - 1];
     objective[..n].copy_from_slice(c);
-    match run(&mut t, &mut basis, &objective, n + slacks, tol, budget) {
+    let mut finished = Some(());
+    for _ in 0..REFINEMENTS {
+        finished = run(
+            &mut t,
+            &mut basis,
+            &objective,
+            n + slacks,
+            [tol, pivot_tol],
+            budget,
+        );
+        match refactor(&original, &kept, &basis) {
+            Some(fresh) => t = fresh,
+            None => return Outcome::GaveUp,
+        }
+    }
+    match finished {
         None => Outcome::GaveUp,
-        Some(()) if unbounded(&t, &basis, &objective, n + slacks, tol) => Outcome::Unbounded,
+        Some(()) if unbounded(&t, &basis, &objective, n + slacks, [tol, pivot_tol]) => {
+            Outcome::Unbounded
+        }
         Some(()) => {
             let mut x = vec![0.0; n];
             for (row, &b) in t.iter().zip(&basis) {
@@ -119,10 +170,54 @@ pub fn maximise(c: &[f64], rows: &[Row]) -> Outcome {
                     x[b] = row[rhs];
                 }
             }
+            // The tableau is checked against the rows it came from: rounding that
+            // went too far is a failure to say, not an answer to give.
+            if !feasible(rows, &x, 1e-7 * scale) {
+                return Outcome::GaveUp;
+            }
             let value = x.iter().zip(c).map(|(x, c)| x * c).sum();
             Outcome::Optimal { value, x }
         }
     }
+}
+
+/// The tableau B⁻¹ [A | b] of the `kept` rows of `original` for `basis`, with
+/// right-hand sides a rounding below zero set to zero; None when B is singular.
+fn refactor(original: &[Vec<f64>], kept: &[usize], basis: &[usize]) -> Option<Vec<Vec<f64>>> {
+    let r = kept.len();
+    let width = original.first().map_or(0, Vec::len);
+    let b = nalgebra::DMatrix::from_fn(r, r, |i, j| original[kept[i]][basis[j]]);
+    let a = nalgebra::DMatrix::from_fn(r, width, |i, j| original[kept[i]][j]);
+    let lu = b.lu();
+    let solved = lu.solve(&a)?;
+    if !solved.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    Some(
+        (0..r)
+            .map(|i| {
+                let mut row: Vec<f64> = (0..width).map(|j| solved[(i, j)]).collect();
+                let last = width - 1;
+                row[last] = row[last].max(0.0);
+                // The basic columns are exactly unit vectors.
+                for (k, &bj) in basis.iter().enumerate() {
+                    row[bj] = if k == i { 1.0 } else { 0.0 };
+                }
+                row
+            })
+            .collect(),
+    )
+}
+
+/// Whether x satisfies every row to within `tol`.
+fn feasible(rows: &[Row], x: &[f64], tol: f64) -> bool {
+    rows.iter().all(|r| {
+        let ax: f64 = r.a.iter().zip(x).map(|(a, x)| a * x).sum();
+        match r.relation {
+            Relation::Equal => (ax - r.b).abs() <= tol,
+            Relation::AtMost => ax <= r.b + tol,
+        }
+    })
 }
 
 /// Reduced cost of column j: c_j − c_B · column j.
@@ -135,40 +230,76 @@ fn reduced(t: &[Vec<f64>], basis: &[usize], c: &[f64], j: usize) -> f64 {
 }
 
 /// Pivots until no column among the first `columns` improves c·x (Some), or the
-/// budget runs out (None). An improving column with no positive entry leaves the
-/// tableau as it is, for [`unbounded`] to see.
+/// budget runs out (None). An improving column with no entry above the pivot
+/// tolerance leaves the tableau as it is, for [`unbounded`] to see. `tols` holds the
+/// optimality and the pivot tolerance.
 fn run(
     t: &mut [Vec<f64>],
     basis: &mut [usize],
     c: &[f64],
     columns: usize,
-    tol: f64,
+    tols: [f64; 2],
     budget: usize,
 ) -> Option<()> {
+    let [tol, pivot_tol] = tols;
     let rhs = t.first().map_or(0, |r| r.len() - 1);
+    // Dantzig's rule (the most improving column) with Harris's ratio test (of the
+    // rows whose step is within the tolerance of the shortest, the largest pivot):
+    // large pivots keep the dense tableau accurate. After a run of degenerate pivots
+    // (no progress) the rule becomes Bland's (the lowest-numbered improving column,
+    // the lowest-numbered leaving variable), which cannot cycle, until progress
+    // resumes. Right-hand sides a rounding below zero count as zero. An improving
+    // column with no pivot is passed over; [`unbounded`] judges it at the end.
+    let mut stalled = 0;
     for _ in 0..budget {
-        // Bland: the lowest-numbered improving column, the lowest-numbered basic
-        // variable among the tied ratios.
-        let Some(enter) = (0..columns).find(|&j| reduced(t, basis, c, j) > tol) else {
+        let bland = stalled > STALL;
+        let mut improving: Vec<(usize, f64)> = (0..columns)
+            .map(|j| (j, reduced(t, basis, c, j)))
+            .filter(|&(_, d)| d > tol)
+            .collect();
+        if !bland {
+            improving.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+        }
+        let mut step = None;
+        for &(enter, _) in &improving {
+            let rows = || (0..t.len()).filter(|&i| t[i][enter] > pivot_tol);
+            let ratio = |i: usize| t[i][rhs].max(0.0) / t[i][enter];
+            let leave = if bland {
+                rows().min_by(|&a, &b| ratio(a).total_cmp(&ratio(b)).then(basis[a].cmp(&basis[b])))
+            } else {
+                let bound = rows()
+                    .map(|i| (t[i][rhs].max(0.0) + tol) / t[i][enter])
+                    .fold(f64::INFINITY, f64::min);
+                rows().filter(|&i| ratio(i) <= bound).max_by(|&a, &b| {
+                    t[a][enter]
+                        .total_cmp(&t[b][enter])
+                        .then(basis[b].cmp(&basis[a]))
+                })
+            };
+            if let Some(i) = leave {
+                step = Some((i, enter));
+                break;
+            }
+        }
+        let Some((i, enter)) = step else {
             return Some(());
         };
-        let leave = (0..t.len())
-            .filter(|&i| t[i][enter] > tol)
-            .min_by(|&a, &b| {
-                let (ra, rb) = (t[a][rhs] / t[a][enter], t[b][rhs] / t[b][enter]);
-                ra.total_cmp(&rb).then(basis[a].cmp(&basis[b]))
-            });
-        match leave {
-            Some(i) => pivot(t, basis, i, enter),
-            None => return Some(()),
+        let degenerate = t[i][rhs] <= tol;
+        pivot(t, basis, i, enter);
+        for row in t.iter_mut() {
+            if row[rhs] < 0.0 {
+                row[rhs] = 0.0;
+            }
         }
+        stalled = if degenerate { stalled + 1 } else { 0 };
     }
     None
 }
 
 /// Whether some improving column has no positive entry: c·x grows without bound.
-fn unbounded(t: &[Vec<f64>], basis: &[usize], c: &[f64], columns: usize, tol: f64) -> bool {
-    (0..columns).any(|j| reduced(t, basis, c, j) > tol && t.iter().all(|row| row[j] <= tol))
+fn unbounded(t: &[Vec<f64>], basis: &[usize], c: &[f64], columns: usize, tols: [f64; 2]) -> bool {
+    let [tol, pivot_tol] = tols;
+    (0..columns).any(|j| reduced(t, basis, c, j) > tol && t.iter().all(|row| row[j] <= pivot_tol))
 }
 
 fn pivot(t: &mut [Vec<f64>], basis: &mut [usize], i: usize, j: usize) {

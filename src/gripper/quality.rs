@@ -43,6 +43,8 @@ pub enum QualityError {
     NotFinite,
     #[error("the linear program of the disturbance limits did not converge")]
     NoConvergence,
+    #[error("the contact wrenches are too nearly degenerate for their convex hull")]
+    Degenerate,
 }
 
 /// A point contact on the object, in any frame fixed to the hand.
@@ -237,9 +239,25 @@ pub fn inradius<const D: usize>(points: &[[f64; D]]) -> Result<f64, QualityError
     if scale == 0.0 || points.len() <= D {
         return Ok(0.0);
     }
-    let tol = 1e-11 * scale;
+    // A hull every point lies inside is the answer; one that leaves a point outside
+    // was spoilt by rounding on nearly flat facets, and a coarser tolerance (which
+    // merges them) is tried before giving up.
+    for relative in HULL_TOLERANCES {
+        if let Some(radius) = quickhull(points, relative * scale)? {
+            return Ok(radius);
+        }
+    }
+    Err(QualityError::Degenerate)
+}
+
+/// The relative tolerances [`inradius`] tries in turn.
+const HULL_TOLERANCES: [f64; 3] = [1e-9, 1e-7, 1e-5];
+
+/// [`inradius`] at one tolerance: None when the hull it builds leaves a point
+/// outside by more than 100 tolerances.
+fn quickhull<const D: usize>(points: &[[f64; D]], tol: f64) -> Result<Option<f64>, QualityError> {
     let Some(simplex) = initial_simplex(points, tol) else {
-        return Ok(0.0);
+        return Ok(Some(0.0));
     };
     let mut interior = [0.0; D];
     for &i in &simplex {
@@ -266,7 +284,7 @@ pub fn inradius<const D: usize>(points: &[[f64; D]]) -> Result<f64, QualityError
         }
     }
     if facets.len() != D + 1 {
-        return Ok(0.0);
+        return Ok(Some(0.0));
     }
     let mut pending: Vec<usize> = Vec::new();
     for (i, p) in points.iter().enumerate() {
@@ -351,11 +369,17 @@ pub fn inradius<const D: usize>(points: &[[f64; D]]) -> Result<f64, QualityError
         }
         pending.extend((first_new..facets.len()).filter(|&f| !facets[f].outside.is_empty()));
     }
+    let sound = alive
+        .iter()
+        .all(|&f| points.iter().all(|p| facets[f].distance(p) <= 100.0 * tol));
+    if !sound {
+        return Ok(None);
+    }
     let nearest = alive
         .iter()
         .map(|&f| facets[f].offset)
         .fold(f64::INFINITY, f64::min);
-    Ok(if nearest > tol { nearest } else { 0.0 })
+    Ok(Some(if nearest > tol { nearest } else { 0.0 }))
 }
 
 /// A hull facet: its D vertices (sorted) and its plane n·x = offset, n the outward unit normal.
@@ -491,6 +515,49 @@ fn initial_simplex<const D: usize>(points: &[[f64; D]], tol: f64) -> Option<Vec<
 }
 
 #[cfg(test)]
+/// Force closure by linear programming, independent of the hull: the origin is
+/// inside the hull exactly when the wrenches span the space and some strictly
+/// positive combination of all of them is zero. Maximise s with Σ λ w = 0,
+/// Σ λ = 1, λ_i ≥ s.
+pub(crate) fn closed_by_lp<const D: usize>(w: &[[f64; D]]) -> bool {
+    let k = w.len();
+    use super::lp::{maximise, Outcome, Relation, Row};
+    let mut rows: Vec<Row> = (0..D)
+        .map(|r| Row {
+            a: w.iter().map(|x| x[r]).chain([0.0]).collect(),
+            relation: Relation::Equal,
+            b: 0.0,
+        })
+        .collect();
+    rows.push(Row {
+        a: vec![1.0; k].into_iter().chain([0.0]).collect(),
+        relation: Relation::Equal,
+        b: 1.0,
+    });
+    for i in 0..k {
+        let mut a = vec![0.0; k + 1];
+        a[i] = -1.0;
+        a[k] = 1.0;
+        rows.push(Row {
+            a,
+            relation: Relation::AtMost,
+            b: 0.0,
+        });
+    }
+    let mut c = vec![0.0; k + 1];
+    c[k] = 1.0;
+    let positive = match maximise(&c, &rows) {
+        Outcome::Optimal { value, .. } => value > 1e-9,
+        _ => false,
+    };
+    let full_rank = {
+        let scale = w.iter().flatten().fold(0.0_f64, |s, v| s.max(v.abs()));
+        initial_simplex(w, 1e-11 * scale).is_some()
+    };
+    positive && full_rank
+}
+
+#[cfg(test)]
 mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
@@ -549,6 +616,36 @@ mod tests {
                 pick[j] = pick[j - 1] + 1;
             }
         }
+    }
+
+    #[test]
+    fn force_closure_by_the_hull_equals_force_closure_by_lp() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(12);
+        let (mut closed, mut open) = (0, 0);
+        for round in 0..300 {
+            let contacts: Vec<Contact<3>> = (0..rng.gen_range(2..7))
+                .map(|_| {
+                    let n = unit(std::array::from_fn(|_| rng.gen_range(-1.0..1.0)));
+                    // On a box-ish body: points off the normal's line, so torques vary.
+                    let p: [f64; 3] = std::array::from_fn(|k| -n[k] + rng.gen_range(-0.3..0.3));
+                    Contact {
+                        point: p,
+                        normal: n,
+                        mu: [0.0, 0.2, 0.5, 1.0][round % 4],
+                        max_normal_force: 1.0,
+                    }
+                })
+                .collect();
+            let w = spatial_wrenches(&contacts, [0.0; 3], 1.0);
+            let by_hull = epsilon(&w).unwrap() > 0.0;
+            assert_eq!(by_hull, closed_by_lp(&w.wrenches), "round {round}");
+            if by_hull {
+                closed += 1;
+            } else {
+                open += 1;
+            }
+        }
+        assert!(closed > 30 && open > 30, "{closed} closed, {open} open");
     }
 
     #[test]

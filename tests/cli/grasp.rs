@@ -473,3 +473,61 @@ fn palm_kinematics_equal_mujoco() {
     }
     assert!(worst < 1e-9, "largest difference from MuJoCo {worst:e} m");
 }
+
+/// The grasp's ε (a quickhull of the contact wrenches) against Qhull's hull of the
+/// same wrenches (tests/reference/hull_qhull.py): contacts with friction on a
+/// cylinder, in mirror-image pairs as a symmetric hand places them, whose wrenches
+/// have the nearly flat facets that defeat a naive hull.
+#[test]
+fn epsilon_equals_qhull_on_symmetric_grasps() {
+    use asmplan::gripper::quality::{epsilon, spatial_wrenches, Contact};
+    use rand::{Rng, SeedableRng};
+    if !crate::harness::python_has("scipy.spatial", "the ε comparison with Qhull", "scipy") {
+        return;
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(21);
+    let mut sets = Vec::new();
+    let mut ours = Vec::new();
+    for round in 0..40 {
+        // A cylinder of radius 20 mm along x; a contact at angle θ round it and
+        // position x along it pushes along the inward normal.
+        let on_cylinder = |theta: f64, x: f64| {
+            let (s, c) = theta.sin_cos();
+            ([x, 0.02 * c, 0.02 * s], [0.0, -c, -s])
+        };
+        let mut contacts = Vec::new();
+        let thumb: f64 = rng.gen_range(-2.0..-1.0);
+        let (p, n) = on_cylinder(thumb, 0.0);
+        contacts.push((p, n));
+        for _ in 0..rng.gen_range(1..3) {
+            let theta: f64 = rng.gen_range(0.5..2.5);
+            let x: f64 = rng.gen_range(0.005..0.03);
+            for side in [-1.0, 1.0] {
+                contacts.push(on_cylinder(theta, side * x));
+            }
+        }
+        let mu = [0.02, 0.3, 0.8][round % 3];
+        let contacts: Vec<Contact<3>> = contacts
+            .into_iter()
+            .map(|(point, normal)| Contact {
+                point,
+                normal,
+                mu,
+                max_normal_force: 1.0,
+            })
+            .collect();
+        let w = spatial_wrenches(&contacts, [0.0; 3], 0.02);
+        ours.push(epsilon(&w).unwrap());
+        sets.push(w.wrenches);
+    }
+    let theirs: Vec<f64> = serde_json::from_value(crate::harness::python_json(
+        "hull_qhull.py",
+        &serde_json::json!(sets),
+    ))
+    .expect("a list of distances");
+    let closed = ours.iter().filter(|&&e| e > 0.0).count();
+    assert!(closed > 5 && closed < 35, "{closed} of 40 closed");
+    for (i, (a, b)) in ours.iter().zip(&theirs).enumerate() {
+        assert!((a - b).abs() < 1e-9, "set {i}: asmplan {a} vs Qhull {b}");
+    }
+}
