@@ -5,11 +5,14 @@
 //! three-finger spatial grasp (six contacts, 48 primitive wrenches): ε from the
 //! wrenches' convex hull, and the six disturbance limits, each a linear program. A
 //! 1000-point sweep of hand grasps runs this once per point, so it must stay well
-//! under a millisecond.
+//! under a millisecond. Last, the 3D hand's steps per second: a whole grasp of the
+//! built-in cylinder example (three fingers, capsule contacts with friction,
+//! link–link checks, the verdict at the end).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 
 use asmplan::gripper::config::{parse, Input, Setup};
+use asmplan::gripper::hand3d::cylinder_example;
 use asmplan::gripper::quality::{epsilon, max_disturbance, spatial_wrenches, Contact};
 use asmplan::gripper::sim::simulate;
 use asmplan::gripper::sweep::{sweep, Axis};
@@ -103,5 +106,26 @@ fn bench_quality(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_steps, bench_sweep, bench_quality);
+fn bench_hand3d(c: &mut Criterion) {
+    let planar = match parse(include_str!("../fixtures/gripper.toml")) {
+        Ok(Input::Hand(h)) => h,
+        other => panic!("fixtures/gripper.toml: {other:?}"),
+    };
+    let hand = cylinder_example(&planar.fingers[0].setup, false);
+    let mut group = c.benchmark_group("grasp/hand3d");
+    group.sample_size(10);
+    group.throughput(Throughput::Elements(hand.steps));
+    group.bench_function(BenchmarkId::new("cylinder", hand.steps), |b| {
+        b.iter(|| hand.grasp().expect("a grasp"))
+    });
+    group.finish();
+}
+
+criterion_group!(
+    benches,
+    bench_steps,
+    bench_sweep,
+    bench_quality,
+    bench_hand3d
+);
 criterion_main!(benches);

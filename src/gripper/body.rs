@@ -22,20 +22,10 @@ pub struct BodyState {
     pub angular_velocity: [f64; 3],
 }
 
+use super::geometry::{cross, dot};
+
 /// A force and a torque about the centre of mass (palm frame).
 pub type Load = ([f64; 3], [f64; 3]);
-
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
 
 /// The rotation matrix of a unit quaternion; its columns are the body's axes.
 pub fn rotation(q: [f64; 4]) -> [[f64; 3]; 3] {
@@ -94,7 +84,7 @@ impl Body {
     }
 
     /// The state's time derivative under `load`, as a state-shaped tuple.
-    fn derivative(&self, s: &BodyState, load: Load, gravity: [f64; 3]) -> BodyState {
+    pub fn derivative(&self, s: &BodyState, load: Load, gravity: [f64; 3]) -> BodyState {
         let (force, torque) = load;
         let a = axes(s.orientation);
         let l = self.angular_momentum(s);

@@ -16,12 +16,20 @@ pub struct Segment {
     pub b: [f64; 3],
 }
 
-fn sub(p: [f64; 3], q: [f64; 3]) -> [f64; 3] {
+pub(crate) fn sub(p: [f64; 3], q: [f64; 3]) -> [f64; 3] {
     [p[0] - q[0], p[1] - q[1], p[2] - q[2]]
 }
 
-fn dot(p: [f64; 3], q: [f64; 3]) -> f64 {
+pub(crate) fn dot(p: [f64; 3], q: [f64; 3]) -> f64 {
     p[0] * q[0] + p[1] * q[1] + p[2] * q[2]
+}
+
+pub(crate) fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 
 impl Segment {
@@ -139,6 +147,18 @@ fn norm(v: [f64; 3]) -> f64 {
 }
 
 impl Shape {
+    /// The radius of the smallest ball about the centre that holds the shape.
+    pub fn bounding_radius(&self) -> f64 {
+        match *self {
+            Shape::Sphere { radius } => radius,
+            Shape::Cylinder {
+                radius,
+                half_length,
+            } => radius.hypot(half_length),
+            Shape::Box { half } => dot(half, half).sqrt(),
+        }
+    }
+
     /// The signed distance of a point (in the shape's frame) and the outward unit
     /// normal of the nearest surface point: p − distance·normal is that point.
     pub fn signed_distance(&self, p: [f64; 3]) -> (f64, [f64; 3]) {
@@ -217,6 +237,13 @@ impl Solid {
 
     /// Where a capsule (axis `link`, radius `radius`) presses into the solid, or None.
     pub fn touch(&self, link: &Segment, radius: f64) -> Option<Touch> {
+        // Most links are far from the object most of the time: a link that misses
+        // the solid's bounding ball misses the solid.
+        let near = link.at(link.nearest_to(self.centre));
+        let v = sub(near, self.centre);
+        if dot(v, v) > (self.shape.bounding_radius() + radius).powi(2) {
+            return None;
+        }
         let f = |t: f64| self.signed_distance(link.at(t)).0;
         let golden = (5.0_f64.sqrt() - 1.0) / 2.0;
         let (mut lo, mut hi) = (0.0, 1.0);

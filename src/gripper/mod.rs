@@ -4,7 +4,7 @@
 //! simulation ([`sim`]), finger.toml and gripper.toml ([`config`]), the hand of three
 //! fingers ([`hand`]), the fingers mounted on a palm in 3D ([`spatial`]) with their
 //! links as capsules ([`geometry`]) pressing with friction ([`friction`]) on a free
-//! object ([`body`]), the grasp's
+//! object ([`body`]), the 3D hand's grasp ([`hand3d`]), the grasp's
 //! quality from its contacts ([`quality`], with the LP solver [`lp`]), parameter
 //! sweeps ([`sweep`]), grasp.json ([`document`]) and the pictures of Fig. 14–16
 //! ([`draw`]).
@@ -18,6 +18,7 @@ pub mod draw;
 pub mod friction;
 pub mod geometry;
 pub mod hand;
+pub mod hand3d;
 pub mod lp;
 pub mod model;
 pub mod quality;

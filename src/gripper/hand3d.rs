@@ -1,0 +1,695 @@
+//! The three-finger hand in 3D: the fingers of [`super::spatial`] close on an object
+//! that is fixed or free, through capsule contacts with friction, and the final
+//! contacts are judged by [`super::quality`].
+//!
+//! Each finger is the planar model with its two-phase controller, unchanged: the
+//! contacts enter its equations as the joint torques τ_j = a·((p − j) × F) of the
+//! forces F on its links (a the joint axis, j the joint), and gravity as its
+//! components in the finger's plane (the bearings take the rest). The spread joints
+//! are position-controlled and held at the pre-shape, so they do not move. The
+//! knuckle is fixed to the palm: it can push the object but does not move.
+//!
+//! Links of different fingers push each other apart by the same contact law, so
+//! fingers cannot pass through each other; links of one finger are jointed and
+//! skipped.
+//!
+//! One RK4 step advances every finger and the object together; each finger's tendon
+//! force is held over the step, as in the single finger's simulation.
+
+use super::body::{axes, Body, BodyState, Load};
+use super::config::Setup;
+use super::control::{tendon_force, Phase, SwitchWatch};
+use super::friction::ContactLaw;
+use super::geometry::{capsule_overlap, cross, dot, sub, Segment, Shape, Solid};
+use super::quality::{self, Contact, QualityError};
+use super::sim::{Forces, Plant};
+use super::spatial::{Chain, Mount, Pose};
+
+/// One finger of the hand: where it sits, its pre-shape, and its planar set-up
+/// (finger, controller, time step, initial joints; the set-up's own object and
+/// gravity are not used).
+#[derive(Debug, Clone)]
+pub struct SpatialFinger {
+    pub name: &'static str,
+    pub mount: Mount,
+    pub spread: f64,
+    pub setup: Setup,
+}
+
+/// The hand and its object.
+#[derive(Debug, Clone)]
+pub struct SpatialHand {
+    pub fingers: Vec<SpatialFinger>,
+    /// Every link's capsule radius (m).
+    pub link_radius: f64,
+    /// The object's shape and initial pose; its centre is its centre of mass.
+    pub object: Solid,
+    /// Mass and inertia; the weight is m g whether or not the object is free.
+    pub body: Body,
+    /// Whether the object moves (6 DOF) or is held fixed while the fingers close.
+    pub free: bool,
+    /// When a free object is let go (s): until then it is held where it is, as on
+    /// the fixture the hand picks it from, so that the fingers close on it first.
+    pub release: f64,
+    pub law: ContactLaw,
+    /// Gravity in the palm frame (m/s²): the hand's orientation in the world.
+    pub gravity: [f64; 3],
+    pub dt: f64,
+    pub steps: u64,
+    /// The length that scales torques into forces in ε (m).
+    pub torque_length: f64,
+}
+
+/// The links of a finger, in the order of [`LINKS`].
+pub const LINKS: [&str; 3] = ["knuckle", "middle", "distal"];
+
+/// A link's contact with the object at the end.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LinkContact {
+    /// Normal force (N).
+    pub force: f64,
+    /// On the object's surface, palm frame (m).
+    pub point: [f64; 3],
+    /// Unit, into the object.
+    pub normal: [f64; 3],
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct FingerEnd {
+    pub q: [f64; 2],
+    pub qd: [f64; 2],
+    pub phase: Phase,
+    /// When phase 2 began (s).
+    pub switched_at: Option<f64>,
+    /// Knuckle, middle, distal.
+    pub contacts: [Option<LinkContact>; 3],
+    /// When each link first touched the object and when it last let go (s).
+    pub first_touch: [Option<f64>; 3],
+    pub losses: [u32; 3],
+}
+
+/// The outcome of a grasp and its verdict.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpatialGrasp {
+    pub fingers: Vec<FingerEnd>,
+    pub object: BodyState,
+    /// The deepest overlap of two links of different fingers over the whole run (m).
+    pub max_link_penetration: f64,
+    pub diverged: bool,
+    pub verdict: Verdict,
+}
+
+/// Which condition decided the verdict.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Decided {
+    /// Force-closed and the weight held: it holds.
+    Both,
+    ForceClosure,
+    Weight,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Verdict {
+    pub holds: bool,
+    pub force_closure: bool,
+    pub epsilon: f64,
+    pub weight_held: bool,
+    /// The largest extra force (N) along −x, +x, −y, +y, −z, +z of the palm frame the
+    /// grasp resists with the contact forces it has, on top of the weight; None where
+    /// the weight alone is not held.
+    pub disturbance: Option<[f64; 6]>,
+    pub decided_by: Decided,
+}
+
+/// Everything a state produces: the fingers' forces and the object's load.
+struct Evaluation {
+    forces: Vec<Forces>,
+    load: Load,
+    contacts: Vec<[Option<LinkContact>; 3]>,
+    link_overlap: f64,
+}
+
+/// The hand's state.
+#[derive(Debug, Clone, Copy)]
+struct Joint {
+    q: [f64; 2],
+    w: [f64; 2],
+}
+
+/// The segments of a finger's links and each link's first and last moving joint.
+fn links(c: &Chain) -> [Segment; 3] {
+    [
+        Segment {
+            a: c.base,
+            b: c.middle_joint,
+        },
+        Segment {
+            a: c.middle_joint,
+            b: c.distal_joint,
+        },
+        Segment {
+            a: c.distal_joint,
+            b: c.tip,
+        },
+    ]
+}
+
+/// The velocity of link `link`'s material point p, and the joint torques of a force
+/// F there: the Jacobian's two columns at p.
+fn jacobian(c: &Chain, link: usize, p: [f64; 3]) -> [[f64; 3]; 2] {
+    let col = |joint: [f64; 3]| cross(c.axis, sub(p, joint));
+    match link {
+        0 => [[0.0; 3]; 2],
+        1 => [col(c.middle_joint), [0.0; 3]],
+        _ => [col(c.middle_joint), col(c.distal_joint)],
+    }
+}
+
+impl SpatialHand {
+    fn plants(&self) -> Vec<Plant> {
+        self.fingers
+            .iter()
+            .map(|f| {
+                let h = f.mount.closing(f.spread);
+                let mut setup = f.setup.clone();
+                setup.object = None;
+                // The finger's frame is (z, h): gravity's components there.
+                setup.sim.gravity = [self.gravity[2], dot(self.gravity, h)];
+                Plant::new(&setup)
+            })
+            .collect()
+    }
+
+    fn chains(&self, joints: &[Joint]) -> Vec<Chain> {
+        self.fingers
+            .iter()
+            .zip(joints)
+            .map(|(f, j)| {
+                f.mount.chain(
+                    &f.setup.finger,
+                    Pose {
+                        spread: f.spread,
+                        q: j.q,
+                    },
+                )
+            })
+            .collect()
+    }
+
+    fn evaluate(&self, plants: &[Plant], joints: &[Joint], object: &BodyState) -> Evaluation {
+        let chains = self.chains(joints);
+        let solid = Solid {
+            centre: object.position,
+            axes: axes(object.orientation),
+            ..self.object
+        };
+        let mut forces: Vec<Forces> = plants
+            .iter()
+            .zip(joints)
+            .map(|(p, j)| p.forces(j.q, j.w))
+            .collect();
+        let mut load = ([0.0; 3], [0.0; 3]);
+        let mut contacts = vec![[None; 3]; joints.len()];
+        let velocity = |chain: &Chain, j: &Joint, link: usize, p: [f64; 3]| {
+            let jac = jacobian(chain, link, p);
+            [0, 1, 2].map(|k| jac[0][k] * j.w[0] + jac[1][k] * j.w[1])
+        };
+        let push = |f: &mut Forces, chain: &Chain, link: usize, p: [f64; 3], force: [f64; 3]| {
+            let jac = jacobian(chain, link, p);
+            f.ext[0] += dot(jac[0], force);
+            f.ext[1] += dot(jac[1], force);
+        };
+        for (i, chain) in chains.iter().enumerate() {
+            for (link, segment) in links(chain).iter().enumerate() {
+                let Some(t) = solid.touch(segment, self.link_radius) else {
+                    continue;
+                };
+                let v = sub(
+                    velocity(chain, &joints[i], link, t.point),
+                    Body::point_velocity(object, t.point),
+                );
+                let on_link = self.law.force(t.depth, t.normal, v);
+                push(&mut forces[i], chain, link, t.point, on_link);
+                let r = sub(t.point, object.position);
+                let on_object = on_link.map(|x| -x);
+                let tau = cross(r, on_object);
+                for k in 0..3 {
+                    load.0[k] += on_object[k];
+                    load.1[k] += tau[k];
+                }
+                if link > 0 {
+                    forces[i].normal[link - 1] = dot(on_link, t.normal).max(0.0);
+                    forces[i].touching[link - 1] = true;
+                }
+                contacts[i][link] = Some(LinkContact {
+                    force: dot(on_link, t.normal).max(0.0),
+                    point: t.point,
+                    normal: t.normal.map(|x| -x),
+                });
+            }
+        }
+        let mut link_overlap = 0.0_f64;
+        for i in 0..chains.len() {
+            for j in i + 1..chains.len() {
+                let (li, lj) = (links(&chains[i]), links(&chains[j]));
+                for (a, sa) in li.iter().enumerate() {
+                    for (b, sb) in lj.iter().enumerate() {
+                        let (depth, pa, pb) =
+                            capsule_overlap(sa, self.link_radius, sb, self.link_radius);
+                        if depth <= 0.0 {
+                            continue;
+                        }
+                        link_overlap = link_overlap.max(depth);
+                        let d = sub(pa, pb);
+                        let l = dot(d, d).sqrt();
+                        if l == 0.0 {
+                            continue;
+                        }
+                        let n = d.map(|x| x / l);
+                        let mid = [0, 1, 2].map(|k| 0.5 * (pa[k] + pb[k]));
+                        let v = sub(
+                            velocity(&chains[i], &joints[i], a, mid),
+                            velocity(&chains[j], &joints[j], b, mid),
+                        );
+                        let on_a = self.law.force(depth, n, v);
+                        push(&mut forces[i], &chains[i], a, mid, on_a);
+                        push(&mut forces[j], &chains[j], b, mid, on_a.map(|x| -x));
+                    }
+                }
+            }
+        }
+        Evaluation {
+            forces,
+            load,
+            contacts,
+            link_overlap,
+        }
+    }
+
+    /// Simulates the grasp and judges it.
+    pub fn grasp(&self) -> Result<SpatialGrasp, QualityError> {
+        let plants = self.plants();
+        let mut joints: Vec<Joint> = self
+            .fingers
+            .iter()
+            .map(|f| Joint {
+                q: f.setup.sim.initial,
+                w: f.setup.sim.initial_velocity,
+            })
+            .collect();
+        let mut object = BodyState {
+            position: self.object.centre,
+            orientation: quaternion_of(self.object.axes),
+            velocity: [0.0; 3],
+            angular_velocity: [0.0; 3],
+        };
+        let n = joints.len();
+        let mut phases = vec![Phase::Middle; n];
+        let mut watches = vec![SwitchWatch::new(); n];
+        let mut switched_at = vec![None; n];
+        let mut first_touch = vec![[None; 3]; n];
+        let mut losses = vec![[0u32; 3]; n];
+        let mut touching = vec![[false; 3]; n];
+        let mut max_overlap = 0.0_f64;
+        let mut diverged = false;
+        let dt = self.dt;
+        for step in 0..self.steps {
+            let t = step as f64 * dt;
+            let moving = self.free && t >= self.release - 1e-12;
+            let gravity = if moving { self.gravity } else { [0.0; 3] };
+            let e = self.evaluate(&plants, &joints, &object);
+            max_overlap = max_overlap.max(e.link_overlap);
+            for i in 0..n {
+                for link in 0..3 {
+                    let on = e.contacts[i][link].is_some();
+                    if on && first_touch[i][link].is_none() {
+                        first_touch[i][link] = Some(t);
+                    }
+                    if touching[i][link] && !on {
+                        losses[i][link] += 1;
+                    }
+                    touching[i][link] = on;
+                }
+            }
+            let fa: Vec<f64> = (0..n)
+                .map(|i| {
+                    let f = &e.forces[i];
+                    let c = &self.fingers[i].setup.control;
+                    tendon_force(
+                        c,
+                        &plants[i].dynamics,
+                        phases[i],
+                        joints[i].q,
+                        joints[i].w,
+                        f.bias,
+                        f.passive,
+                    )
+                })
+                .collect();
+            let derivative = |joints: &[Joint], object: &BodyState, e: &Evaluation| {
+                let dj: Vec<Joint> = (0..n)
+                    .map(|i| Joint {
+                        q: joints[i].w,
+                        w: plants[i].accel(&e.forces[i], fa[i]),
+                    })
+                    .collect();
+                let load = if moving { e.load } else { ([0.0; 3], [0.0; 3]) };
+                (dj, self.body.derivative(object, load, gravity))
+            };
+            let shift = |d: &(Vec<Joint>, BodyState), h: f64| {
+                let js: Vec<Joint> = joints
+                    .iter()
+                    .zip(&d.0)
+                    .map(|(j, dj)| Joint {
+                        q: [j.q[0] + h * dj.q[0], j.q[1] + h * dj.q[1]],
+                        w: [j.w[0] + h * dj.w[0], j.w[1] + h * dj.w[1]],
+                    })
+                    .collect();
+                let o = if moving {
+                    shifted(&object, &d.1, h)
+                } else {
+                    object
+                };
+                (js, o)
+            };
+            let k1 = derivative(&joints, &object, &e);
+            let (j2, o2) = shift(&k1, dt / 2.0);
+            let k2 = derivative(&j2, &o2, &self.evaluate(&plants, &j2, &o2));
+            let (j3, o3) = shift(&k2, dt / 2.0);
+            let k3 = derivative(&j3, &o3, &self.evaluate(&plants, &j3, &o3));
+            let (j4, o4) = shift(&k3, dt);
+            let k4 = derivative(&j4, &o4, &self.evaluate(&plants, &j4, &o4));
+            let s = dt / 6.0;
+            for (i, joint) in joints.iter_mut().enumerate() {
+                let mix = |f: fn(&Joint) -> [f64; 2], k: usize| {
+                    f(&k1.0[i])[k] + 2.0 * f(&k2.0[i])[k] + 2.0 * f(&k3.0[i])[k] + f(&k4.0[i])[k]
+                };
+                *joint = Joint {
+                    q: [0, 1].map(|k| joint.q[k] + s * mix(|j| j.q, k)),
+                    w: [0, 1].map(|k| joint.w[k] + s * mix(|j| j.w, k)),
+                };
+            }
+            if moving {
+                let mut sum = k1.1;
+                for (d, weight) in [(&k2.1, 2.0), (&k3.1, 2.0), (&k4.1, 1.0)] {
+                    sum = shifted(&sum, d, weight);
+                }
+                object = shifted(&object, &sum, s);
+                let norm = object.orientation.iter().map(|v| v * v).sum::<f64>().sqrt();
+                object.orientation.iter_mut().for_each(|v| *v /= norm);
+            }
+            let finite = joints
+                .iter()
+                .flat_map(|j| j.q.iter().chain(&j.w))
+                .chain(&object.position)
+                .chain(&object.velocity)
+                .all(|x| x.is_finite() && x.abs() < 1e6);
+            if !finite {
+                diverged = true;
+                break;
+            }
+            let t = (step + 1) as f64 * dt;
+            for i in 0..n {
+                if phases[i] == Phase::Middle {
+                    let c = &self.fingers[i].setup.control;
+                    if watches[i]
+                        .check(c, t, joints[i].q[0], joints[i].w[0])
+                        .is_some()
+                    {
+                        phases[i] = Phase::Distal;
+                        switched_at[i] = Some(t);
+                    }
+                }
+            }
+        }
+        let e = self.evaluate(&plants, &joints, &object);
+        let fingers: Vec<FingerEnd> = (0..n)
+            .map(|i| FingerEnd {
+                q: joints[i].q,
+                qd: joints[i].w,
+                phase: phases[i],
+                switched_at: switched_at[i],
+                contacts: e.contacts[i],
+                first_touch: first_touch[i],
+                losses: losses[i],
+            })
+            .collect();
+        let verdict = self.verdict(&fingers, &object)?;
+        Ok(SpatialGrasp {
+            fingers,
+            object,
+            max_link_penetration: max_overlap.max(e.link_overlap),
+            diverged,
+            verdict,
+        })
+    }
+
+    /// Force closure and ε of the final contacts, the weight held with the forces
+    /// they have, and the disturbance limits.
+    pub fn verdict(
+        &self,
+        fingers: &[FingerEnd],
+        object: &BodyState,
+    ) -> Result<Verdict, QualityError> {
+        let w = self.wrenches(fingers, object);
+        let epsilon = quality::epsilon(&w)?;
+        let m = self.body.mass;
+        let weight = [
+            m * self.gravity[0],
+            m * self.gravity[1],
+            m * self.gravity[2],
+            0.0,
+            0.0,
+            0.0,
+        ];
+        let weight_held = quality::holds(&w, weight)?;
+        let disturbance = if weight_held {
+            let mut out = [0.0; 6];
+            for (k, slot) in out.iter_mut().enumerate() {
+                let mut d = [0.0; 6];
+                d[k / 2] = if k % 2 == 0 { -1.0 } else { 1.0 };
+                *slot = quality::max_disturbance(&w, weight, d)?.unwrap_or(0.0);
+            }
+            Some(out)
+        } else {
+            None
+        };
+        let force_closure = epsilon > 0.0;
+        let decided_by = match (force_closure, weight_held) {
+            (true, true) => Decided::Both,
+            (false, _) => Decided::ForceClosure,
+            (true, false) => Decided::Weight,
+        };
+        Ok(Verdict {
+            holds: force_closure && weight_held,
+            force_closure,
+            epsilon,
+            weight_held,
+            disturbance,
+            decided_by,
+        })
+    }
+}
+
+impl SpatialHand {
+    /// The primitive wrenches of the final contacts that press, each able to push
+    /// as hard as it does, about the object's centre of mass.
+    pub fn wrenches(&self, fingers: &[FingerEnd], object: &BodyState) -> quality::Wrenches<6> {
+        let contacts: Vec<Contact<3>> = fingers
+            .iter()
+            .flat_map(|f| f.contacts.iter().flatten())
+            .filter(|c| c.force > 0.0)
+            .map(|c| Contact {
+                point: c.point,
+                normal: c.normal,
+                mu: self.law.mu,
+                max_normal_force: c.force,
+            })
+            .collect();
+        quality::spatial_wrenches(&contacts, object.position, self.torque_length)
+    }
+}
+
+/// The paper's hand around a 40 mm cylinder lying across the palm (along x), the
+/// palm facing down: the thumb at y = −42.5 mm facing +y, the two fingers at
+/// x = ±20 mm, y = +42.5 mm facing −y; each finger is `setup` (the thumb twice as
+/// stiff), and the cylinder's centre is 100 mm out, where every middle and distal
+/// link ends on it.
+pub fn cylinder_example(setup: &Setup, free: bool) -> SpatialHand {
+    let half_pi = std::f64::consts::FRAC_PI_2;
+    let finger = |name, base, heading| SpatialFinger {
+        name,
+        mount: Mount { base, heading },
+        spread: 0.0,
+        setup: setup.clone(),
+    };
+    // One thumb against two fingers: twice the stiffness balances the pushes
+    // across the palm, as the planar box grasp's twice-as-strong thumb does.
+    let mut thumb = finger("thumb", [0.0, -0.0425, 0.0], half_pi);
+    thumb.setup.control.kp *= 2.0;
+    SpatialHand {
+        fingers: vec![
+            thumb,
+            finger("left", [0.02, 0.0425, 0.0], -half_pi),
+            finger("right", [-0.02, 0.0425, 0.0], -half_pi),
+        ],
+        link_radius: 0.006,
+        object: Solid {
+            shape: Shape::Cylinder {
+                radius: 0.02,
+                half_length: 0.05,
+            },
+            centre: [0.0, 0.0, 0.1],
+            axes: [[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]],
+        },
+        body: Body {
+            mass: 0.1,
+            inertia: [2e-5, 2e-5, 1e-5],
+        },
+        free,
+        release: 1.5,
+        law: ContactLaw {
+            stiffness: 2000.0,
+            damping: 5.0,
+            mu: 0.5,
+            slip_speed: 1e-3,
+        },
+        gravity: [0.0, 0.0, 9.81],
+        dt: setup.sim.dt,
+        // 2 s to close, then 1 s more in which a free object is let go.
+        steps: setup.sim.steps + setup.sim.steps / 2,
+        torque_length: 0.02,
+    }
+}
+
+fn shifted(s: &BodyState, d: &BodyState, h: f64) -> BodyState {
+    BodyState {
+        position: [0, 1, 2].map(|k| s.position[k] + h * d.position[k]),
+        orientation: [0, 1, 2, 3].map(|k| s.orientation[k] + h * d.orientation[k]),
+        velocity: [0, 1, 2].map(|k| s.velocity[k] + h * d.velocity[k]),
+        angular_velocity: [0, 1, 2].map(|k| s.angular_velocity[k] + h * d.angular_velocity[k]),
+    }
+}
+
+/// The unit quaternion of a rotation given by its columns (Shepperd's method).
+pub fn quaternion_of(axes: [[f64; 3]; 3]) -> [f64; 4] {
+    // r[i][j]: row i, column j; the columns are the axes.
+    let r = |i: usize, j: usize| axes[j][i];
+    let trace = r(0, 0) + r(1, 1) + r(2, 2);
+    let q = if trace > 0.0 {
+        let s = 2.0 * (1.0 + trace).sqrt();
+        [
+            s / 4.0,
+            (r(2, 1) - r(1, 2)) / s,
+            (r(0, 2) - r(2, 0)) / s,
+            (r(1, 0) - r(0, 1)) / s,
+        ]
+    } else if r(0, 0) > r(1, 1) && r(0, 0) > r(2, 2) {
+        let s = 2.0 * (1.0 + r(0, 0) - r(1, 1) - r(2, 2)).sqrt();
+        [
+            (r(2, 1) - r(1, 2)) / s,
+            s / 4.0,
+            (r(0, 1) + r(1, 0)) / s,
+            (r(0, 2) + r(2, 0)) / s,
+        ]
+    } else if r(1, 1) > r(2, 2) {
+        let s = 2.0 * (1.0 + r(1, 1) - r(0, 0) - r(2, 2)).sqrt();
+        [
+            (r(0, 2) - r(2, 0)) / s,
+            (r(0, 1) + r(1, 0)) / s,
+            s / 4.0,
+            (r(1, 2) + r(2, 1)) / s,
+        ]
+    } else {
+        let s = 2.0 * (1.0 + r(2, 2) - r(0, 0) - r(1, 1)).sqrt();
+        [
+            (r(1, 0) - r(0, 1)) / s,
+            (r(0, 2) + r(2, 0)) / s,
+            (r(1, 2) + r(2, 1)) / s,
+            s / 4.0,
+        ]
+    };
+    let n = q.iter().map(|v| v * v).sum::<f64>().sqrt();
+    q.map(|v| v / n)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gripper::config::{parse, Input};
+
+    fn cylinder_hand(free: bool) -> SpatialHand {
+        let Ok(Input::Hand(planar)) = parse(include_str!("../../fixtures/gripper.toml")) else {
+            panic!("fixtures/gripper.toml");
+        };
+        cylinder_example(&planar.fingers[0].setup, free)
+    }
+
+    #[test]
+    fn quaternions_round_trip() {
+        for q in [
+            [1.0, 0.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0, 0.0],
+            [0.0, 0.0, 0.0, 1.0],
+            [0.5, -0.5, 0.5, 0.5],
+            [0.1, 0.7, -0.3, 0.2],
+        ] {
+            let n = q.iter().map(|v: &f64| v * v).sum::<f64>().sqrt();
+            let q = q.map(|v| v / n);
+            let back = quaternion_of(axes(q));
+            let sign = if back[0] * q[0] + back[1] * q[1] + back[2] * q[2] + back[3] * q[3] < 0.0 {
+                -1.0
+            } else {
+                1.0
+            };
+            for k in 0..4 {
+                assert!((back[k] * sign - q[k]).abs() < 1e-12, "{q:?} {back:?}");
+            }
+        }
+    }
+
+    /// The cylinder 100 mm out from the palm: the middle links stop on its near
+    /// half, phase 2 curls the distals over its far half, and every link of every
+    /// finger ends on it, pressing; the grasp is force-closed and holds the weight,
+    /// and no two fingers overlap.
+    #[test]
+    fn the_fixed_cylinder_is_wrapped_by_every_middle_and_distal() {
+        let g = cylinder_hand(false).grasp().unwrap();
+        assert!(!g.diverged);
+        for f in &g.fingers {
+            let [_, middle, distal] = f.contacts;
+            assert!(middle.is_some_and(|c| c.force > 0.5), "{f:?}");
+            assert!(distal.is_some_and(|c| c.force > 0.5), "{f:?}");
+            // Phase 2 began once the middle link had been stopped by the object.
+            let switched = f.switched_at.expect("phase 2");
+            assert!(f.first_touch[1].is_some_and(|t| t < switched));
+        }
+        let v = &g.verdict;
+        assert!(v.holds && v.force_closure && v.weight_held, "{v:?}");
+        assert_eq!(v.decided_by, Decided::Both);
+        assert!(v.epsilon > 0.01, "{v:?}");
+        assert!(g.max_link_penetration < 1e-4);
+        // Pulling the object out of the hand (+z, with gravity) is resisted by the
+        // distals' push; pushing it into the palm (−z) only by friction.
+        let d = v.disturbance.expect("the weight is held");
+        assert!(d.iter().all(|&x| x > 0.0), "{d:?}");
+    }
+
+    /// Where the cylinder sits closer to the palm, only the middle links reach it:
+    /// every contact pushes towards the palm and nothing pushes back, so the grasp is
+    /// not force-closed. Across placements, force closure by the hull agrees with
+    /// force closure by linear programming (an independent test of ε > 0).
+    #[test]
+    fn placements_closer_to_the_palm_are_not_closed_and_both_tests_agree() {
+        for (z, closed) in [(0.08, false), (0.09, false), (0.1, true), (0.105, true)] {
+            let mut h = cylinder_hand(false);
+            h.object.centre[2] = z;
+            let g = h.grasp().unwrap();
+            let w = h.wrenches(&g.fingers, &g.object);
+            assert_eq!(g.verdict.force_closure, closed, "z {z}: {:?}", g.verdict);
+            assert_eq!(quality::closed_by_lp(&w.wrenches), closed, "z {z}");
+            let distals = g.fingers.iter().filter(|f| f.contacts[2].is_some()).count();
+            assert_eq!(distals == 3, closed, "z {z}");
+        }
+    }
+}
