@@ -510,10 +510,15 @@ impl SpatialHand {
     }
 }
 
+/// The cylinder example's pre-shape: each opposing finger turned 15° away from the
+/// other (a sweep of 0–20° raised ε steadily, 0.058 to 0.061; turning them towards
+/// each other makes them collide).
+pub const SPREAD_DEG: f64 = 15.0;
+
 /// The paper's hand around a 40 mm cylinder lying across the palm (along x), the
 /// palm facing down: the thumb at y = −42.5 mm facing +y, the two fingers at
-/// x = ±20 mm, y = +42.5 mm facing −y; each finger is `setup` (the thumb twice as
-/// stiff), and the cylinder's centre is 100 mm out, where every middle and distal
+/// x = ±20 mm, y = +42.5 mm facing −y and spread apart by [`SPREAD_DEG`]; each
+/// finger is `setup` (the thumb twice as stiff), and the cylinder's centre is 100 mm out, where every middle and distal
 /// link ends on it.
 pub fn cylinder_example(setup: &Setup, free: bool) -> SpatialHand {
     let half_pi = std::f64::consts::FRAC_PI_2;
@@ -527,12 +532,14 @@ pub fn cylinder_example(setup: &Setup, free: bool) -> SpatialHand {
     // across the palm, as the planar box grasp's twice-as-strong thumb does.
     let mut thumb = finger("thumb", [0.0, -0.0425, 0.0], half_pi);
     thumb.setup.control.kp *= 2.0;
+    // The opposing fingers pre-shaped apart (Fig. 15a), each turned away from the
+    // other about the palm normal.
+    let mut left = finger("left", [0.02, 0.0425, 0.0], -half_pi);
+    left.spread = SPREAD_DEG.to_radians();
+    let mut right = finger("right", [-0.02, 0.0425, 0.0], -half_pi);
+    right.spread = -SPREAD_DEG.to_radians();
     SpatialHand {
-        fingers: vec![
-            thumb,
-            finger("left", [0.02, 0.0425, 0.0], -half_pi),
-            finger("right", [-0.02, 0.0425, 0.0], -half_pi),
-        ],
+        fingers: vec![thumb, left, right],
         link_radius: 0.006,
         object: Solid {
             shape: Shape::Cylinder {
@@ -623,6 +630,32 @@ mod tests {
             panic!("fixtures/gripper.toml");
         };
         cylinder_example(&planar.fingers[0].setup, free)
+    }
+
+    /// Fig. 15a's pre-shape: the opposing fingers turned apart about the palm
+    /// normal widen the grasp along the cylinder (a larger ε); turned towards each
+    /// other they meet, and the link–link contact keeps them from passing through.
+    #[test]
+    fn spreading_the_fingers_apart_widens_the_grasp() {
+        let with_spread = |degrees: f64| {
+            let mut h = cylinder_hand(false);
+            h.fingers[1].spread = degrees.to_radians();
+            h.fingers[2].spread = -degrees.to_radians();
+            h.grasp().unwrap()
+        };
+        let (flat, spread) = (with_spread(0.0), with_spread(SPREAD_DEG));
+        assert!(
+            spread.verdict.epsilon > flat.verdict.epsilon * 1.03,
+            "{:?}",
+            spread.verdict
+        );
+        assert_eq!(flat.max_link_penetration, 0.0);
+        let inward = with_spread(-10.0);
+        assert!(
+            inward.max_link_penetration > 0.0 && inward.max_link_penetration < 2e-3,
+            "{}",
+            inward.max_link_penetration
+        );
     }
 
     #[test]
