@@ -123,18 +123,12 @@ impl Body {
         gravity: [f64; 3],
         mut load: impl FnMut(&BodyState) -> Load,
     ) -> BodyState {
-        let shifted = |d: &BodyState, h: f64| BodyState {
-            position: [0, 1, 2].map(|k| s.position[k] + h * d.position[k]),
-            orientation: [0, 1, 2, 3].map(|k| s.orientation[k] + h * d.orientation[k]),
-            velocity: [0, 1, 2].map(|k| s.velocity[k] + h * d.velocity[k]),
-            angular_velocity: [0, 1, 2].map(|k| s.angular_velocity[k] + h * d.angular_velocity[k]),
-        };
         let k1 = self.derivative(s, load(s), gravity);
-        let s2 = shifted(&k1, dt / 2.0);
+        let s2 = shifted(s, &k1, dt / 2.0);
         let k2 = self.derivative(&s2, load(&s2), gravity);
-        let s3 = shifted(&k2, dt / 2.0);
+        let s3 = shifted(s, &k2, dt / 2.0);
         let k3 = self.derivative(&s3, load(&s3), gravity);
-        let s4 = shifted(&k3, dt);
+        let s4 = shifted(s, &k3, dt);
         let k4 = self.derivative(&s4, load(&s4), gravity);
         let mix = |f: fn(&BodyState) -> &[f64]| -> Vec<f64> {
             let (a, b, c, d) = (f(&k1), f(&k2), f(&k3), f(&k4));
@@ -160,6 +154,58 @@ impl Body {
     }
 }
 
+/// s + h·d, for a state s and a derivative d (an RK4 stage).
+pub fn shifted(s: &BodyState, d: &BodyState, h: f64) -> BodyState {
+    BodyState {
+        position: [0, 1, 2].map(|k| s.position[k] + h * d.position[k]),
+        orientation: [0, 1, 2, 3].map(|k| s.orientation[k] + h * d.orientation[k]),
+        velocity: [0, 1, 2].map(|k| s.velocity[k] + h * d.velocity[k]),
+        angular_velocity: [0, 1, 2].map(|k| s.angular_velocity[k] + h * d.angular_velocity[k]),
+    }
+}
+
+/// The unit quaternion of a rotation given by its columns (Shepperd's method).
+pub fn quaternion_of(axes: [[f64; 3]; 3]) -> [f64; 4] {
+    // r[i][j]: row i, column j; the columns are the axes.
+    let r = |i: usize, j: usize| axes[j][i];
+    let trace = r(0, 0) + r(1, 1) + r(2, 2);
+    let q = if trace > 0.0 {
+        let s = 2.0 * (1.0 + trace).sqrt();
+        [
+            s / 4.0,
+            (r(2, 1) - r(1, 2)) / s,
+            (r(0, 2) - r(2, 0)) / s,
+            (r(1, 0) - r(0, 1)) / s,
+        ]
+    } else if r(0, 0) > r(1, 1) && r(0, 0) > r(2, 2) {
+        let s = 2.0 * (1.0 + r(0, 0) - r(1, 1) - r(2, 2)).sqrt();
+        [
+            (r(2, 1) - r(1, 2)) / s,
+            s / 4.0,
+            (r(0, 1) + r(1, 0)) / s,
+            (r(0, 2) + r(2, 0)) / s,
+        ]
+    } else if r(1, 1) > r(2, 2) {
+        let s = 2.0 * (1.0 + r(1, 1) - r(0, 0) - r(2, 2)).sqrt();
+        [
+            (r(0, 2) - r(2, 0)) / s,
+            (r(0, 1) + r(1, 0)) / s,
+            s / 4.0,
+            (r(1, 2) + r(2, 1)) / s,
+        ]
+    } else {
+        let s = 2.0 * (1.0 + r(2, 2) - r(0, 0) - r(1, 1)).sqrt();
+        [
+            (r(1, 0) - r(0, 1)) / s,
+            (r(0, 2) + r(2, 0)) / s,
+            (r(1, 2) + r(2, 1)) / s,
+            s / 4.0,
+        ]
+    };
+    let n = q.iter().map(|v| v * v).sum::<f64>().sqrt();
+    q.map(|v| v / n)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -167,6 +213,29 @@ mod tests {
     use crate::gripper::geometry::{Segment, Shape, Solid};
 
     const G: [f64; 3] = [0.0, 0.0, -9.81];
+
+    #[test]
+    fn quaternions_round_trip() {
+        for q in [
+            [1.0, 0.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0, 0.0],
+            [0.0, 0.0, 0.0, 1.0],
+            [0.5, -0.5, 0.5, 0.5],
+            [0.1, 0.7, -0.3, 0.2],
+        ] {
+            let n = q.iter().map(|v: &f64| v * v).sum::<f64>().sqrt();
+            let q = q.map(|v| v / n);
+            let back = quaternion_of(axes(q));
+            let sign = if back[0] * q[0] + back[1] * q[1] + back[2] * q[2] + back[3] * q[3] < 0.0 {
+                -1.0
+            } else {
+                1.0
+            };
+            for k in 0..4 {
+                assert!((back[k] * sign - q[k]).abs() < 1e-12, "{q:?} {back:?}");
+            }
+        }
+    }
 
     fn at_rest(position: [f64; 3]) -> BodyState {
         BodyState {

@@ -16,7 +16,7 @@
 //! One RK4 step advances every finger and the object together; each finger's tendon
 //! force is held over the step, as in the single finger's simulation.
 
-use super::body::{axes, Body, BodyState, Load};
+use super::body::{axes, quaternion_of, shifted, Body, BodyState, Load};
 use super::config::Setup;
 use super::control::{tendon_force, Phase, SwitchWatch};
 use super::friction::ContactLaw;
@@ -83,7 +83,7 @@ pub struct FingerEnd {
     pub switched_at: Option<f64>,
     /// Knuckle, middle, distal.
     pub contacts: [Option<LinkContact>; 3],
-    /// When each link first touched the object and when it last let go (s).
+    /// When each link first touched the object (s), and how often it let go.
     pub first_touch: [Option<f64>; 3],
     pub losses: [u32; 3],
 }
@@ -136,7 +136,7 @@ struct Joint {
     w: [f64; 2],
 }
 
-/// The segments of a finger's links and each link's first and last moving joint.
+/// The axes of a finger's knuckle, middle and distal links.
 fn links(c: &Chain) -> [Segment; 3] {
     [
         Segment {
@@ -569,57 +569,6 @@ pub fn cylinder_example(setup: &Setup, free: bool) -> SpatialHand {
     }
 }
 
-fn shifted(s: &BodyState, d: &BodyState, h: f64) -> BodyState {
-    BodyState {
-        position: [0, 1, 2].map(|k| s.position[k] + h * d.position[k]),
-        orientation: [0, 1, 2, 3].map(|k| s.orientation[k] + h * d.orientation[k]),
-        velocity: [0, 1, 2].map(|k| s.velocity[k] + h * d.velocity[k]),
-        angular_velocity: [0, 1, 2].map(|k| s.angular_velocity[k] + h * d.angular_velocity[k]),
-    }
-}
-
-/// The unit quaternion of a rotation given by its columns (Shepperd's method).
-pub fn quaternion_of(axes: [[f64; 3]; 3]) -> [f64; 4] {
-    // r[i][j]: row i, column j; the columns are the axes.
-    let r = |i: usize, j: usize| axes[j][i];
-    let trace = r(0, 0) + r(1, 1) + r(2, 2);
-    let q = if trace > 0.0 {
-        let s = 2.0 * (1.0 + trace).sqrt();
-        [
-            s / 4.0,
-            (r(2, 1) - r(1, 2)) / s,
-            (r(0, 2) - r(2, 0)) / s,
-            (r(1, 0) - r(0, 1)) / s,
-        ]
-    } else if r(0, 0) > r(1, 1) && r(0, 0) > r(2, 2) {
-        let s = 2.0 * (1.0 + r(0, 0) - r(1, 1) - r(2, 2)).sqrt();
-        [
-            (r(2, 1) - r(1, 2)) / s,
-            s / 4.0,
-            (r(0, 1) + r(1, 0)) / s,
-            (r(0, 2) + r(2, 0)) / s,
-        ]
-    } else if r(1, 1) > r(2, 2) {
-        let s = 2.0 * (1.0 + r(1, 1) - r(0, 0) - r(2, 2)).sqrt();
-        [
-            (r(0, 2) - r(2, 0)) / s,
-            (r(0, 1) + r(1, 0)) / s,
-            s / 4.0,
-            (r(1, 2) + r(2, 1)) / s,
-        ]
-    } else {
-        let s = 2.0 * (1.0 + r(2, 2) - r(0, 0) - r(1, 1)).sqrt();
-        [
-            (r(1, 0) - r(0, 1)) / s,
-            (r(0, 2) + r(2, 0)) / s,
-            (r(1, 2) + r(2, 1)) / s,
-            s / 4.0,
-        ]
-    };
-    let n = q.iter().map(|v| v * v).sum::<f64>().sqrt();
-    q.map(|v| v / n)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -656,29 +605,6 @@ mod tests {
             "{}",
             inward.max_link_penetration
         );
-    }
-
-    #[test]
-    fn quaternions_round_trip() {
-        for q in [
-            [1.0, 0.0, 0.0, 0.0],
-            [0.0, 1.0, 0.0, 0.0],
-            [0.0, 0.0, 0.0, 1.0],
-            [0.5, -0.5, 0.5, 0.5],
-            [0.1, 0.7, -0.3, 0.2],
-        ] {
-            let n = q.iter().map(|v: &f64| v * v).sum::<f64>().sqrt();
-            let q = q.map(|v| v / n);
-            let back = quaternion_of(axes(q));
-            let sign = if back[0] * q[0] + back[1] * q[1] + back[2] * q[2] + back[3] * q[3] < 0.0 {
-                -1.0
-            } else {
-                1.0
-            };
-            for k in 0..4 {
-                assert!((back[k] * sign - q[k]).abs() < 1e-12, "{q:?} {back:?}");
-            }
-        }
     }
 
     /// The cylinder 100 mm out from the palm: the middle links stop on its near
