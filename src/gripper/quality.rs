@@ -250,8 +250,12 @@ pub fn inradius<const D: usize>(points: &[[f64; D]]) -> Result<f64, QualityError
     Err(QualityError::Degenerate)
 }
 
-/// The relative tolerances [`inradius`] tries in turn.
-const HULL_TOLERANCES: [f64; 3] = [1e-9, 1e-7, 1e-5];
+/// The relative tolerances [`inradius`] tries in turn. The finest comes first: a
+/// coarse one calls a point within it of a facet inside, and where that facet's
+/// neighbours see the point the new facets leave a hole (an asymmetric grasp of the
+/// cylinder left a point 0.14 N outside at 1e-9 and none at 1e-12, where ε equals
+/// Qhull's to 1e-15).
+const HULL_TOLERANCES: [f64; 4] = [1e-12, 1e-9, 1e-7, 1e-5];
 
 /// [`inradius`] at one tolerance: None when the hull it builds leaves a point
 /// outside by more than 100 tolerances.
