@@ -6,13 +6,13 @@
 //! wrenches' convex hull, and the six disturbance limits, each a linear program. A
 //! 1000-point sweep of hand grasps runs this once per point, so it must stay well
 //! under a millisecond. Last, the 3D hand's steps per second: a whole grasp of the
-//! built-in cylinder example (three fingers, capsule contacts with friction,
+//! built-in cylinder and box examples (three fingers, capsule contacts with friction,
 //! link–link checks, the verdict at the end).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 
 use asmplan::gripper::config::{parse, Input, Setup};
-use asmplan::gripper::hand3d::cylinder_example;
+use asmplan::gripper::hand_config::parse_gripper;
 use asmplan::gripper::quality::{epsilon, max_disturbance, spatial_wrenches, Contact};
 use asmplan::gripper::sim::simulate;
 use asmplan::gripper::sweep::{sweep, Axis};
@@ -107,17 +107,18 @@ fn bench_quality(c: &mut Criterion) {
 }
 
 fn bench_hand3d(c: &mut Criterion) {
-    let planar = match parse(include_str!("../fixtures/gripper.toml")) {
-        Ok(Input::Hand(h)) => h,
-        other => panic!("fixtures/gripper.toml: {other:?}"),
-    };
-    let hand = cylinder_example(&planar.fingers[0].setup, false);
     let mut group = c.benchmark_group("grasp/hand3d");
     group.sample_size(10);
-    group.throughput(Throughput::Elements(hand.steps));
-    group.bench_function(BenchmarkId::new("cylinder", hand.steps), |b| {
-        b.iter(|| hand.grasp().expect("a grasp"))
-    });
+    for (name, text) in [
+        ("cylinder", include_str!("../fixtures/gripper.toml")),
+        ("box", include_str!("../fixtures/gripper-box.toml")),
+    ] {
+        let hand = parse_gripper(text).expect("a gripper").hand;
+        group.throughput(Throughput::Elements(hand.steps));
+        group.bench_function(BenchmarkId::new(name, hand.steps), |b| {
+            b.iter(|| hand.grasp().expect("a grasp"))
+        });
+    }
     group.finish();
 }
 

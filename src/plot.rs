@@ -225,9 +225,12 @@ pub struct TimePanel<'a> {
     pub title: String,
     pub y_label: &'a str,
     pub series: Vec<Series<'a>>,
-    /// Dashed horizontal reference lines (value, colour): targets.
-    pub references: Vec<(f64, &'a str)>,
+    /// Dashed horizontal reference lines (value, colour, legend label): targets,
+    /// limits. Lines with the same label share one legend entry.
+    pub references: Vec<(f64, &'a str, &'a str)>,
     pub markers: Vec<(f64, String)>,
+    /// The markers' legend entry.
+    pub marker_label: &'a str,
 }
 
 const TW: f64 = 720.0;
@@ -327,7 +330,7 @@ pub fn time_chart_svg(panels: &[TimePanel], x_label: &str) -> String {
             oy + TH - 10.0,
             escape(x_label)
         );
-        for (value, colour) in &panel.references {
+        for (value, colour, _) in &panel.references {
             let y = py(*value);
             let _ = writeln!(
                 s,
@@ -354,6 +357,29 @@ pub fn time_chart_svg(panels: &[TimePanel], x_label: &str) -> String {
                 series,
                 LEFT + pw + 12.0,
                 oy + TOP + 12.0 + 16.0 * j as f64,
+            );
+        }
+        // Every drawn line is in the legend: the references, then the markers.
+        let mut labels: Vec<(&str, &str, &str)> = Vec::new();
+        for (_, colour, label) in &panel.references {
+            if !labels.iter().any(|l| l.2 == *label) {
+                labels.push((colour, "6 4", label));
+            }
+        }
+        if !panel.markers.is_empty() {
+            labels.push(("#888", "3 3", panel.marker_label));
+        }
+        for (k, (colour, dash, label)) in labels.into_iter().enumerate() {
+            let ly = oy + TOP + 12.0 + 16.0 * (panel.series.len() + k) as f64;
+            let lx = LEFT + pw + 12.0;
+            let _ = writeln!(
+                s,
+                r#"<line x1="{lx:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="{colour}" stroke-dasharray="{dash}" stroke-width="1.5"/><text x="{:.1}" y="{ly:.1}">{}</text>"#,
+                ly - 4.0,
+                lx + 20.0,
+                ly - 4.0,
+                lx + 26.0,
+                escape(label)
             );
         }
     }
@@ -389,12 +415,16 @@ mod tests {
                 colour: "blue",
                 points: vec![(0.0, 0.0), (2.0, 60.0)],
             }],
-            references: vec![(60.0, "blue")],
+            references: vec![(60.0, "blue", "q2 target")],
             markers: vec![(0.9, "phase 2".into())],
+            marker_label: "phase switch",
         };
         let svg = time_chart_svg(&[panel("angles"), panel("force")], "time (s)");
         assert_eq!(svg.matches("<polyline").count(), 2);
-        assert_eq!(svg.matches("stroke-dasharray=\"6 4\"").count(), 2);
+        // The reference line and its legend entry, in each panel.
+        assert_eq!(svg.matches("stroke-dasharray=\"6 4\"").count(), 4);
+        assert_eq!(svg.matches(">q2 target<").count(), 2);
+        assert_eq!(svg.matches(">phase switch<").count(), 2);
         assert_eq!(svg.matches("phase 2").count(), 2);
         assert!(
             svg.contains(">0.4<") && svg.contains(">60<"),

@@ -576,6 +576,21 @@ fn grasp_section(out: &mut String, s: &Sources) {
                 None => "no verdict",
             }
         );
+        if let Some(v) = d.get("verdict") {
+            let num = |k: &str| v.get(k).and_then(Value::as_f64).unwrap_or(f64::NAN);
+            let yes = |k: &str| v.get(k).and_then(Value::as_bool) == Some(true);
+            let _ = writeln!(
+                out,
+                "<p>Force closure: {}, ε = {:.4} N; weight {}; decided by {}; deepest link overlap {:.2} mm.</p>",
+                if yes("force_closure") { "yes" } else { "no" },
+                num("epsilon"),
+                if yes("weight_held") { "held" } else { "not held" },
+                esc(v.get("decided_by").and_then(Value::as_str).unwrap_or("?")),
+                d.pointer("/final/max_link_penetration_mm")
+                    .and_then(Value::as_f64)
+                    .unwrap_or(f64::NAN)
+            );
+        }
         for p in &g.pictures {
             out.push_str(&figure(p));
         }

@@ -19,6 +19,15 @@ enum GraspDoc {
     Hand(crate::gripper::document::HandDoc),
 }
 
+/// finger.toml or gripper.toml: a file with a [hand] table is a gripper.
+#[derive(JsonSchema)]
+#[serde(untagged)]
+#[allow(dead_code, clippy::large_enum_variant)] // a type for its schema only
+enum GripperInput {
+    Finger(crate::gripper::config::RawFile),
+    Hand(crate::gripper::hand_config::RawGripper),
+}
+
 /// One document: the name `asmplan schema NAME` takes, the file it is usually in, and
 /// its schema.
 pub struct Document {
@@ -106,7 +115,7 @@ pub const DOCUMENTS: &[Document] = &[
         name: "gripper",
         file: "finger.toml, gripper.toml",
         what: "one finger, or a hand of three, and the object (input of grasp)",
-        schema: || schema_for!(crate::gripper::config::RawFile),
+        schema: || schema_for!(GripperInput),
     },
     Document {
         name: "grasp",

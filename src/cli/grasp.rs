@@ -10,10 +10,12 @@ use clap::Args;
 use super::args::Format;
 use super::io::{check_outputs, read_input, Outputs};
 use super::raster::picture;
-use crate::gripper::config::{parse, Hand, Input, Setup};
+use crate::gripper::config::{parse, Input, Setup};
 use crate::gripper::document::{FingerDoc, HandDoc};
-use crate::gripper::draw::{finger_poses_svg, hand_poses_svg, heatmap_svg, joints_svg};
-use crate::gripper::hand::{grasp, HandGrasp};
+use crate::gripper::draw::{finger_poses_svg, heatmap_svg, joints_svg};
+use crate::gripper::draw3d::hand_poses_svg;
+use crate::gripper::hand3d::{SpatialGrasp, LINKS};
+use crate::gripper::hand_config::Gripper;
 use crate::gripper::sim::{simulate, Event, Trajectory};
 use crate::gripper::sweep::{sweep, Axis, SweepDoc};
 
@@ -115,16 +117,20 @@ fn simulate_input(args: &GraspArgs, parsed: &Input) -> Result<Simulated> {
             })?;
             (json(&FingerDoc::new(s, &tr))?, finger_text(s, &tr))
         }
-        Input::Hand(h) => {
-            let g = grasp(h);
-            let fingers: Vec<(&str, &Setup, &Trajectory)> = h
+        Input::Hand(g) => {
+            let out = g
+                .hand
+                .grasp()
+                .map_err(|e| anyhow!("{}: judging the grasp: {e}", args.input.display()))?;
+            let fingers: Vec<(&str, &Setup, &Trajectory)> = g
+                .hand
                 .fingers
                 .iter()
-                .zip(&g.fingers)
-                .map(|(f, fg)| (f.name, &f.setup, &fg.trajectory))
+                .zip(&out.trajectories)
+                .map(|(f, tr)| (f.name, &f.setup, tr))
                 .collect();
-            pictures(args, &fingers, &mut files, || hand_poses_svg(h, &g))?;
-            (json(&HandDoc::new(h, &g))?, hand_text(h, &g))
+            pictures(args, &fingers, &mut files, || hand_poses_svg(g, &out))?;
+            (json(&HandDoc::new(g, &out))?, hand_text(g, &out))
         }
     };
     Ok(Simulated { json, text, files })
@@ -180,7 +186,7 @@ fn csv(fingers: &[(&str, &Setup, &Trajectory)]) -> String {
     out
 }
 
-fn describe(s: &Setup, tr: &Trajectory, indent: &str) -> String {
+fn describe(s: &Setup, tr: &Trajectory, indent: &str, hand: bool) -> String {
     let mut out = String::new();
     let end = &tr.final_state;
     let first_contact = tr.events.iter().find_map(|e| match e {
@@ -230,39 +236,87 @@ fn describe(s: &Setup, tr: &Trajectory, indent: &str) -> String {
         "{indent}contact        middle {:.3} N, distal {:.3} N; tau_c = ({:.5}, {:.5}) N m",
         end.contact[0], end.contact[1], end.tau_c[0], end.tau_c[1]
     );
-    let _ = writeln!(
-        out,
-        "{indent}holds          {}{}",
-        if tr.holds() { "yes" } else { "no" },
-        if tr.settled {
-            ""
-        } else {
-            " (still moving at the end)"
-        }
-    );
+    if hand {
+        // A hand's fingers are judged together, by the verdict above them.
+        let _ = writeln!(
+            out,
+            "{indent}at rest        {}",
+            if tr.settled {
+                "yes"
+            } else {
+                "no (still moving at the end)"
+            }
+        );
+    } else {
+        let _ = writeln!(
+            out,
+            "{indent}holds          {}{}",
+            if tr.holds() { "yes" } else { "no" },
+            if tr.settled {
+                ""
+            } else {
+                " (still moving at the end)"
+            }
+        );
+    }
     out
 }
 
 fn finger_text(s: &Setup, tr: &Trajectory) -> String {
-    format!("finger\n{}", describe(s, tr, "  "))
+    format!("finger\n{}", describe(s, tr, "  ", false))
 }
 
-fn hand_text(h: &Hand, g: &HandGrasp) -> String {
-    let mut out = format!(
-        "hand, {} grasp: {}\n  object force   net ({:.3}, {:.3}) N of {:.3} N, imbalance {:.3} (tolerance {})\n",
-        h.grasp.as_str(),
-        if g.holds { "holds" } else { "does not hold" },
-        g.net_force[0],
-        g.net_force[1],
-        g.total_force,
-        g.imbalance,
-        h.balance_tolerance
+fn hand_text(g: &Gripper, out: &SpatialGrasp) -> String {
+    let v = &out.verdict;
+    let mut text = format!(
+        "hand, {} grasp: {}\n  force closure  {}, epsilon {:.4} N\n  weight         {} ({:.3} N)\n",
+        g.grasp.as_str(),
+        if v.holds { "holds" } else { "does not hold" },
+        if v.force_closure { "yes" } else { "no" },
+        v.epsilon,
+        if v.weight_held { "held" } else { "not held" },
+        g.hand.body.mass * g.hand.gravity.iter().map(|x| x * x).sum::<f64>().sqrt(),
     );
-    for (f, fg) in h.fingers.iter().zip(&g.fingers) {
-        let _ = writeln!(out, "{} (spread {:.1}°)", f.name, f.spread.to_degrees());
-        out.push_str(&describe(&f.setup, &fg.trajectory, "  "));
+    if let Some(d) = v.disturbance {
+        let _ = writeln!(
+            text,
+            "  resists        -x {:.2}, +x {:.2}, -y {:.2}, +y {:.2}, -z {:.2}, +z {:.2} N more",
+            d[0], d[1], d[2], d[3], d[4], d[5]
+        );
     }
-    out
+    let _ = writeln!(
+        text,
+        "  link overlap   {:.3} mm at most (links of different fingers, and the palm)",
+        out.max_link_penetration * 1e3
+    );
+    if out.diverged {
+        text.push_str("  DIVERGED: shorten sim.dt\n");
+    }
+    for ((f, end), tr) in g
+        .hand
+        .fingers
+        .iter()
+        .zip(&out.fingers)
+        .zip(&out.trajectories)
+    {
+        let _ = writeln!(text, "{} (spread {:.1}°)", f.name, f.spread.to_degrees());
+        text.push_str(&describe(&f.setup, tr, "  ", true));
+        let touching: Vec<String> = LINKS
+            .iter()
+            .zip(&end.contacts)
+            .filter_map(|(name, c)| c.map(|c| format!("{name} {:.3} N", c.force)))
+            .collect();
+        let _ = writeln!(
+            text,
+            "  touching       {}",
+            if touching.is_empty() {
+                "nothing".to_string()
+            } else {
+                touching.join(", ")
+            }
+        );
+    }
+    text
 }
 
 fn sweep_text(doc: &SweepDoc) -> String {
@@ -275,7 +329,7 @@ fn sweep_text(doc: &SweepDoc) -> String {
         for v in &p.values {
             let _ = write!(out, "{v:>16.6} ");
         }
-        let detail = match (&p.invalid, p.q, p.contact, p.imbalance) {
+        let detail = match (&p.invalid, p.q, p.contact, p.epsilon) {
             (Some(why), ..) => format!("invalid: {why}"),
             (None, Some(q), Some(c), _) => format!(
                 "q2 {:.2}° q3 {:.2}°, F {:.3} / {:.3} N",
@@ -284,7 +338,19 @@ fn sweep_text(doc: &SweepDoc) -> String {
                 c[0],
                 c[1]
             ),
-            (None, _, _, Some(imb)) => format!("imbalance {imb:.3}"),
+            (None, _, _, Some(e)) => format!(
+                "epsilon {e:.4} N, force closure {}, weight {}",
+                if p.force_closure == Some(true) {
+                    "yes"
+                } else {
+                    "no"
+                },
+                if p.weight_held == Some(true) {
+                    "held"
+                } else {
+                    "not held"
+                }
+            ),
             _ => String::new(),
         };
         let _ = writeln!(out, "{:<6} {detail}", if p.holds { "yes" } else { "no" });

@@ -280,7 +280,11 @@ fn gather(dir: &Folder) -> Result<Sources> {
         };
         let value: serde_json::Value = serde_json::from_str(&input.text)
             .with_context(|| format!("{}: not JSON", input.name))?;
-        if value.get("schema").and_then(|v| v.as_str()) != Some(crate::gripper::document::SCHEMA) {
+        let schema = value.get("schema").and_then(|v| v.as_str());
+        if !matches!(
+            schema,
+            Some(crate::gripper::document::SCHEMA | crate::gripper::document::SCHEMA_V2)
+        ) {
             anyhow::bail!("{}: not a grasp document (asmplan grasp)", input.name);
         }
         let mut pictures = Vec::new();
@@ -291,7 +295,7 @@ fn gather(dir: &Folder) -> Result<Sources> {
             ),
             (
                 names::POSES_SUFFIX,
-                "the finger poses as the grasp closes (Fig. 15, 16)",
+                "the poses as the grasp closes: pre-shape, middle closed, distal closed (Fig. 15, 16)",
             ),
         ] {
             if let Some(p) = picture(dir, &format!("grasp-{stem}{suffix}"), caption)? {

@@ -93,56 +93,20 @@ impl GraspType {
     }
 }
 
-/// A finger of the hand: its name, its base frame in the hand, and its set-up with the
-/// object already expressed in its own frame.
-#[derive(Debug, Clone, PartialEq)]
-pub struct HandFinger {
-    pub name: &'static str,
-    /// Base origin in the hand frame (m).
-    pub origin: [f64; 2],
-    /// The finger's +x and +y axes in the hand frame (the opposing fingers' frames are
-    /// mirrored: they flex towards −y).
-    pub x_axis: [f64; 2],
-    pub y_axis: [f64; 2],
-    /// Spread angle of the base joint (rad; 0 for the thumb).
-    pub spread: f64,
-    pub setup: Setup,
-}
-
-/// The planar three-finger hand (gripper.toml), validated.
-///
-/// Hand frame: x is the approach direction (straight fingers point along +x), y runs
-/// across the palm. The thumb's base sits at (0, −w/2) and flexes towards +y; the two
-/// opposing fingers sit at (0, +w/2), stacked one above the other out of the plane,
-/// and flex towards −y. Their base joints turn them about the plane's normal by their
-/// spread angles, positive away from the thumb (counter-clockwise). The object is a
-/// prism normal to the plane, so every finger sees the same section: a circle
-/// (cylinder) or a rectangle (box).
-#[derive(Debug, Clone, PartialEq)]
-pub struct Hand {
-    pub grasp: GraspType,
-    pub palm_width: f64,
-    /// The object in the hand frame.
-    pub object: Object,
-    /// The largest |Σ F| / Σ |F| of the contact forces on the object for a holding grasp.
-    pub balance_tolerance: f64,
-    pub fingers: Vec<HandFinger>,
-}
-
 /// A parsed input: one finger or a hand.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub enum Input {
     Finger(Box<Setup>),
-    Hand(Box<Hand>),
+    Hand(Box<super::hand_config::Gripper>),
 }
 
 // ---- raw, spanned forms ----
 
-type S<T> = Option<Spanned<T>>;
+pub(super) type S<T> = Option<Spanned<T>>;
 
 #[derive(Debug, Clone, Default, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
-struct RawFinger {
+pub(super) struct RawFinger {
     #[schemars(with = "Option<[f64; 3]>")]
     lengths: S<Floats<3>>,
     #[schemars(with = "Option<[f64; 3]>")]
@@ -163,7 +127,7 @@ struct RawFinger {
 
 #[derive(Debug, Clone, Default, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
-struct RawControl {
+pub(super) struct RawControl {
     #[schemars(with = "Option<String>")]
     law: S<String>,
     #[schemars(with = "Option<f64>")]
@@ -222,36 +186,16 @@ struct RawObject {
     damping: S<f64>,
 }
 
-#[derive(Debug, Clone, Deserialize, schemars::JsonSchema)]
-#[serde(deny_unknown_fields)]
-struct RawHand {
-    #[schemars(with = "String")]
-    grasp: Spanned<String>,
-    #[schemars(with = "Option<f64>")]
-    palm_width: S<f64>,
-    #[schemars(with = "Option<[f64; 2]>")]
-    spread_deg: S<Floats<2>>,
-    #[schemars(with = "Option<f64>")]
-    balance_tolerance: S<f64>,
-}
-
-#[derive(Debug, Clone, Default, Deserialize, schemars::JsonSchema)]
-#[serde(deny_unknown_fields)]
-struct RawOverride {
-    finger: Option<RawFinger>,
-    control: Option<RawControl>,
-}
-
 #[derive(Debug, Clone, Default, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct RawFile {
-    hand: Option<RawHand>,
     finger: Option<RawFinger>,
     control: Option<RawControl>,
     sim: Option<RawSim>,
     object: Option<RawObject>,
-    #[schemars(with = "Option<BTreeMap<String, RawOverride>>")]
-    fingers: Option<BTreeMap<Spanned<String>, RawOverride>>,
+    /// A gripper.toml's per-finger overrides, refused here with a hint.
+    #[schemars(skip)]
+    fingers: Option<BTreeMap<Spanned<String>, toml::Value>>,
 }
 
 /// Field-wise "this, else that": a finger's override over the shared table.
@@ -263,7 +207,7 @@ macro_rules! overlay {
 }
 
 impl RawFinger {
-    fn over(self, base: RawFinger) -> RawFinger {
+    pub(super) fn over(self, base: RawFinger) -> RawFinger {
         overlay!(
             self,
             base,
@@ -280,7 +224,7 @@ impl RawFinger {
 }
 
 impl RawControl {
-    fn over(self, base: RawControl) -> RawControl {
+    pub(super) fn over(self, base: RawControl) -> RawControl {
         overlay!(
             self,
             base,
@@ -300,12 +244,12 @@ impl RawControl {
 
 // ---- validation helpers ----
 
-fn span<T>(v: &S<T>) -> Option<Range<usize>> {
+pub(super) fn span<T>(v: &S<T>) -> Option<Range<usize>> {
     v.as_ref().map(Spanned::span)
 }
 
 /// A number with its default, checked by `ok` (which says what is wrong).
-fn num(
+pub(super) fn num(
     v: &S<f64>,
     default: f64,
     key: &str,
@@ -316,7 +260,7 @@ fn num(
     Ok(x)
 }
 
-fn check(
+pub(super) fn check(
     x: f64,
     key: &str,
     at: Option<Range<usize>>,
@@ -340,7 +284,7 @@ fn check(
     }
 }
 
-fn arr<const N: usize>(
+pub(super) fn arr<const N: usize>(
     v: &S<Floats<N>>,
     default: [f64; N],
     key: &str,
@@ -357,7 +301,7 @@ fn arr<const N: usize>(
 /// nothing in a hand comes near it, and squares of larger ones overflow the simulation.
 pub const MAX_MAGNITUDE: f64 = 1e9;
 
-fn positive(x: f64) -> Option<&'static str> {
+pub(super) fn positive(x: f64) -> Option<&'static str> {
     (x <= 0.0).then_some("must be positive")
 }
 
@@ -369,7 +313,7 @@ fn any(_: f64) -> Option<&'static str> {
     None
 }
 
-fn finger(raw: &RawFinger) -> Result<Finger, SpanError> {
+pub(super) fn finger(raw: &RawFinger) -> Result<Finger, SpanError> {
     let d = Finger::default();
     let lengths = arr(&raw.lengths, d.lengths, "finger.lengths", positive)?;
     let masses = arr(&raw.masses, d.masses, "finger.masses", positive)?;
@@ -408,7 +352,7 @@ fn finger(raw: &RawFinger) -> Result<Finger, SpanError> {
     })
 }
 
-fn control(raw: &RawControl, finger: &Finger) -> Result<Control, SpanError> {
+pub(super) fn control(raw: &RawControl, finger: &Finger) -> Result<Control, SpanError> {
     let law = match raw
         .law
         .as_ref()
@@ -619,142 +563,30 @@ fn parse_raw(text: &str) -> Result<RawFile, SpanError> {
 /// # Errors
 /// A [`SpanError`] naming the key, the value and what is wrong with it.
 pub fn parse(text: &str) -> Result<Input, SpanError> {
+    let has_hand = text
+        .parse::<toml::Table>()
+        .is_ok_and(|t| t.contains_key("hand"));
+    if has_hand {
+        return super::hand_config::parse_gripper(text).map(|g| Input::Hand(Box::new(g)));
+    }
     let raw = parse_raw(text)?;
-    let base_finger = raw.finger.clone().unwrap_or_default();
-    let base_control = raw.control.clone().unwrap_or_default();
-    let base_sim = raw.sim.clone().unwrap_or_default();
-    let Some(raw_hand) = &raw.hand else {
-        if let Some(f) = &raw.fingers {
-            let at = f.keys().next().map(Spanned::span);
-            return Err(SpanError::at(
-                at,
-                "[fingers.*] overrides belong to a gripper.toml: add a [hand] table",
-            ));
-        }
-        let mut s = setup(&base_finger, &base_control, &base_sim)?;
-        if let Some(o) = &raw.object {
-            s.object = Some(object(o)?);
-            refuse_overlap(&s, "the object", Some(o.center.span()))?;
-        }
-        return Ok(Input::Finger(Box::new(s)));
-    };
-    let grasp = match raw_hand.grasp.get_ref().as_str() {
-        "cylindrical" => GraspType::Cylindrical,
-        "cuboidal" => GraspType::Cuboidal,
-        other => {
-            return Err(SpanError::at(
-                Some(raw_hand.grasp.span()),
-                crate::vocabulary::unknown_word("hand.grasp", other, &["cylindrical", "cuboidal"]),
-            ))
-        }
-    };
-    let palm_width = num(&raw_hand.palm_width, 0.08, "hand.palm_width", positive)?;
-    let spread = arr(&raw_hand.spread_deg, [16.0, 0.0], "hand.spread_deg", |x| {
-        (!(-90.0..=90.0).contains(&x)).then_some("a spread angle lies in [-90, 90] degrees")
-    })?
-    .map(f64::to_radians);
-    let balance_tolerance = num(
-        &raw_hand.balance_tolerance,
-        0.1,
-        "hand.balance_tolerance",
-        positive,
+    if let Some(f) = &raw.fingers {
+        let at = f.keys().next().map(Spanned::span);
+        return Err(SpanError::at(
+            at,
+            "[fingers.*] overrides belong to a gripper.toml: add a [hand] table",
+        ));
+    }
+    let mut s = setup(
+        &raw.finger.clone().unwrap_or_default(),
+        &raw.control.clone().unwrap_or_default(),
+        &raw.sim.clone().unwrap_or_default(),
     )?;
-    let Some(raw_object) = &raw.object else {
-        return Err(SpanError::at(
-            None,
-            "a gripper.toml needs an [object] to grasp (in the hand frame)",
-        ));
-    };
-    let hand_object = object(raw_object)?;
-    let mut overrides = raw.fingers.clone().unwrap_or_default();
-    let spread = match grasp {
-        GraspType::Cylindrical => spread,
-        GraspType::Cuboidal => [0.0, 0.0],
-    };
-    let w = palm_width;
-    let mut fingers = Vec::new();
-    for (name, origin, theta, mirrored, spread) in [
-        ("thumb", [0.0, -w / 2.0], 0.0, false, 0.0),
-        ("left", [0.0, w / 2.0], spread[0], true, spread[0]),
-        ("right", [0.0, w / 2.0], spread[1], true, spread[1]),
-    ] {
-        let over = overrides
-            .keys()
-            .find(|k| k.get_ref() == name)
-            .cloned()
-            .and_then(|k| overrides.remove(&k))
-            .unwrap_or_default();
-        let f = over.finger.unwrap_or_default().over(base_finger.clone());
-        let c = over.control.unwrap_or_default().over(base_control.clone());
-        let mut s = setup(&f, &c, &base_sim)?;
-        let x_axis = [f64::cos(theta), f64::sin(theta)];
-        // (0.0 − x rather than −x: a zero component stays +0 in grasp.json.)
-        let y_axis = if mirrored {
-            [x_axis[1], 0.0 - x_axis[0]]
-        } else {
-            [0.0 - x_axis[1], x_axis[0]]
-        };
-        s.object = Some(Object {
-            shape: to_finger_frame(&hand_object.shape, origin, x_axis, y_axis),
-            ..hand_object
-        });
-        refuse_overlap(
-            &s,
-            &format!("the object (seen by the {name} finger)"),
-            Some(raw_object.center.span()),
-        )?;
-        fingers.push(HandFinger {
-            name,
-            origin,
-            x_axis,
-            y_axis,
-            spread,
-            setup: s,
-        });
+    if let Some(o) = &raw.object {
+        s.object = Some(object(o)?);
+        refuse_overlap(&s, "the object", Some(o.center.span()))?;
     }
-    if let Some((k, _)) = overrides.into_iter().next() {
-        return Err(SpanError::at(
-            Some(k.span()),
-            format!(
-                "fingers.{}: no such finger; the fingers are thumb, left and right",
-                k.get_ref()
-            ),
-        ));
-    }
-    Ok(Input::Hand(Box::new(Hand {
-        grasp,
-        palm_width,
-        object: hand_object,
-        balance_tolerance,
-        fingers,
-    })))
-}
-
-/// A point of the hand frame in a finger's frame.
-pub fn point_to_finger(p: [f64; 2], origin: [f64; 2], x: [f64; 2], y: [f64; 2]) -> [f64; 2] {
-    let d = [p[0] - origin[0], p[1] - origin[1]];
-    [d[0] * x[0] + d[1] * x[1], d[0] * y[0] + d[1] * y[1]]
-}
-
-fn to_finger_frame(shape: &Shape, origin: [f64; 2], x: [f64; 2], y: [f64; 2]) -> Shape {
-    match *shape {
-        Shape::Cylinder { center, radius } => Shape::Cylinder {
-            center: point_to_finger(center, origin, x, y),
-            radius,
-        },
-        Shape::Box { center, half, axis } => {
-            // Directions map without the origin; a mirrored frame keeps a rectangle a rectangle.
-            let u = [
-                axis[0] * x[0] + axis[1] * x[1],
-                axis[0] * y[0] + axis[1] * y[1],
-            ];
-            Shape::Box {
-                center: point_to_finger(center, origin, x, y),
-                half,
-                axis: u,
-            }
-        }
-    }
+    Ok(Input::Finger(Box::new(s)))
 }
 
 /// Sets `key` (dotted, with `[i]` for an array element: `object.center[1]`) in a TOML

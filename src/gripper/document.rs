@@ -21,13 +21,18 @@
 
 use serde::Serialize;
 
-use super::config::{Control, Hand, HandFinger, Law, Setup, Switch};
-use super::contact::Shape;
+use super::config::{Control, Law, Setup, Switch};
+use super::contact;
 use super::control::SwitchReason;
-use super::hand::HandGrasp;
+use super::geometry::Shape;
+use super::hand3d::{Decided, LinkContact, SpatialGrasp};
+use super::hand_config::Gripper;
 use super::sim::{Event, Sample, Stop, Trajectory};
 
+/// A finger's grasp.json.
 pub const SCHEMA: &str = "asmplan/grasp/v1";
+/// A hand's grasp.json.
+pub const SCHEMA_V2: &str = "asmplan/grasp/v2";
 
 #[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct SampleDoc {
@@ -161,8 +166,10 @@ pub struct ObjectDoc {
 impl ObjectDoc {
     pub fn new(o: &super::contact::Object) -> ObjectDoc {
         let (shape, center, radius, size, angle) = match o.shape {
-            Shape::Cylinder { center, radius } => ("cylinder", center, Some(radius), None, None),
-            Shape::Box { center, half, axis } => (
+            contact::Shape::Cylinder { center, radius } => {
+                ("cylinder", center, Some(radius), None, None)
+            }
+            contact::Shape::Box { center, half, axis } => (
                 "box",
                 center,
                 None,
@@ -268,48 +275,144 @@ pub struct FingerDoc {
     pub run: FingerRun,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
-pub struct BaseDoc {
-    pub origin: [f64; 2],
-    pub x_axis: [f64; 2],
-    pub y_axis: [f64; 2],
-    pub spread: f64,
-}
-
-#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
-pub struct PushDoc {
-    pub point: [f64; 2],
-    pub force: [f64; 2],
-}
-
+/// Where a finger sits on the palm and its pre-shape.
 #[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct HandFingerDoc {
     pub name: String,
-    pub base: BaseDoc,
-    pub pushes: Vec<PushDoc>,
+    /// The knuckle's foot in the palm frame (m).
+    pub base: [f64; 3],
+    /// The closing direction at zero spread, about the palm normal (rad).
+    pub heading: f64,
+    /// The spread joint's angle, held through the grasp (rad).
+    pub spread: f64,
     #[serde(flatten)]
     pub run: FingerRun,
 }
 
+/// The object as simulated: shape, pose at the start, mass.
 #[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
-pub struct ObjectForceDoc {
-    pub net: [f64; 2],
-    pub total: f64,
-    pub imbalance: f64,
-    pub tolerance: f64,
+pub struct SolidDoc {
+    /// cylinder, box or sphere.
+    pub shape: String,
+    /// The centre at the start (palm frame, m).
+    pub center: [f64; 3],
+    /// The object's own x, y, z axes in the palm frame (a cylinder's axis is its z).
+    pub axes: [[f64; 3]; 3],
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub radius: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub length: Option<f64>,
+    /// A box's edges along its own x, y, z (m).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub size: Option<[f64; 3]>,
+    pub mass: f64,
+    pub free: bool,
+    pub release: f64,
 }
 
-/// grasp.json for a hand.
+/// The contact law every contact uses.
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
+pub struct ContactDoc {
+    pub stiffness: f64,
+    pub damping: f64,
+    pub mu: f64,
+    pub slip_speed: f64,
+}
+
+/// The object's pose at one sample time.
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
+pub struct PoseDoc {
+    pub t: f64,
+    /// Centre (palm frame, m).
+    pub position: [f64; 3],
+    /// Unit quaternion (w, x, y, z).
+    pub orientation: [f64; 4],
+}
+
+/// One link's contact with the object at the end.
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
+pub struct LinkDoc {
+    /// The normal force (N); 0 without contact.
+    pub contact_force_n: f64,
+    /// Where it touches the object (palm frame, mm), or null.
+    pub contact_point_mm: Option<[f64; 3]>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
+pub struct LinksDoc {
+    pub knuckle: LinkDoc,
+    pub middle: LinkDoc,
+    pub distal: LinkDoc,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
+pub struct FinalFingerDoc {
+    pub name: String,
+    pub links: LinksDoc,
+}
+
+/// The hand at the end of the run.
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
+pub struct HandFinalDoc {
+    pub fingers: Vec<FinalFingerDoc>,
+    /// The deepest overlap of a link with a link of another finger or with the palm
+    /// over the whole run (mm).
+    pub max_link_penetration_mm: f64,
+    /// The object's centre at the end (palm frame, mm).
+    pub object_position_mm: [f64; 3],
+}
+
+/// The largest extra force (N) along each palm axis the grasp resists on top of the
+/// weight, with the contact forces it has.
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
+pub struct DisturbanceDoc {
+    pub minus_x: f64,
+    pub plus_x: f64,
+    pub minus_y: f64,
+    pub plus_y: f64,
+    pub minus_z: f64,
+    pub plus_z: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
+pub struct VerdictDoc {
+    /// Force-closed and the weight held.
+    pub holds: bool,
+    pub force_closure: bool,
+    /// The Ferrari–Canny ε: the radius of the largest ball about the origin in the
+    /// hull of the contact wrenches (N; torques divided by `torque_length`).
+    pub epsilon: f64,
+    pub weight_held: bool,
+    /// both, force_closure or weight: which condition decided `holds`.
+    pub decided_by: String,
+    /// Null when the weight is not held.
+    pub disturbance_n: Option<DisturbanceDoc>,
+}
+
+/// grasp.json for a hand (`asmplan/grasp/v2`).
 #[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct HandDoc {
     pub schema: String,
     pub input: String,
+    /// cylindrical or cuboidal: the pre-shape used.
     pub grasp: String,
-    pub palm_width: f64,
-    pub object: ObjectDoc,
-    pub object_force: ObjectForceDoc,
-    pub holds: bool,
+    pub object: SolidDoc,
+    pub contact: ContactDoc,
+    /// Every link's capsule radius (m).
+    pub link_radius: f64,
+    /// The length that turns torques into forces in ε (m).
+    pub torque_length: f64,
+    /// Gravity in the palm frame (m/s²).
+    pub gravity: [f64; 3],
     pub fingers: Vec<HandFingerDoc>,
+    /// The object's pose at every sample time.
+    pub object_path: Vec<PoseDoc>,
+    #[serde(rename = "final")]
+    pub final_state: HandFinalDoc,
+    pub verdict: VerdictDoc,
+    pub holds: bool,
+    /// The simulation left any sensible range and stopped.
+    pub diverged: bool,
 }
 
 impl FingerDoc {
@@ -323,41 +426,106 @@ impl FingerDoc {
 }
 
 impl HandDoc {
-    pub fn new(h: &Hand, g: &HandGrasp) -> HandDoc {
-        let finger = |f: &HandFinger, fg: &super::hand::FingerGrasp| HandFingerDoc {
-            name: f.name.into(),
-            base: BaseDoc {
-                origin: f.origin,
-                x_axis: f.x_axis,
-                y_axis: f.y_axis,
-                spread: f.spread,
-            },
-            pushes: fg
-                .pushes
-                .iter()
-                .map(|&(point, force)| PushDoc { point, force })
-                .collect(),
-            run: FingerRun::new(&f.setup, &fg.trajectory),
+    pub fn new(g: &Gripper, out: &SpatialGrasp) -> HandDoc {
+        let h = &g.hand;
+        let (shape, radius, length, size) = match h.object.shape {
+            Shape::Sphere { radius } => ("sphere", Some(radius), None, None),
+            Shape::Cylinder {
+                radius,
+                half_length,
+            } => ("cylinder", Some(radius), Some(2.0 * half_length), None),
+            Shape::Box { half } => ("box", None, None, Some(half.map(|x| 2.0 * x))),
         };
+        let mm = |p: [f64; 3]| p.map(|x| x * 1e3);
+        let link = |c: &Option<LinkContact>| LinkDoc {
+            contact_force_n: c.map_or(0.0, |c| c.force),
+            contact_point_mm: c.map(|c| mm(c.point)),
+        };
+        let v = &out.verdict;
         HandDoc {
-            schema: SCHEMA.into(),
+            schema: SCHEMA_V2.into(),
             input: "hand".into(),
-            grasp: h.grasp.as_str().into(),
-            palm_width: h.palm_width,
-            object: ObjectDoc::new(&h.object),
-            object_force: ObjectForceDoc {
-                net: g.net_force,
-                total: g.total_force,
-                imbalance: g.imbalance,
-                tolerance: h.balance_tolerance,
+            grasp: g.grasp.as_str().into(),
+            object: SolidDoc {
+                shape: shape.into(),
+                center: h.object.centre,
+                axes: h.object.axes,
+                radius,
+                length,
+                size,
+                mass: h.body.mass,
+                free: h.free,
+                release: h.release,
             },
-            holds: g.holds,
+            contact: ContactDoc {
+                stiffness: h.law.stiffness,
+                damping: h.law.damping,
+                mu: h.law.mu,
+                slip_speed: h.law.slip_speed,
+            },
+            link_radius: h.link_radius,
+            torque_length: h.torque_length,
+            gravity: h.gravity,
             fingers: h
                 .fingers
                 .iter()
-                .zip(&g.fingers)
-                .map(|(f, fg)| finger(f, fg))
+                .zip(&out.trajectories)
+                .map(|(f, tr)| HandFingerDoc {
+                    name: f.name.into(),
+                    base: f.mount.base,
+                    heading: f.mount.heading,
+                    spread: f.spread,
+                    run: FingerRun::new(&f.setup, tr),
+                })
                 .collect(),
+            object_path: out
+                .path
+                .iter()
+                .map(|(t, s)| PoseDoc {
+                    t: *t,
+                    position: s.position,
+                    orientation: s.orientation,
+                })
+                .collect(),
+            final_state: HandFinalDoc {
+                fingers: h
+                    .fingers
+                    .iter()
+                    .zip(&out.fingers)
+                    .map(|(f, end)| FinalFingerDoc {
+                        name: f.name.into(),
+                        links: LinksDoc {
+                            knuckle: link(&end.contacts[0]),
+                            middle: link(&end.contacts[1]),
+                            distal: link(&end.contacts[2]),
+                        },
+                    })
+                    .collect(),
+                max_link_penetration_mm: out.max_link_penetration * 1e3,
+                object_position_mm: mm(out.object.position),
+            },
+            verdict: VerdictDoc {
+                holds: v.holds,
+                force_closure: v.force_closure,
+                epsilon: v.epsilon,
+                weight_held: v.weight_held,
+                decided_by: match v.decided_by {
+                    Decided::Both => "both",
+                    Decided::ForceClosure => "force_closure",
+                    Decided::Weight => "weight",
+                }
+                .into(),
+                disturbance_n: v.disturbance.map(|d| DisturbanceDoc {
+                    minus_x: d[0],
+                    plus_x: d[1],
+                    minus_y: d[2],
+                    plus_y: d[3],
+                    minus_z: d[4],
+                    plus_z: d[5],
+                }),
+            },
+            holds: v.holds,
+            diverged: out.diverged,
         }
     }
 }

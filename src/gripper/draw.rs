@@ -6,9 +6,8 @@
 
 use std::fmt::Write;
 
-use super::config::{Hand, HandFinger, Setup};
+use super::config::Setup;
 use super::contact::Shape;
-use super::hand::{to_hand, HandGrasp};
 use super::model::{Dynamics, Trig};
 use super::sim::{Plant, Sample, Trajectory};
 use super::sweep::SweepDoc;
@@ -53,10 +52,19 @@ pub fn joints_svg(fingers: &[(&str, &Setup, &Trajectory)]) -> String {
                 },
             ],
             references: vec![
-                (setup.control.targets[0].to_degrees(), COLOURS[0]),
-                (setup.control.targets[1].to_degrees(), COLOURS[1]),
+                (
+                    setup.control.targets[0].to_degrees(),
+                    COLOURS[0],
+                    "q2 target",
+                ),
+                (
+                    setup.control.targets[1].to_degrees(),
+                    COLOURS[1],
+                    "q3 target",
+                ),
             ],
             markers: markers.clone(),
+            marker_label: "phase switch",
         });
         panels.push(TimePanel {
             title: format!("{prefix}tendon force and contact"),
@@ -80,6 +88,7 @@ pub fn joints_svg(fingers: &[(&str, &Setup, &Trajectory)]) -> String {
             ],
             references: vec![],
             markers,
+            marker_label: "phase switch",
         });
     }
     time_chart_svg(&panels, "time (s)")
@@ -272,80 +281,6 @@ pub fn finger_poses_svg(setup: &Setup, tr: &Trajectory) -> String {
     c.out
 }
 
-/// Fig. 15/16 for the hand: the three fingers around the object in the hand plane.
-pub fn hand_poses_svg(hand: &Hand, g: &HandGrasp) -> String {
-    let reach = hand
-        .fingers
-        .iter()
-        .map(|f| f.setup.finger.lengths.iter().sum::<f64>())
-        .fold(0.0, f64::max);
-    let w = hand.palm_width / 2.0;
-    let window = [-0.015, -w - 0.4 * reach, reach + 0.01, w + 0.4 * reach];
-    let (mut c, pw, head) = canvas(window, 3, 1);
-    for k in 0..3 {
-        c.ox = 20.0 + k as f64 * (pw + 20.0);
-        let x = c.ox;
-        let title = moments(&g.fingers[0].trajectory)[k].0;
-        c.text(
-            x,
-            20.0,
-            14,
-            "bold",
-            &format!("{} grasp: {title}", hand.grasp.as_str()),
-        );
-        let line = if k == 2 {
-            format!(
-                "imbalance {:.3} ({} the tolerance {})",
-                g.imbalance,
-                if g.imbalance <= hand.balance_tolerance {
-                    "within"
-                } else {
-                    "over"
-                },
-                hand.balance_tolerance
-            )
-        } else {
-            String::from("thumb below, left and right fingers above")
-        };
-        c.text(x, 36.0, 12, "normal", &line);
-        let _ = writeln!(
-            c.out,
-            r##"<rect x="{x:.1}" y="{head:.1}" width="{pw:.1}" height="{:.1}" fill="none" stroke="#bbb"/>"##,
-            (window[3] - window[1]) * c.scale
-        );
-        c.shape(&hand.object.shape, &|p| p);
-        // The palm, from the thumb's base to the fingers'.
-        c.line([0.0, -w], [0.0, w], "#999", 3.0);
-        for (f, fg) in hand.fingers.iter().zip(&g.fingers) {
-            let state = moments(&fg.trajectory)[k].1;
-            let to_world = |p: [f64; 2]| to_hand(f, p);
-            draw_finger(&mut c, &f.setup, &state, &to_world);
-            label_finger(&mut c, f);
-        }
-    }
-    c.out.push_str("</svg>\n");
-    c.out
-}
-
-fn label_finger(c: &mut Canvas, f: &HandFinger) {
-    let p = to_hand(f, [-0.004, 0.0]);
-    let (x, y) = c.px(p);
-    let dy = if f.name == "thumb" {
-        14.0
-    } else if f.name == "left" {
-        -6.0
-    } else {
-        4.0
-    };
-    let _ = writeln!(
-        c.out,
-        r##"<text x="{:.1}" y="{:.1}" font-size="10" fill="#444" text-anchor="end">{}</text>"##,
-        x - 2.0,
-        y + dy,
-        f.name
-    );
-}
-
 /// A sweep of other than one or two keys, which a heat map cannot show.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
 #[error("a heat map shows one or two swept keys, not {0}")]
@@ -367,22 +302,36 @@ pub fn heatmap_svg(doc: &SweepDoc) -> Result<String, HeatmapError> {
     let (left, top) = (90.0, 50.0);
     // Wide enough for the title and the legend.
     let (w, h) = (
-        (left + cell * nx as f64 + 30.0).max(460.0),
+        (left + cell * nx as f64 + 30.0).max(660.0),
         top + cell * ny as f64 + 60.0,
     );
+    // The range of ε over the holding points, for a hand's sweep.
+    let range = doc
+        .points
+        .iter()
+        .filter(|p| p.holds)
+        .filter_map(|p| p.epsilon)
+        .fold(None, |a: Option<(f64, f64)>, e| {
+            Some(a.map_or((e, e), |(lo, hi)| (lo.min(e), hi.max(e))))
+        });
     let mut s = String::new();
+    let shade = match range {
+        Some((lo, hi)) => format!("light to dark green: ε {lo:.4} to {hi:.4} N"),
+        None => String::new(),
+    };
     let _ = write!(
         s,
         r##"<svg xmlns="http://www.w3.org/2000/svg" width="{w:.0}" height="{h:.0}" viewBox="0 0 {w:.0} {h:.0}" font-family="DejaVu Sans, Arial, sans-serif" font-size="12">
 <rect width="100%" height="100%" fill="white"/>
 <text x="{left:.1}" y="20" font-size="14" font-weight="bold">grasp holds: {} of {} ({} invalid)</text>
-<text x="{left:.1}" y="38" fill="#2e7d32">■ holds</text><text x="{:.1}" y="38" fill="#c62828">■ slips or misses</text><text x="{:.1}" y="38" fill="#888">■ invalid</text>
+<text x="{left:.1}" y="38" fill="#2e7d32">■ holds</text><text x="{:.1}" y="38" fill="#c62828">■ slips or misses</text><text x="{:.1}" y="38" fill="#888">■ invalid</text><text x="{:.1}" y="38" fill="#1b5e20">{shade}</text>
 "##,
         doc.holding,
         doc.points.len(),
         doc.invalid,
         left + 70.0,
-        left + 200.0
+        left + 200.0,
+        left + 280.0
     );
     for (k, p) in doc.points.iter().enumerate() {
         // Row-major with the last axis fastest: with two axes, x is the first.
@@ -392,11 +341,29 @@ pub fn heatmap_svg(doc: &SweepDoc) -> Result<String, HeatmapError> {
             (k, 0)
         };
         let fill = if p.invalid.is_some() {
-            "#cccccc"
+            "#cccccc".to_string()
         } else if p.holds {
-            "#66bb6a"
+            match (p.epsilon, range) {
+                // A hand's holding points shade from light (the sweep's least ε)
+                // to dark green (its largest).
+                (Some(e), Some((lo, hi))) => {
+                    let f = if hi > lo {
+                        ((e - lo) / (hi - lo)).clamp(0.0, 1.0)
+                    } else {
+                        1.0
+                    };
+                    let mix = |a: f64, b: f64| (a + f * (b - a)).round() as u8;
+                    format!(
+                        "#{:02x}{:02x}{:02x}",
+                        mix(200.0, 27.0),
+                        mix(230.0, 94.0),
+                        mix(201.0, 32.0)
+                    )
+                }
+                _ => "#66bb6a".to_string(),
+            }
         } else {
-            "#ef9a9a"
+            "#ef9a9a".to_string()
         };
         let x = left + i as f64 * cell;
         let y = top + (ny - 1 - j) as f64 * cell;

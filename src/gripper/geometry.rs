@@ -214,8 +214,9 @@ impl Shape {
     }
 }
 
-/// Golden-section steps of [`Solid::touch`]: 0.618^60 of a link is far below 1e-12 m.
-const GOLDEN_STEPS: usize = 60;
+/// Golden-section steps of [`Solid::touch`]: 0.618^40 of a 60 mm link is 0.3 nm, a
+/// thousandth of a micrometre of depth, which moves a 2000 N/m contact by 1e-6 N.
+const GOLDEN_STEPS: usize = 40;
 
 impl Solid {
     /// A point of the palm frame in the solid's frame.
@@ -233,6 +234,47 @@ impl Solid {
     pub fn signed_distance(&self, p: [f64; 3]) -> (f64, [f64; 3]) {
         let (d, n) = self.shape.signed_distance(self.local_point(p));
         (d, self.palm_direction(n))
+    }
+
+    /// The points of the solid that lead along the direction `d` (palm frame): a
+    /// sphere's one, the rim point of each of a cylinder's two caps, a box's eight
+    /// corners. The solid's extreme point along d is always among them, and a face
+    /// or edge that lies flat against a plane is represented by its corners, so a
+    /// flat contact is spread over them rather than taken at one point.
+    pub fn leading_points(&self, d: [f64; 3]) -> Vec<[f64; 3]> {
+        let l = self.axes.map(|axis| dot(axis, d));
+        let local: Vec<[f64; 3]> = match self.shape {
+            Shape::Sphere { radius } => {
+                let n = norm(l);
+                vec![if n > 0.0 {
+                    l.map(|v| radius * v / n)
+                } else {
+                    [0.0, 0.0, -radius]
+                }]
+            }
+            Shape::Cylinder {
+                radius,
+                half_length,
+            } => {
+                let rho = l[0].hypot(l[1]);
+                let (x, y) = if rho > 0.0 {
+                    (radius * l[0] / rho, radius * l[1] / rho)
+                } else {
+                    (0.0, 0.0)
+                };
+                vec![[x, y, half_length], [x, y, -half_length]]
+            }
+            Shape::Box { half } => (0..8)
+                .map(|k| [0, 1, 2].map(|j| if (k >> j) & 1 == 1 { half[j] } else { -half[j] }))
+                .collect(),
+        };
+        local
+            .into_iter()
+            .map(|p| {
+                let v = self.palm_direction(p);
+                [0, 1, 2].map(|k| self.centre[k] + v[k])
+            })
+            .collect()
     }
 
     /// Where a capsule (axis `link`, radius `radius`) presses into the solid, or None.
@@ -374,6 +416,39 @@ mod tests {
                 let foot = [0, 1, 2].map(|k| p[k] - d * n[k]);
                 assert!(shape.signed_distance(foot).0.abs() < 1e-15);
                 assert!((norm(n) - 1.0).abs() < 1e-15);
+            }
+        }
+    }
+
+    /// The leading points hold the solid's extreme point along any direction: the
+    /// largest d·p over them equals the largest over the sampled surface.
+    #[test]
+    fn leading_points_reach_as_far_as_the_surface() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let (s, c) = 0.4_f64.sin_cos();
+        for shape in SHAPES {
+            let solid = Solid {
+                shape,
+                centre: [0.01, -0.02, 0.03],
+                axes: [[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]],
+            };
+            let samples: Vec<[f64; 3]> = surface(&shape)
+                .into_iter()
+                .map(|p| {
+                    let v = solid.palm_direction(p);
+                    [0, 1, 2].map(|k| solid.centre[k] + v[k])
+                })
+                .collect();
+            for _ in 0..20 {
+                let d: [f64; 3] = std::array::from_fn(|_| rng.gen_range(-1.0..1.0));
+                let reach = |points: &[[f64; 3]]| {
+                    points.iter().map(|p| dot(*p, d)).fold(f64::MIN, f64::max)
+                };
+                let (lead, sampled) = (reach(&solid.leading_points(d)), reach(&samples));
+                // Exact for the box's corners; the sphere and the rims are sampled
+                // 0.3 mm apart, so the samples fall short by a little.
+                assert!(lead >= sampled - 1e-12, "{shape:?} {d:?}");
+                assert!(lead - sampled < 3e-4 * norm(d), "{shape:?} {d:?}");
             }
         }
     }

@@ -20,9 +20,9 @@ use super::body::{axes, quaternion_of, shifted, Body, BodyState, Load};
 use super::config::Setup;
 use super::control::{tendon_force, Phase, SwitchWatch};
 use super::friction::ContactLaw;
-use super::geometry::{capsule_overlap, cross, dot, sub, Segment, Shape, Solid};
+use super::geometry::{capsule_overlap, cross, dot, sub, Segment, Solid};
 use super::quality::{self, Contact, QualityError};
-use super::sim::{Forces, Plant};
+use super::sim::{Event, Forces, Link, Plant, Sample, Stop, Trajectory, MAX_EVENTS};
 use super::spatial::{Chain, Mount, Pose};
 
 /// One finger of the hand: where it sits, its pre-shape, and its planar set-up
@@ -56,6 +56,8 @@ pub struct SpatialHand {
     pub gravity: [f64; 3],
     pub dt: f64,
     pub steps: u64,
+    /// Steps between recorded samples; t = 0 and the last step are recorded.
+    pub sample_every: u64,
     /// The length that scales torques into forces in ε (m).
     pub torque_length: f64,
 }
@@ -92,6 +94,11 @@ pub struct FingerEnd {
 #[derive(Debug, Clone, PartialEq)]
 pub struct SpatialGrasp {
     pub fingers: Vec<FingerEnd>,
+    /// Each finger's samples and events, as the single finger records them (the
+    /// contact events are the middle's and the distal's).
+    pub trajectories: Vec<Trajectory>,
+    /// The object's state at each sample time.
+    pub path: Vec<(f64, BodyState)>,
     pub object: BodyState,
     /// The deepest overlap of two links of different fingers over the whole run (m).
     pub max_link_penetration: f64,
@@ -134,6 +141,37 @@ struct Evaluation {
 struct Joint {
     q: [f64; 2],
     w: [f64; 2],
+}
+
+/// One finger's recorded samples and events.
+#[derive(Debug, Clone, Default)]
+struct Record {
+    samples: Vec<Sample>,
+    events: Vec<Event>,
+    truncated: bool,
+}
+
+impl Record {
+    fn event(&mut self, e: Event) {
+        if self.events.len() < MAX_EVENTS {
+            self.events.push(e);
+        } else {
+            self.truncated = true;
+        }
+    }
+}
+
+fn sample(t: f64, j: &Joint, fa: f64, phase: Phase, f: &Forces) -> Sample {
+    Sample {
+        t,
+        q: j.q,
+        qd: j.w,
+        fa,
+        phase,
+        contact: f.normal,
+        // + 0.0: no contact gives 0, not −0.
+        tau_c: [0.0 - f.ext[0], 0.0 - f.ext[1]],
+    }
 }
 
 /// The axes of a finger's knuckle, middle and distal links.
@@ -248,7 +286,35 @@ impl SpatialHand {
                 });
             }
         }
+        // The palm is the plane z = 0 and nothing passes through it: the object's
+        // points below it, and the moving links' joints and tips nearer to it than
+        // their radius, are pushed back out along +z.
+        let up = [0.0, 0.0, 1.0];
+        for p in solid.leading_points([0.0, 0.0, -1.0]) {
+            if p[2] >= 0.0 {
+                continue;
+            }
+            let on_object = self.law.force(-p[2], up, Body::point_velocity(object, p));
+            let tau = cross(sub(p, object.position), on_object);
+            for k in 0..3 {
+                load.0[k] += on_object[k];
+                load.1[k] += tau[k];
+            }
+        }
         let mut link_overlap = 0.0_f64;
+        for (i, chain) in chains.iter().enumerate() {
+            for (link, p) in [(1, chain.distal_joint), (2, chain.tip)] {
+                let depth = self.link_radius - p[2];
+                if depth <= 0.0 {
+                    continue;
+                }
+                link_overlap = link_overlap.max(depth);
+                let on_link = self
+                    .law
+                    .force(depth, up, velocity(chain, &joints[i], link, p));
+                push(&mut forces[i], chain, link, p, on_link);
+            }
+        }
         for i in 0..chains.len() {
             for j in i + 1..chains.len() {
                 let (li, lj) = (links(&chains[i]), links(&chains[j]));
@@ -312,8 +378,12 @@ impl SpatialHand {
         let mut touching = vec![[false; 3]; n];
         let mut max_overlap = 0.0_f64;
         let mut diverged = false;
+        let mut records = vec![Record::default(); n];
+        let mut path = Vec::new();
         let dt = self.dt;
-        for step in 0..self.steps {
+        let every = self.sample_every.max(1);
+        let mut step = 0;
+        loop {
             let t = step as f64 * dt;
             let moving = self.free && t >= self.release - 1e-12;
             let gravity = if moving { self.gravity } else { [0.0; 3] };
@@ -327,6 +397,14 @@ impl SpatialHand {
                     }
                     if touching[i][link] && !on {
                         losses[i][link] += 1;
+                    }
+                    if touching[i][link] != on && link > 0 {
+                        let link = if link == 1 {
+                            Link::Middle
+                        } else {
+                            Link::Distal
+                        };
+                        records[i].event(Event::Contact { t, link, on });
                     }
                     touching[i][link] = on;
                 }
@@ -346,6 +424,17 @@ impl SpatialHand {
                     )
                 })
                 .collect();
+            let last = step == self.steps;
+            if step % every == 0 || last {
+                for i in 0..n {
+                    let sample = sample(t, &joints[i], fa[i], phases[i], &e.forces[i]);
+                    records[i].samples.push(sample);
+                }
+                path.push((t, object));
+            }
+            if last {
+                break;
+            }
             let derivative = |joints: &[Joint], object: &BodyState, e: &Evaluation| {
                 let dj: Vec<Joint> = (0..n)
                     .map(|i| Joint {
@@ -404,25 +493,60 @@ impl SpatialHand {
                 .chain(&object.position)
                 .chain(&object.velocity)
                 .all(|x| x.is_finite() && x.abs() < 1e6);
+            step += 1;
+            let t = step as f64 * dt;
             if !finite {
                 diverged = true;
+                records
+                    .iter_mut()
+                    .for_each(|r| r.event(Event::Diverged { t }));
                 break;
             }
-            let t = (step + 1) as f64 * dt;
             for i in 0..n {
                 if phases[i] == Phase::Middle {
                     let c = &self.fingers[i].setup.control;
-                    if watches[i]
-                        .check(c, t, joints[i].q[0], joints[i].w[0])
-                        .is_some()
-                    {
+                    if let Some(reason) = watches[i].check(c, t, joints[i].q[0], joints[i].w[0]) {
                         phases[i] = Phase::Distal;
                         switched_at[i] = Some(t);
+                        records[i].event(Event::PhaseSwitch { t, reason });
                     }
                 }
             }
         }
         let e = self.evaluate(&plants, &joints, &object);
+        let t = step as f64 * dt;
+        let trajectories: Vec<Trajectory> = records
+            .into_iter()
+            .enumerate()
+            .map(|(i, r)| {
+                let c = &self.fingers[i].setup.control;
+                let fa = tendon_force(
+                    c,
+                    &plants[i].dynamics,
+                    phases[i],
+                    joints[i].q,
+                    joints[i].w,
+                    e.forces[i].bias,
+                    e.forces[i].passive,
+                );
+                let final_state = sample(t, &joints[i], fa, phases[i], &e.forces[i]);
+                let switch_state = switched_at[i]
+                    .and_then(|ts| r.samples.iter().find(|s| s.t >= ts - 1e-12).copied());
+                Trajectory {
+                    samples: r.samples,
+                    events: r.events,
+                    events_truncated: r.truncated,
+                    final_state,
+                    switch_state,
+                    stop: if diverged {
+                        Stop::Diverged
+                    } else {
+                        Stop::Duration
+                    },
+                    settled: !diverged && joints[i].w.iter().all(|x| x.abs() < c.settle_velocity),
+                }
+            })
+            .collect();
         let fingers: Vec<FingerEnd> = (0..n)
             .map(|i| FingerEnd {
                 q: joints[i].q,
@@ -437,6 +561,8 @@ impl SpatialHand {
         let verdict = self.verdict(&fingers, &object)?;
         Ok(SpatialGrasp {
             fingers,
+            trajectories,
+            path,
             object,
             max_link_penetration: max_overlap.max(e.link_overlap),
             diverged,
@@ -510,75 +636,20 @@ impl SpatialHand {
     }
 }
 
-/// The cylinder example's pre-shape: each opposing finger turned 15° away from the
-/// other (a sweep of 0–20° raised ε steadily, 0.058 to 0.061; turning them towards
-/// each other makes them collide).
-pub const SPREAD_DEG: f64 = 15.0;
-
-/// The paper's hand around a 40 mm cylinder lying across the palm (along x), the
-/// palm facing down: the thumb at y = −42.5 mm facing +y, the two fingers at
-/// x = ±20 mm, y = +42.5 mm facing −y and spread apart by [`SPREAD_DEG`]; each
-/// finger is `setup` (the thumb twice as stiff), and the cylinder's centre is 100 mm out, where every middle and distal
-/// link ends on it.
-pub fn cylinder_example(setup: &Setup, free: bool) -> SpatialHand {
-    let half_pi = std::f64::consts::FRAC_PI_2;
-    let finger = |name, base, heading| SpatialFinger {
-        name,
-        mount: Mount { base, heading },
-        spread: 0.0,
-        setup: setup.clone(),
-    };
-    // One thumb against two fingers: twice the stiffness balances the pushes
-    // across the palm, as the planar box grasp's twice-as-strong thumb does.
-    let mut thumb = finger("thumb", [0.0, -0.0425, 0.0], half_pi);
-    thumb.setup.control.kp *= 2.0;
-    // The opposing fingers pre-shaped apart (Fig. 15a), each turned away from the
-    // other about the palm normal.
-    let mut left = finger("left", [0.02, 0.0425, 0.0], -half_pi);
-    left.spread = SPREAD_DEG.to_radians();
-    let mut right = finger("right", [-0.02, 0.0425, 0.0], -half_pi);
-    right.spread = -SPREAD_DEG.to_radians();
-    SpatialHand {
-        fingers: vec![thumb, left, right],
-        link_radius: 0.006,
-        object: Solid {
-            shape: Shape::Cylinder {
-                radius: 0.02,
-                half_length: 0.05,
-            },
-            centre: [0.0, 0.0, 0.1],
-            axes: [[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]],
-        },
-        body: Body {
-            mass: 0.1,
-            inertia: [2e-5, 2e-5, 1e-5],
-        },
-        free,
-        release: 1.5,
-        law: ContactLaw {
-            stiffness: 2000.0,
-            damping: 5.0,
-            mu: 0.5,
-            slip_speed: 1e-3,
-        },
-        gravity: [0.0, 0.0, 9.81],
-        dt: setup.sim.dt,
-        // 2 s to close, then 1 s more in which a free object is let go.
-        steps: setup.sim.steps + setup.sim.steps / 2,
-        torque_length: 0.02,
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::gripper::config::{parse, Input};
+    use crate::gripper::hand_config::parse_gripper;
+
+    /// The 15° pre-shape of fixtures/gripper.toml.
+    const SPREAD_DEG: f64 = 15.0;
 
     fn cylinder_hand(free: bool) -> SpatialHand {
-        let Ok(Input::Hand(planar)) = parse(include_str!("../../fixtures/gripper.toml")) else {
-            panic!("fixtures/gripper.toml");
-        };
-        cylinder_example(&planar.fingers[0].setup, free)
+        let mut h = parse_gripper(include_str!("../../fixtures/gripper.toml"))
+            .unwrap()
+            .hand;
+        h.free = free;
+        h
     }
 
     /// Fig. 15a's pre-shape: the opposing fingers turned apart about the palm

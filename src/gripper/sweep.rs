@@ -11,7 +11,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::config::{parse, set_key, Input, KeyError, MAX_STEPS};
-use super::hand::grasp;
+use super::hand_config::MAX_HAND_STEPS;
 use super::sim::simulate;
 
 pub const SCHEMA: &str = "asmplan/grasp-sweep/v1";
@@ -19,9 +19,14 @@ pub const SCHEMA: &str = "asmplan/grasp-sweep/v1";
 /// The most points one sweep may have.
 pub const MAX_POINTS: usize = 100_000;
 
-/// The most RK4 steps a whole sweep may take, over every point and finger: about 40
-/// seconds of one core (a 1000-point sweep of the default finger takes 20 million).
+/// The most RK4 steps a whole sweep may take, in steps of one finger, over every
+/// point: about 40 seconds of one core (a 1000-point sweep of the default finger
+/// takes 20 million).
 pub const MAX_SWEEP_STEPS: u64 = 200_000_000;
+
+/// What one step of the 3D hand costs in steps of one finger (three fingers with
+/// capsule contacts, measured by the grasp bench).
+pub const HAND_STEP_COST: u64 = 500;
 
 /// One swept key: `steps` values evenly from `from` to `to` (both included).
 #[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
@@ -114,9 +119,15 @@ pub struct Point {
     /// Finger: the final normal forces on middle and distal (N).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub contact: Option<[f64; 2]>,
-    /// Hand: the share of the net force the palm cannot take.
+    /// Hand: the Ferrari–Canny ε of the final contacts (N).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub imbalance: Option<f64>,
+    pub epsilon: Option<f64>,
+    /// Hand: whether the final contacts are force-closed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub force_closure: Option<bool>,
+    /// Hand: whether they hold the object's weight.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub weight_held: Option<bool>,
 }
 
 /// The sweep document (`asmplan/grasp-sweep/v1`).
@@ -135,7 +146,12 @@ pub struct SweepDoc {
 /// the most is at a corner of the swept `sim.` keys (the base's when none is swept).
 fn most_steps(base: &toml::Table, axes: &[Axis]) -> Result<u64, KeyError> {
     let timed: Vec<&Axis> = axes.iter().filter(|a| a.key.starts_with("sim.")).collect();
-    let fingers = if base.contains_key("hand") { 3 } else { 1 };
+    let hand = base.contains_key("hand");
+    let (cost, limit, duration) = if hand {
+        (HAND_STEP_COST, MAX_HAND_STEPS, 3.0)
+    } else {
+        (1, MAX_STEPS, 2.0)
+    };
     let mut most = 0;
     for corner in 0..1usize << timed.len().min(8) {
         let mut doc = base.clone();
@@ -152,13 +168,13 @@ fn most_steps(base: &toml::Table, axes: &[Axis]) -> Result<u64, KeyError> {
                 .and_then(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)))
                 .unwrap_or(default)
         };
-        let steps = get("duration", 2.0) / get("dt", 0.001);
+        let steps = get("duration", duration) / get("dt", 0.001);
         let steps = if steps.is_finite() && steps > 0.0 {
-            (steps.round() as u64).min(MAX_STEPS)
+            (steps.round() as u64).min(limit)
         } else {
-            MAX_STEPS
+            limit
         };
-        most = most.max(steps * fingers);
+        most = most.max(steps * cost);
     }
     Ok(most)
 }
@@ -170,7 +186,9 @@ fn run_point(base: &toml::Table, axes: &[Axis], values: Vec<f64>) -> Point {
         holds: false,
         q: None,
         contact: None,
-        imbalance: None,
+        epsilon: None,
+        force_closure: None,
+        weight_held: None,
     };
     let mut doc = base.clone();
     for (axis, v) in axes.iter().zip(&point.values) {
@@ -187,11 +205,16 @@ fn run_point(base: &toml::Table, axes: &[Axis], values: Vec<f64>) -> Point {
             point.q = Some(tr.final_state.q);
             point.contact = Some(tr.final_state.contact);
         }
-        Ok(Input::Hand(h)) => {
-            let g = grasp(&h);
-            point.holds = g.holds;
-            point.imbalance = Some(g.imbalance);
-        }
+        Ok(Input::Hand(g)) => match g.hand.grasp() {
+            Ok(out) => {
+                let v = out.verdict;
+                point.holds = v.holds;
+                point.epsilon = Some(v.epsilon);
+                point.force_closure = Some(v.force_closure);
+                point.weight_held = Some(v.weight_held);
+            }
+            Err(e) => point.invalid = Some(format!("the grasp's quality: {e}")),
+        },
     }
     point
 }

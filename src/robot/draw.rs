@@ -35,10 +35,11 @@ pub fn joints_svg(robot: &Robot, planned: &Planned) -> String {
                 points: tr.iter().map(|s| (s.t, s.q[k].to_degrees())).collect(),
             }],
             references: vec![
-                (j.lower.to_degrees(), "#888"),
-                (j.upper.to_degrees(), "#888"),
+                (j.lower.to_degrees(), "#888", "joint limits"),
+                (j.upper.to_degrees(), "#888", "joint limits"),
             ],
             markers: vec![],
+            marker_label: "",
         });
     }
     let names: Vec<String> = robot
@@ -63,8 +64,9 @@ pub fn joints_svg(robot: &Robot, planned: &Planned) -> String {
                     .collect(),
             })
             .collect(),
-        references: vec![(100.0 * scale, "#888")],
+        references: vec![(100.0 * scale, "#888", "cell speed scale")],
         markers: vec![],
+        marker_label: "",
     });
     time_chart_svg(&panels, "time from the start of the cycle (s)")
 }

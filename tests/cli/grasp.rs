@@ -6,6 +6,7 @@ use crate::harness::{asmplan, asmplan_stdin, Dir};
 
 const FINGER: &str = include_str!("../../fixtures/finger.toml");
 const GRIPPER: &str = include_str!("../../fixtures/gripper.toml");
+const GRIPPER_BOX: &str = include_str!("../../fixtures/gripper-box.toml");
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -103,46 +104,228 @@ fn same_input_same_bytes_whatever_the_threads() {
     assert_eq!(one.stdout, four.stdout);
 }
 
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LinkEnd {
+    contact_force_n: f64,
+    contact_point_mm: Option<[f64; 3]>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FingerEnd {
+    name: String,
+    links: std::collections::BTreeMap<String, LinkEnd>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct HandEnd {
+    fingers: Vec<FingerEnd>,
+    max_link_penetration_mm: f64,
+    object_position_mm: [f64; 3],
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Verdict {
+    holds: bool,
+    force_closure: bool,
+    epsilon: f64,
+    weight_held: bool,
+    decided_by: String,
+    disturbance_n: Option<std::collections::BTreeMap<String, f64>>,
+}
+
+#[derive(Debug, Deserialize)]
+struct HandDoc {
+    schema: String,
+    input: String,
+    grasp: String,
+    fingers: Vec<serde_json::Value>,
+    object_path: Vec<serde_json::Value>,
+    #[serde(rename = "final")]
+    final_state: HandEnd,
+    verdict: Verdict,
+    holds: bool,
+    diverged: bool,
+}
+
+/// Both built-in grasps (Fig. 15, 16): every finger ends with its distal link
+/// pressing on the object, the middle links too (the placements were chosen so),
+/// force-closed with a margin, the weight held, and no link deeper than 0.1 mm in
+/// another finger's or the palm.
 #[test]
-fn the_hand_writes_one_block_per_finger() {
+fn the_built_in_grasps_press_every_distal_and_are_force_closed() {
     let dir = Dir::new();
-    let run = asmplan_stdin(&["grasp", "-"], dir.tmp.path(), GRIPPER);
+    for (file, text, grasp) in [
+        ("gripper.toml", GRIPPER, "cylindrical"),
+        ("gripper-box.toml", GRIPPER_BOX, "cuboidal"),
+    ] {
+        let run = asmplan_stdin(&["grasp", "-"], dir.tmp.path(), text);
+        assert_eq!(run.code, 0, "{file}: {}", run.stderr);
+        let v: HandDoc = serde_json::from_str(&run.stdout).unwrap();
+        assert_eq!(
+            (v.schema.as_str(), v.input.as_str()),
+            ("asmplan/grasp/v2", "hand")
+        );
+        assert_eq!(v.grasp, grasp);
+        let names: Vec<&str> = v
+            .final_state
+            .fingers
+            .iter()
+            .map(|f| f.name.as_str())
+            .collect();
+        assert_eq!(names, ["thumb", "left", "right"], "{file}");
+        for f in &v.final_state.fingers {
+            for link in ["middle", "distal"] {
+                let l = &f.links[link];
+                assert!(
+                    l.contact_force_n > 0.1 && l.contact_point_mm.is_some(),
+                    "{file}: the {} finger's {link} link ends without contact: {l:?}",
+                    f.name
+                );
+            }
+        }
+        let verdict = &v.verdict;
+        assert!(
+            verdict.holds && v.holds && !v.diverged,
+            "{file}: {verdict:?}"
+        );
+        assert!(
+            verdict.force_closure && verdict.weight_held,
+            "{file}: {verdict:?}"
+        );
+        assert_eq!(verdict.decided_by, "both");
+        assert!(verdict.epsilon > 0.01, "{file}: {verdict:?}");
+        let d = verdict.disturbance_n.as_ref().expect("the weight is held");
+        assert_eq!(d.len(), 6);
+        assert!(d.values().all(|&x| x > 0.0), "{file}: {d:?}");
+        assert!(v.final_state.max_link_penetration_mm < 0.1, "{file}");
+        // The object is held by its fixture: it ends where it began.
+        assert_eq!(v.object_path.len(), 301);
+        let start = &v.object_path[0]["position"];
+        for k in 0..3 {
+            let mm = start[k].as_f64().unwrap() * 1e3;
+            assert!((mm - v.final_state.object_position_mm[k]).abs() < 1e-9);
+        }
+        // Each finger's block is a complete finger document without the header.
+        let mut block = v.fingers[1].clone();
+        let m = block.as_object_mut().unwrap();
+        for key in ["name", "base", "heading", "spread"] {
+            assert!(m.remove(key).is_some(), "{key}");
+        }
+        m.insert("schema".into(), "asmplan/grasp/v1".into());
+        m.insert("input".into(), "finger".into());
+        let doc = decode(&block.to_string());
+        assert!(doc.switch.is_some(), "{file}: phase 2 began");
+        let first = doc.events.iter().position(|e| e.kind == "contact").unwrap();
+        let switch = doc
+            .events
+            .iter()
+            .position(|e| e.kind == "phase_switch")
+            .unwrap();
+        assert!(first < switch, "{file}: contact before phase 2");
+    }
+}
+
+/// A gripper.toml of the planar hand is refused with the keys that replace its own.
+#[test]
+fn a_planar_gripper_file_gets_the_conversion() {
+    let old = "[hand]\ngrasp = \"cuboidal\"\npalm_width = 0.085\n\n[object]\nshape = \"box\"\ncenter = [0.08, 0.0]\nsize = [0.04, 0.04]\n";
+    let e = error_of(old);
+    assert!(
+        e.contains("finger.toml:3:14: hand.palm_width belongs to the planar hand of earlier versions; the hand is 3D now"),
+        "{e}"
+    );
+    assert!(e.contains("object.center = [a, b] as [0.0, b, a]"), "{e}");
+}
+
+/// The hand's pictures: three stages in three views, each view with a scale bar and
+/// the palm axes, and a legend naming every finger and the force arrows' scale.
+#[test]
+fn the_hand_pictures_show_stages_views_scales_and_a_legend() {
+    let dir = Dir::new();
+    let path = dir.write("gripper.toml", GRIPPER);
+    let run = asmplan(
+        &[
+            "grasp",
+            path.to_str().unwrap(),
+            "--poses",
+            "poses.svg",
+            "--plot",
+            "joints.svg",
+            "--format",
+            "text",
+        ],
+        dir.tmp.path(),
+    );
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    assert!(
+        run.stdout.starts_with("hand, cylindrical grasp: holds\n"),
+        "{}",
+        run.stdout
+    );
+    let svg = std::fs::read_to_string(dir.path("poses.svg")).unwrap();
+    for stage in [
+        "pre-shape, t = 0.000 s",
+        "middle closed",
+        "distal closed, t = 3.000 s",
+    ] {
+        assert_eq!(svg.matches(stage).count(), 1, "{stage}");
+    }
+    for view in [
+        "isometric",
+        "along the cylinder's axis",
+        "along the palm normal",
+    ] {
+        assert_eq!(svg.matches(view).count(), 3, "{view}");
+    }
+    assert_eq!(svg.matches(">20 mm<").count(), 9);
+    assert_eq!(
+        svg.matches(">z<").count() + svg.matches(">z ⊙<").count() + svg.matches(">z ⊗<").count(),
+        9
+    );
+    for name in [">thumb<", ">left<", ">right<", "this arrow is 1 N"] {
+        assert!(svg.contains(name), "{name}");
+    }
+    let joints = std::fs::read_to_string(dir.path("joints.svg")).unwrap();
+    for label in [
+        ">q2 target<",
+        ">q3 target<",
+        ">phase switch<",
+        ">thumb: joint angles<",
+    ] {
+        assert!(joints.contains(label), "{label}");
+    }
+}
+
+/// A sweep of the hand reports ε at each point, and the heat map shades by it.
+#[test]
+fn a_hand_sweep_reports_epsilon() {
+    let dir = Dir::new();
+    let path = dir.write("gripper.toml", GRIPPER);
+    let run = asmplan(
+        &[
+            "grasp",
+            path.to_str().unwrap(),
+            "--sweep",
+            "object.center[2]=0.08:0.1:2",
+            "--heatmap",
+            "eps.svg",
+        ],
+        dir.tmp.path(),
+    );
     assert_eq!(run.code, 0, "{}", run.stderr);
     let v: serde_json::Value = serde_json::from_str(&run.stdout).unwrap();
-    assert_eq!(v["schema"], "asmplan/grasp/v1");
-    assert_eq!(v["input"], "hand");
-    assert_eq!(v["grasp"], "cylindrical");
-    assert_eq!(v["holds"], true);
-    let names: Vec<&str> = v["fingers"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|f| f["name"].as_str().unwrap())
-        .collect();
-    assert_eq!(names, ["thumb", "left", "right"]);
-    let f = &v["fingers"][1];
-    assert!((f["base"]["spread"].as_f64().unwrap().to_degrees() - 16.0).abs() < 1e-9);
-    // Each finger's block is a complete finger document without the header.
-    let mut block = f.clone();
-    let m = block.as_object_mut().unwrap();
-    m.remove("name");
-    m.remove("base");
-    m.remove("pushes");
-    m.insert("schema".into(), "asmplan/grasp/v1".into());
-    m.insert("input".into(), "finger".into());
-    let doc = decode(&block.to_string());
-    assert!(doc.holds);
-    // The pushes add up to the net force on the object.
-    let mut net = [0.0; 2];
-    for finger in v["fingers"].as_array().unwrap() {
-        for p in finger["pushes"].as_array().unwrap() {
-            net[0] += p["force"][0].as_f64().unwrap();
-            net[1] += p["force"][1].as_f64().unwrap();
-        }
-    }
-    let reported = &v["object_force"]["net"];
-    assert!((net[0] - reported[0].as_f64().unwrap()).abs() < 1e-12);
-    assert!((net[1] - reported[1].as_f64().unwrap()).abs() < 1e-12);
+    let points = v["points"].as_array().unwrap();
+    // 80 mm out only the middle links reach the cylinder; 100 mm out it is wrapped.
+    assert_eq!(points[0]["force_closure"], false);
+    assert_eq!(points[0]["epsilon"], 0.0);
+    assert_eq!(points[1]["force_closure"], true);
+    assert!(points[1]["epsilon"].as_f64().unwrap() > 0.01);
+    let svg = std::fs::read_to_string(dir.path("eps.svg")).unwrap();
+    assert!(svg.contains("light to dark green: ε "), "{svg}");
 }
 
 #[test]
@@ -477,9 +660,10 @@ fn palm_kinematics_equal_mujoco() {
 /// The grasp's ε (a quickhull of the contact wrenches) against Qhull's hull of the
 /// same wrenches (tests/reference/hull_qhull.py): contacts with friction on a
 /// cylinder, in mirror-image pairs as a symmetric hand places them, whose wrenches
-/// have the nearly flat facets that defeat a naive hull.
+/// have the nearly flat facets that defeat a naive hull, and the 3D hand's own
+/// grasps of its cylinder under asymmetric pre-shapes.
 #[test]
-fn epsilon_equals_qhull_on_symmetric_grasps() {
+fn epsilon_equals_qhull_on_symmetric_and_hand_grasps() {
     use asmplan::gripper::quality::{epsilon, spatial_wrenches, Contact};
     use rand::{Rng, SeedableRng};
     if !crate::harness::python_has("scipy.spatial", "the ε comparison with Qhull", "scipy") {
@@ -520,13 +704,28 @@ fn epsilon_equals_qhull_on_symmetric_grasps() {
         ours.push(epsilon(&w).unwrap());
         sets.push(w.wrenches);
     }
+    // And the hand's own final contacts, pre-shaped asymmetrically: the fingers'
+    // nearly parallel normals gave a hull with a hole at a coarse tolerance.
+    for spread in [[0.0, -20.0], [5.0, -10.0], [10.0, 0.0], [20.0, -5.0]] {
+        let text = GRIPPER.replace(
+            "cylindrical = [15.0, -15.0]",
+            &format!("cylindrical = [{:.1}, {:.1}]", spread[0], spread[1]),
+        );
+        let hand = asmplan::gripper::hand_config::parse_gripper(&text)
+            .unwrap()
+            .hand;
+        let out = hand.grasp().unwrap();
+        let w = hand.wrenches(&out.fingers, &out.object);
+        ours.push(out.verdict.epsilon);
+        sets.push(w.wrenches);
+    }
     let theirs: Vec<f64> = serde_json::from_value(crate::harness::python_json(
         "hull_qhull.py",
         &serde_json::json!(sets),
     ))
     .expect("a list of distances");
     let closed = ours.iter().filter(|&&e| e > 0.0).count();
-    assert!(closed > 5 && closed < 35, "{closed} of 40 closed");
+    assert!(closed > 9 && closed < 39, "{closed} of 44 closed");
     for (i, (a, b)) in ours.iter().zip(&theirs).enumerate() {
         assert!((a - b).abs() < 1e-9, "set {i}: asmplan {a} vs Qhull {b}");
     }
