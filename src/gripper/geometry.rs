@@ -286,6 +286,53 @@ impl Solid {
         if dot(v, v) > (self.shape.bounding_radius() + radius).powi(2) {
             return None;
         }
+        let t = match self.closed_form(link, near) {
+            Some(t) => t,
+            None => self.golden_section(link),
+        };
+        let p = link.at(t);
+        let (d, normal) = self.signed_distance(p);
+        (d < radius).then(|| Touch {
+            depth: radius - d,
+            normal,
+            point: [0, 1, 2].map(|k| p[k] - d * normal[k]),
+            t,
+        })
+    }
+
+    /// Where along `link` the signed distance is least, in closed form where there
+    /// is one. A sphere's is the segment's point nearest the centre (`near`). A
+    /// cylinder's signed distance is never below ρ − r (ρ the distance from its axis
+    /// line), and equals it beside the side wall (|z| ≤ h, ρ ≥ r); so where the
+    /// segment's point nearest the axis line lies there, it is the minimum. Else
+    /// (the caps, a box) None.
+    fn closed_form(&self, link: &Segment, near: [f64; 3]) -> Option<f64> {
+        match self.shape {
+            Shape::Sphere { .. } => Some(link.nearest_to(self.centre)).filter(|_| {
+                let v = sub(near, self.centre);
+                dot(v, v) > 0.0
+            }),
+            Shape::Cylinder {
+                radius,
+                half_length,
+            } => {
+                let (a, b) = (self.local_point(link.a), self.local_point(link.b));
+                let d = sub(b, a);
+                let across = d[0] * d[0] + d[1] * d[1];
+                if across < 1e-18 {
+                    return None;
+                }
+                let t = (-(a[0] * d[0] + a[1] * d[1]) / across).clamp(0.0, 1.0);
+                let p = [0, 1, 2].map(|k| a[k] + t * d[k]);
+                (p[2].abs() <= half_length && p[0].hypot(p[1]) >= radius).then_some(t)
+            }
+            Shape::Box { .. } => None,
+        }
+    }
+
+    /// The least signed distance along `link` by golden-section search (the signed
+    /// distance of a convex body is convex along a segment), the ends included.
+    fn golden_section(&self, link: &Segment) -> f64 {
         let f = |t: f64| self.signed_distance(link.at(t)).0;
         let golden = (5.0_f64.sqrt() - 1.0) / 2.0;
         let (mut lo, mut hi) = (0.0, 1.0);
@@ -306,18 +353,10 @@ impl Solid {
             }
         }
         // The ends, where a convex function on [0, 1] often has its minimum.
-        let t = [0.0, (lo + hi) / 2.0, 1.0]
+        [0.0, (lo + hi) / 2.0, 1.0]
             .into_iter()
             .min_by(|&a, &b| f(a).total_cmp(&f(b)))
-            .expect("three candidates");
-        let p = link.at(t);
-        let (d, normal) = self.signed_distance(p);
-        (d < radius).then(|| Touch {
-            depth: radius - d,
-            normal,
-            point: [0, 1, 2].map(|k| p[k] - d * normal[k]),
-            t,
-        })
+            .expect("three candidates")
     }
 }
 
@@ -487,6 +526,42 @@ mod tests {
                     None => assert!(best >= radius, "{shape:?}: missed {best}"),
                 }
             }
+        }
+    }
+
+    /// Where the closed form applies (a sphere; a cylinder beside its wall), it finds
+    /// the same least distance as the golden-section search, and it applies to most
+    /// links that come near the cylinder's side.
+    #[test]
+    fn the_closed_forms_equal_the_search() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(10);
+        let (s, c) = 0.3_f64.sin_cos();
+        for shape in &SHAPES[..2] {
+            let solid = Solid {
+                shape: *shape,
+                centre: [0.0, 0.01, -0.01],
+                axes: [[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]],
+            };
+            let mut closed = 0;
+            for _ in 0..400 {
+                let mut end =
+                    || -> [f64; 3] { std::array::from_fn(|_| rng.gen_range(-0.06..0.06)) };
+                let link = Segment { a: end(), b: end() };
+                let near = link.at(link.nearest_to(solid.centre));
+                let Some(t) = solid.closed_form(&link, near) else {
+                    continue;
+                };
+                closed += 1;
+                let f = |t: f64| solid.signed_distance(link.at(t)).0;
+                let searched = f(solid.golden_section(&link));
+                assert!(
+                    f(t) <= searched + 1e-12,
+                    "{shape:?}: {} vs {searched}",
+                    f(t)
+                );
+                assert!(f(t) >= searched - 1e-9, "{shape:?}: {} vs {searched}", f(t));
+            }
+            assert!(closed > 150, "{shape:?}: {closed} of 400");
         }
     }
 

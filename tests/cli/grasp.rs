@@ -730,3 +730,71 @@ fn epsilon_equals_qhull_on_symmetric_and_hand_grasps() {
         assert!((a - b).abs() < 1e-9, "set {i}: asmplan {a} vs Qhull {b}");
     }
 }
+
+/// The 3D hand's dynamics without contact against MuJoCo's RK4 on the same three
+/// fingers (tests/reference/mujoco_rollout.py): a constant tendon force, no passive
+/// tendons or stops, and gravity oblique to every finger's plane, so that each
+/// finger's share of it is its in-plane projection.
+#[test]
+fn open_loop_rollouts_equal_mujoco() {
+    if !crate::harness::python_has("mujoco", "the hand rollout comparison", "mujoco") {
+        return;
+    }
+    let text = format!(
+        "{}\n{}",
+        GRIPPER
+            .replace("center = [0.0, 0.0, 0.1]", "center = [0.0, 0.0, 1.0]")
+            .replace("gravity = [0.0, 0.0, 9.81]", "gravity = [2.0, -3.0, 9.81]")
+            .replace("duration = 3.0", "duration = 0.2"),
+        "[finger]\nspring = 0.0\npretension = 0.0\nlimits_deg = [-170.0, 170.0]\n\
+         [control]\nlaw = \"constant\"\nforce = 0.3\n"
+    );
+    let hand = asmplan::gripper::hand_config::parse_gripper(&text)
+        .unwrap()
+        .hand;
+    let out = hand.grasp().unwrap();
+    for tr in &out.trajectories {
+        let touched = tr
+            .samples
+            .iter()
+            .find(|s| s.contact != [0.0, 0.0] || s.tau_c != [0.0, 0.0]);
+        assert!(touched.is_none(), "{touched:?}");
+    }
+    assert_eq!(out.max_link_penetration, 0.0);
+    let f = &hand.fingers[0].setup.finger;
+    let input = serde_json::json!({
+        "lengths": f.lengths,
+        "masses": f.masses,
+        "mounts": hand.fingers.iter().map(|f| serde_json::json!({
+            "base": f.mount.base, "heading": f.mount.heading, "spread": f.spread,
+        })).collect::<Vec<_>>(),
+        "torques": hand.fingers.iter().map(|f| {
+            let p = f.setup.finger.pulleys;
+            [p[0] * 0.3, p[1] * 0.3]
+        }).collect::<Vec<_>>(),
+        "gravity": hand.gravity,
+        "dt": hand.dt,
+        "steps": hand.steps,
+        "every": hand.sample_every,
+    });
+    let theirs: Vec<Vec<[f64; 2]>> =
+        serde_json::from_value(crate::harness::python_json("mujoco_rollout.py", &input)).unwrap();
+    assert_eq!(theirs.len(), out.path.len());
+    let mut moved = 0.0_f64;
+    for (k, pose) in theirs.iter().enumerate() {
+        for (i, q) in pose.iter().enumerate() {
+            let ours = out.trajectories[i].samples[k].q;
+            moved = moved.max(ours[0].abs());
+            for j in 0..2 {
+                assert!(
+                    (ours[j] - q[j]).abs() < 1e-9,
+                    "finger {i} q{} at sample {k}: asmplan {} vs MuJoCo {}",
+                    j + 2,
+                    ours[j],
+                    q[j]
+                );
+            }
+        }
+    }
+    assert!(moved > 0.1, "the fingers moved {moved} rad");
+}
