@@ -24,9 +24,10 @@ pub const MAX_POINTS: usize = 100_000;
 /// takes 20 million).
 pub const MAX_SWEEP_STEPS: u64 = 200_000_000;
 
-/// What one step of the 3D hand costs in steps of one finger (three fingers with
-/// capsule contacts, measured by the grasp bench).
-pub const HAND_STEP_COST: u64 = 500;
+/// What one step of the 3D hand costs in steps of one finger: the grasp bench ran
+/// a step of the box grasp, the dearest shape, in 61 µs and one of the finger in
+/// 0.45 µs.
+pub const HAND_STEP_COST: u64 = 150;
 
 /// One swept key: `steps` values evenly from `from` to `to` (both included).
 #[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
@@ -98,8 +99,9 @@ pub enum SweepError {
     #[error("the sweep has more than {MAX_POINTS} points; use fewer steps")]
     TooManyPoints,
     #[error(
-        "the sweep would take up to {steps} RK4 steps at each of its {points} points, more \
-         than the {MAX_SWEEP_STEPS} a sweep may take; use fewer points or a shorter sim.duration"
+        "the sweep would take up to {steps} RK4 steps of one finger at each of its {points} \
+         points (a step of the 3D hand counts as {HAND_STEP_COST}), more than the \
+         {MAX_SWEEP_STEPS} a sweep may take; use fewer points or a shorter sim.duration"
     )]
     TooLong { steps: u64, points: usize },
 }

@@ -326,6 +326,23 @@ fn a_hand_sweep_reports_epsilon() {
     assert!(points[1]["epsilon"].as_f64().unwrap() > 0.01);
     let svg = std::fs::read_to_string(dir.path("eps.svg")).unwrap();
     assert!(svg.contains("light to dark green: ε "), "{svg}");
+    // A thousand 3 s grasps of the hand are beyond a sweep's budget: refused at
+    // once, before any point runs.
+    let run = asmplan(
+        &[
+            "grasp",
+            path.to_str().unwrap(),
+            "--sweep",
+            "object.center[2]=0.09:0.11:1000",
+        ],
+        dir.tmp.path(),
+    );
+    assert_eq!(run.code, 1, "{}", run.stdout);
+    assert!(
+        run.stderr.contains("450000 RK4 steps of one finger at each of its 1000 points (a step of the 3D hand counts as 150)"),
+        "{}",
+        run.stderr
+    );
 }
 
 #[test]
