@@ -204,7 +204,8 @@ fn canvas(window: Window, panels: usize, title_lines: usize) -> (Canvas, f64, f6
     let ph = height_m * scale;
     let head = 24.0 + 16.0 * title_lines as f64;
     let total_w = pw * panels as f64 + 20.0 * (panels as f64 + 1.0);
-    let total_h = ph + head + 20.0;
+    // Room below the panels for the legend.
+    let total_h = ph + head + 44.0;
     let mut out = String::new();
     let _ = write!(
         out,
@@ -276,7 +277,56 @@ pub fn finger_poses_svg(setup: &Setup, tr: &Trajectory) -> String {
             c.shape(&obj.shape, &id);
         }
         draw_finger(&mut c, setup, state, &id);
+        // A 20 mm scale bar, bottom left; the finger frame's axes, top right, clear
+        // of the finger lying along the bottom.
+        let bottom = head + (window[3] - window[1]) * c.scale;
+        let (bx, by, bar) = (x + 10.0, bottom - 10.0, 0.02 * c.scale);
+        let _ = writeln!(
+            c.out,
+            r##"<path d="M{bx:.1},{:.1} V{by:.1} H{:.1} V{:.1}" fill="none" stroke="#222" stroke-width="1.5"/><text x="{:.1}" y="{:.1}" font-size="11" text-anchor="middle">20 mm</text>"##,
+            by - 4.0,
+            bx + bar,
+            by - 4.0,
+            bx + bar / 2.0,
+            by - 6.0
+        );
+        let (ax, ay) = (x + pw - 40.0, head + 36.0);
+        let _ = writeln!(
+            c.out,
+            r##"<path d="M{ax:.1},{ay:.1} h22 M{ax:.1},{ay:.1} v-22" fill="none" stroke="#444" stroke-width="1.5"/><text x="{:.1}" y="{:.1}" font-size="11">x</text><text x="{:.1}" y="{:.1}" font-size="11">y</text>"##,
+            ax + 25.0,
+            ay + 4.0,
+            ax - 3.0,
+            ay - 26.0
+        );
     }
+    // The legend: what each line is, and the force arrows' scale.
+    let ly = head + (window[3] - window[1]) * c.scale + 30.0;
+    let mut lx = 20.0;
+    for (colour, width, label) in [
+        ("#555", 7.0, "knuckle (fixed)"),
+        (COLOURS[0], 6.0, "middle"),
+        (COLOURS[1], 5.0, "distal"),
+    ] {
+        let _ = writeln!(
+            c.out,
+            r#"<line x1="{lx:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="{colour}" stroke-width="{width}" stroke-linecap="round"/><text x="{:.1}" y="{ly:.1}">{label}</text>"#,
+            ly - 4.0,
+            lx + 22.0,
+            ly - 4.0,
+            lx + 30.0
+        );
+        lx += 150.0;
+    }
+    let newton = 0.004 * c.scale;
+    let _ = writeln!(
+        c.out,
+        r##"<line x1="{lx:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="#e8a000" stroke-width="2.5"/><text x="{:.1}" y="{ly:.1}">contact force on a link, along its normal: this line is 1 N (4 mm per N)</text>"##,
+        ly - 4.0,
+        lx + newton,
+        ly - 4.0,
+        lx + newton + 8.0
+    );
     c.out.push_str("</svg>\n");
     c.out
 }
@@ -441,6 +491,10 @@ mod tests {
             9,
             "one object, three joints per pose"
         );
+        // A scale bar and axes in each pose, and the legend once.
+        assert_eq!(svg.matches(">20 mm<").count(), 3);
+        assert_eq!(svg.matches(">y<").count(), 3);
+        assert_eq!(svg.matches("this line is 1 N").count(), 1);
         svg_to_png(&svg).unwrap();
         let svg = joints_svg(&[("", &s, &tr)]);
         assert!(svg.contains("phase 2 at 0.876 s"));
