@@ -196,6 +196,21 @@ fn draw_finger(
     }
 }
 
+/// A 20 mm scale bar with its label, its left end at (bx, by) px, for a picture
+/// drawn at `px_per_m`.
+pub(super) fn scale_bar(out: &mut String, bx: f64, by: f64, px_per_m: f64) {
+    let bar = 0.02 * px_per_m;
+    let _ = writeln!(
+        out,
+        r##"<path d="M{bx:.1},{:.1} V{by:.1} H{:.1} V{:.1}" fill="none" stroke="#222" stroke-width="1.5"/><text x="{:.1}" y="{:.1}" font-size="11" text-anchor="middle">20 mm</text>"##,
+        by - 4.0,
+        bx + bar,
+        by - 4.0,
+        bx + bar / 2.0,
+        by - 6.0
+    );
+}
+
 fn canvas(window: Window, panels: usize, title_lines: usize) -> (Canvas, f64, f64) {
     let width_m = window[2] - window[0];
     let height_m = window[3] - window[1];
@@ -280,16 +295,7 @@ pub fn finger_poses_svg(setup: &Setup, tr: &Trajectory) -> String {
         // A 20 mm scale bar, bottom left; the finger frame's axes, top right, clear
         // of the finger lying along the bottom.
         let bottom = head + (window[3] - window[1]) * c.scale;
-        let (bx, by, bar) = (x + 10.0, bottom - 10.0, 0.02 * c.scale);
-        let _ = writeln!(
-            c.out,
-            r##"<path d="M{bx:.1},{:.1} V{by:.1} H{:.1} V{:.1}" fill="none" stroke="#222" stroke-width="1.5"/><text x="{:.1}" y="{:.1}" font-size="11" text-anchor="middle">20 mm</text>"##,
-            by - 4.0,
-            bx + bar,
-            by - 4.0,
-            bx + bar / 2.0,
-            by - 6.0
-        );
+        scale_bar(&mut c.out, x + 10.0, bottom - 10.0, c.scale);
         let (ax, ay) = (x + pw - 40.0, head + 36.0);
         let _ = writeln!(
             c.out,

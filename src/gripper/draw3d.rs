@@ -12,6 +12,7 @@
 use std::fmt::Write;
 
 use super::body::axes;
+use super::draw::scale_bar;
 use super::geometry::{cross, dot, Segment, Shape, Solid};
 use super::hand3d::{SpatialGrasp, SpatialHand};
 use super::hand_config::Gripper;
@@ -547,17 +548,7 @@ pub fn hand_poses_svg(g: &Gripper, out: &SpatialGrasp) -> String {
             };
             draw_view(&mut panel, hand, stage);
             // A 20 mm scale bar, bottom left; the axes, bottom right.
-            let (bx, by) = (x0 + 12.0, top + PANEL - 14.0);
-            let bar = 0.02 * scale;
-            let _ = writeln!(
-                svg,
-                r##"<path d="M{bx:.1},{:.1} V{by:.1} H{:.1} V{:.1}" fill="none" stroke="#222" stroke-width="1.5"/><text x="{:.1}" y="{:.1}" font-size="11" text-anchor="middle">20 mm</text>"##,
-                by - 4.0,
-                bx + bar,
-                by - 4.0,
-                bx + bar / 2.0,
-                by - 6.0
-            );
+            scale_bar(&mut svg, x0 + 12.0, top + PANEL - 14.0, scale);
             triad(&mut svg, view, x0 + PANEL - 40.0, top + PANEL - 30.0);
         }
     }
