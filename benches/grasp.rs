@@ -7,11 +7,14 @@
 //! 1000-point sweep of hand grasps runs this once per point, so it must stay well
 //! under a millisecond. Last, the 3D hand's steps per second: a whole grasp of the
 //! built-in cylinder and box examples (three fingers, capsule contacts with friction,
-//! link–link checks, the verdict at the end).
+//! link–link checks, the verdict at the end), run for the whole duration and until
+//! the hand comes to rest, and a 100-point sweep of the cylinder (the bar: 1 s on 2
+//! cores, for 1000 points in 10 s).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 
 use asmplan::gripper::config::{parse, Input, Setup};
+use asmplan::gripper::hand3d::SpatialHand;
 use asmplan::gripper::hand_config::parse_gripper;
 use asmplan::gripper::quality::{epsilon, max_disturbance, spatial_wrenches, Contact};
 use asmplan::gripper::sim::simulate;
@@ -114,11 +117,47 @@ fn bench_hand3d(c: &mut Criterion) {
         ("box", include_str!("../fixtures/gripper-box.toml")),
     ] {
         let hand = parse_gripper(text).expect("a gripper").hand;
+        let full = SpatialHand {
+            stop_at_rest: false,
+            ..hand.clone()
+        };
         group.throughput(Throughput::Elements(hand.steps));
-        group.bench_function(BenchmarkId::new(name, hand.steps), |b| {
+        group.bench_function(BenchmarkId::new(name, "full"), |b| {
+            b.iter(|| full.grasp().expect("a grasp"))
+        });
+        group.bench_function(BenchmarkId::new(name, "until-rest"), |b| {
             b.iter(|| hand.grasp().expect("a grasp"))
         });
     }
+    group.finish();
+}
+
+/// 100 points of the cylinder grasp (10 distances from the palm × 10 radii), each
+/// simulated until the hand comes to rest and judged, on two threads: the bar is
+/// 1 s, for a 1000-point sweep in 10 s.
+fn bench_hand_sweep(c: &mut Criterion) {
+    let base: toml::Table = include_str!("../fixtures/gripper.toml")
+        .parse()
+        .expect("gripper.toml");
+    let axes = [
+        Axis::parse("object.center[2]=0.09:0.11:10").expect("an axis"),
+        Axis::parse("object.radius=0.015:0.025:10").expect("an axis"),
+    ];
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .expect("a pool");
+    let mut group = c.benchmark_group("grasp/hand-sweep-100");
+    group.sample_size(10);
+    group.bench_function(BenchmarkId::new("threads", 2), |b| {
+        b.iter(|| {
+            let doc = pool
+                .install(|| sweep(&base, &axes))
+                .expect("the sweep runs");
+            assert_eq!(doc.points.len(), 100);
+            doc.holding
+        })
+    });
     group.finish();
 }
 
@@ -127,6 +166,7 @@ criterion_group!(
     bench_steps,
     bench_sweep,
     bench_quality,
-    bench_hand3d
+    bench_hand3d,
+    bench_hand_sweep
 );
 criterion_main!(benches);

@@ -196,12 +196,13 @@ fn describe(s: &Setup, tr: &Trajectory, indent: &str, hand: bool) -> String {
     let _ = writeln!(
         out,
         "{indent}{:.3} s at dt {} ({} RK4 steps), {}",
-        s.sim.steps as f64 * s.sim.dt,
+        end.t,
         s.sim.dt,
-        s.sim.steps,
+        (end.t / s.sim.dt).round(),
         match tr.stop {
             crate::gripper::sim::Stop::Duration => "ran to the end",
             crate::gripper::sim::Stop::Diverged => "DIVERGED: shorten sim.dt",
+            crate::gripper::sim::Stop::Rest => "came to rest",
         }
     );
     let _ = writeln!(

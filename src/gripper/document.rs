@@ -11,7 +11,7 @@
 //!   `phase_switch` (with `reason` settled|time), `diverged`; at most 10 000, then
 //!   `events_truncated` is true,
 //! - `switch` (the sample where phase 2 began, or null), `final` (the last state),
-//!   `stop` (duration|diverged), `settled`, `holds`.
+//!   `stop` (duration|diverged, or rest for a hand's finger), `settled`, `holds`.
 //!
 //! For a gripper.toml (`input` "hand"): `grasp`, `object_force` (`net` Σ F on the
 //! object in the hand frame, `total` Σ |F|, `imbalance`, `tolerance`), `holds`, and
@@ -258,6 +258,7 @@ impl FingerRun {
             stop: match tr.stop {
                 Stop::Duration => "duration",
                 Stop::Diverged => "diverged",
+                Stop::Rest => "rest",
             }
             .into(),
             settled: tr.settled,

@@ -6,8 +6,9 @@
 //! The object is a sphere, a cylinder or a box ([`Solid`]). A link touches it where
 //! the object's signed distance along the link's axis falls below the link's radius.
 //! The signed distance of a convex body is a convex function of the point, hence of
-//! the position along a segment, so its minimum on the axis is found by a
-//! golden-section search ([`Solid::touch`]).
+//! the position along a segment. Its minimum on the axis is found in closed form
+//! for a sphere, a box and a cylinder's side wall, and by a golden-section search
+//! near a cylinder's caps ([`Solid::touch`]).
 
 /// A segment from `a` to `b`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -94,13 +95,28 @@ impl Segment {
     }
 }
 
-/// How far two capsules overlap (m, positive when they do), with the closest points
-/// of their axes: the contact of two links.
-pub fn capsule_overlap(p: &Segment, rp: f64, q: &Segment, rq: f64) -> (f64, [f64; 3], [f64; 3]) {
+/// How far two capsules overlap (m, > 0), with the closest points of their axes:
+/// the contact of two links, or None when they do not touch.
+pub fn capsule_overlap(
+    p: &Segment,
+    rp: f64,
+    q: &Segment,
+    rq: f64,
+) -> Option<(f64, [f64; 3], [f64; 3])> {
+    // Most link pairs are far apart: capsules whose bounding boxes are apart along
+    // an axis cannot touch.
+    let apart = (0..3).any(|k| {
+        p.a[k].min(p.b[k]) - rp > q.a[k].max(q.b[k]) + rq
+            || q.a[k].min(q.b[k]) - rq > p.a[k].max(p.b[k]) + rp
+    });
+    if apart {
+        return None;
+    }
     let (s, t) = p.closest(q);
     let (x, y) = (p.at(s), q.at(t));
     let v = sub(x, y);
-    (rp + rq - dot(v, v).sqrt(), x, y)
+    let depth = rp + rq - dot(v, v).sqrt();
+    (depth > 0.0).then_some((depth, x, y))
 }
 
 /// The object's shape, in its own frame: centred on the origin, a cylinder's axis
@@ -154,7 +170,7 @@ impl Shape {
             Shape::Cylinder {
                 radius,
                 half_length,
-            } => radius.hypot(half_length),
+            } => (radius * radius + half_length * half_length).sqrt(),
             Shape::Box { half } => dot(half, half).sqrt(),
         }
     }
@@ -192,7 +208,7 @@ impl Shape {
                 radius,
                 half_length,
             } => {
-                let rho = p[0].hypot(p[1]);
+                let rho = (p[0] * p[0] + p[1] * p[1]).sqrt();
                 let u = if rho > 0.0 {
                     [p[0] / rho, p[1] / rho]
                 } else {
@@ -202,7 +218,7 @@ impl Shape {
                 let (dr, dz) = (rho - radius, p[2].abs() - half_length);
                 if dr > 0.0 || dz > 0.0 {
                     let (wr, wz) = (dr.max(0.0), dz.max(0.0));
-                    let d = wr.hypot(wz);
+                    let d = (wr * wr + wz * wz).sqrt();
                     (d, [wr * u[0] / d, wr * u[1] / d, wz * up / d])
                 } else if dr > dz {
                     (dr, [u[0], u[1], 0.0])
@@ -213,6 +229,9 @@ impl Shape {
         }
     }
 }
+
+// Lengths here are millimetres to metres, far from overflow, so √(x² + y²) stands
+// in for the slower `hypot`.
 
 /// Golden-section steps of [`Solid::touch`]: 0.618^40 of a 60 mm link is 0.3 nm, a
 /// thousandth of a micrometre of depth, which moves a 2000 N/m contact by 1e-6 N.
@@ -305,7 +324,7 @@ impl Solid {
     /// cylinder's signed distance is never below ρ − r (ρ the distance from its axis
     /// line), and equals it beside the side wall (|z| ≤ h, ρ ≥ r); so where the
     /// segment's point nearest the axis line lies there, it is the minimum. Else
-    /// (the caps, a box) None.
+    /// (near the caps) None. A box's is [`box_minimum`].
     fn closed_form(&self, link: &Segment, near: [f64; 3]) -> Option<f64> {
         match self.shape {
             Shape::Sphere { .. } => Some(link.nearest_to(self.centre)).filter(|_| {
@@ -324,9 +343,14 @@ impl Solid {
                 }
                 let t = (-(a[0] * d[0] + a[1] * d[1]) / across).clamp(0.0, 1.0);
                 let p = [0, 1, 2].map(|k| a[k] + t * d[k]);
-                (p[2].abs() <= half_length && p[0].hypot(p[1]) >= radius).then_some(t)
+                (p[2].abs() <= half_length && p[0] * p[0] + p[1] * p[1] >= radius * radius)
+                    .then_some(t)
             }
-            Shape::Box { .. } => None,
+            Shape::Box { half } => {
+                let a = self.local_point(link.a);
+                let d = sub(self.local_point(link.b), a);
+                Some(box_minimum(a, d, half))
+            }
         }
     }
 
@@ -358,6 +382,109 @@ impl Solid {
             .min_by(|&a, &b| f(a).total_cmp(&f(b)))
             .expect("three candidates")
     }
+}
+
+/// Where along the segment a + t·d (t ∈ [0, 1], box frame) the signed distance of
+/// the box with half sizes `half` is least, exactly.
+///
+/// Where the segment passes through the box, the signed distance there is
+/// max_k(|p_k| − h_k): convex and piecewise linear, so its least value is at an end
+/// of the part inside or at a kink, where some p_k = 0 or two of the six lines
+/// ±p_k − h_k cross. Where the segment misses the box, the squared distance
+/// Σ_k max(0, |p_k| − h_k)² is a convex quadratic between the points where some
+/// p_k = ±h_k, minimised piece by piece. A flat minimum (a link lying on a face)
+/// is taken at the middle of its range, where a uniform pressure would act.
+fn box_minimum(a: [f64; 3], d: [f64; 3], half: [f64; 3]) -> f64 {
+    let p = |t: f64| [0, 1, 2].map(|k| a[k] + t * d[k]);
+    // The part of [0, 1] inside the box's slabs.
+    let (mut lo, mut hi) = (0.0_f64, 1.0_f64);
+    for k in 0..3 {
+        if d[k] == 0.0 {
+            if a[k].abs() > half[k] {
+                (lo, hi) = (1.0, 0.0);
+            }
+        } else {
+            let (t1, t2) = ((-half[k] - a[k]) / d[k], (half[k] - a[k]) / d[k]);
+            lo = lo.max(t1.min(t2));
+            hi = hi.min(t1.max(t2));
+        }
+    }
+    let mut candidates: Vec<(f64, f64)> = Vec::with_capacity(24);
+    if lo <= hi {
+        let inside = |t: f64| {
+            let q = p(t);
+            (0..3)
+                .map(|k| q[k].abs() - half[k])
+                .fold(f64::NEG_INFINITY, f64::max)
+        };
+        let mut ts = vec![lo, hi];
+        for k in 0..3 {
+            if d[k] != 0.0 {
+                ts.push(-a[k] / d[k]);
+            }
+            for j in k + 1..3 {
+                for (sk, sj) in [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)] {
+                    // sk·p_k − h_k = sj·p_j − h_j.
+                    let slope = sk * d[k] - sj * d[j];
+                    if slope != 0.0 {
+                        ts.push((sj * a[j] - half[j] - sk * a[k] + half[k]) / slope);
+                    }
+                }
+            }
+        }
+        candidates.extend(
+            ts.into_iter()
+                .filter(|t| (lo..=hi).contains(t))
+                .map(|t| (t, inside(t))),
+        );
+    } else {
+        let squared = |t: f64| {
+            let q = p(t);
+            (0..3)
+                .map(|k| (q[k].abs() - half[k]).max(0.0).powi(2))
+                .sum::<f64>()
+        };
+        let mut breaks = vec![0.0, 1.0];
+        for k in 0..3 {
+            if d[k] != 0.0 {
+                for h in [half[k], -half[k]] {
+                    let t = (h - a[k]) / d[k];
+                    if t > 0.0 && t < 1.0 {
+                        breaks.push(t);
+                    }
+                }
+            }
+        }
+        breaks.sort_by(f64::total_cmp);
+        for w in breaks.windows(2) {
+            let (t0, t1) = (w[0], w[1]);
+            let q = p(0.5 * (t0 + t1));
+            let (mut num, mut den) = (0.0, 0.0);
+            for k in 0..3 {
+                if q[k].abs() > half[k] {
+                    num += d[k] * (half[k].copysign(q[k]) - a[k]);
+                    den += d[k] * d[k];
+                }
+            }
+            let t = if den > 0.0 {
+                (num / den).clamp(t0, t1)
+            } else {
+                0.5 * (t0 + t1)
+            };
+            candidates.push((t, squared(t)));
+            candidates.push((t0, squared(t0)));
+            candidates.push((t1, squared(t1)));
+        }
+    }
+    let least = candidates.iter().map(|c| c.1).fold(f64::INFINITY, f64::min);
+    let tol = 1e-15 + 1e-12 * least.abs();
+    let (first, last) = candidates
+        .iter()
+        .filter(|c| c.1 <= least + tol)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(f, l), c| {
+            (f.min(c.0), l.max(c.0))
+        });
+    0.5 * (first + last)
 }
 
 #[cfg(test)]
@@ -536,7 +663,7 @@ mod tests {
     fn the_closed_forms_equal_the_search() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(10);
         let (s, c) = 0.3_f64.sin_cos();
-        for shape in &SHAPES[..2] {
+        for shape in &SHAPES {
             let solid = Solid {
                 shape: *shape,
                 centre: [0.0, 0.01, -0.01],
@@ -563,6 +690,24 @@ mod tests {
             }
             assert!(closed > 150, "{shape:?}: {closed} of 400");
         }
+        // A link lying 1 mm deep on a box's face, from x = −10 to 50 mm, is deepest
+        // all along x ∈ [−10, 19] mm: its contact is the middle of that range.
+        let solid = Solid {
+            shape: SHAPES[2],
+            centre: [0.0; 3],
+            axes: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+        };
+        let link = Segment {
+            a: [-0.01, 0.0, 0.009],
+            b: [0.05, 0.0, 0.009],
+        };
+        let t = solid.touch(&link, 0.0).expect("it presses");
+        assert!(
+            (link.at(t.t)[0] - 0.0045).abs() < 1e-12,
+            "{:?}",
+            link.at(t.t)
+        );
+        assert!((t.depth - 0.001).abs() < 1e-15 && t.normal == [0.0, 0.0, 1.0]);
     }
 
     /// The distance by a fine grid over (s, t) then a local refinement: slow and
@@ -629,8 +774,16 @@ mod tests {
             a: [0.3, -1.0, 0.5],
             b: [0.3, 1.0, 0.5],
         };
-        let (depth, p, q) = capsule_overlap(&x, 0.3, &y, 0.3);
+        let (depth, p, q) = capsule_overlap(&x, 0.3, &y, 0.3).expect("they cross");
         assert!((depth - 0.1).abs() < 1e-15);
+        // Apart by more than the radii, near and far from the bounding balls.
+        for lift in [0.61, 0.7, 3.0] {
+            let above = Segment {
+                a: [0.3, -1.0, lift],
+                b: [0.3, 1.0, lift],
+            };
+            assert_eq!(capsule_overlap(&x, 0.3, &above, 0.3), None, "{lift}");
+        }
         let near = |u: [f64; 3], v: [f64; 3]| dot(sub(u, v), sub(u, v)) < 1e-30;
         assert!(
             near(p, [0.3, 0.0, 0.0]) && near(q, [0.3, 0.0, 0.5]),

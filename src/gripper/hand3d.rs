@@ -58,9 +58,23 @@ pub struct SpatialHand {
     pub steps: u64,
     /// Steps between recorded samples; t = 0 and the last step are recorded.
     pub sample_every: u64,
+    /// End the run once the hand is at rest ([`REST_SPEED`]) rather than at `steps`.
+    pub stop_at_rest: bool,
     /// The length that scales torques into forces in ε (m).
     pub torque_length: f64,
 }
+
+/// The hand is at rest when every finger is in phase 2, the object has been let
+/// go (if it is free), and every joint speed (rad/s) and the object's speeds (m/s,
+/// rad/s) have stayed below this for [`REST_HOLD`]. The grasps settle
+/// exponentially, with time constants of tens of milliseconds, so at this speed
+/// the rest of the run changes nothing the verdict reads: on the built-in grasps
+/// the joints end within 1e-6 rad, and the contact forces within 1e-5 N, of a
+/// whole 3 s run, which takes three times as long.
+pub const REST_SPEED: f64 = 1e-5;
+
+/// How long (s) the hand must stay below [`REST_SPEED`] to count as at rest.
+pub const REST_HOLD: f64 = 0.05;
 
 /// The links of a finger, in the order of [`LINKS`].
 pub const LINKS: [&str; 3] = ["knuckle", "middle", "distal"];
@@ -320,11 +334,11 @@ impl SpatialHand {
                 let (li, lj) = (links(&chains[i]), links(&chains[j]));
                 for (a, sa) in li.iter().enumerate() {
                     for (b, sb) in lj.iter().enumerate() {
-                        let (depth, pa, pb) =
-                            capsule_overlap(sa, self.link_radius, sb, self.link_radius);
-                        if depth <= 0.0 {
+                        let Some((depth, pa, pb)) =
+                            capsule_overlap(sa, self.link_radius, sb, self.link_radius)
+                        else {
                             continue;
-                        }
+                        };
                         link_overlap = link_overlap.max(depth);
                         let d = sub(pa, pb);
                         let l = dot(d, d).sqrt();
@@ -382,6 +396,8 @@ impl SpatialHand {
         let mut path = Vec::new();
         let dt = self.dt;
         let every = self.sample_every.max(1);
+        let hold = (REST_HOLD / dt).ceil() as u64;
+        let mut still = 0;
         let mut step = 0;
         loop {
             let t = step as f64 * dt;
@@ -424,7 +440,8 @@ impl SpatialHand {
                     )
                 })
                 .collect();
-            let last = step == self.steps;
+            let at_rest = self.stop_at_rest && still >= hold;
+            let last = step == self.steps || at_rest;
             if step % every == 0 || last {
                 for i in 0..n {
                     let sample = sample(t, &joints[i], fa[i], phases[i], &e.forces[i]);
@@ -495,6 +512,12 @@ impl SpatialHand {
                 .all(|x| x.is_finite() && x.abs() < 1e6);
             step += 1;
             let t = step as f64 * dt;
+            let slow = |v: &[f64]| v.iter().all(|x| x.abs() < REST_SPEED);
+            let resting = phases.iter().all(|&p| p == Phase::Distal)
+                && joints.iter().all(|j| slow(&j.w))
+                && (!self.free
+                    || (moving && slow(&object.velocity) && slow(&object.angular_velocity)));
+            still = if resting { still + 1 } else { 0 };
             if !finite {
                 diverged = true;
                 records
@@ -540,6 +563,8 @@ impl SpatialHand {
                     switch_state,
                     stop: if diverged {
                         Stop::Diverged
+                    } else if step < self.steps {
+                        Stop::Rest
                     } else {
                         Stop::Duration
                     },
@@ -676,6 +701,51 @@ mod tests {
             "{}",
             inward.max_link_penetration
         );
+    }
+
+    /// Stopping once the hand is at rest changes nothing the verdict reads: on the
+    /// built-in cylinder and box, the run ends before half of its 3 s, and the
+    /// joints and ε equal those of the whole run to 1e-6, the contact forces to
+    /// 1e-5 N.
+    #[test]
+    fn stopping_at_rest_keeps_the_whole_runs_result() {
+        for text in [
+            include_str!("../../fixtures/gripper.toml"),
+            include_str!("../../fixtures/gripper-box.toml"),
+        ] {
+            let hand = parse_gripper(text).unwrap().hand;
+            let whole = SpatialHand {
+                stop_at_rest: false,
+                ..hand.clone()
+            }
+            .grasp()
+            .unwrap();
+            let rest = hand.grasp().unwrap();
+            let ran = rest.path.last().unwrap().0;
+            assert!(ran < 1.5, "{ran} s");
+            assert_eq!(whole.path.last().unwrap().0, 3.0);
+            for (tr, w) in rest.trajectories.iter().zip(&whole.trajectories) {
+                assert_eq!((tr.stop, w.stop), (Stop::Rest, Stop::Duration));
+                assert!(tr.settled && tr.holds());
+            }
+            for (a, b) in rest.fingers.iter().zip(&whole.fingers) {
+                for k in 0..2 {
+                    assert!((a.q[k] - b.q[k]).abs() < 1e-6, "{a:?} {b:?}");
+                }
+                for (x, y) in a.contacts.iter().zip(&b.contacts) {
+                    match (x, y) {
+                        (Some(x), Some(y)) => {
+                            assert!((x.force - y.force).abs() < 1e-5, "{} {}", x.force, y.force)
+                        }
+                        (None, None) => {}
+                        _ => panic!("the contact sets differ: {a:?} {b:?}"),
+                    }
+                }
+            }
+            let (v, w) = (&rest.verdict, &whole.verdict);
+            assert_eq!((v.holds, v.decided_by), (w.holds, w.decided_by));
+            assert!((v.epsilon - w.epsilon).abs() < 1e-6, "{v:?} {w:?}");
+        }
     }
 
     /// The cylinder 100 mm out from the palm: the middle links stop on its near

@@ -139,6 +139,8 @@ struct RawHandSim {
     initial_deg: S<Floats<2>>,
     #[schemars(with = "Option<i64>")]
     sample_every: S<i64>,
+    #[schemars(with = "Option<bool>")]
+    stop_at_rest: S<bool>,
 }
 
 /// gripper.toml as written.
@@ -477,6 +479,7 @@ pub fn parse_gripper(text: &str) -> Result<Gripper, SpanError> {
         dt,
         steps,
         sample_every: every as u64,
+        stop_at_rest: sim.stop_at_rest.as_ref().is_none_or(|b| *b.get_ref()),
         torque_length,
     };
     refuse_overlaps(&hand, raw_object.center.span())?;

@@ -268,6 +268,8 @@ impl Link {
 pub enum Stop {
     Duration,
     Diverged,
+    /// The hand came to rest before the duration ([`super::hand3d::REST_SPEED`]).
+    Rest,
 }
 
 /// The result of one simulation.
@@ -288,7 +290,7 @@ pub struct Trajectory {
 impl Trajectory {
     /// The finger holds the object: it touches it, pushes on it, and has come to rest.
     pub fn holds(&self) -> bool {
-        self.stop == Stop::Duration
+        self.stop != Stop::Diverged
             && self.settled
             && self.final_state.contact.iter().any(|&f| f > 0.0)
     }

@@ -55,7 +55,11 @@ impl Mount {
 
     /// A point (a, b) of the finger's plane, in the palm frame.
     pub fn to_palm(&self, spread: f64, p: [f64; 2]) -> [f64; 3] {
-        let h = self.closing(spread);
+        self.place(self.closing(spread), p)
+    }
+
+    /// A point (a, b) of the plane whose closing direction is `h`, in the palm frame.
+    fn place(&self, h: [f64; 3], p: [f64; 2]) -> [f64; 3] {
         [
             self.base[0] + p[1] * h[0],
             self.base[1] + p[1] * h[1],
@@ -67,15 +71,17 @@ impl Mount {
     pub fn chain(&self, finger: &Finger, pose: Pose) -> Chain {
         let [l1, l2, l3] = finger.lengths;
         let [q2, q3] = pose.q;
+        let (s2, c2) = q2.sin_cos();
+        let (s23, c23) = (q2 + q3).sin_cos();
         let j2 = [l1, 0.0];
-        let j3 = [l1 + l2 * q2.cos(), l2 * q2.sin()];
-        let tip = [j3[0] + l3 * (q2 + q3).cos(), j3[1] + l3 * (q2 + q3).sin()];
+        let j3 = [l1 + l2 * c2, l2 * s2];
+        let tip = [j3[0] + l3 * c23, j3[1] + l3 * s23];
         let h = self.closing(pose.spread);
         Chain {
             base: self.base,
-            middle_joint: self.to_palm(pose.spread, j2),
-            distal_joint: self.to_palm(pose.spread, j3),
-            tip: self.to_palm(pose.spread, tip),
+            middle_joint: self.place(h, j2),
+            distal_joint: self.place(h, j3),
+            tip: self.place(h, tip),
             closing: h,
             // z × h = (−h_y, h_x, 0).
             axis: [-h[1], h[0], 0.0],

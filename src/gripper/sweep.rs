@@ -25,9 +25,10 @@ pub const MAX_POINTS: usize = 100_000;
 pub const MAX_SWEEP_STEPS: u64 = 200_000_000;
 
 /// What one step of the 3D hand costs in steps of one finger: the grasp bench ran
-/// a step of the box grasp, the dearest shape, in 61 µs and one of the finger in
-/// 0.45 µs.
-pub const HAND_STEP_COST: u64 = 150;
+/// a step of the box grasp, the dearest shape, in 18 µs and one of the finger in
+/// 0.34 µs. The budget counts every point's whole duration, though most hands come
+/// to rest long before it.
+pub const HAND_STEP_COST: u64 = 50;
 
 /// One swept key: `steps` values evenly from `from` to `to` (both included).
 #[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]

@@ -202,8 +202,12 @@ fn the_built_in_grasps_press_every_distal_and_are_force_closed() {
         assert_eq!(d.len(), 6);
         assert!(d.values().all(|&x| x > 0.0), "{file}: {d:?}");
         assert!(v.final_state.max_link_penetration_mm < 0.1, "{file}");
+        // The run ends once the hand is at rest, well before its 3 s.
+        let samples = v.fingers[0]["samples"].as_array().unwrap();
+        assert_eq!(v.object_path.len(), samples.len());
+        assert!(samples.len() < 151, "{file}: {} samples", samples.len());
+        assert_eq!(v.fingers[0]["stop"], "rest", "{file}");
         // The object is held by its fixture: it ends where it began.
-        assert_eq!(v.object_path.len(), 301);
         let start = &v.object_path[0]["position"];
         for k in 0..3 {
             let mm = start[k].as_f64().unwrap() * 1e3;
@@ -267,10 +271,11 @@ fn the_hand_pictures_show_stages_views_scales_and_a_legend() {
         run.stdout
     );
     let svg = std::fs::read_to_string(dir.path("poses.svg")).unwrap();
+    // The last stage is where the hand came to rest, before the 3 s were up.
     for stage in [
         "pre-shape, t = 0.000 s",
         "middle closed",
-        "distal closed, t = 3.000 s",
+        "distal closed, t = 0.",
     ] {
         assert_eq!(svg.matches(stage).count(), 1, "{stage}");
     }
@@ -326,20 +331,20 @@ fn a_hand_sweep_reports_epsilon() {
     assert!(points[1]["epsilon"].as_f64().unwrap() > 0.01);
     let svg = std::fs::read_to_string(dir.path("eps.svg")).unwrap();
     assert!(svg.contains("light to dark green: ε "), "{svg}");
-    // A thousand 3 s grasps of the hand are beyond a sweep's budget: refused at
-    // once, before any point runs.
+    // Two thousand 3 s grasps of the hand are beyond a sweep's budget (should none
+    // come to rest): refused at once, before any point runs.
     let run = asmplan(
         &[
             "grasp",
             path.to_str().unwrap(),
             "--sweep",
-            "object.center[2]=0.09:0.11:1000",
+            "object.center[2]=0.09:0.11:2000",
         ],
         dir.tmp.path(),
     );
     assert_eq!(run.code, 1, "{}", run.stdout);
     assert!(
-        run.stderr.contains("450000 RK4 steps of one finger at each of its 1000 points (a step of the 3D hand counts as 150)"),
+        run.stderr.contains("150000 RK4 steps of one finger at each of its 2000 points (a step of the 3D hand counts as 50)"),
         "{}",
         run.stderr
     );
@@ -814,4 +819,161 @@ fn open_loop_rollouts_equal_mujoco() {
         }
     }
     assert!(moved > 0.1, "the fingers moved {moved} rad");
+}
+
+#[derive(Deserialize)]
+struct MujocoContact {
+    finger: usize,
+    link: usize,
+    point: [f64; 3],
+    normal: [f64; 3],
+    force: f64,
+}
+
+#[derive(Deserialize)]
+struct MujocoRest {
+    q: Vec<[f64; 2]>,
+    velocity: f64,
+    contacts: Vec<MujocoContact>,
+}
+
+/// MuJoCo's contacts, an independent model of the same links and object, agree
+/// with the hand's on the built-in grasps. MuJoCo holds each finger's joints under
+/// the constant torques that drive them at the end of asmplan's grasp (tendon,
+/// return springs and stops; MuJoCo adds gravity itself) and lets the hand come to
+/// rest from asmplan's final pose. Its contacts are soft constraints, not
+/// penalties, and friction leaves the rest pose undetermined within the friction
+/// cones, so the numbers differ (by up to 3.4° and a factor of 1.9 on the box's
+/// distals); the verdicts must not: the same links touch, each pushing into the
+/// object with a force of the same size (within a factor of three), the pose agrees
+/// within 5°, and MuJoCo's contacts, judged by the same metric, are force-closed
+/// and hold the weight as asmplan's are.
+#[test]
+fn contacts_and_verdicts_equal_mujocos() {
+    use asmplan::gripper::geometry::Shape;
+    use asmplan::gripper::quality::{epsilon, holds, spatial_wrenches, Contact};
+    use asmplan::gripper::sim::Plant;
+    if !crate::harness::python_has("mujoco", "the hand contact comparison", "mujoco") {
+        return;
+    }
+    for (name, text) in [("cylinder", GRIPPER), ("box", GRIPPER_BOX)] {
+        let hand = asmplan::gripper::hand_config::parse_gripper(text)
+            .unwrap()
+            .hand;
+        let out = hand.grasp().unwrap();
+        let torques: Vec<[f64; 2]> = hand
+            .fingers
+            .iter()
+            .zip(&out.trajectories)
+            .map(|(f, tr)| {
+                let plant = Plant::new(&f.setup);
+                let end = &tr.final_state;
+                let at_rest = plant.forces(end.q, [0.0; 2]);
+                let tendon = plant.dynamics.active(end.fa);
+                [0, 1].map(|k| tendon[k] + at_rest.passive[k] + at_rest.limit[k])
+            })
+            .collect();
+        let o = &hand.object;
+        let (shape, radius, half_length, half) = match o.shape {
+            Shape::Sphere { radius } => ("sphere", radius, 0.0, [0.0; 3]),
+            Shape::Cylinder {
+                radius,
+                half_length,
+            } => ("cylinder", radius, half_length, [0.0; 3]),
+            Shape::Box { half } => ("box", 0.0, 0.0, half),
+        };
+        let f = &hand.fingers[0].setup.finger;
+        let input = serde_json::json!({
+            "lengths": f.lengths,
+            "masses": f.masses,
+            "link_radius": hand.link_radius,
+            "mu": hand.law.mu,
+            "gravity": hand.gravity,
+            "mounts": hand.fingers.iter().map(|f| serde_json::json!({
+                "base": f.mount.base, "heading": f.mount.heading, "spread": f.spread,
+            })).collect::<Vec<_>>(),
+            "start": out.fingers.iter().map(|f| f.q).collect::<Vec<_>>(),
+            "torques": torques,
+            "object": {
+                "shape": shape, "centre": o.centre, "axes": o.axes,
+                "radius": radius, "half_length": half_length, "half": half,
+            },
+            "seconds": 2.0,
+        });
+        let theirs: MujocoRest =
+            serde_json::from_value(crate::harness::python_json("mujoco_contact.py", &input))
+                .unwrap();
+        assert!(theirs.velocity < 1e-3, "{name}: MuJoCo still moves");
+        let mut table = String::new();
+        for (i, (ours, q)) in out.fingers.iter().zip(&theirs.q).enumerate() {
+            let forces: Vec<String> = (0..3)
+                .map(|link| {
+                    let f: f64 = theirs
+                        .contacts
+                        .iter()
+                        .filter(|c| c.finger == i && c.link == link)
+                        .map(|c| c.force)
+                        .sum();
+                    format!("{:.3}/{f:.3}", ours.contacts[link].map_or(0.0, |c| c.force))
+                })
+                .collect();
+            table += &format!(
+                "\nfinger {i}: q {:.2?} vs MuJoCo {:.2?} (°); link forces (N, asmplan/MuJoCo) {forces:?}",
+                ours.q.map(f64::to_degrees),
+                q.map(f64::to_degrees)
+            );
+        }
+        for (i, (ours, q)) in out.fingers.iter().zip(&theirs.q).enumerate() {
+            for (k, (a, b)) in ours.q.iter().zip(q).enumerate() {
+                let gap = (a - b).abs().to_degrees();
+                assert!(gap < 5.0, "{name} q{}: {gap:.2}° apart{table}", k + 2);
+            }
+            for link in 0..3 {
+                let force: f64 = theirs
+                    .contacts
+                    .iter()
+                    .filter(|c| c.finger == i && c.link == link)
+                    .map(|c| c.force)
+                    .sum();
+                match ours.contacts[link] {
+                    None => assert!(force < 1e-3, "{name} finger {i} link {link}{table}"),
+                    Some(c) => {
+                        let ratio = force / c.force;
+                        assert!(
+                            (1.0 / 3.0..3.0).contains(&ratio),
+                            "{name} finger {i} link {link}{table}"
+                        );
+                    }
+                }
+            }
+        }
+        let contacts: Vec<Contact<3>> = theirs
+            .contacts
+            .iter()
+            .filter(|c| c.force > 0.0)
+            .map(|c| Contact {
+                point: c.point,
+                normal: c.normal,
+                mu: hand.law.mu,
+                max_normal_force: c.force,
+            })
+            .collect();
+        let w = spatial_wrenches(&contacts, o.centre, hand.torque_length);
+        let m = hand.body.mass;
+        let weight = [0, 1, 2, 3, 4, 5].map(|k| if k < 3 { m * hand.gravity[k] } else { 0.0 });
+        let v = &out.verdict;
+        let e = epsilon(&w).unwrap();
+        assert_eq!(
+            e > 0.0,
+            v.force_closure,
+            "{name}: MuJoCo's ε {e}, ours {}",
+            v.epsilon
+        );
+        assert_eq!(holds(&w, weight).unwrap(), v.weight_held, "{name}");
+        assert!(
+            (0.3..3.0).contains(&(e / v.epsilon)),
+            "{name}: MuJoCo's ε {e}, ours {}",
+            v.epsilon
+        );
+    }
 }

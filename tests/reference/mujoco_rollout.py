@@ -22,11 +22,8 @@ import sys
 
 import mujoco
 
+from mujoco_fingers import joints, rod
 
-def rod(length, mass):
-    i = mass * length * length / 12.0
-    return (f'<inertial pos="0 0 {length / 2.0!r}" mass="{mass!r}" '
-            f'diaginertia="{i!r} {i!r} 1e-12"/>')
 
 
 def mjcf(spec):
@@ -62,8 +59,7 @@ def main():
     model = mujoco.MjModel.from_xml_string(mjcf(spec))
     data = mujoco.MjData(model)
     n = len(spec["mounts"])
-    dof = [[model.joint(f"f{i}_{q}").dofadr[0] for q in ("q2", "q3")] for i in range(n)]
-    adr = [[model.joint(f"f{i}_{q}").qposadr[0] for q in ("q2", "q3")] for i in range(n)]
+    dof, adr = joints(model, n)
     for i, (t2, t3) in enumerate(spec["torques"]):
         data.qfrc_applied[dof[i][0]] = t2
         data.qfrc_applied[dof[i][1]] = t3
