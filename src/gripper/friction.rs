@@ -25,12 +25,34 @@ pub struct ContactLaw {
 impl ContactLaw {
     /// The force on the link (N); the object takes its opposite.
     pub fn force(&self, depth: f64, normal: [f64; 3], velocity: [f64; 3]) -> [f64; 3] {
+        self.force_stepped(depth, normal, velocity, 0.0, 0.0)
+    }
+
+    /// The force of [`ContactLaw::force`] on a contact that an explicit integrator
+    /// steps by `dt`, where the contact point's inverse mass along its tangent
+    /// plane is `mobility` (1/kg).
+    ///
+    /// Near zero slip the friction is viscous, with gain μ f_n / v_s; on a light
+    /// link pressed hard that decays a slip at a rate μ f_n · mobility / v_s far
+    /// beyond what RK4 can follow (2.8 / dt). Then the integrator does not stop the
+    /// slip but locks into a false rest: the stages' velocities cancel, the joints
+    /// stand still, and the joint speeds stay at tenths of a rad/s (a 30 mm sphere
+    /// pressed with 5.6 N, 21/dt). So v_s is raised where needed to keep that rate
+    /// at 1/dt: v_s ≥ μ f_n · mobility · dt. A contact that sticks creeps a little
+    /// faster for it, at no more than the slip the step could resolve anyway.
+    pub fn force_stepped(
+        &self,
+        depth: f64,
+        normal: [f64; 3],
+        velocity: [f64; 3],
+        mobility: f64,
+        dt: f64,
+    ) -> [f64; 3] {
         let vn: f64 = (0..3).map(|k| normal[k] * velocity[k]).sum();
         let push = (self.stiffness * depth - self.damping * vn).max(0.0);
         let vt = [0, 1, 2].map(|k| velocity[k] - vn * normal[k]);
-        let slip =
-            (vt[0] * vt[0] + vt[1] * vt[1] + vt[2] * vt[2] + self.slip_speed * self.slip_speed)
-                .sqrt();
+        let vs = self.slip_speed.max(self.mu * push * mobility * dt);
+        let slip = (vt[0] * vt[0] + vt[1] * vt[1] + vt[2] * vt[2] + vs * vs).sqrt();
         let rub = self.mu * push / slip;
         [0, 1, 2].map(|k| push * normal[k] - rub * vt[k])
     }
@@ -64,5 +86,27 @@ mod tests {
             assert!(f[0].hypot(f[1]) <= 0.4 * f[2] * (1.0 + 1e-15));
             assert!(f[0] < 0.0 && f[1] > 0.0);
         }
+    }
+
+    /// The step's limit raises v_s only where μ f_n · mobility · dt exceeds it, and
+    /// then it is the gain μ f_n / v_s that the step can follow: mobility / dt.
+    #[test]
+    fn the_steps_limit_softens_only_the_friction_a_step_cannot_follow() {
+        let n = [0.0, 0.0, 1.0];
+        let v = [2e-4, 0.0, 0.0];
+        // f_n = 2 N: μ f_n = 0.8 N; at 10/kg and 1 ms the limit is 8 mm/s > 1 mm/s.
+        let light = LAW.force_stepped(0.001, n, v, 10.0, 1e-3);
+        let vs: f64 = 0.8 * 10.0 * 1e-3;
+        let expected = -0.8 * v[0] / (v[0] * v[0] + vs * vs).sqrt();
+        assert!((light[0] - expected).abs() < 1e-15, "{light:?}");
+        let gain = -light[0] / v[0];
+        assert!((gain * 10.0 * 1e-3 - 1.0).abs() < 1e-3, "{gain}");
+        // At 0.01/kg the limit is 8 µm/s, below v_s: the law is unchanged.
+        assert_eq!(
+            LAW.force_stepped(0.001, n, v, 0.01, 1e-3),
+            LAW.force(0.001, n, v)
+        );
+        // The push never changes.
+        assert_eq!(light[2], LAW.force(0.001, n, v)[2]);
     }
 }

@@ -217,6 +217,19 @@ fn jacobian(c: &Chain, link: usize, p: [f64; 3]) -> [[f64; 3]; 2] {
     }
 }
 
+/// The inverse mass (1/kg) that a finger's point `p` on `link` has along the
+/// tangent plane of the normal `n`: the trace of J M⁻¹ Jᵀ on that plane, J the
+/// point's Jacobian and M the finger's mass matrix (m11, m12, m22).
+fn tangent_mobility(chain: &Chain, link: usize, p: [f64; 3], n: [f64; 3], m: [f64; 3]) -> f64 {
+    let jac = jacobian(chain, link, p);
+    let det = m[0] * m[2] - m[1] * m[1];
+    if det <= 0.0 {
+        return 0.0;
+    }
+    let g = |a: usize, b: usize| dot(jac[a], jac[b]) - dot(jac[a], n) * dot(jac[b], n);
+    (m[2] * g(0, 0) - 2.0 * m[1] * g(0, 1) + m[0] * g(1, 1)) / det
+}
+
 impl SpatialHand {
     fn plants(&self) -> Vec<Plant> {
         self.fingers
@@ -266,6 +279,7 @@ impl SpatialHand {
             let jac = jacobian(chain, link, p);
             [0, 1, 2].map(|k| jac[0][k] * j.w[0] + jac[1][k] * j.w[1])
         };
+        let free_object = if self.free { 1.0 / self.body.mass } else { 0.0 };
         let push = |f: &mut Forces, chain: &Chain, link: usize, p: [f64; 3], force: [f64; 3]| {
             let jac = jacobian(chain, link, p);
             f.ext[0] += dot(jac[0], force);
@@ -280,7 +294,10 @@ impl SpatialHand {
                     velocity(chain, &joints[i], link, t.point),
                     Body::point_velocity(object, t.point),
                 );
-                let on_link = self.law.force(t.depth, t.normal, v);
+                let mobility = tangent_mobility(chain, link, t.point, t.normal, forces[i].mass);
+                let on_link =
+                    self.law
+                        .force_stepped(t.depth, t.normal, v, mobility + free_object, self.dt);
                 push(&mut forces[i], chain, link, t.point, on_link);
                 let r = sub(t.point, object.position);
                 let on_object = on_link.map(|x| -x);
@@ -308,7 +325,13 @@ impl SpatialHand {
             if p[2] >= 0.0 {
                 continue;
             }
-            let on_object = self.law.force(-p[2], up, Body::point_velocity(object, p));
+            let on_object = self.law.force_stepped(
+                -p[2],
+                up,
+                Body::point_velocity(object, p),
+                free_object,
+                self.dt,
+            );
             let tau = cross(sub(p, object.position), on_object);
             for k in 0..3 {
                 load.0[k] += on_object[k];
@@ -323,9 +346,14 @@ impl SpatialHand {
                     continue;
                 }
                 link_overlap = link_overlap.max(depth);
-                let on_link = self
-                    .law
-                    .force(depth, up, velocity(chain, &joints[i], link, p));
+                let mobility = tangent_mobility(chain, link, p, up, forces[i].mass);
+                let on_link = self.law.force_stepped(
+                    depth,
+                    up,
+                    velocity(chain, &joints[i], link, p),
+                    mobility,
+                    self.dt,
+                );
                 push(&mut forces[i], chain, link, p, on_link);
             }
         }
@@ -351,7 +379,9 @@ impl SpatialHand {
                             velocity(&chains[i], &joints[i], a, mid),
                             velocity(&chains[j], &joints[j], b, mid),
                         );
-                        let on_a = self.law.force(depth, n, v);
+                        let mobility = tangent_mobility(&chains[i], a, mid, n, forces[i].mass)
+                            + tangent_mobility(&chains[j], b, mid, n, forces[j].mass);
+                        let on_a = self.law.force_stepped(depth, n, v, mobility, self.dt);
                         push(&mut forces[i], &chains[i], a, mid, on_a);
                         push(&mut forces[j], &chains[j], b, mid, on_a.map(|x| -x));
                     }

@@ -191,7 +191,7 @@ proptest! {
 
     #[test]
     fn finger_and_gripper_toml_take_any_edit(e in edits()) {
-        for name in ["finger.toml", "gripper.toml", "gripper-box.toml"] {
+        for name in ["finger.toml", "gripper.toml", "gripper-box.toml", "gripper-sphere.toml"] {
             let text = mutate(&fixture(name), &e);
             timed(name, || { let _ = asmplan::gripper::config::parse(&text); });
         }

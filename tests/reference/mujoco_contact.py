@@ -16,9 +16,11 @@ Input: {"lengths": [knuckle, middle, distal] (m), "masses": [..] (kg),
 The fingers are built as in mujoco_rollout.py (mujoco_fingers.py), with a capsule on every link and a
 little joint damping so that they come to rest. Only link-object contacts are
 generated: the links' contype and the object's conaffinity share one bit, and no
-other pair does. Contacts are MuJoCo's own (soft, pyramidal friction cones of
-condim 3 with the given mu), so their forces differ from a penalty model's; what
-must agree is which links touch, and the sign and size of their forces.
+other pair does. Contacts are MuJoCo's own: soft constraints with Coulomb's
+circular friction cone (cone="elliptic", condim 3, the given mu), as asmplan's
+friction is, rather than MuJoCo's default pyramid, which holds less along its
+diagonals. Their forces differ from a penalty model's; what must agree is which
+links touch, and the sign and size of their forces.
 
 Prints {"q": [[q2, q3] per finger], "contacts": [{"finger", "link" (0 knuckle, 1
 middle, 2 distal), "point", "normal" (from the link into the object), "force"
@@ -81,7 +83,7 @@ def mjcf(spec):
     </body>""")
     return f"""<mujoco>
   <compiler angle="radian"/>
-  <option timestep="0.0005" gravity="{vec(g)}"/>
+  <option timestep="0.0005" gravity="{vec(g)}" cone="elliptic"/>
   <worldbody>
     {object_geom(spec["object"], spec["mu"])}{''.join(bodies)}
   </worldbody>
