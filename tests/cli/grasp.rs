@@ -846,9 +846,11 @@ struct MujocoRest {
 /// rest from asmplan's final pose. Its contacts are soft constraints, not
 /// penalties, so the numbers differ: on the cylinder by under 1° and 6%, on the
 /// box by 3.5° and a factor of 1.8 on the distals, on the sphere, whose spread
-/// fingers meet it obliquely, by 10° and a factor of 3.5. (MuJoCo without friction
-/// and with ten times stiffer contacts comes to rest in the same poses, so neither
-/// friction nor compliance explains the sphere's gap; it is not yet understood.)
+/// fingers meet it obliquely, by 10° and a factor of 3.5. The gap is asmplan's
+/// softer contact: its 2000 N/m penalty lets a 5.6 N contact sink 2.8 mm, which
+/// turns a 35 mm link by 5°, while MuJoCo's contacts barely sink (without friction,
+/// or ten times stiffer, it rests in the same poses). With a 20 000 N/m penalty
+/// the thumb's rest pose on the sphere is MuJoCo's to 0.4°.
 /// The verdicts must agree: the same links touch, each pushing into the object
 /// with a force of the same order (within a factor of five), the pose within 15°,
 /// and MuJoCo's contacts, judged by the same metric, are force-closed and hold the
