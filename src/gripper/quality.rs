@@ -301,6 +301,11 @@ fn quickhull<const D: usize>(points: &[[f64; D]], tol: f64) -> Result<Option<f64
     }
     pending.extend((0..facets.len()).filter(|&f| !facets[f].outside.is_empty()));
     let mut alive: Vec<usize> = (0..facets.len()).collect();
+    // Reused by every step, so that they are allocated (and the map grown) once.
+    let mut visible: Vec<usize> = Vec::new();
+    let mut ridges: FxHashMap<[usize; D], u32> = FxHashMap::default();
+    let mut order: Vec<[usize; D]> = Vec::new();
+    let mut orphans: Vec<usize> = Vec::new();
 
     while let Some(fi) = pending.pop() {
         if !facets[fi].alive || facets[fi].outside.is_empty() {
@@ -315,17 +320,19 @@ fn quickhull<const D: usize>(points: &[[f64; D]], tol: f64) -> Result<Option<f64
             })
             .expect("a pending facet has outside points");
         let p = &points[far];
-        let visible: Vec<usize> = alive
-            .iter()
-            .copied()
-            .filter(|&f| facets[f].distance(p) > tol)
-            .collect();
+        visible.clear();
+        visible.extend(
+            alive
+                .iter()
+                .copied()
+                .filter(|&f| facets[f].distance(p) > tol),
+        );
         // A ridge (a facet's sorted vertices but one, usize::MAX appended) on the
         // horizon belongs to exactly one visible facet. Ridges are taken in the order
         // first seen, so the triangulation (and ε's last bits) are the same each run.
-        let mut ridges: FxHashMap<[usize; D], u32> = FxHashMap::default();
-        let mut order: Vec<[usize; D]> = Vec::new();
-        let mut orphans: Vec<usize> = Vec::new();
+        ridges.clear();
+        order.clear();
+        orphans.clear();
         for &f in &visible {
             let verts = facets[f].verts;
             for skip in 0..D {
@@ -348,7 +355,7 @@ fn quickhull<const D: usize>(points: &[[f64; D]], tol: f64) -> Result<Option<f64
         }
         alive.retain(|&f| facets[f].alive);
         let first_new = facets.len();
-        for ridge in order {
+        for &ridge in &order {
             if ridges[&ridge] != 1 {
                 continue;
             }
@@ -363,7 +370,7 @@ fn quickhull<const D: usize>(points: &[[f64; D]], tol: f64) -> Result<Option<f64
                 return Err(QualityError::TooManyFacets);
             }
         }
-        for o in orphans {
+        for &o in &orphans {
             if let Some(f) = facets[first_new..]
                 .iter_mut()
                 .find(|f| f.distance(&points[o]) > tol)
