@@ -36,8 +36,8 @@ impl ContactLaw {
     /// link pressed hard that decays a slip at a rate μ f_n · mobility / v_s far
     /// beyond what RK4 can follow (2.8 / dt). Then the integrator does not stop the
     /// slip but locks into a false rest: the stages' velocities cancel, the joints
-    /// stand still, and the joint speeds stay at tenths of a rad/s (a 30 mm sphere
-    /// pressed with 5.6 N, 21/dt). So v_s is raised where needed to keep that rate
+    /// stand still, and the joint speeds stay at tenths of a rad/s (a ball of 30 mm
+    /// radius pressed with 5.6 N, 21/dt). So v_s is raised where needed to keep that rate
     /// at 1/dt: v_s ≥ μ f_n · mobility · dt. A contact that sticks creeps a little
     /// faster for it, at no more than the slip the step could resolve anyway.
     pub fn force_stepped(

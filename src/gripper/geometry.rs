@@ -409,7 +409,10 @@ fn box_minimum(a: [f64; 3], d: [f64; 3], half: [f64; 3]) -> f64 {
             hi = hi.min(t1.max(t2));
         }
     }
-    let mut candidates: Vec<(f64, f64)> = Vec::with_capacity(24);
+    // At most 17 candidates inside (the two ends, three zeros, twelve crossings)
+    // and 21 outside (three for each of at most seven pieces): kept on the stack,
+    // as this runs for every link near a box at every evaluation.
+    let mut candidates = Few::<(f64, f64), 24>::default();
     if lo <= hi {
         let inside = |t: f64| {
             let q = p(t);
@@ -417,7 +420,9 @@ fn box_minimum(a: [f64; 3], d: [f64; 3], half: [f64; 3]) -> f64 {
                 .map(|k| q[k].abs() - half[k])
                 .fold(f64::NEG_INFINITY, f64::max)
         };
-        let mut ts = vec![lo, hi];
+        let mut ts = Few::<f64, 17>::default();
+        ts.push(lo);
+        ts.push(hi);
         for k in 0..3 {
             if d[k] != 0.0 {
                 ts.push(-a[k] / d[k]);
@@ -432,11 +437,11 @@ fn box_minimum(a: [f64; 3], d: [f64; 3], half: [f64; 3]) -> f64 {
                 }
             }
         }
-        candidates.extend(
-            ts.into_iter()
-                .filter(|t| (lo..=hi).contains(t))
-                .map(|t| (t, inside(t))),
-        );
+        for &t in ts.items() {
+            if (lo..=hi).contains(&t) {
+                candidates.push((t, inside(t)));
+            }
+        }
     } else {
         let squared = |t: f64| {
             let q = p(t);
@@ -444,7 +449,9 @@ fn box_minimum(a: [f64; 3], d: [f64; 3], half: [f64; 3]) -> f64 {
                 .map(|k| (q[k].abs() - half[k]).max(0.0).powi(2))
                 .sum::<f64>()
         };
-        let mut breaks = vec![0.0, 1.0];
+        let mut breaks = Few::<f64, 8>::default();
+        breaks.push(0.0);
+        breaks.push(1.0);
         for k in 0..3 {
             if d[k] != 0.0 {
                 for h in [half[k], -half[k]] {
@@ -455,6 +462,7 @@ fn box_minimum(a: [f64; 3], d: [f64; 3], half: [f64; 3]) -> f64 {
                 }
             }
         }
+        let breaks = breaks.items_mut();
         breaks.sort_by(f64::total_cmp);
         for w in breaks.windows(2) {
             let (t0, t1) = (w[0], w[1]);
@@ -476,6 +484,7 @@ fn box_minimum(a: [f64; 3], d: [f64; 3], half: [f64; 3]) -> f64 {
             candidates.push((t1, squared(t1)));
         }
     }
+    let candidates = candidates.items();
     let least = candidates.iter().map(|c| c.1).fold(f64::INFINITY, f64::min);
     let tol = 1e-15 + 1e-12 * least.abs();
     let (first, last) = candidates
@@ -485,6 +494,36 @@ fn box_minimum(a: [f64; 3], d: [f64; 3], half: [f64; 3]) -> f64 {
             (f.min(c.0), l.max(c.0))
         });
     0.5 * (first + last)
+}
+
+/// Up to N values on the stack; pushing more is a bug, and panics.
+struct Few<T: Copy + Default, const N: usize> {
+    items: [T; N],
+    len: usize,
+}
+
+impl<T: Copy + Default, const N: usize> Default for Few<T, N> {
+    fn default() -> Self {
+        Few {
+            items: [T::default(); N],
+            len: 0,
+        }
+    }
+}
+
+impl<T: Copy + Default, const N: usize> Few<T, N> {
+    fn push(&mut self, item: T) {
+        self.items[self.len] = item;
+        self.len += 1;
+    }
+
+    fn items(&self) -> &[T] {
+        &self.items[..self.len]
+    }
+
+    fn items_mut(&mut self) -> &mut [T] {
+        &mut self.items[..self.len]
+    }
 }
 
 #[cfg(test)]

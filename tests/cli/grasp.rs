@@ -849,7 +849,7 @@ struct MujocoRest {
 /// fingers meet it obliquely, by 10° and a factor of 3.5. The gap is asmplan's
 /// softer contact: its 2000 N/m penalty lets a 5.6 N contact sink 2.8 mm, which
 /// turns a 35 mm link by 5°, while MuJoCo's contacts barely sink (without friction,
-/// or ten times stiffer, it rests in the same poses). With a 20 000 N/m penalty
+/// or with a contact time constant ten times shorter, it rests in the same poses). With a 20 000 N/m penalty
 /// the thumb's rest pose on the sphere is MuJoCo's to 0.4°.
 /// The verdicts must agree: the same links touch, each pushing into the object
 /// with a force of the same order (within a factor of five), the pose within 15°,
