@@ -122,8 +122,11 @@ fn calls_nothing(t: &Test) -> bool {
 /// multislot pattern, which decides where each may sit; a multislot that is
 /// one untested `$?` takes none;
 /// `["-"]` for a pattern without tests. Nodes share the steps of a common
-/// beginning; nodes with the same steps (they differ in their hash
-/// elements) end at the same place, newest first.
+/// beginning. The last step also names the elements the node's memory is
+/// hashed on (after [`HASH_MARK`]): CLIPS ends two patterns at one node
+/// only when they are hashed alike, so two nodes that differ only there are
+/// two alternatives of their last test, in creation order among the others
+/// (probe `groups`).
 pub fn network_path(spec: &AlphaSpec) -> Vec<String> {
     let owns = |elem: usize| -> Vec<&Test> {
         spec.own
@@ -161,8 +164,14 @@ pub fn network_path(spec: &AlphaSpec) -> Vec<String> {
     if steps.is_empty() {
         steps.push("-".to_string());
     }
+    if let Some(last) = steps.last_mut() {
+        last.push_str(&format!("{HASH_MARK}{:?}", spec.right_hash));
+    }
     steps
 }
+
+/// Separates the last step's test from the elements the node is hashed on.
+const HASH_MARK: char = '\u{1}';
 
 /// The order a fact visits these nodes in ([`network_path`] gives each
 /// node's steps): the tree of their steps walked depth first, a node's
@@ -170,19 +179,36 @@ pub fn network_path(spec: &AlphaSpec) -> Vec<String> {
 fn visiting_order<'p>(alphas: &[usize], path: &dyn Fn(usize) -> &'p [String]) -> Vec<usize> {
     #[derive(Default)]
     struct Node {
-        children: Vec<(String, usize)>,
+        /// (test, the hashing of the patterns that end there, if any, node).
+        children: Vec<(String, Option<String>, usize)>,
         ends: Vec<usize>,
     }
     let mut tree = vec![Node::default()];
     for &a in alphas {
+        let steps = path(a);
         let mut at = 0;
-        for step in path(a) {
-            at = match tree[at].children.iter().find(|(s, _)| s == step) {
-                Some(&(_, child)) => child,
+        for (i, step) in steps.iter().enumerate() {
+            let (test, hash) = match step.split_once(HASH_MARK) {
+                Some((t, h)) => (t, Some(h)),
+                None => (step.as_str(), None),
+            };
+            let last = i + 1 == steps.len();
+            let found = tree[at]
+                .children
+                .iter_mut()
+                .find(|(s, h, _)| s == test && (!last || h.is_none() || h.as_deref() == hash));
+            at = match found {
+                Some((_, h, child)) => {
+                    if last && h.is_none() {
+                        *h = hash.map(str::to_string);
+                    }
+                    *child
+                }
                 None => {
                     tree.push(Node::default());
                     let child = tree.len() - 1;
-                    tree[at].children.push((step.clone(), child));
+                    let h = if last { hash.map(str::to_string) } else { None };
+                    tree[at].children.push((test.to_string(), h, child));
                     child
                 }
             };
@@ -195,7 +221,7 @@ fn visiting_order<'p>(alphas: &[usize], path: &dyn Fn(usize) -> &'p [String]) ->
     while let Some(at) = stack.pop() {
         order.extend(tree[at].ends.iter().rev());
         // Pushed oldest first, so the newest is walked first.
-        stack.extend(tree[at].children.iter().map(|&(_, child)| child));
+        stack.extend(tree[at].children.iter().map(|&(_, _, child)| child));
     }
     order
 }
