@@ -101,6 +101,13 @@ pub enum CondKind {
     Exists,
     /// No pattern: the empty LHS, or a leading `test`.
     Top,
+    /// `(not (and A B ...))`: passes its left token on while the group's own
+    /// joins (A, B ... under the same parent, [`Condition::group`] of them
+    /// just before it) extend that token by no match.
+    NotGroup,
+    /// `(exists A B ...)`: passes its left token on once while the group's
+    /// joins extend it by at least one match.
+    ExistsGroup,
 }
 
 /// One join of a rule: its pattern (absent for Top), how it binds and tests,
@@ -130,6 +137,9 @@ pub struct Condition {
     pub needs: Vec<usize>,
     /// The left slots of its keys alone, ascending.
     pub key_needs: Vec<usize>,
+    /// For NotGroup and ExistsGroup: how many conditions before it are the
+    /// group's own (nested groups included); 0 for every other kind.
+    pub group: usize,
 }
 
 impl Condition {
@@ -147,6 +157,7 @@ impl Condition {
             out_len: base,
             needs: Vec::new(),
             key_needs: Vec::new(),
+            group: 0,
         }
     }
 
@@ -299,64 +310,7 @@ pub fn analyse(
                 strict: true,
                 what,
             };
-            match ce {
-                Ce::Test(form) => {
-                    let test = parser::expr(&mut ctx, &mut scope, form)
-                        .map_err(|e| undefined_in_test(e, form, &scope, i + 1))?;
-                    if conditions.is_empty() {
-                        conditions.push(top(&scope));
-                    }
-                    conditions.last_mut().expect("one").tests.push(test);
-                }
-                Ce::Pattern(p) => {
-                    conditions.push(pattern(&mut ctx, &mut scope, p, CondKind::Positive)?);
-                }
-                Ce::Not(_) | Ce::Exists(_) => {
-                    let mut kind = if matches!(ce, Ce::Not(_)) {
-                        CondKind::Not
-                    } else {
-                        CondKind::Exists
-                    };
-                    let inner: &Ce = match ce {
-                        // (not (not P)) is (exists P).
-                        Ce::Not(inner) => match &**inner {
-                            Ce::Not(p) if matches!(**p, Ce::Pattern(_)) => {
-                                kind = CondKind::Exists;
-                                p
-                            }
-                            _ => inner,
-                        },
-                        Ce::Exists(list) if list.len() == 1 => &list[0],
-                        _ => {
-                            return Err(unsupported(
-                                rule,
-                                "exists with several conditional elements",
-                            ))
-                        }
-                    };
-                    let Ce::Pattern(p) = inner else {
-                        return Err(unsupported(
-                            rule,
-                            "not or exists around anything but one pattern",
-                        ));
-                    };
-                    if p.address.is_some() {
-                        return Err(RuleError::at(
-                            p.pos,
-                            "RULEPSR2",
-                            "a pattern inside not cannot be bound to a fact address",
-                        ));
-                    }
-                    let left = scope.names.len();
-                    let cond = pattern(&mut ctx, &mut scope, p, kind)?;
-                    scope.names.truncate(left);
-                    conditions.push(Condition {
-                        out_len: left,
-                        ..cond
-                    });
-                }
-                Ce::And(_) | Ce::Or(_) => unreachable!("flattened by disjuncts"),
-            }
+            add_ce(&mut ctx, &mut scope, rule, ce, i + 1, &mut conditions)?;
         }
         if conditions.is_empty() {
             conditions.push(top(&scope));
@@ -393,6 +347,159 @@ pub fn analyse(
         });
     }
     Ok(result)
+}
+
+/// Appends the joins of one CE (`number` counts from 1 in the rule).
+fn add_ce(
+    ctx: &mut Ctx,
+    scope: &mut Scope,
+    rule: &RuleAst,
+    ce: &Ce,
+    number: usize,
+    conditions: &mut Vec<Condition>,
+) -> Result<()> {
+    match ce {
+        Ce::Test(form) => {
+            let test = parser::expr(ctx, scope, form)
+                .map_err(|e| undefined_in_test(e, form, scope, number))?;
+            if conditions.is_empty() {
+                conditions.push(top(scope));
+            }
+            conditions.last_mut().expect("one").tests.push(test);
+        }
+        Ce::Pattern(p) => conditions.push(pattern(ctx, scope, p, CondKind::Positive)?),
+        Ce::Not(inner) => negation(
+            ctx,
+            scope,
+            rule,
+            true,
+            std::slice::from_ref(&**inner),
+            number,
+            conditions,
+        )?,
+        Ce::Exists(list) => negation(ctx, scope, rule, false, list, number, conditions)?,
+        Ce::And(_) | Ce::Or(_) => unreachable!("flattened by disjuncts"),
+    }
+    Ok(())
+}
+
+/// The joins of `(not X...)` (`negated`) or `(exists X...)`. Nested
+/// negations fold first: `(not (not X))` is `(exists X)`, `(not (exists X))`
+/// is `(not X)`, `(exists (not X))` is `(not X)`. One pattern is then a single
+/// not or exists join; several CEs (`(not (and A B))`, `(exists A B)`, and
+/// `forall`, which the parser writes as `(not (and A (not (and B...))))`) are
+/// a group: their own joins, then a [`CondKind::NotGroup`] or
+/// [`CondKind::ExistsGroup`] join. Variables bound inside are not seen after.
+fn negation(
+    ctx: &mut Ctx,
+    scope: &mut Scope,
+    rule: &RuleAst,
+    mut negated: bool,
+    mut inner: &[Ce],
+    number: usize,
+    conditions: &mut Vec<Condition>,
+) -> Result<()> {
+    loop {
+        match inner {
+            [Ce::Not(x)] => {
+                negated = !negated;
+                inner = std::slice::from_ref(&**x);
+            }
+            [Ce::Exists(list)] => inner = list,
+            _ => break,
+        }
+    }
+    let mut flat = Vec::new();
+    flatten_and(inner, &mut flat);
+    if flat.iter().any(|ce| matches!(ce, Ce::Or(_))) {
+        if !negated {
+            return Err(unsupported(rule, "or inside exists"));
+        }
+        // (not (or A B)) is (not A) (not B), as CLIPS builds it; an `or`
+        // among several CEs is expanded first, as at the top of a rule.
+        let owned: Vec<Ce> = flat.into_iter().cloned().collect();
+        for alternative in disjuncts(&owned)? {
+            negation(ctx, scope, rule, true, &alternative, number, conditions)?;
+        }
+        return Ok(());
+    }
+    let kind = if negated {
+        CondKind::Not
+    } else {
+        CondKind::Exists
+    };
+    // One pattern, perhaps with tests after it, is one not or exists join
+    // (as CLIPS builds it): the tests join its pattern's elements.
+    let tests_only = |rest: &[&Ce]| rest.iter().all(|ce| matches!(ce, Ce::Test(_)));
+    match flat.as_slice() {
+        [] => return Err(unsupported(rule, "an empty not or exists")),
+        [Ce::Test(_), ..] => {
+            return Err(unsupported(rule, "a test first inside not or exists"));
+        }
+        [Ce::Pattern(p), rest @ ..] if tests_only(rest) => {
+            if p.address.is_some() {
+                return Err(RuleError::at(
+                    p.pos,
+                    "RULEPSR2",
+                    "a pattern inside not cannot be bound to a fact address",
+                ));
+            }
+            let left = scope.names.len();
+            let mut cond = pattern(ctx, scope, p, kind)?;
+            if rest.is_empty() || !cond.elems.is_empty() {
+                for ce in rest {
+                    let Ce::Test(form) = ce else { continue };
+                    let test = Test::Predicate(
+                        parser::expr(ctx, scope, form)
+                            .map_err(|e| undefined_in_test(e, form, scope, number))?,
+                    );
+                    let last = &mut cond.elems.last_mut().expect("an element").test;
+                    *last = Some(match last.take() {
+                        None => test,
+                        Some(Test::And(mut ts)) => {
+                            ts.push(test);
+                            Test::And(ts)
+                        }
+                        Some(t) => Test::And(vec![t, test]),
+                    });
+                }
+                scope.names.truncate(left);
+                conditions.push(Condition {
+                    out_len: left,
+                    ..cond
+                });
+                return Ok(());
+            }
+            // A pattern without elements has nowhere to test: a group.
+            scope.names.truncate(left);
+        }
+        _ => {}
+    }
+    let left = scope.names.len();
+    let start = conditions.len();
+    for ce in flat {
+        add_ce(ctx, scope, rule, ce, number, conditions)?;
+    }
+    scope.names.truncate(left);
+    let mut group = Condition::top_at(left);
+    group.kind = if negated {
+        CondKind::NotGroup
+    } else {
+        CondKind::ExistsGroup
+    };
+    group.group = conditions.len() - start;
+    conditions.push(group);
+    Ok(())
+}
+
+/// The CEs of nested `and`s, in order.
+fn flatten_and<'a>(ces: &'a [Ce], out: &mut Vec<&'a Ce>) {
+    for ce in ces {
+        match ce {
+            Ce::And(inner) => flatten_and(inner, out),
+            other => out.push(other),
+        }
+    }
 }
 
 /// The left slots of `?a|?b|...`, when every alternative is a variable
@@ -845,5 +952,6 @@ fn pattern(ctx: &mut Ctx, scope: &mut Scope, p: &Pattern, kind: CondKind) -> Res
         out_len: scope.names.len(),
         needs: Vec::new(),
         key_needs: Vec::new(),
+        group: 0,
     })
 }

@@ -35,6 +35,9 @@ pub enum Echo {
     AtPlace,
     /// Up to and including the token that starts at this place (a list's `(`).
     Token(Pos),
+    /// Up to the list that starts at this place: the line break and indent
+    /// laid out before it, not its `(`.
+    Before(Pos),
     /// Through the end of the list that starts at this place.
     Through(Pos),
     /// The whole construct: the error was found once it had all been read.

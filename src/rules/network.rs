@@ -57,6 +57,9 @@ pub enum Child {
     Join(JoinId),
     /// A rule's terminal: (rule, disjunct).
     Terminal(usize, usize),
+    /// The group join whose own joins end here: each token made here is
+    /// one more match extending the group's left token (its ancestor).
+    Partner(JoinId),
 }
 
 #[derive(Debug)]
@@ -83,6 +86,19 @@ pub struct Join {
     /// Tokens this join produced, oldest first, for joins on the root only
     /// (lazily cleaned; see [`Network::live_outputs`]).
     pub outputs: Vec<TokRef>,
+    /// For a group join: how many matches of its own joins extend each
+    /// left token (tokens with none are not kept), and the left tokens it
+    /// has been given. Matches may come before their left token does (the
+    /// group's joins run first), so only a token it has been given is
+    /// passed on or withdrawn when its count moves between 0 and 1.
+    pub group_counts: FxHashMap<TokRef, u32>,
+    pub group_lefts: FxHashSet<TokRef>,
+    /// Whether a group join takes this join's tokens as its left input
+    /// (a token that goes must leave its `group_lefts` before its
+    /// descendants do, so their going is not taken for a new absence).
+    pub feeds_group: bool,
+    /// For a group join: the last of its own joins.
+    pub group_partner: Option<JoinId>,
 }
 
 /// A join's left or right memory: items bucketed by a key hash, each
@@ -338,7 +354,23 @@ impl Network {
         if let Some(&id) = self.join_by_key.get(&key) {
             return (id, false);
         }
-        let id = self.joins.len();
+        let id = self.push_join(parent, cond, alpha);
+        self.join_by_key.insert(key, id);
+        if let Some(p) = parent {
+            self.joins[p].children.push(Child::Join(id));
+        }
+        if let Some(a) = alpha {
+            self.alphas[a].joins.push(id);
+        }
+        (id, true)
+    }
+
+    fn push_join(
+        &mut self,
+        parent: Option<JoinId>,
+        cond: &Condition,
+        alpha: Option<AlphaId>,
+    ) -> JoinId {
         self.joins.push(Join {
             base: cond.base as u32,
             out_len: cond.out_len as u32,
@@ -351,15 +383,55 @@ impl Network {
             blocker: FxHashMap::default(),
             blocked: FxHashMap::default(),
             outputs: Vec::new(),
+            group_counts: FxHashMap::default(),
+            group_lefts: FxHashSet::default(),
+            feeds_group: false,
+            group_partner: None,
         });
+        self.joins.len() - 1
+    }
+
+    /// The group join for a condition under a parent, its own joins ending
+    /// at `partner`, and whether it is new. A parent's group joins are its
+    /// oldest children (in creation order), so a new left token reaches them
+    /// after it has gone through the groups' own joins, and their matches
+    /// are counted when they look; among themselves the newest goes first,
+    /// as in CLIPS.
+    pub fn group_join(
+        &mut self,
+        parent: Option<JoinId>,
+        cond: &Condition,
+        partner: JoinId,
+    ) -> (JoinId, bool) {
+        let key = (parent, format!("{}|partner {partner}", cond.share_key()));
+        if let Some(&id) = self.join_by_key.get(&key) {
+            return (id, false);
+        }
+        let id = self.push_join(parent, cond, None);
         self.join_by_key.insert(key, id);
         if let Some(p) = parent {
-            self.joins[p].children.push(Child::Join(id));
+            let groups = self.joins[p]
+                .children
+                .iter()
+                .take_while(
+                    |c| matches!(c, Child::Join(j) if self.joins[*j].group_partner.is_some()),
+                )
+                .count();
+            self.joins[p].children.insert(groups, Child::Join(id));
+            self.joins[p].feeds_group = true;
         }
-        if let Some(a) = alpha {
-            self.alphas[a].joins.push(id);
-        }
+        self.joins[partner].children.push(Child::Partner(id));
+        self.joins[id].group_partner = Some(partner);
         (id, true)
+    }
+
+    /// The left token of group join `g` that a match of its own joins
+    /// (token `t`) extends.
+    pub fn group_owner(&self, g: JoinId, t: TokRef) -> Option<TokRef> {
+        match self.joins[g].parent {
+            None => Some(ROOT),
+            Some(p) => self.ancestor_of(t, p),
+        }
     }
 
     /// Joins whose left input is the root token, in creation order.

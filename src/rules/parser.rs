@@ -712,7 +712,7 @@ fn ces(templates: &mut Templates, forms: &[Sexp]) -> Result<Vec<Ce>> {
             }
             return Err(syntax(*p, "defrule (a variable before a pattern needs <-)"));
         }
-        let mut ce = conditional(templates, f)?;
+        let mut ce = conditional(templates, f, false)?;
         if let Some((var, p)) = pending_address.take() {
             match &mut ce {
                 Ce::Pattern(pattern) => pattern.address = Some(var),
@@ -734,25 +734,36 @@ fn ces(templates: &mut Templates, forms: &[Sexp]) -> Result<Vec<Ce>> {
     Ok(out)
 }
 
-fn conditional(templates: &mut Templates, form: &Sexp) -> Result<Ce> {
+/// One CE; `negated` inside `not`, `exists` or `forall`.
+fn conditional(templates: &mut Templates, form: &Sexp, negated: bool) -> Result<Ce> {
     let items = form
         .list()
         .ok_or_else(|| syntax(form.pos(), "defrule (a pattern is a list)"))?;
-    let several = |templates: &mut Templates| -> Result<Vec<Ce>> {
+    let several = |templates: &mut Templates, negated: bool| -> Result<Vec<Ce>> {
         items[1..]
             .iter()
-            .map(|f| conditional(templates, f))
+            .map(|f| conditional(templates, f, negated))
             .collect()
     };
     match form.head() {
         Some("not") if items.len() == 2 => {
-            Ok(Ce::Not(Box::new(conditional(templates, &items[1])?)))
+            Ok(Ce::Not(Box::new(conditional(templates, &items[1], true)?)))
         }
         Some("not") => Err(syntax(form.pos(), "not (it takes one conditional element)")),
-        Some("exists") => Ok(Ce::Exists(several(templates)?)),
-        Some("and") => Ok(Ce::And(several(templates)?)),
-        Some("or") => Ok(Ce::Or(several(templates)?)),
+        Some("exists") => Ok(Ce::Exists(several(templates, true)?)),
+        Some("and") => Ok(Ce::And(several(templates, negated)?)),
+        Some("or") => Ok(Ce::Or(several(templates, negated)?)),
         Some("test") if items.len() == 2 => Ok(Ce::Test(items[1].clone())),
+        // CLIPS finds this once it has read on to the logical CE's first CE.
+        Some("logical") if negated => {
+            let next = items.get(1).map_or(form.pos(), Sexp::pos);
+            Err(RuleError::at(
+                next,
+                "RULELHS1",
+                "The logical CE cannot be used within a not/exists/forall CE.",
+            )
+            .echo(Echo::Before(next)))
+        }
         Some("logical") => Err(RuleError::at(
             form.pos(),
             "RULELHS1",
@@ -760,7 +771,7 @@ fn conditional(templates: &mut Templates, form: &Sexp) -> Result<Ce> {
         )),
         Some("forall") => {
             // (forall A B...) = (not (and A (not (and B...))))
-            let mut inner = several(templates)?;
+            let mut inner = several(templates, true)?;
             if inner.is_empty() {
                 return Err(syntax(form.pos(), "forall"));
             }

@@ -312,6 +312,41 @@ fn probes_print_what_clips_prints() {
     same_bytes(&dir, "strategies", batch, "");
 }
 
+/// `not` and `exists` around several CEs, and `forall`, as CLIPS builds
+/// them (a group of joins under the left input, and a join that counts
+/// their matches per left token): the load trace's joins, activations made
+/// and withdrawn as facts come and go (transient ones under a retraction
+/// included), a rule defined after its facts, and a reset.
+#[test]
+fn groups_under_not_exists_and_forall_print_what_clips_prints() {
+    if !have_clips() {
+        return;
+    }
+    let dir = probes(&["groups"]);
+    let batch = "(load \"groups.clp\")\n(watch activations)\n(watch facts)\n(reset)\n\
+        (assert (phase check))\n(assert (task (id 1)) (task (id 2)))\n\
+        (assert (part (task 1) (ok yes)) (part (task 2) (ok no)))\n(agenda)\n\
+        (assert (checked 1))\n(assert (checked 2))\n(agenda)\n(run)\n(retract 5)\n\
+        (assert (part (task 2) (ok yes)))\n(agenda)\n(modify 2 (state done))\n(modify 3 (state done))\n\
+        (assert (part (task 1) (ok maybe)))\n(agenda)\n(run)\n\
+        (defrule late (phase ?) (exists (task (id ?t)) (checked ?t) (part (task ?t) (ok yes))) \
+        => (printout t \"late rule sees it\" crlf))\n\
+        (agenda)\n(retract 6 7)\n(agenda)\n(reset)\n(agenda)\n(run)\n\
+        (assert (order (id 1) (line a)) (hold 1) (order (id 2) (line b)) (hold 2))\n\
+        (retract 2)\n(retract 4)\n(assert (hold 1))\n(assert (order (id 3) (line b)))\n\
+        (retract 1)\n(exit)\n";
+    same_bytes(&dir, "groups", batch, "");
+    // `(not (or A B))` is `(not A) (not B)`; `logical` inside a negation is
+    // CLIPS's error, and loading goes on.
+    let batch = "(watch activations)\n(defrule r1 (exists (logical (a ?) (b ?))) =>)\n\
+        (defrule r2 (forall (logical (a ?)) (b ?) (c ?)) =>)\n(defrule r3 (not (logical (a ?) (b ?))) =>)\n\
+        (defrule foo (not (or (a) (b))) =>)\n\
+        (defrule bar (c ?x) (not (or (d ?x) (and (e ?x) (f ?x)))) =>)\n(reset)\n(agenda)\n\
+        (assert (a))\n(assert (c 1) (c 2) (d 1) (d 2))\n(assert (b) (f 1))\n(retract 1)\n(retract 2)\n\
+        (assert (e 2))\n(retract 5)\n(agenda)\n(exit)\n";
+    same_bytes(&dir, "groups-or", batch, "");
+}
+
 /// The fact-set query functions, with `?f:slot`, against CLIPS 6.30. The
 /// probe also checks that printout prints each argument as it is evaluated:
 /// a query inside printout that prints comes between the texts around it.

@@ -10,6 +10,7 @@ use std::hash::{Hash, Hasher};
 use std::rc::Rc;
 
 use rustc_hash::FxHasher;
+use smallvec::SmallVec;
 
 use super::actions::fast_op;
 use super::Engine;
@@ -246,6 +247,17 @@ impl Engine {
         Ok(())
     }
 
+    /// Primes a new group join: counts the matches its own joins (ending
+    /// at `partner`) already hold, then takes its parent's tokens.
+    pub(crate) fn prime_group(&mut self, g: JoinId, partner: JoinId) -> Result<()> {
+        for t in self.net.live_outputs(partner) {
+            if let Some(owner) = self.net.group_owner(g, t) {
+                *self.net.joins[g].group_counts.entry(owner).or_insert(0) += 1;
+            }
+        }
+        self.prime_join(g)
+    }
+
     /// Send a new fact through the network.
     pub(crate) fn match_assert(&mut self, fact: &Fact) -> Result<()> {
         for a in self.net.alphas_visited(fact.template, &fact.fields) {
@@ -285,11 +297,15 @@ impl Engine {
         // (CLIPS walks the fact's pattern matches, newest first), and each entry's
         // newest token first, as CLIPS prepends an alpha match's children.
         let tokens = self.net.tokens_of_fact(fact);
+        let mut result = Ok(());
+        let outer_freed = self.groups_freed.replace(Vec::new());
         for &e in entries.iter().rev() {
             for &(_, t) in tokens.iter().filter(|&&(en, _)| en == e) {
-                self.delete_token(t);
+                keep_first_error(&mut result, self.delete_token(t));
             }
         }
+        let freed_groups =
+            std::mem::replace(&mut self.groups_freed, outer_freed).unwrap_or_default();
         debug_assert!(
             !self.net.has_tokens(fact),
             "every token of the fact is gone"
@@ -305,6 +321,12 @@ impl Engine {
                 None => &mut net.alphas[a].memory,
             };
             memory.remove_one(key, |&x| all[x].alive);
+        }
+        for (g, owner) in freed_groups {
+            let join = &self.net.joins[g];
+            if join.group_lefts.contains(&owner) && !join.group_counts.contains_key(&owner) {
+                keep_first_error(&mut result, self.group_emptied(g, owner));
+            }
         }
         for &e in &entries {
             let a = self.net.entries[e].alpha;
@@ -333,12 +355,12 @@ impl Engine {
                     match blocker? {
                         Some(b) => self.set_blocker(j, t, b),
                         None if cond.kind == CondKind::Not => self.emit_unary(j, t, &cond)?,
-                        None => self.delete_children_at(t, j),
+                        None => self.delete_children_at(t, j)?,
                     }
                 }
             }
         }
-        Ok(())
+        result
     }
 
     /// The oldest right entry that matches a left token, if any; `env`
@@ -625,13 +647,12 @@ impl Engine {
                 CondKind::Not | CondKind::Exists => {
                     self.set_blocker(j, t, e);
                     if cond.kind == CondKind::Not {
-                        self.delete_children_at(t, j);
-                        Ok(())
+                        self.delete_children_at(t, j)
                     } else {
                         self.emit_unary(j, t, &cond)
                     }
                 }
-                CondKind::Top => Ok(()),
+                CondKind::Top | CondKind::NotGroup | CondKind::ExistsGroup => Ok(()),
             };
             if let Err(err) = step {
                 result = Err(err);
@@ -708,6 +729,14 @@ impl Engine {
                     self.emit_unary(j, t, cond)?;
                 }
             }
+            CondKind::NotGroup | CondKind::ExistsGroup => {
+                let join = &mut self.net.joins[j];
+                join.group_lefts.insert(t);
+                let matched = join.group_counts.contains_key(&t);
+                if matched == (cond.kind == CondKind::ExistsGroup) {
+                    self.emit_unary(j, t, cond)?;
+                }
+            }
         }
         Ok(())
     }
@@ -736,42 +765,62 @@ impl Engine {
             match self.net.joins[j].children[i] {
                 Child::Join(c) => self.left_activate(c, t)?,
                 Child::Terminal(rule, disjunct) => self.activate(rule, disjunct, t),
+                Child::Partner(g) => self.group_match_added(g, t)?,
             }
         }
         Ok(())
     }
 
-    fn delete_children_at(&mut self, t: TokRef, j: JoinId) {
+    fn delete_children_at(&mut self, t: TokRef, j: JoinId) -> Result<()> {
         let children: Vec<TokRef> = if t == ROOT {
             self.net.live_outputs(j)
         } else {
             self.net.children(t)
         };
+        let mut result = Ok(());
         for c in children {
             if self
                 .net
                 .token(c)
                 .is_some_and(|tok| tok.join() == j && tok.parent == t)
             {
-                self.delete_token(c);
+                keep_first_error(&mut result, self.delete_token(c));
             }
         }
+        result
     }
 
-    pub(crate) fn delete_token(&mut self, t: TokRef) {
+    /// Deletes a token and everything below it. A group whose last match
+    /// goes passes its left token on, and that may fail (a test); the
+    /// deletion still finishes, and the first such error is returned.
+    pub(crate) fn delete_token(&mut self, t: TokRef) -> Result<()> {
         if self.net.token(t).is_none() {
-            return;
+            return Ok(());
         }
+        let j = self.net.tokens[t.id as usize].join();
+        if self.net.joins[j].feeds_group {
+            for i in 0..self.net.joins[j].children.len() {
+                if let Child::Join(c) = self.net.joins[j].children[i] {
+                    self.net.joins[c].group_lefts.remove(&t);
+                }
+            }
+        }
+        let mut result = Ok(());
         // Newest child first, as CLIPS keeps children (prepended).
         while let Some(c) = self.net.last_child(t) {
-            self.delete_token(c);
+            keep_first_error(&mut result, self.delete_token(c));
         }
         let (first, more) = self.net.take_activations(t);
         // The token leaves the left memory of each join below its own; the
         // bucket is found again from its bindings.
-        let j = self.net.tokens[t.id as usize].join();
         let mut env = self.take_env();
+        let mut groups_losing: SmallVec<[(JoinId, TokRef); 2]> = SmallVec::new();
         for i in 0..self.net.joins[j].children.len() {
+            if let Child::Partner(g) = self.net.joins[j].children[i] {
+                if let Some(owner) = self.net.group_owner(g, t) {
+                    groups_losing.push((g, owner));
+                }
+            }
             if let Child::Join(c) = self.net.joins[j].children[i] {
                 let net = &mut self.net;
                 let cond = &net.joins[c].cond;
@@ -797,6 +846,67 @@ impl Engine {
             self.support.token_gone(t);
         }
         self.net.free_token(t);
+        for (g, owner) in groups_losing {
+            keep_first_error(&mut result, self.group_match_gone(g, owner));
+        }
+        result
+    }
+
+    /// Token `t` of a group's last own join is one more match of the group.
+    fn group_match_added(&mut self, g: JoinId, t: TokRef) -> Result<()> {
+        let Some(owner) = self.net.group_owner(g, t) else {
+            return Ok(());
+        };
+        let join = &mut self.net.joins[g];
+        let n = join.group_counts.entry(owner).or_insert(0);
+        *n += 1;
+        if *n > 1 || !join.group_lefts.contains(&owner) {
+            return Ok(());
+        }
+        let cond = join.cond.clone();
+        if cond.kind == CondKind::NotGroup {
+            self.delete_children_at(owner, g)
+        } else {
+            self.emit_unary(g, owner, &cond)
+        }
+    }
+
+    /// A match of group `g` extending `owner` is gone.
+    fn group_match_gone(&mut self, g: JoinId, owner: TokRef) -> Result<()> {
+        let join = &mut self.net.joins[g];
+        let Some(n) = join.group_counts.get_mut(&owner) else {
+            return Ok(());
+        };
+        *n -= 1;
+        if *n > 0 {
+            return Ok(());
+        }
+        join.group_counts.remove(&owner);
+        if !join.group_lefts.contains(&owner) {
+            return Ok(());
+        }
+        if let Some(freed) = &mut self.groups_freed {
+            freed.push((g, owner));
+            return Ok(());
+        }
+        self.group_emptied(g, owner)
+    }
+
+    /// Group `g` has no match left extending `owner`, a token it was given:
+    /// a `not` group passes it on, an `exists` group withdraws it.
+    fn group_emptied(&mut self, g: JoinId, owner: TokRef) -> Result<()> {
+        let cond = self.net.joins[g].cond.clone();
+        if cond.kind == CondKind::NotGroup {
+            self.emit_unary(g, owner, &cond)
+        } else {
+            self.delete_children_at(owner, g)
+        }
+    }
+}
+
+fn keep_first_error(result: &mut Result<()>, next: Result<()>) {
+    if result.is_ok() {
+        *result = next;
     }
 }
 

@@ -209,6 +209,11 @@ pub struct Engine {
     /// Reused lists of right entries and of left tokens to walk.
     pub(crate) candidate_pool: Vec<Vec<crate::rules::network::EntryId>>,
     pub(crate) token_pool: Vec<Vec<TokRef>>,
+    /// While a retraction deletes its fact's tokens: the (group, left token)
+    /// pairs whose group lost its last match, in the order they lost it.
+    /// They are acted on once the fact has left the network (a `not` group's
+    /// new tokens cannot take it then), in that order, as CLIPS does.
+    pub(crate) groups_freed: Option<Vec<(crate::rules::network::JoinId, TokRef)>>,
     /// `load` echoes definitions; `batch*` and `load*` do not.
     echo: bool,
     /// Go on after a CLIPS error, printing it as CLIPS does (`asmplan rules`
@@ -265,6 +270,7 @@ impl Engine {
             scratch: Vec::new(),
             candidate_pool: Vec::new(),
             token_pool: Vec::new(),
+            groups_freed: None,
             echo: false,
             recover: false,
             errors_reported: 0,
@@ -534,7 +540,26 @@ impl Engine {
             }
             let mut parent = None;
             let mut logical_join = None;
+            // The parent each condition is built under, for groups to find
+            // the parent their own joins began from.
+            let mut parents = Vec::with_capacity(disjunct.conditions.len());
             for (c, cond) in disjunct.conditions.iter().enumerate() {
+                parents.push(parent);
+                if cond.group > 0 {
+                    let partner = parent.expect("a group has joins of its own");
+                    let (j, new) = self.net.group_join(parents[c - cond.group], cond, partner);
+                    if new {
+                        marks.push_str("+j");
+                        self.prime_group(j, partner)?;
+                    } else {
+                        marks.push_str("=j");
+                    }
+                    if disjunct.logical == Some(c) {
+                        logical_join = Some(j);
+                    }
+                    parent = Some(j);
+                    continue;
+                }
                 let alpha = match &cond.alpha {
                     Some(spec) => {
                         let (a, new, widened) = self.net.alpha(spec);
@@ -607,10 +632,20 @@ impl Engine {
         self.rule_ids.remove(&name);
         // The joins only this rule used go with it.
         let chain = |net: &Network, last: usize, set: &mut FxHashSet<usize>| {
-            let mut j = Some(last);
-            while let Some(at) = j {
-                set.insert(at);
-                j = net.joins[at].parent;
+            let mut todo = vec![last];
+            while let Some(mut at) = todo.pop() {
+                loop {
+                    if !set.insert(at) {
+                        break;
+                    }
+                    if let Some(partner) = net.joins[at].group_partner {
+                        todo.push(partner);
+                    }
+                    match net.joins[at].parent {
+                        Some(p) => at = p,
+                        None => break,
+                    }
+                }
             }
         };
         let mut retired = FxHashSet::default();
@@ -895,10 +930,11 @@ impl Engine {
                 continue;
             }
             for t in self.net.live_outputs(j) {
-                self.delete_token(t);
+                self.delete_token(t)?;
             }
             self.net.joins[j].blocker.clear();
             self.net.joins[j].blocked.clear();
+            self.net.joins[j].group_lefts.clear();
         }
         self.reset_focus();
         for id in self.facts.ids() {
@@ -1671,151 +1707,179 @@ mod tests {
     use proptest::prelude::*;
 
     /// A field of a generated pattern: one of three symbols, one of three
-    /// variables, or `?`.
+    /// rule variables, a variable local to a `not` or `exists`, or `?`.
     #[derive(Clone, Copy, Debug)]
     enum Field {
         Const(u8),
         Var(u8),
+        Local(u8),
         Wild,
-    }
-
-    #[derive(Clone, Copy, Debug, PartialEq)]
-    enum Ce {
-        Positive,
-        Not,
-        Exists,
     }
 
     #[derive(Clone, Debug)]
     struct Pattern {
-        ce: Ce,
         relation: u8,
         fields: [Field; 2],
     }
 
+    /// A generated CE: a pattern, or `not`/`exists` around one or more CEs
+    /// (several make a group; nested ones a `forall`-like shape).
+    #[derive(Clone, Debug)]
+    enum Item {
+        Pat(Pattern),
+        Not(Vec<Item>),
+        Exists(Vec<Item>),
+    }
+
     fn field() -> impl Strategy<Value = Field> {
         prop_oneof![
-            (0u8..3).prop_map(Field::Const),
-            (0u8..3).prop_map(Field::Var)
+            3 => (0u8..3).prop_map(Field::Const),
+            3 => (0u8..3).prop_map(Field::Var),
+            1 => Just(Field::Wild),
         ]
     }
 
     fn pattern() -> impl Strategy<Value = Pattern> {
-        let ce = prop_oneof![6 => Just(Ce::Positive), 2 => Just(Ce::Not), 1 => Just(Ce::Exists)];
-        (ce, 0u8..3, field(), field()).prop_map(|(ce, relation, a, b)| Pattern {
-            ce,
+        (0u8..3, field(), field()).prop_map(|(relation, a, b)| Pattern {
             relation,
             fields: [a, b],
         })
     }
 
-    /// A rule's patterns, with every variable that a `not` or an `exists`
-    /// would bind first made `?` (a variable bound inside one is local to it,
-    /// and CLIPS refuses its use after).
-    fn rule() -> impl Strategy<Value = Vec<Pattern>> {
-        prop::collection::vec(pattern(), 1..=3).prop_map(|mut ps| {
-            let mut bound = [false; 3];
-            for p in &mut ps {
-                for f in &mut p.fields {
-                    if let Field::Var(v) = *f {
-                        if p.ce != Ce::Positive && !bound[v as usize] {
-                            *f = Field::Wild;
-                        }
-                    }
-                }
-                if p.ce == Ce::Positive {
-                    for f in &p.fields {
-                        if let Field::Var(v) = *f {
-                            bound[v as usize] = true;
-                        }
-                    }
-                }
-            }
-            ps
+    fn item() -> impl Strategy<Value = Item> {
+        let leaf = pattern().prop_map(Item::Pat);
+        leaf.prop_recursive(2, 8, 3, |inner| {
+            let group = prop::collection::vec(inner, 1..=3);
+            prop_oneof![
+                6 => pattern().prop_map(Item::Pat),
+                2 => group.clone().prop_map(Item::Not),
+                1 => group.prop_map(Item::Exists),
+            ]
         })
     }
 
-    fn text(rules: &[Vec<Pattern>]) -> String {
+    /// A rule's CEs. A variable first met inside a `not` or an `exists`
+    /// becomes a local one, named apart from every other (a variable bound
+    /// inside one is local to it, and CLIPS refuses its use after).
+    fn rule() -> impl Strategy<Value = Vec<Item>> {
+        fn scope(items: &mut [Item], bound: &mut [bool; 3], inside: bool, locals: &mut u8) {
+            for item in items {
+                match item {
+                    Item::Pat(p) => {
+                        for f in &mut p.fields {
+                            if let Field::Var(v) = *f {
+                                if !bound[v as usize] {
+                                    if inside {
+                                        *f = Field::Local(*locals);
+                                        *locals += 1;
+                                    } else {
+                                        bound[v as usize] = true;
+                                    }
+                                }
+                            }
+                        }
+                    }
+                    Item::Not(group) | Item::Exists(group) => {
+                        scope(group, &mut bound.clone(), true, locals);
+                    }
+                }
+            }
+        }
+        prop::collection::vec(item(), 1..=3).prop_map(|mut items| {
+            scope(&mut items, &mut [false; 3], false, &mut 0);
+            items
+        })
+    }
+
+    fn item_text(item: &Item) -> String {
         let field = |f: &Field| match f {
             Field::Const(c) => format!("c{c}"),
             Field::Var(v) => format!("?x{v}"),
+            Field::Local(v) => format!("?l{v}"),
             Field::Wild => "?".to_string(),
         };
+        let group = |items: &[Item]| items.iter().map(item_text).collect::<Vec<_>>().join(" ");
+        match item {
+            Item::Pat(p) => format!(
+                "(rel{} {} {})",
+                p.relation,
+                field(&p.fields[0]),
+                field(&p.fields[1])
+            ),
+            Item::Not(items) if items.len() == 1 => format!("(not {})", group(items)),
+            Item::Not(items) => format!("(not (and {}))", group(items)),
+            Item::Exists(items) => format!("(exists {})", group(items)),
+        }
+    }
+
+    fn text(rules: &[Vec<Item>]) -> String {
         let mut out = String::new();
         for (i, r) in rules.iter().enumerate() {
-            out.push_str(&format!("(defrule r{i}"));
-            for p in r {
-                let inner = format!(
-                    "(rel{} {} {})",
-                    p.relation,
-                    field(&p.fields[0]),
-                    field(&p.fields[1])
-                );
-                match p.ce {
-                    Ce::Positive => out.push_str(&format!(" {inner}")),
-                    Ce::Not => out.push_str(&format!(" (not {inner})")),
-                    Ce::Exists => out.push_str(&format!(" (exists {inner})")),
-                }
-            }
-            out.push_str(" =>)\n");
+            let ces: Vec<String> = r.iter().map(item_text).collect();
+            out.push_str(&format!("(defrule r{i} {} =>)\n", ces.join(" ")));
         }
         out
     }
 
+    type Bound = Vec<(String, String)>;
+
     /// Every match of a rule by brute force: each positive pattern against
-    /// every live fact, with the bindings so far; a `not` holds when no fact
-    /// fits, an `exists` when one does (once, however many).
-    fn naive(rule: &[Pattern], facts: &[(u64, String, Vec<String>)]) -> Vec<Vec<u64>> {
-        fn fits(
-            p: &Pattern,
-            fact: &(u64, String, Vec<String>),
-            bound: &mut [Option<String>; 3],
-        ) -> bool {
+    /// every live fact, with the bindings so far; a `not` holds when its CEs
+    /// have no match with those bindings, an `exists` when they have one
+    /// (once, however many).
+    fn naive(rule: &[Item], facts: &[(u64, String, Vec<String>)]) -> Vec<Vec<u64>> {
+        fn fits(p: &Pattern, fact: &(u64, String, Vec<String>), bound: &mut Bound) -> bool {
             if fact.1 != format!("rel{}", p.relation) || fact.2.len() != 2 {
                 return false;
             }
             for (f, v) in p.fields.iter().zip(&fact.2) {
-                match f {
+                let name = match f {
                     Field::Const(c) if *v != format!("c{c}") => return false,
-                    Field::Var(x) => match &bound[*x as usize] {
-                        Some(b) if b != v => return false,
-                        Some(_) => {}
-                        None => bound[*x as usize] = Some(v.clone()),
-                    },
-                    _ => {}
+                    Field::Var(x) => format!("x{x}"),
+                    Field::Local(x) => format!("l{x}"),
+                    _ => continue,
+                };
+                match bound.iter().find(|(n, _)| *n == name) {
+                    Some((_, b)) if b != v => return false,
+                    Some(_) => {}
+                    None => bound.push((name, v.clone())),
                 }
             }
             true
         }
         fn walk(
-            rule: &[Pattern],
+            rule: &[Item],
             facts: &[(u64, String, Vec<String>)],
-            bound: [Option<String>; 3],
+            bound: Bound,
             chosen: Vec<u64>,
             out: &mut Vec<Vec<u64>>,
         ) {
-            let Some((p, rest)) = rule.split_first() else {
+            let Some((item, rest)) = rule.split_first() else {
                 out.push(chosen);
                 return;
             };
-            if p.ce != Ce::Positive {
-                let any = facts.iter().any(|f| fits(p, f, &mut bound.clone()));
-                if any == (p.ce == Ce::Exists) {
-                    walk(rest, facts, bound, chosen, out);
+            match item {
+                Item::Not(group) | Item::Exists(group) => {
+                    let mut inner = Vec::new();
+                    walk(group, facts, bound.clone(), Vec::new(), &mut inner);
+                    if inner.is_empty() == matches!(item, Item::Not(_)) {
+                        walk(rest, facts, bound, chosen, out);
+                    }
                 }
-                return;
-            }
-            for f in facts {
-                let mut b = bound.clone();
-                if fits(p, f, &mut b) {
-                    let mut c = chosen.clone();
-                    c.push(f.0);
-                    walk(rest, facts, b, c, out);
+                Item::Pat(p) => {
+                    for f in facts {
+                        let mut b = bound.clone();
+                        if fits(p, f, &mut b) {
+                            let mut c = chosen.clone();
+                            c.push(f.0);
+                            walk(rest, facts, b, c, out);
+                        }
+                    }
                 }
             }
         }
         let mut out = Vec::new();
-        walk(rule, facts, [None, None, None], Vec::new(), &mut out);
+        walk(rule, facts, Vec::new(), Vec::new(), &mut out);
         out
     }
 
@@ -1824,7 +1888,8 @@ mod tests {
         /// The agenda after every assert and retract is what matching every
         /// rule against the whole fact-list from scratch gives: the Rete
         /// network's incremental bookkeeping (joins, hashed memories, negation,
-        /// deletion) loses and invents nothing.
+        /// deletion, groups under `not` and `exists`) loses and invents
+        /// nothing.
         #[test]
         fn the_agenda_is_what_matching_from_scratch_gives(
             rules in prop::collection::vec(rule(), 1..=4),
@@ -1867,6 +1932,27 @@ mod tests {
                 got.sort();
                 prop_assert_eq!(got, expected, "rules:\n{}", text(&rules));
             }
+        }
+    }
+
+    /// What groups cannot hold yet is refused by name, with the rule's.
+    #[test]
+    fn groups_refuse_what_they_cannot_hold_by_name() {
+        for (rule, what) in [
+            ("(defrule r (exists (or (a) (b))) =>)", "or inside exists"),
+            (
+                "(defrule r (not (and (test (> 1 0)) (a))) =>)",
+                "a test first inside not or exists",
+            ),
+        ] {
+            let mut e = Engine::new(Box::new(BufferIo::default()));
+            let err = e.load_text(rule, false).unwrap_err().to_string();
+            assert!(
+                err.contains(&format!(
+                    "defrule r: {what} is outside asmplan's CLIPS subset"
+                )),
+                "{rule}: {err}"
+            );
         }
     }
 
