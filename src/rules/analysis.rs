@@ -433,9 +433,6 @@ fn negation(
     let tests_only = |rest: &[&Ce]| rest.iter().all(|ce| matches!(ce, Ce::Test(_)));
     match flat.as_slice() {
         [] => return Err(unsupported(rule, "an empty not or exists")),
-        [Ce::Test(_), ..] => {
-            return Err(unsupported(rule, "a test first inside not or exists"));
-        }
         [Ce::Pattern(p), rest @ ..] if tests_only(rest) => {
             if p.address.is_some() {
                 return Err(RuleError::at(
@@ -477,6 +474,10 @@ fn negation(
     }
     let left = scope.names.len();
     let start = conditions.len();
+    if matches!(flat[0], Ce::Test(_)) {
+        // A test first is a join of its own, on the group's left token.
+        conditions.push(top(scope));
+    }
     for ce in flat {
         add_ce(ctx, scope, rule, ce, number, conditions)?;
     }

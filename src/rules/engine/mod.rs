@@ -1940,10 +1940,7 @@ mod tests {
     fn groups_refuse_what_they_cannot_hold_by_name() {
         for (rule, what) in [
             ("(defrule r (exists (or (a) (b))) =>)", "or inside exists"),
-            (
-                "(defrule r (not (and (test (> 1 0)) (a))) =>)",
-                "a test first inside not or exists",
-            ),
+            ("(defrule r (not (and)) =>)", "an empty not or exists"),
         ] {
             let mut e = Engine::new(Box::new(BufferIo::default()));
             let err = e.load_text(rule, false).unwrap_err().to_string();

@@ -58,3 +58,8 @@
 (defrule line-free (order (line ?l)) (not (and (order (id ?o) (line ?l)) (hold ?o))) =>)
 (defrule line-held (order (line ?l)) (exists (order (id ?o) (line ?l)) (hold ?o)) =>)
 (defrule first-free (not (and (hold ?o) (order (id ?o)))) (order (id ?x)) =>)
+
+;; A test first inside a group is a join of its own on the group's left token.
+(defglobal ?*gates-on* = TRUE)
+(defrule gate (order (id ?o)) (not (and (test (eq ?*gates-on* TRUE)) (hold ?o) (part (task ?o)))) =>)
+(defrule big-order (order (id ?o)) (exists (test (> ?o 1)) (hold ?o)) =>)
