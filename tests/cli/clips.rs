@@ -345,6 +345,13 @@ fn groups_under_not_exists_and_forall_print_what_clips_prints() {
         (assert (a))\n(assert (c 1) (c 2) (d 1) (d 2))\n(assert (b) (f 1))\n(retract 1)\n(retract 2)\n\
         (assert (e 2))\n(retract 5)\n(agenda)\n(exit)\n";
     same_bytes(&dir, "groups-or", batch, "");
+    // What `matches` lists for a group: its patterns numbered on, its own
+    // joins' partial matches, and the group as one CE over its patterns.
+    let batch = "(load \"groups.clp\")\n(reset)\n(assert (phase check) (task (id 1)) \
+        (part (task 1) (ok no)) (checked 1) (order (id 2) (line a)) (hold 2))\n\
+        (matches all-tasks-done)\n(matches group-then-pattern)\n(matches nested)\n\
+        (matches not-exists)\n(matches exists-not)\n(matches gate)\n(matches some-checked-good)\n(exit)\n";
+    same_bytes(&dir, "groups-matches", batch, "");
 }
 
 /// The fact-set query functions, with `?f:slot`, against CLIPS 6.30. The

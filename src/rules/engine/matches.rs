@@ -1,6 +1,8 @@
 //! `matches`: what a rule's patterns, its partial matches and its
 //! activations hold, as CLIPS 6.30 prints them.
 
+use rustc_hash::FxHashMap;
+
 use super::Engine;
 use crate::rules::error::{self, RuleError};
 use crate::rules::modules::split_name;
@@ -28,9 +30,11 @@ impl Engine {
         let mut text = String::new();
         let (mut patterns, mut partials) = (0, 0);
         for &last in &self.rules[rule].last_joins {
-            let chain = self.chain(last);
-            for (i, &j) in chain.iter().enumerate() {
-                let items = self.pattern_matches(j);
+            let mut joins = Vec::new();
+            self.spans(last, &mut FxHashMap::default(), &mut joins, &mut 0);
+            let pattern_joins = joins.iter().filter(|(j, _)| !self.is_group(*j));
+            for (i, (j, _)) in pattern_joins.enumerate() {
+                let items = self.pattern_matches(*j);
                 let what = format!("Pattern {}", i + 1);
                 section(
                     detail,
@@ -41,15 +45,15 @@ impl Engine {
                 );
                 patterns += items.len();
             }
-            for (k, &j) in chain.iter().enumerate().skip(1) {
+            for (j, spans) in joins.iter().filter(|(_, spans)| spans[..] != [(1, 1)]) {
                 let items: Vec<String> = self
                     .net
-                    .live_outputs(j)
+                    .live_outputs(*j)
                     .into_iter()
                     .rev()
                     .map(|t| self.basis_text(t))
                     .collect();
-                let what = format!("CEs 1 - {}", k + 1);
+                let what = format!("CEs {}", spans_label(spans));
                 section(
                     detail,
                     &format!("Partial matches for {what}"),
@@ -81,20 +85,50 @@ impl Engine {
         Ok(Value::multi(totals.map(|n| Value::Int(n as i64)).to_vec()))
     }
 
-    /// A disjunct's joins, first CE first.
-    fn chain(&self, last: JoinId) -> Vec<JoinId> {
-        let mut chain = Vec::new();
-        let mut j = Some(last);
-        while let Some(at) = j {
-            chain.push(at);
-            j = self.net.joins[at].parent;
+    fn is_group(&self, j: JoinId) -> bool {
+        self.net.joins[j].group_partner.is_some()
+    }
+
+    /// The joins up to `j`, first CE first, a group's own joins before it,
+    /// each with the CEs its partial matches span as (first pattern, last
+    /// pattern) pairs; `numbered` counts the patterns met so far. A group's
+    /// own joins continue its left token's CEs, one pattern each; the group
+    /// is one CE over all of its patterns.
+    fn spans(
+        &self,
+        j: JoinId,
+        known: &mut FxHashMap<JoinId, Vec<(usize, usize)>>,
+        out: &mut Vec<(JoinId, Vec<(usize, usize)>)>,
+        numbered: &mut usize,
+    ) -> Vec<(usize, usize)> {
+        if let Some(spans) = known.get(&j) {
+            return spans.clone();
         }
-        chain.reverse();
-        chain
+        let join = &self.net.joins[j];
+        let (parent, partner) = (join.parent, join.group_partner);
+        let mut spans = match parent {
+            Some(p) => self.spans(p, known, out, numbered),
+            None => Vec::new(),
+        };
+        match partner {
+            Some(last) => {
+                let first = *numbered + 1;
+                self.spans(last, known, out, numbered);
+                spans.push((first, *numbered));
+            }
+            None => {
+                *numbered += 1;
+                spans.push((*numbered, *numbered));
+            }
+        }
+        known.insert(j, spans.clone());
+        out.push((j, spans.clone()));
+        spans
     }
 
     /// The facts a join's pattern matches, oldest first; a join without a
-    /// pattern (a first `test` CE, or no CE at all) matches once, as `*`.
+    /// pattern first in a rule (a first `test` CE, or no CE at all) matches
+    /// once, as `*`.
     fn pattern_matches(&self, j: JoinId) -> Vec<String> {
         match self.net.joins[j].alpha {
             Some(a) => self.net.alphas[a]
@@ -104,6 +138,8 @@ impl Engine {
                 .filter(|e| e.alive)
                 .map(|e| format!("f-{}", e.fact))
                 .collect(),
+            // A test first inside a group, on a left token, matches nothing.
+            None if self.net.joins[j].parent.is_some() => Vec::new(),
             None => self
                 .net
                 .live_outputs(j)
@@ -112,6 +148,30 @@ impl Engine {
                 .collect(),
         }
     }
+}
+
+/// CLIPS's name for the CEs a partial match spans: `1 - 3` while each is
+/// one pattern, else each CE with its patterns, `1 (P1) , 2 (P2 - P3)`.
+fn spans_label(spans: &[(usize, usize)]) -> String {
+    if spans
+        .iter()
+        .enumerate()
+        .all(|(i, &(a, b))| a == i + 1 && b == a)
+    {
+        return format!("1 - {}", spans.len());
+    }
+    let ces: Vec<String> = spans
+        .iter()
+        .enumerate()
+        .map(|(i, &(a, b))| {
+            if a == b {
+                format!("{} (P{a})", i + 1)
+            } else {
+                format!("{} (P{a} - P{b})", i + 1)
+            }
+        })
+        .collect();
+    ces.join(" , ")
 }
 
 /// One part of the listing: verbose, its heading and items (or " None");
