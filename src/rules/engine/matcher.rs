@@ -670,7 +670,10 @@ impl Engine {
         let mut env = self.take_env();
         self.net.fill_left(&cond, t, &mut env);
         let key = left_key(&cond, &env);
-        if self.net.joins[j].parent.is_some() {
+        // A group keeps its left tokens in `group_lefts` (nothing walks its
+        // left memory: no fact reaches it from the right).
+        let group = matches!(cond.kind, CondKind::NotGroup | CondKind::ExistsGroup);
+        if self.net.joins[j].parent.is_some() && !group {
             self.net.joins[j].left.insert(key, t);
         }
         let result = self.left_activate_with(j, &cond, t, key, &mut env);
