@@ -124,5 +124,38 @@ fn bench_examples(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_workload, bench_taskplan, bench_examples);
+/// 20,000 calls of a generic with four methods (types and a query), and the
+/// same choice made by a deffunction's `if`s, in one run: what dispatch costs.
+fn bench_generics(c: &mut Criterion) {
+    let methods = "(defmethod kind ((?x INTEGER (> ?x 100))) big)\n\
+                   (defmethod kind ((?x INTEGER)) small)\n\
+                   (defmethod kind ((?x FLOAT)) real)\n\
+                   (defmethod kind ((?x LEXEME)) word)\n";
+    let function = "(deffunction kind (?x) (if (and (integerp ?x) (> ?x 100)) then big \
+                    else (if (integerp ?x) then small else (if (floatp ?x) then real else word))))\n";
+    let calls = "(loop-for-count (?i 1 5000) (kind ?i) (kind (* 1.0 ?i)) (kind a) (kind 7))\n";
+    let mut group = c.benchmark_group("rules/generics");
+    group.sample_size(10);
+    for (name, defs) in [
+        ("generic-20000-calls", methods),
+        ("deffunction-20000-calls", function),
+    ] {
+        let program = format!("{defs}{calls}");
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                let mut engine = Engine::new(Box::new(BufferIo::default()));
+                engine.batch(&program).expect("the calls run");
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(
+    benches,
+    bench_workload,
+    bench_taskplan,
+    bench_examples,
+    bench_generics
+);
 criterion_main!(benches);

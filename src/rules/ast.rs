@@ -103,6 +103,10 @@ pub struct Call {
     /// `$?x` arguments are spliced into the call: compiled while
     /// `set-sequence-operator-recognition` was on, as CLIPS decides it then.
     pub splice: bool,
+    /// The name was a deffunction's or a generic's when the call was compiled
+    /// (a generic that overloads a built-in takes only the calls compiled
+    /// after it, as in CLIPS).
+    pub user: bool,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -53,6 +53,9 @@ pub enum Unwound {
     /// and an arithmetic function then finds that argument `arg` (from 1) is not
     /// a number.
     NotANumber { function: String, arg: usize },
+    /// The error came while evaluating the arguments of this deffunction's or
+    /// generic's call.
+    Arguments(String),
 }
 
 /// An error of the rule engine. Boxed: evaluation returns `Result<Value>` at
@@ -150,6 +153,9 @@ impl RuleError {
                 Unwound::Halted(what) => {
                     format!("[PRCCODE4] Execution halted during the actions of {what}.\n")
                 }
+                Unwound::Arguments(what) => {
+                    format!("[PRCCODE6] This error occurred while evaluating arguments for the {what}.\n")
+                }
                 Unwound::NotANumber { function, arg } => format!(
                     "[ARGACCES5] Function {function} expected argument #{arg} to be of type \
                      integer or float\n"
@@ -193,7 +199,7 @@ impl fmt::Display for RuleError {
                     write!(f, " (while firing {what})")?
                 }
                 Unwound::Halted(what) => write!(f, " (in {what})")?,
-                Unwound::NotANumber { .. } => {}
+                Unwound::NotANumber { .. } | Unwound::Arguments(_) => {}
             }
         }
         Ok(())

@@ -326,6 +326,7 @@ fn call(ctx: &mut Ctx, scope: &mut Scope, name: &str, args: &[Sexp], pos: Pos) -
                 pos,
                 op,
                 splice: ctx.settings.sequence_operators,
+                user: users,
             })))
         }
     }

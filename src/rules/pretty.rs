@@ -34,12 +34,11 @@ pub fn echo(form: &Sexp, module: &str, echo: Echo, place: Option<Pos>) -> String
         text: String::new(),
         cut,
         cut_after_list,
+        before: false,
         done: false,
     };
+    out.before = matches!(echo, Echo::Before(_));
     out.construct(form, module, echo == Echo::Whole);
-    if matches!(echo, Echo::Before(_)) && out.text.ends_with('(') {
-        out.text.pop();
-    }
     out.text
 }
 
@@ -50,6 +49,7 @@ pub fn construct(form: &Sexp, module: &str) -> String {
         text: String::new(),
         cut: None,
         cut_after_list: None,
+        before: false,
         done: false,
     };
     out.construct(form, module, false);
@@ -62,6 +62,7 @@ pub fn flat(form: &Sexp) -> String {
         text: String::new(),
         cut: None,
         cut_after_list: None,
+        before: false,
         done: false,
     };
     out.flat(form);
@@ -89,6 +90,8 @@ struct Printer {
     cut: Option<Pos>,
     /// Stop after the list that starts here.
     cut_after_list: Option<Pos>,
+    /// Stop before the `cut` token instead of after it.
+    before: bool,
     done: bool,
 }
 
@@ -111,8 +114,13 @@ impl Printer {
         if self.done {
             return;
         }
+        let at_cut = pos.is_some() && pos == self.cut;
+        if at_cut && self.before {
+            self.done = true;
+            return;
+        }
         self.text.push_str(s);
-        if pos.is_some() && pos == self.cut {
+        if at_cut {
             self.done = true;
         }
     }
@@ -145,6 +153,16 @@ impl Printer {
                 _ => self.flat(name),
             }
             rest = tail;
+        }
+        // A method's index follows its generic's name.
+        if kind == "defmethod" {
+            if let Some((index @ Sexp::Atom(Atom::Value(Value::Int(_)), _), tail)) =
+                rest.split_first()
+            {
+                self.raw(" ");
+                self.flat(index);
+                rest = tail;
+            }
         }
         // A comment after the name stays on the name's line, except a
         // deffunction's, which follows its parameters.
@@ -192,17 +210,35 @@ impl Printer {
                 self.newline(STEP);
             }
         } else {
-            for item in rest {
+            for (k, item) in rest.iter().enumerate() {
                 self.newline(STEP);
-                if kind == "deffunction" {
+                if kind == "defmethod" && k == 0 {
+                    self.parameters(item, STEP);
+                } else if kind == "deffunction" || kind == "defmethod" {
                     self.action(item, STEP);
                 } else {
                     self.flat(item);
                 }
             }
-            if kind == "deffunction" && read_all {
+            if (kind == "deffunction" || kind == "defmethod") && read_all && !rest.is_empty() {
                 self.newline(STEP);
             }
+        }
+        self.token(")", None);
+    }
+
+    /// A method's parameters, one to a line, lined up after the list's `(`.
+    fn parameters(&mut self, list: &Sexp, indent: usize) {
+        let Sexp::List(items, pos) = list else {
+            self.flat(list);
+            return;
+        };
+        self.token("(", Some(*pos));
+        for (k, item) in items.iter().enumerate() {
+            if k > 0 {
+                self.newline(indent + 1);
+            }
+            self.flat(item);
         }
         self.token(")", None);
     }

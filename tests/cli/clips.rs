@@ -354,6 +354,103 @@ fn groups_under_not_exists_and_forall_print_what_clips_prints() {
     same_bytes(&dir, "groups-matches", batch, "");
 }
 
+/// Generic functions against CLIPS 6.30: methods ranked by type, query and
+/// wildcard, the next method, built-ins overloaded, the listing commands,
+/// the call traces, and the errors of defgeneric and defmethod.
+#[test]
+fn generic_functions_print_what_clips_prints() {
+    if !have_clips() {
+        return;
+    }
+    let dir = probes(&["generics"]);
+    let batch = r#"(load "generics.clp")
+(printout t (area 2) " " (area 2 3) " " (area 2.5 2) " " (area square 4) " " (area circle 1 2) crlf)
+(printout t (area triangle) crlf)
+(printout t (total 1 2 3) " " (total 1 -2) " " (total) " " (total a) crlf)
+(printout t (describe 3) "|" (describe 2.5) "|" (describe "s") "|" (describe sym) "|" (describe a b) crlf)
+(printout t (+ 1 2) " " (+ "a" "b" c d) " " (+ x 1 2) " " (plus-old 1 2) crlf)
+(printout t (call-specific-method describe 3 4) crlf)
+(call-specific-method describe 1 a)
+(call-specific-method describe 99 a)
+(countdown 3)
+(reset)
+(run)
+(list-defgenerics)
+(list-defmethods)
+(list-defmethods area)
+(preview-generic area 2 3)
+(preview-generic describe "x")
+(preview-generic total 1 0)
+(ppdefgeneric area)
+(ppdefgeneric total)
+(ppdefmethod area 4)
+(ppdefmethod total 1)
+(ppdefmethod describe 20)
+(printout t (get-defgeneric-list) crlf)
+(printout t (get-defmethod-list area) crlf)
+(printout t (length$ (get-defmethod-list)) crlf)
+(watch generic-functions)
+(watch methods)
+(watch deffunctions)
+(printout t (area 2 3) crlf)
+(printout t (plus-old "x" "y") crlf)
+(unwatch all)
+(defmethod area 2 ((?w NUMBER) (?h NUMBER)) (printout t "new" crlf) (* 2 ?w ?h))
+(defmethod area ((?r NUMBER)) (* 3.14 ?r ?r))
+(printout t (area 1.0 2.0) " " (area 1) crlf)
+(list-defmethods area)
+(undefmethod area 2)
+(undefmethod area 2)
+(list-defmethods area)
+(undefmethod area *)
+(list-defmethods area)
+(printout t (area 1) crlf)
+(undefgeneric area)
+(undefgeneric area)
+(area 1)
+(undefgeneric *)
+(list-defgenerics)
+(call-next-method)
+(override-next-method 1)
+(printout t (next-methodp) crlf)
+(exit)
+"#;
+    same_bytes(&dir, "generics", batch, "");
+    // Each error of a method's definition, with CLIPS's echo, and loading
+    // going on after it; redefinitions under `watch compilations`.
+    let batch = r#"(defmethod m ((?a INTEGER) (?a INTEGER)) 1)
+(defmethod m ((?a INTEGERX)) 1)
+(defmethod m ((?a INTEGER NUMBER)) 1)
+(defmethod m ((?a INTEGER INTEGER)) 1)
+(defmethod m ($?a ?b) 1)
+(defmethod m ((?a (bind ?x 1))) 1)
+(defmethod m ((?a)) 1)
+(defmethod m (?a) (zzz ?a))
+(defmethod m 0 (?a) 1)
+(defmethod m (?a) (+ ?a))
+(defmethod m ((?a NUMBER (> ?a 0) INTEGER)) 1)
+(defmethod assert ((?a STRING)) 1)
+(defmethod + 1 ((?a STRING)) 1)
+(defmethod m 1 ((?a STRING)) 1)
+(defmethod m)
+(defmethod ())
+(defgeneric m 1)
+(deffunction f (?x) 1)
+(defgeneric f)
+(defmethod f ((?x INTEGER)) 1)
+(deffunction m (?x) 1)
+(list-defmethods m)
+(list-defgenerics)
+(watch compilations)
+(build "(defmethod m ((?a STRING)) 2)")
+(build "(defmethod m ((?a SYMBOL)) 3)")
+(build "(defgeneric m)")
+(list-defmethods m)
+(exit)
+"#;
+    same_bytes(&dir, "generics-errors", batch, "");
+}
+
 /// The fact-set query functions, with `?f:slot`, against CLIPS 6.30. The
 /// probe also checks that printout prints each argument as it is evaluated:
 /// a query inside printout that prints comes between the texts around it.

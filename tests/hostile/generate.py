@@ -350,6 +350,11 @@ rules("loop-for-count-huge", "(loop-for-count (?i 1 100000000000) (bind ?x ?i))"
 rules("recursion", "(deffunction f (?n) (f (+ ?n 1)))\n(f 1)", 1, "deeper than")
 rules("recursion-deep-allowed", "(deffunction f (?n) (if (> ?n 0) then (+ 1 (f (- ?n 1))) else 0))\n(printout t (f 9000) crlf)",
       0, "", args=["--max-depth", "10000"])
+rules("generic-recursion", "(defmethod f ((?n INTEGER)) (f (+ ?n 1)))\n(f 1)", 1, "deeper than")
+rules("generic-query-recursion", "(defmethod g ((?x (g ?x))) 1)\n(g 1)", 1, "deeper than")
+rules("generic-override-loop", "(defmethod k ((?x INTEGER)) (override-next-method ?x))\n"
+      "(defmethod k ((?x NUMBER)) (k ?x))\n(k 1)", 1, "deeper than")
+rules("generic-index-huge", "(defmethod m 70000 (?x) 1)", 1, "GENRCPSR6", args=["--strict"])
 rules("multifield-doubling", "(deffacts d (m a))\n(defrule grow ?f <- (m $?x) => (retract ?f) (assert (m $?x $?x)))\n(reset)\n(run)",
       1, "at most|more than")
 # The two heaviest rules cases (a string doubled up to the length limit; three million

@@ -166,9 +166,14 @@ impl Engine {
                 }
                 let mut args = Vec::with_capacity(call.args.len());
                 for a in &call.args {
-                    let v = self
-                        .eval(a, frame)
-                        .map_err(|e| returned_false(e, &call.name, args.len() + 1))?;
+                    let v = self.eval(a, frame).map_err(|e| {
+                        let e = returned_false(e, &call.name, args.len() + 1);
+                        if call.user {
+                            self.arguments_failed(e, &call.name)
+                        } else {
+                            e
+                        }
+                    })?;
                     // $?x spliced into the arguments of create$ and friends.
                     match (a, v) {
                         (Expr::MultiLocal(_), Value::Multi(items))
@@ -182,8 +187,13 @@ impl Engine {
                         return Ok(Value::Void);
                     }
                 }
-                if let Some(f) = self.functions.get(&call.name).cloned() {
-                    return self.call_function(&f, args).map_err(|e| e.or_at(call.pos));
+                if call.user {
+                    if let Some(f) = self.functions.get(&call.name).cloned() {
+                        return self.call_function(&f, args).map_err(|e| e.or_at(call.pos));
+                    }
+                    if let Some(g) = self.generics.get(&call.name).cloned() {
+                        return self.call_generic(g, args).map_err(|e| e.or_at(call.pos));
+                    }
                 }
                 self.builtin(&call.name, args)
                     .map_err(|e| e.or_at(call.pos))
@@ -535,7 +545,16 @@ impl Engine {
         }
         frame.resize(f.frame.max(frame.len()), Value::Void);
         self.depth += 1;
+        self.evaluation_depth += 1;
+        let traced = self.watch.deffunctions;
+        if traced {
+            self.trace_call("DFN >>", &f.name, &args);
+        }
         let result = self.sequence(&f.body, &mut frame);
+        if traced {
+            self.trace_call("DFN <<", &f.name, &args);
+        }
+        self.evaluation_depth -= 1;
         self.depth -= 1;
         let value = result.map_err(|mut e| {
             if e.is_recoverable() {
@@ -545,6 +564,23 @@ impl Engine {
             e
         })?;
         Ok(self.returning.take().unwrap_or(value))
+    }
+
+    /// An error while the arguments of a deffunction's or a generic's call were
+    /// evaluated: CLIPS names the call it was evaluating them for.
+    #[cold]
+    fn arguments_failed(&self, mut e: RuleError, name: &str) -> RuleError {
+        let what = if self.functions.contains_key(name) {
+            "deffunction"
+        } else if self.generics.get(name).is_some() {
+            "generic function"
+        } else {
+            return e;
+        };
+        if e.is_recoverable() {
+            e.trail.push(Unwound::Arguments(format!("{what} {name}")));
+        }
+        e
     }
 
     /// `retract` of indices or addresses.
@@ -619,7 +655,8 @@ fn returned_false(mut e: RuleError, function: &str, arg: usize) -> RuleError {
     );
     if numeric
         && e.is_recoverable()
-        && matches!(e.trail.last(), Some(Unwound::Halted(w)) if w.starts_with("deffunction"))
+        && matches!(e.trail.last(), Some(Unwound::Halted(w))
+            if w.starts_with("deffunction") || w.starts_with("generic function"))
     {
         e.trail.push(Unwound::NotANumber {
             function: function.to_string(),
@@ -638,8 +675,5 @@ fn set(frame: &mut Vec<Value>, slot: usize, v: Value) {
 
 /// Functions whose multifield arguments are spliced into their argument list.
 fn splices(name: &str) -> bool {
-    matches!(
-        name,
-        "create$" | "str-cat" | "sym-cat" | "insert$" | "replace$"
-    )
+    matches!(name, "create$" | "insert$" | "replace$")
 }

@@ -480,7 +480,17 @@ pub const BUILTINS: &[Builtin] = &[
         call: |_e, name, a| {
             Ok({
                 let mut s = String::new();
-                for v in a {
+                for (k, v) in a.iter().enumerate() {
+                    if let Value::Multi(_) = v {
+                        return Err(RuleError::new(
+                            "ARGACCES5",
+                            format!(
+                                "Function {name} expected argument #{} to be of type string, \
+                                 instance name, symbol, float, or integer",
+                                k + 1
+                            ),
+                        ));
+                    }
                     s.push_str(&v.display().to_string());
                 }
                 if name == "str-cat" {
@@ -1441,6 +1451,7 @@ pub const BUILTINS: &[Builtin] = &[
             "list-deffacts",
             "list-defglobals",
             "list-deffunctions",
+            "list-defgenerics",
         ],
         arity: Arity::Between(0, 1),
         call: |e, name, a| {
@@ -1460,6 +1471,108 @@ pub const BUILTINS: &[Builtin] = &[
             let text = listing(e, a.first().is_some_and(is_star), lists, kind, plural);
             e.router.io.write("wdisplay", &text);
             Ok(Value::Void)
+        },
+    },
+    Builtin {
+        names: &["ppdefgeneric"],
+        arity: Arity::Exactly(1),
+        call: |e, name, a| {
+            let generic = text(name, &a[0])?;
+            e.ppdefgeneric(&generic)?;
+            Ok(Value::Void)
+        },
+    },
+    Builtin {
+        names: &["ppdefmethod"],
+        arity: Arity::Exactly(2),
+        call: |e, name, a| {
+            let generic = text(name, &a[0])?;
+            let index = int(name, &a[1])?;
+            e.ppdefmethod(&generic, index)?;
+            Ok(Value::Void)
+        },
+    },
+    Builtin {
+        names: &["list-defmethods"],
+        arity: Arity::Between(0, 1),
+        call: |e, name, a| {
+            let generic = a.first().map(|v| text(name, v)).transpose()?;
+            e.list_defmethods(generic.as_deref())?;
+            Ok(Value::Void)
+        },
+    },
+    Builtin {
+        names: &["get-defgeneric-list"],
+        arity: Arity::Between(0, 1),
+        call: |e, name, a| {
+            let mut names = Vec::new();
+            for m in module_scope(e, name, a.first())? {
+                names.extend(
+                    e.construct_names_in("defgeneric", m)
+                        .iter()
+                        .map(|n| Value::sym(n)),
+                );
+            }
+            Ok(Value::multi(names))
+        },
+    },
+    Builtin {
+        names: &["get-defmethod-list"],
+        arity: Arity::Between(0, 1),
+        call: |e, name, a| {
+            let generic = a.first().map(|v| text(name, v)).transpose()?;
+            e.defmethod_list(generic.as_deref())
+        },
+    },
+    Builtin {
+        names: &["preview-generic"],
+        arity: Arity::AtLeast(1),
+        call: |e, name, a| {
+            let generic = text(name, &a[0])?;
+            e.preview_generic(&generic, a[1..].to_vec())?;
+            Ok(Value::Void)
+        },
+    },
+    Builtin {
+        names: &["undefgeneric"],
+        arity: Arity::Exactly(1),
+        call: |e, name, a| {
+            let generic = text(name, &a[0])?;
+            e.undefgeneric(&generic)?;
+            Ok(Value::Void)
+        },
+    },
+    Builtin {
+        names: &["undefmethod"],
+        arity: Arity::Exactly(2),
+        call: |e, name, a| {
+            let generic = text(name, &a[0])?;
+            e.undefmethod(&generic, &a[1])?;
+            Ok(Value::Void)
+        },
+    },
+    Builtin {
+        names: &["call-next-method"],
+        arity: Arity::Exactly(0),
+        call: |e, _name, _a| e.call_next_method(None),
+    },
+    Builtin {
+        names: &["override-next-method"],
+        arity: Arity::AtLeast(0),
+        call: |e, _name, a| e.call_next_method(Some(a.to_vec())),
+    },
+    Builtin {
+        names: &["next-methodp"],
+        arity: Arity::Exactly(0),
+        call: |e, _name, _a| Ok(Value::bool(e.next_methodp()?)),
+    },
+    Builtin {
+        names: &["call-specific-method"],
+        arity: Arity::AtLeast(2),
+        call: |e, name, a| {
+            let generic = text(name, &a[0])?;
+            let index = int(name, &a[1])?;
+            e.call_specific_method(&generic, index, a[2..].to_vec())
         },
     },
     Builtin {
@@ -1577,8 +1690,11 @@ fn math(
 
 /// Calls the function `name`, a deffunction or a built-in, as a call in a rule would.
 fn call_by_name(e: &mut Engine, name: &str, args: Vec<Value>) -> Result<Value> {
-    match e.functions.get(name).cloned() {
-        Some(f) => e.call_function(&f, args),
+    if let Some(f) = e.functions.get(name).cloned() {
+        return e.call_function(&f, args);
+    }
+    match e.generics.get(name).cloned() {
+        Some(g) => e.call_generic(g, args),
         None => e.builtin(name, args),
     }
 }

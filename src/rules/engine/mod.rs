@@ -9,6 +9,7 @@
 
 pub mod actions;
 pub mod functions;
+pub mod generics;
 pub mod matcher;
 pub mod matches;
 mod modules;
@@ -81,6 +82,10 @@ pub struct Watch {
     pub compilations: bool,
     pub focus: bool,
     pub statistics: bool,
+    /// Calls of deffunctions, generics and methods (`DFN >>`, `GNC >>`, `MTH >>`).
+    pub deffunctions: bool,
+    pub generics: bool,
+    pub methods: bool,
 }
 
 /// What `(watch statistics)` reports after a run: the rules fired, and the
@@ -175,6 +180,8 @@ pub struct Engine {
     /// The deffunctions' names in definition order (for `list-deffunctions`).
     /// Deffunction names in definition order, with their modules.
     function_order: Vec<(Rc<str>, usize)>,
+    /// Defgenerics and their methods ([`generics`]).
+    pub(crate) generics: generics::Generics,
     /// Defglobals: name, initial value and module, in definition order.
     globals: Vec<(Rc<str>, Expr, usize)>,
     pub(crate) global_values: FxHashMap<Rc<str>, Value>,
@@ -194,6 +201,9 @@ pub struct Engine {
     /// Set by `return` until the enclosing function or rule sees it.
     pub(crate) returning: Option<Value>,
     pub(crate) depth: usize,
+    /// CLIPS's evaluation depth, which `watch` traces print (`ED:2`): one more
+    /// inside each deffunction, generic and rule's actions.
+    pub(crate) evaluation_depth: usize,
     /// Nesting of [`Engine::eval`] (see `actions::MAX_EVAL_DEPTH`).
     pub(crate) eval_depth: usize,
     /// Loop iterations and function calls so far ([`Limits::max_steps`]).
@@ -246,6 +256,7 @@ impl Engine {
             deffacts: Vec::new(),
             functions: FxHashMap::default(),
             function_order: Vec::new(),
+            generics: generics::Generics::default(),
             globals: Vec::new(),
             global_values: FxHashMap::default(),
             watch: Watch {
@@ -258,6 +269,7 @@ impl Engine {
             fact_duplication: false,
             settings: Settings::default(),
             halted: false,
+            evaluation_depth: 0,
             resetting: false,
             returning: None,
             depth: 0,
@@ -747,8 +759,13 @@ impl Engine {
         compile(&mut ctx)
     }
 
+    /// The deffunctions' and the generics' names.
     fn function_names(&self) -> Vec<Rc<str>> {
-        self.functions.keys().cloned().collect()
+        self.functions
+            .keys()
+            .chain(self.generics.names())
+            .cloned()
+            .collect()
     }
 
     // ------------------------------------------------------------ running
@@ -813,6 +830,7 @@ impl Engine {
             let saved_bind = std::mem::replace(&mut self.support.firing, logical);
             self.focus.returned = false;
             let mut result = Ok(());
+            self.evaluation_depth += 1;
             for e in rhs.iter() {
                 if let Err(e) = self.eval(e, &mut frame) {
                     let mut e = e;
@@ -831,6 +849,7 @@ impl Engine {
                     break;
                 }
             }
+            self.evaluation_depth -= 1;
             self.support.firing = saved_bind;
             self.returning = None;
             result?;
@@ -890,6 +909,12 @@ impl Engine {
                 .iter()
                 .filter(|(_, _, m)| *m == current)
                 .map(|(n, _, _)| n.clone())
+                .collect(),
+            "defgeneric" => self
+                .generics
+                .names()
+                .filter(|n| self.generics.get(n).is_some_and(|g| g.module == current))
+                .cloned()
                 .collect(),
             "deffunction" => self
                 .function_order
@@ -988,11 +1013,16 @@ impl Engine {
                     compilations: on,
                     focus: on,
                     statistics: on,
+                    deffunctions: on,
+                    generics: on,
+                    methods: on,
                 };
             }
             "statistics" => self.watch.statistics = on,
-            "globals" | "deffunctions" | "generic-functions" | "methods" | "instances"
-            | "slots" | "messages" | "message-handlers" => {}
+            "deffunctions" => self.watch.deffunctions = on,
+            "generic-functions" => self.watch.generics = on,
+            "methods" => self.watch.methods = on,
+            "globals" | "instances" | "slots" | "messages" | "message-handlers" => {}
             other => {
                 return Err(RuleError::new(
                     "ARGACCES2",
@@ -1208,11 +1238,14 @@ impl Engine {
                         return Err(e);
                     }
                     // CLIPS names the construct before parsing it, except when it
-                    // refuses a redefinition, which it checks first.
+                    // refuses a redefinition, which it checks first, or finds no
+                    // name; defgeneric and defmethod have named theirs already.
                     let kind = construct.head().unwrap_or("");
-                    if self.echo && !self.watch.compilations && e.id != "CSTRCPSR4" {
+                    let named = !matches!(e.id, "CSTRCPSR4" | "CSTRCPSR2")
+                        && !matches!(kind, "defgeneric" | "defmethod");
+                    if self.echo && !self.watch.compilations && named {
                         self.print_mark(kind);
-                    } else if self.echo && e.id != "CSTRCPSR4" {
+                    } else if self.echo && named {
                         let name = construct
                             .list()
                             .and_then(|l| l.get(1))
@@ -1397,6 +1430,33 @@ impl Engine {
             .and_then(Sexp::symbol)
             .unwrap_or("")
             .to_string();
+        if matches!(
+            head,
+            "deftemplate"
+                | "deffacts"
+                | "defrule"
+                | "deffunction"
+                | "defgeneric"
+                | "defmethod"
+                | "defmodule"
+        ) && items.get(1).and_then(Sexp::symbol).is_none()
+        {
+            // A method's construct is its generic's.
+            let kind = if head == "defmethod" {
+                "defgeneric"
+            } else {
+                head
+            };
+            let echo = items.get(1).map_or(crate::rules::error::Echo::Whole, |f| {
+                crate::rules::error::Echo::Token(f.pos())
+            });
+            return Err(RuleError::at(
+                pos,
+                "CSTRCPSR2",
+                format!("Missing name for {kind} construct"),
+            )
+            .echo(echo));
+        }
         // `M::name` defines the construct in M, which becomes the current module.
         let (module, bare) = split_name(&name);
         if let (Some(m), false) = (module, matches!(head, "defmodule" | "defglobal")) {
@@ -1458,6 +1518,8 @@ impl Engine {
             }
             "defrule" => self.define_rule(items, pos)?,
             "deffunction" => self.define_function(items, pos)?,
+            "defgeneric" => self.define_generic(items, pos)?,
+            "defmethod" => self.define_method(items, pos)?,
             "defglobal" => {
                 let mut i = 1;
                 if let Some(m) = items.get(1).and_then(Sexp::symbol) {
@@ -1519,7 +1581,7 @@ impl Engine {
                     "EXPRNPSR3",
                     format!("Missing function declaration for {head}."),
                 )
-                .hint("COOL (defclass, definstances, defmessage-handler, defgeneric, defmethod) is outside asmplan's CLIPS subset"))
+                .hint("COOL (defclass, definstances, defmessage-handler) is outside asmplan's CLIPS subset"))
             }
         }
         if !self.checking_only
@@ -1576,6 +1638,8 @@ impl Engine {
             "deftemplate" => "%",
             "deffacts" => "$",
             "deffunction" => "!",
+            "defgeneric" => "^",
+            "defmethod" => "&",
             "defglobal" => ":",
             _ => "+",
         };
@@ -1605,6 +1669,16 @@ impl Engine {
                 "Syntax Error: deffunction needs a parameter list",
             )
         })?;
+        if self.generics.get(name).is_some() {
+            let mut e = RuleError::at(
+                pos,
+                "DFFNXPSR3",
+                "Deffunctions are not allowed to replace generic functions.",
+            )
+            .echo(crate::rules::error::Echo::Token(items[at].pos()));
+            e.phase = crate::rules::error::Phase::Counted;
+            return Err(e);
+        }
         let mut scope = Scope::default();
         let mut rest = false;
         for p in params {
@@ -1696,7 +1770,14 @@ fn default_value(multi: bool, values: Vec<Value>) -> Value {
 fn is_construct(head: &str) -> bool {
     matches!(
         head,
-        "deftemplate" | "deffacts" | "defrule" | "deffunction" | "defglobal" | "defmodule"
+        "deftemplate"
+            | "deffacts"
+            | "defrule"
+            | "deffunction"
+            | "defglobal"
+            | "defmodule"
+            | "defgeneric"
+            | "defmethod"
     )
 }
 
