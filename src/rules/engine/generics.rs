@@ -939,20 +939,18 @@ impl Engine {
         args: Rc<[Value]>,
     ) -> Result<Value> {
         let method = generic.methods[position].clone();
-        let traced = self.watch.methods;
+        if !self.watch.methods {
+            return self.run_method_body(generic, position, &method, args);
+        }
         let label = format!(
             "{}:#{}{} ",
             generic.name,
             if method.system { "SYS" } else { "" },
             method.index
         );
-        if traced {
-            self.trace_call("MTH >>", &label, &args);
-        }
+        self.trace_call("MTH >>", &label, &args);
         let result = self.run_method_body(generic, position, &method, args.clone());
-        if traced {
-            self.trace_call("MTH <<", &label, &args);
-        }
+        self.trace_call("MTH <<", &label, &args);
         result
     }
 
