@@ -529,16 +529,7 @@ impl Engine {
             )
             .hint(format!("got {}", args.len())));
         }
-        self.step()?;
-        if self.depth >= self.limits.max_depth {
-            return Err(RuleError::new(
-                "",
-                format!(
-                    "deffunction {} nested deeper than {} calls; is the recursion unbounded?",
-                    f.name, self.limits.max_depth
-                ),
-            ));
-        }
+        self.enter_call(|| format!("deffunction {}", f.name))?;
         let mut frame = args[..f.required].to_vec();
         if f.rest {
             frame.push(Value::multi(args[f.required..].to_vec()));
@@ -581,6 +572,23 @@ impl Engine {
             e.trail.push(Unwound::Arguments(format!("{what} {name}")));
         }
         e
+    }
+
+    /// Counts a call of a deffunction or a method as a step, and refuses it
+    /// past [`super::Limits::max_depth`] nested calls (`what` names it then).
+    pub(crate) fn enter_call(&mut self, what: impl FnOnce() -> String) -> Result<()> {
+        self.step()?;
+        if self.depth >= self.limits.max_depth {
+            return Err(RuleError::new(
+                "",
+                format!(
+                    "{} nested deeper than {} calls; is the recursion unbounded?",
+                    what(),
+                    self.limits.max_depth
+                ),
+            ));
+        }
+        Ok(())
     }
 
     /// `retract` of indices or addresses.

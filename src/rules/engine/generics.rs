@@ -964,16 +964,7 @@ impl Engine {
         if method.system {
             return self.builtin(&generic.name, args.to_vec());
         }
-        self.step()?;
-        if self.depth >= self.limits.max_depth {
-            return Err(RuleError::new(
-                "",
-                format!(
-                    "generic function {} nested deeper than {} calls; is the recursion unbounded?",
-                    generic.name, self.limits.max_depth
-                ),
-            ));
-        }
+        self.enter_call(|| format!("generic function {}", generic.name))?;
         let mut frame = method_frame(method, &args);
         let name = generic.name.clone();
         self.generics.running.push(Running {
@@ -1081,18 +1072,30 @@ impl Engine {
         Ok(())
     }
 
-    /// `(list-defmethods [name])`.
-    pub(crate) fn list_defmethods(&mut self, name: Option<&str>) -> Result<()> {
-        let generics: Vec<Rc<Generic>> = match name {
-            Some(n) => vec![self.generic_named(n, "list-defmethods")?],
-            None => self
+    /// The generic `name`, or without one every generic (of `module`, if given)
+    /// in list order.
+    fn listed(
+        &self,
+        name: Option<&str>,
+        function: &str,
+        module: Option<usize>,
+    ) -> Result<Vec<Rc<Generic>>> {
+        match name {
+            Some(n) => Ok(vec![self.generic_named(n, function)?]),
+            None => Ok(self
                 .generics
                 .order
                 .iter()
                 .filter_map(|n| self.generics.get(n).cloned())
-                .filter(|g| g.module == self.templates.current)
-                .collect(),
-        };
+                .filter(|g| module.is_none_or(|m| g.module == m))
+                .collect()),
+        }
+    }
+
+    /// `(list-defmethods [name])`.
+    pub(crate) fn list_defmethods(&mut self, name: Option<&str>) -> Result<()> {
+        let module = self.templates.current;
+        let generics = self.listed(name, "list-defmethods", Some(module))?;
         let mut text = String::new();
         let mut count = 0;
         for (k, g) in generics.iter().enumerate() {
@@ -1114,15 +1117,7 @@ impl Engine {
 
     /// `(get-defmethod-list [name])`: name and index of each method.
     pub(crate) fn defmethod_list(&self, name: Option<&str>) -> Result<Value> {
-        let generics: Vec<Rc<Generic>> = match name {
-            Some(n) => vec![self.generic_named(n, "get-defmethod-list")?],
-            None => self
-                .generics
-                .order
-                .iter()
-                .filter_map(|n| self.generics.get(n).cloned())
-                .collect(),
-        };
+        let generics = self.listed(name, "get-defmethod-list", None)?;
         let mut items = Vec::new();
         for g in generics {
             for m in &g.methods {
