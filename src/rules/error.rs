@@ -24,6 +24,8 @@ pub enum Phase {
     /// While evaluating.
     #[default]
     Run,
+    /// While evaluating, by one of the messages CLIPS opens with a blank line.
+    RunSpaced,
 }
 
 /// How much of a construct CLIPS echoes after `ERROR:` (what it had read when it
@@ -35,6 +37,9 @@ pub enum Echo {
     AtPlace,
     /// Up to and including the token that starts at this place (a list's `(`).
     Token(Pos),
+    /// As `Token`, and the space CLIPS lays out after that token before it
+    /// reads the next (an attribute's value that it then refuses).
+    TokenSpace(Pos),
     /// Up to the list that starts at this place: the line break and indent
     /// laid out before it, not its `(`.
     Before(Pos),
@@ -144,7 +149,7 @@ impl RuleError {
     /// errors, and the halt line after an error in a rule's actions.
     pub fn clips_text(&self) -> String {
         let mut text = String::new();
-        if self.phase == Phase::Parse {
+        if matches!(self.phase, Phase::Parse | Phase::RunSpaced) {
             text.push('\n');
         }
         text.push_str(&format!("[{}] {}\n", self.id, self.message));

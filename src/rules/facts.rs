@@ -8,6 +8,7 @@ use std::rc::Rc;
 use rustc_hash::FxHashMap;
 
 use super::ast::Expr;
+use super::constraints::Constraints;
 use super::error::{Result, RuleError};
 use super::modules::{split_name, Kind, Module};
 use super::value::Value;
@@ -28,11 +29,8 @@ pub struct SlotDef {
     pub name: Rc<str>,
     pub multi: bool,
     pub default: SlotDefault,
-    /// `(type ...)`; empty = any.
-    pub types: Vec<String>,
-    /// `(allowed-symbols ...)`, `(allowed-values ...)` and friends; empty = any.
-    pub allowed: Vec<Value>,
-    pub range: Option<(Option<f64>, Option<f64>)>,
+    /// `type`, `allowed-...`, `range` and `cardinality`.
+    pub constraints: Constraints,
 }
 
 impl SlotDef {
@@ -41,114 +39,38 @@ impl SlotDef {
             name: Rc::from(name),
             multi,
             default: SlotDefault::Derive,
-            types: Vec::new(),
-            allowed: Vec::new(),
-            range: None,
+            constraints: Constraints::default(),
         }
     }
 
-    /// The ?DERIVE default of CLIPS: the first allowed value, else a value
-    /// of the first allowed type, else `nil`.
-    pub fn derived(&self) -> Value {
-        if self.multi {
-            return Value::multi(Vec::new());
-        }
-        if let Some(v) = self.allowed.first() {
-            return v.clone();
-        }
-        if let Some((Some(lo), _)) = self.range {
-            return if self.types.iter().any(|t| t == "FLOAT")
-                && !self.types.iter().any(|t| t == "INTEGER")
-            {
-                Value::Float(lo)
-            } else {
-                Value::Int(lo as i64)
-            };
-        }
-        match self.types.first().map(String::as_str) {
-            Some("STRING") => Value::string(""),
-            Some("INTEGER") => Value::Int(0),
-            Some("FLOAT") => Value::Float(0.0),
-            Some("NUMBER") => Value::Int(0),
-            _ => Value::sym("nil"),
-        }
+    /// The ?DERIVE default of CLIPS (see [`Constraints::derived`]).
+    pub fn derived(&self) -> Result<Value> {
+        self.constraints.derived(self.multi)
     }
 
     /// Which of the slot's constraints a value breaks, in the words CLIPS ends
-    /// its CSTRNCHK1 messages with ("does not match the allowed types for slot x").
+    /// its CSTRNCHK1 messages with ("does not match the allowed types for
+    /// slot x."), with asmplan's own error for it.
     pub fn violated(&self, template: &str, value: &Value) -> Option<(String, RuleError)> {
-        let e = self.check(template, value).err()?;
-        let why = if e.message.contains("its type is") {
-            "does not match the allowed types".to_string()
-        } else if e.message.contains("out of range") {
-            let bound = |b: Option<f64>| match b {
-                Some(x) if x.fract() == 0.0 && x.abs() < 1e15 => format!("{}", x as i64),
-                Some(x) => Value::Float(x).written().to_string(),
-                None => "?VARIABLE".to_string(),
-            };
-            let (lo, hi) = self.range.unwrap_or_default();
+        let violation = self.constraints.check(value)?;
+        let why = self.constraints.explain(violation, &self.name);
+        let e = RuleError::new(
+            "CSTRNCHK1",
             format!(
-                "does not fall in the allowed range {} to {}",
-                bound(lo),
-                bound(hi)
-            )
-        } else {
-            "does not match the allowed values".to_string()
-        };
-        Some((format!("{why} for slot {}.", self.name), e))
+                "slot {} of deftemplate {template} does not allow {}: it {why}",
+                self.name,
+                value.written()
+            ),
+        );
+        Some((why, e))
     }
 
     /// Check a value against the slot's constraints (CLIPS's CSTRNCHK).
     pub fn check(&self, template: &str, value: &Value) -> Result<()> {
-        for v in value.fields() {
-            let type_ok = self.types.is_empty()
-                || self.types.iter().any(|t| match t.as_str() {
-                    "SYMBOL" => matches!(v, Value::Symbol(_)),
-                    "STRING" => matches!(v, Value::Str(_)),
-                    "LEXEME" => v.lexeme().is_some(),
-                    "INTEGER" => matches!(v, Value::Int(_)),
-                    "FLOAT" => matches!(v, Value::Float(_)),
-                    "NUMBER" => v.is_number(),
-                    "FACT-ADDRESS" => matches!(v, Value::Fact(_)),
-                    _ => true,
-                });
-            if !type_ok {
-                return Err(RuleError::new(
-                    "CSTRNCHK1",
-                    format!(
-                        "slot {} of deftemplate {template} does not allow {} ({}); its type is {}",
-                        self.name,
-                        v.written(),
-                        v.type_name(),
-                        self.types.join(" ")
-                    ),
-                ));
-            }
-            let same_kind = |a: &Value| std::mem::discriminant(a) == std::mem::discriminant(&v);
-            if self.allowed.iter().any(same_kind) && !self.allowed.contains(&v) {
-                return Err(RuleError::new(
-                    "CSTRNCHK1",
-                    format!(
-                        "slot {} of deftemplate {template} does not allow {}",
-                        self.name,
-                        v.written()
-                    ),
-                ));
-            }
-            if let (Some((lo, hi)), Some(x)) = (self.range, v.as_number()) {
-                if lo.is_some_and(|lo| x < lo) || hi.is_some_and(|hi| x > hi) {
-                    return Err(RuleError::new(
-                        "CSTRNCHK1",
-                        format!(
-                            "slot {} of deftemplate {template}: {} is out of range",
-                            self.name,
-                            v.written()
-                        ),
-                    ));
-                }
-            }
+        match self.violated(template, value) {
+            None => Ok(()),
+            Some((_, e)) => Err(e),
         }
-        Ok(())
     }
 }
 

@@ -31,6 +31,7 @@ pub mod alpha_index;
 pub mod analysis;
 pub mod ast;
 pub mod clib_rand;
+pub mod constraints;
 pub mod engine;
 pub mod error;
 pub mod facts;

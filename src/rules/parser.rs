@@ -9,6 +9,7 @@ use super::ast::{
     Arity, Call, Ce, Expr, FactSpec, Field, Op, Pattern, PatternPart, Query, QueryKind, RuleAst,
     Target, Term, TermKind,
 };
+use super::constraints::{self, Constraints, Parsed, Violation};
 use super::error::{Echo, Phase, Pos, Result, RuleError};
 use super::facts::{SlotDef, SlotDefault, Template, Templates};
 use super::lexer::{Atom, Sexp};
@@ -432,14 +433,21 @@ pub fn fact_spec(ctx: &mut Ctx, scope: &mut Scope, form: &Sexp) -> Result<FactSp
                         format!("Invalid slot {slot_name} not defined in corresponding deftemplate {name}"),
                     )
                 })?;
-                if !template.slots[slot].multi && parts.len() != 2 {
+                let single = !template.slots[slot].multi;
+                let values = exprs(ctx, scope, &parts[1..])?;
+                // CLIPS refuses, as it reads it, what cannot be one field.
+                let many = match values.as_slice() {
+                    [Expr::MultiLocal(_)] => true,
+                    [one] => Constraints::only_multifield(one),
+                    _ => true,
+                };
+                if single && many {
                     return Err(RuleError::at(
                         pair.pos(),
-                        "TMPLTRHS1",
-                        format!("slot {slot_name} of {name} is a single-field slot; give it exactly one value"),
+                        "TMPLTDEF2",
+                        format!("The single field slot {slot_name} can only contain a single field value."),
                     ));
                 }
-                let values = exprs(ctx, scope, &parts[1..])?;
                 if ctx.settings.static_checks {
                     let def = ctx.templates.list[id].slots.get(slot);
                     check_literal(def, name, &values)
@@ -495,7 +503,15 @@ fn check_literal(def: Option<&SlotDef>, template: &str, values: &[Expr]) -> Resu
 
 // ---------------------------------------------------------------- constructs
 
-pub fn deftemplate(form: &[Sexp], pos: Pos) -> Result<Template> {
+/// A deftemplate. `functions` says which names are deffunctions or generics;
+/// `eval` evaluates a slot's `default` expressions, once, as CLIPS does when
+/// it reads them.
+pub fn deftemplate(
+    form: &[Sexp],
+    pos: Pos,
+    functions: &dyn Fn(&str) -> bool,
+    eval: &mut dyn FnMut(&Expr) -> Result<Value>,
+) -> Result<Template> {
     let name = form
         .get(1)
         .and_then(Sexp::symbol)
@@ -530,100 +546,74 @@ pub fn deftemplate(form: &[Sexp], pos: Pos) -> Result<Template> {
             ));
         }
         let mut slot = SlotDef::new(slot_name, multi);
+        let mut parsed = Parsed::default();
+        let mut default: Option<(&Sexp, bool)> = None;
         for attr in &parts[2..] {
             let values = attr
                 .list()
-                .ok_or_else(|| syntax(attr.pos(), "slot attribute"))?;
-            let literals = || -> Result<Vec<Value>> {
-                values[1..]
-                    .iter()
-                    .map(|v| match v {
-                        Sexp::Atom(Atom::Value(v), _) => Ok(v.clone()),
-                        other => Err(syntax(other.pos(), "slot attribute (expected constants)")),
-                    })
-                    .collect()
+                .ok_or_else(|| syntax(attr.pos(), "deftemplate").echo(Echo::Token(attr.pos())))?;
+            let head = values.first();
+            let Some(name) = head.and_then(Sexp::symbol) else {
+                let at = head.map_or(attr.pos(), Sexp::pos);
+                return Err(syntax(at, "deftemplate").echo(Echo::Token(at)));
             };
-            match attr.head() {
-                Some("type") => {
-                    slot.types = values[1..]
-                        .iter()
-                        .filter_map(|v| v.symbol().map(str::to_string))
-                        .collect();
-                    slot.types.retain(|t| t != "?VARIABLE");
-                }
-                Some("default") => {
-                    let keyword = match values.get(1) {
-                        Some(Sexp::Atom(Atom::Var(v), _)) if values.len() == 2 => Some(v.as_str()),
-                        _ => None,
-                    };
-                    slot.default = match keyword {
-                        Some("NONE") => SlotDefault::Required,
-                        Some("DERIVE") => SlotDefault::Derive,
-                        _ => {
-                            let mut templates = Templates::default();
-                            let mut ctx = Ctx {
-                                templates: &mut templates,
-                                builtin: |_| Some(Arity::Own),
-                                functions: &|_| true,
-                                settings: Settings::default(),
-                                strict: true,
-                                what: "a default",
-                            };
-                            let exprs = exprs(&mut ctx, &mut Scope::default(), &values[1..])?;
-                            SlotDefault::Dynamic(exprs)
-                        }
-                    };
-                    // Constant defaults need no evaluation.
-                    if let SlotDefault::Dynamic(e) = &slot.default {
-                        if e.iter().all(|e| matches!(e, Expr::Const(_))) {
-                            let vals = e
-                                .iter()
-                                .map(|e| {
-                                    if let Expr::Const(v) = e {
-                                        v.clone()
-                                    } else {
-                                        unreachable!()
-                                    }
-                                })
-                                .collect();
-                            slot.default = SlotDefault::Static(vals);
-                        }
+            let name_pos = values[0].pos();
+            match name {
+                "default" | "default-dynamic" => {
+                    if default.is_some() {
+                        return Err(RuleError::at(
+                            name_pos,
+                            "PRNTUTIL5",
+                            "The default attribute has already been parsed.",
+                        )
+                        .echo(Echo::Token(name_pos)));
                     }
+                    let dynamic = name == "default-dynamic";
+                    slot.default = slot_default(attr, multi, dynamic, functions, eval)?;
+                    default = Some((attr, dynamic));
                 }
-                Some("default-dynamic") => {
-                    let mut templates = Templates::default();
-                    let mut ctx = Ctx {
-                        templates: &mut templates,
-                        builtin: |_| Some(Arity::Own),
-                        functions: &|_| true,
-                        settings: Settings::default(),
-                        strict: true,
-                        what: "a default",
-                    };
-                    slot.default =
-                        SlotDefault::Dynamic(exprs(&mut ctx, &mut Scope::default(), &values[1..])?);
+                name if constraints::ATTRIBUTES.contains(&name) => {
+                    slot.constraints.parse(attr, multi, &mut parsed)?
                 }
-                Some(
-                    "allowed-symbols" | "allowed-strings" | "allowed-lexemes" | "allowed-integers"
-                    | "allowed-floats" | "allowed-numbers" | "allowed-values",
-                ) => {
-                    slot.allowed = literals()?;
-                }
-                Some("range") => {
-                    let bound = |v: &Sexp| match v {
-                        Sexp::Atom(Atom::Value(v), _) => v.as_number(),
-                        _ => None,
-                    };
-                    slot.range =
-                        Some((values.get(1).and_then(bound), values.get(2).and_then(bound)));
-                }
-                Some("cardinality") => {}
                 _ => {
-                    return Err(syntax(
-                        attr.pos(),
-                        "slot attribute (type, default, allowed-..., range)",
-                    ))
+                    return Err(syntax(name_pos, "slot attributes").echo(Echo::Token(name_pos)));
                 }
+            }
+        }
+        slot.constraints.check_conflicts(item.pos())?;
+        if let Some((_, dynamic)) = default {
+            let given: Vec<Expr> = match &slot.default {
+                SlotDefault::Static(values) => values.iter().cloned().map(Expr::Const).collect(),
+                SlotDefault::Dynamic(exprs) => exprs.clone(),
+                SlotDefault::Derive | SlotDefault::Required => Vec::new(),
+            };
+            let checked = matches!(
+                slot.default,
+                SlotDefault::Static(_) | SlotDefault::Dynamic(_)
+            );
+            if let Some(violation) = checked
+                .then(|| slot.constraints.check_default(&given))
+                .flatten()
+            {
+                let what = if violation == Violation::FunctionReturn {
+                    "The function return value"
+                } else {
+                    "An expression"
+                };
+                let place = if dynamic {
+                    "default-dynamic"
+                } else {
+                    "default"
+                };
+                return Err(RuleError::at(
+                    item.pos(),
+                    "CSTRNCHK1",
+                    format!(
+                        "{what} found in the {place} attribute\n{}",
+                        slot.constraints.explain(violation, slot_name)
+                    ),
+                )
+                .echo(Echo::Through(item.pos())));
             }
         }
         slots.push(slot);
@@ -634,6 +624,93 @@ pub fn deftemplate(form: &[Sexp], pos: Pos) -> Result<Template> {
         implied: false,
         module: 0,
     })
+}
+
+/// A slot's `default` or `default-dynamic` attribute (`attr`), read as CLIPS
+/// reads it: `?NONE` or `?DERIVE` alone, or expressions without local
+/// variables, one value for a single-field slot. A `default` is evaluated
+/// now, by `eval`; a `default-dynamic` at each assert.
+fn slot_default(
+    attr: &Sexp,
+    multi: bool,
+    dynamic: bool,
+    functions: &dyn Fn(&str) -> bool,
+    eval: &mut dyn FnMut(&Expr) -> Result<Value>,
+) -> Result<SlotDefault> {
+    let items = attr.list().unwrap_or_default();
+    let values = items.get(1..).unwrap_or_default();
+    let what = if dynamic {
+        "default-dynamic attribute"
+    } else {
+        "default attribute"
+    };
+    for (i, v) in values.iter().enumerate() {
+        match v {
+            Sexp::Atom(Atom::Var(name), p) => {
+                let special = !dynamic && i == 0 && (name == "NONE" || name == "DERIVE");
+                if !special {
+                    return Err(syntax(*p, what).echo(Echo::Token(*p)));
+                }
+                if let Some(next) = values.get(1) {
+                    return Err(syntax(next.pos(), what).echo(Echo::Token(next.pos())));
+                }
+                return Ok(if name == "NONE" {
+                    SlotDefault::Required
+                } else {
+                    SlotDefault::Derive
+                });
+            }
+            Sexp::Atom(Atom::MultiVar(_), p) => {
+                return Err(syntax(*p, what).echo(Echo::Token(*p)));
+            }
+            other if has_local_variable(other) => {
+                return Err(syntax(other.pos(), what).echo(Echo::Through(other.pos())));
+            }
+            _ => {}
+        }
+    }
+    let mut templates = Templates::default();
+    let mut ctx = Ctx {
+        templates: &mut templates,
+        builtin: |_| Some(Arity::Own),
+        functions,
+        settings: Settings::default(),
+        strict: true,
+        what: "a default",
+    };
+    let exprs = exprs(&mut ctx, &mut Scope::default(), values)?;
+    let single = || {
+        RuleError::at(
+            attr.pos(),
+            "DEFAULT1",
+            "The default value for a single field slot must be a single field value",
+        )
+        .echo(Echo::Through(attr.pos()))
+    };
+    if !multi && (exprs.len() != 1 || Constraints::only_multifield(&exprs[0])) {
+        return Err(single());
+    }
+    if dynamic {
+        return Ok(SlotDefault::Dynamic(exprs));
+    }
+    let mut out = Vec::new();
+    for e in &exprs {
+        match eval(e)? {
+            Value::Multi(items) if multi => out.extend(items.iter().cloned()),
+            Value::Multi(_) => return Err(single()),
+            v => out.push(v),
+        }
+    }
+    Ok(SlotDefault::Static(out))
+}
+
+/// Whether a form names a local variable (`?x`, `$?x`) anywhere in it.
+fn has_local_variable(form: &Sexp) -> bool {
+    match form {
+        Sexp::Atom(Atom::Var(_) | Atom::MultiVar(_), _) => true,
+        Sexp::Atom(..) => false,
+        Sexp::List(items, _) => items.iter().any(has_local_variable),
+    }
 }
 
 pub fn defrule(templates: &mut Templates, form: &[Sexp], pos: Pos) -> Result<RuleAst> {

@@ -478,6 +478,37 @@ fn fact_set_queries_print_what_clips_prints() {
     same_bytes(&dir, "query", batch, "");
 }
 
+/// A deftemplate's slot attributes: each broken one refused with CLIPS's id,
+/// text and echo, loading going on; the defaults CLIPS derives; a `default`
+/// evaluated once and a `default-dynamic` at each assert; the refusals of a
+/// multifield for a single-field slot as a command is read and as it runs.
+#[test]
+fn slot_attributes_are_checked_as_clips_checks_them() {
+    if !have_clips() {
+        return;
+    }
+    let dir = probes(&["slot-attributes"]);
+    let batch = r#"(setgen 1)
+(load "slot-attributes.clp")
+(list-deftemplates)
+(watch facts)
+(assert (derived))
+(assert (required))
+(assert (once))
+(assert (once))
+(assert (each-time))
+(assert (each-time))
+(assert (single (s 1 2)))
+(assert (single (s)))
+(assert (single (s (create$ 1))))
+(assert (single (s (two))))
+(defrule r => (assert (single (s (two)))))
+(run)
+(exit)
+"#;
+    same_bytes(&dir, "slot-attributes", batch, "");
+}
+
 /// CLIPS's settings: dynamic constraint checking is off by default, so a rule
 /// may assert a value its deftemplate does not allow; static checking refuses
 /// a literal one when the command or construct is read; sequence operator

@@ -361,11 +361,8 @@ impl Engine {
                     } else if values.len() == 1 {
                         values.pop().expect("one")
                     } else {
-                        return Err(RuleError::at(
-                            *pos,
-                            "TMPLTRHS1",
-                            format!("slot {name} needs exactly one value"),
-                        ));
+                        let template = &self.templates.list[template].name;
+                        return Err(multi_into_single(name, template).or_at(*pos));
                     };
                     if self.settings.dynamic_checks {
                         def.check(&self.templates.list[template].name, &fields[slot])
@@ -532,7 +529,7 @@ impl Engine {
         self.enter_call(|| format!("deffunction {}", f.name))?;
         let mut frame = args[..f.required].to_vec();
         if f.rest {
-            frame.push(Value::multi(args[f.required..].to_vec()));
+            frame.push(wildcard_arguments(&args[f.required..])?);
         }
         frame.resize(f.frame.max(frame.len()), Value::Void);
         self.depth += 1;
@@ -679,6 +676,49 @@ fn set(frame: &mut Vec<Value>, slot: usize, v: Value) {
         frame.resize(slot + 1, Value::Void);
     }
     frame[slot] = v;
+}
+
+/// CLIPS's error for a multifield value given to a single-field slot as the
+/// fact is made.
+pub(crate) fn multi_into_single(slot: &str, template: &str) -> RuleError {
+    let mut e = RuleError::new(
+        "TMPLTFUN2",
+        format!(
+            "Attempted to assert a multifield value \ninto the single field slot {slot} of deftemplate {template}."
+        ),
+    );
+    e.phase = crate::rules::error::Phase::RunSpaced;
+    e
+}
+
+/// A deffunction's or a method's wildcard arguments as the one multifield
+/// CLIPS gathers them into: each multifield among them spliced in, as
+/// multifields never nest, within [`MAX_MULTIFIELD`] fields.
+pub(crate) fn wildcard_arguments(args: &[Value]) -> Result<Value> {
+    let fields: usize = args
+        .iter()
+        .map(|v| match v {
+            Value::Multi(m) => m.len(),
+            _ => 1,
+        })
+        .sum();
+    if fields > MAX_MULTIFIELD {
+        return Err(RuleError::new(
+            "",
+            format!("wildcard arguments of {fields} fields are more than the {MAX_MULTIFIELD} a value may hold"),
+        ));
+    }
+    if !args.iter().any(|v| matches!(v, Value::Multi(_))) {
+        return Ok(Value::multi(args.to_vec()));
+    }
+    let mut items = Vec::with_capacity(fields);
+    for v in args {
+        match v {
+            Value::Multi(m) => items.extend(m.iter().cloned()),
+            v => items.push(v.clone()),
+        }
+    }
+    Ok(Value::multi(items))
 }
 
 /// Functions whose multifield arguments are spliced into their argument list.

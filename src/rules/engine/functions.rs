@@ -481,7 +481,7 @@ pub const BUILTINS: &[Builtin] = &[
             Ok({
                 let mut s = String::new();
                 for (k, v) in a.iter().enumerate() {
-                    if let Value::Multi(_) = v {
+                    if let Value::Multi(_) | Value::Void = v {
                         return Err(RuleError::new(
                             "ARGACCES5",
                             format!(
@@ -1015,8 +1015,10 @@ pub const BUILTINS: &[Builtin] = &[
         arity: Arity::Own,
         call: |e, name, a| {
             Ok({
+                // CLIPS's run returns nothing (it is declared void).
                 let limit = a.first().map(|v| int(name, v)).transpose()?;
-                Value::Int(e.run(limit)? as i64)
+                e.run(limit)?;
+                Value::Void
             })
         },
     },

@@ -25,6 +25,7 @@ use std::rc::Rc;
 
 use rustc_hash::FxHashMap;
 
+use super::actions::wildcard_arguments;
 use super::{split_name, Engine};
 use crate::rules::ast::{Arity, Expr};
 use crate::rules::error::{Echo, Phase, Pos, RuleError, Unwound};
@@ -911,7 +912,7 @@ impl Engine {
         if args.len() < regular || (!method.wildcard && args.len() > regular) {
             return Ok(false);
         }
-        let mut frame: Option<Vec<Value>> = None;
+        let mut frame: Vec<Value> = Vec::new();
         for (i, arg) in args.iter().enumerate() {
             let r = &method.restrictions[i.min(method.restrictions.len() - 1)];
             if !r.types.is_empty() && !r.types.iter().any(|t| t.admits(arg)) {
@@ -921,9 +922,12 @@ impl Engine {
                 Some(Query::AtMost(k)) if args.len() - regular > *k => return Ok(false),
                 None | Some(Query::AtMost(_)) => {}
                 Some(Query::Written(query, _)) => {
-                    let frame = frame.get_or_insert_with(|| method_frame(method, args));
+                    // Made at the first query: a method frame is never empty.
+                    if frame.is_empty() {
+                        frame = method_frame(method, args)?;
+                    }
                     frame[method.restrictions.len()] = arg.clone();
-                    if !self.eval(query, frame)?.is_true() {
+                    if !self.eval(query, &mut frame)?.is_true() {
                         return Ok(false);
                     }
                 }
@@ -965,7 +969,7 @@ impl Engine {
             return self.builtin(&generic.name, args.to_vec());
         }
         self.enter_call(|| format!("generic function {}", generic.name))?;
-        let mut frame = method_frame(method, &args);
+        let mut frame = method_frame(method, &args)?;
         let name = generic.name.clone();
         self.generics.running.push(Running {
             generic,
@@ -1224,16 +1228,14 @@ fn method_position(generic: &Generic, index: i64, function: &str) -> Result<usiz
 /// The frame a method runs in: its regular parameters, the wildcard's
 /// arguments as one multifield, then room for `?current-argument` and the
 /// body's own variables.
-fn method_frame(method: &Method, args: &[Value]) -> Vec<Value> {
+fn method_frame(method: &Method, args: &[Value]) -> Result<Vec<Value>> {
     let regular = method.regular();
     let mut frame: Vec<Value> = args[..regular.min(args.len())].to_vec();
     if method.wildcard {
-        frame.push(Value::multi(
-            args.get(regular..).unwrap_or_default().to_vec(),
-        ));
+        frame.push(wildcard_arguments(args.get(regular..).unwrap_or_default())?);
     }
     frame.resize(method.frame.max(method.restrictions.len() + 1), Value::Void);
-    frame
+    Ok(frame)
 }
 
 /// An error in a defgeneric or defmethod: CLIPS prints these without the blank

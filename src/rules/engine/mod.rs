@@ -432,14 +432,8 @@ impl Engine {
                 match <[Value; 1]>::try_from(values) {
                     Ok([v]) => v,
                     Err(_) => {
-                        return Err(RuleError::at(
-                            spec.pos,
-                            "TMPLTRHS1",
-                            format!(
-                                "slot {} of {} needs exactly one value",
-                                def.name, self.templates.list[template].name
-                            ),
-                        ))
+                        let template = &self.templates.list[template].name;
+                        return Err(actions::multi_into_single(&def.name, template).or_at(spec.pos));
                     }
                 }
             };
@@ -461,16 +455,18 @@ impl Engine {
             let value = match given {
                 Some(v) => v,
                 None => match &def.default {
-                    crate::rules::facts::SlotDefault::Derive => def.derived(),
+                    crate::rules::facts::SlotDefault::Derive => def.derived()?,
                     crate::rules::facts::SlotDefault::Required => {
-                        return Err(RuleError::at(
+                        let mut e = RuleError::at(
                             pos,
                             "TMPLTRHS1",
                             format!(
-                                "Slot {} requires a value because of its (default ?NONE) attribute",
+                                "Slot {} requires a value because of its (default ?NONE) attribute.",
                                 def.name
                             ),
-                        ))
+                        );
+                        e.phase = Phase::RunSpaced;
+                        return Err(e);
                     }
                     crate::rules::facts::SlotDefault::Static(values) => {
                         default_value(def.multi, values.clone())
@@ -1025,9 +1021,10 @@ impl Engine {
             "globals" | "instances" | "slots" | "messages" | "message-handlers" => {}
             other => {
                 return Err(RuleError::new(
-                    "ARGACCES2",
-                    format!("{head} does not know the item {other}"),
-                ))
+                    "ARGACCES5",
+                    format!("Function {head} expected argument #1 to be of type watchable symbol"),
+                )
+                .hint(format!("{other} is not one")))
             }
         }
         Ok(())
@@ -1465,7 +1462,11 @@ impl Engine {
         let name = bare.to_string();
         match head {
             "deftemplate" => {
-                let mut template = parser::deftemplate(items, pos)?;
+                let functions = self.function_names();
+                let known = |n: &str| functions.iter().any(|f| &**f == n);
+                let mut template = parser::deftemplate(items, pos, &known, &mut |e| {
+                    self.eval(e, &mut Vec::new())
+                })?;
                 if self.checking_only {
                     return Ok(());
                 }
