@@ -173,6 +173,121 @@ fn return_bits(function: &str) -> u16 {
     }
 }
 
+/// The argument codes of a built-in's restriction string as CLIPS 6.30
+/// declares it to DefineFunction2, after the counts the arity holds: the
+/// first is every argument's default, each next one the code of the argument
+/// in its place (`*`: the default). The letters are CLIPS's (see
+/// [`argument_code`]); "" for a built-in whose arguments are unrestricted.
+fn argument_codes(function: &str) -> &'static str {
+    match function {
+        "sub-string" => "*iij",
+        "nth" | "nth$" => "*im",
+        "str-compare" => "*jji",
+        "open" => "*k",
+        "insert$" => "*mi",
+        "replace$" => "*mii",
+        "subsetp" => "*mm",
+        "member" | "member$" => "*um",
+        "format" => "*us",
+        "preview-generic" | "sort" | "unwatch" | "watch" => "*w",
+        "undefmethod" => "*wg",
+        "call-specific-method" | "ppdefmethod" => "*wi",
+        "fact-slot-value" => "*zw",
+        "evenp" | "oddp" | "random" | "run" | "seed" | "setgen" => "i",
+        "delete$" | "subseq$" => "im",
+        "lowcase" | "str-index" | "str-length" | "string-to-field" | "upcase" => "j",
+        "build" | "eval" => "k",
+        "first$" | "implode$" | "rest$" => "m",
+        "!=" | "*" | "**" | "+" | "-" | "/" | "<" | "<=" | "<>" | "=" | ">" | ">=" | "abs"
+        | "acos" | "acosh" | "acot" | "acoth" | "acsc" | "acsch" | "asec" | "asech" | "asin"
+        | "asinh" | "atan" | "atanh" | "cos" | "cosh" | "cot" | "coth" | "csc" | "csch"
+        | "deg-grad" | "deg-rad" | "div" | "exp" | "float" | "grad-deg" | "integer" | "log"
+        | "log10" | "max" | "min" | "mod" | "rad-deg" | "round" | "sec" | "sech" | "sin"
+        | "sinh" | "sqrt" | "tan" | "tanh" => "n",
+        "length" | "length$" => "q",
+        "check-syntax" | "explode$" | "str-explode" => "s",
+        "agenda"
+        | "focus"
+        | "get-defmethod-list"
+        | "get-fact-list"
+        | "list-deffacts"
+        | "list-defglobals"
+        | "list-defmethods"
+        | "list-defrules"
+        | "list-deftemplates"
+        | "matches"
+        | "ppdeffacts"
+        | "ppdeffunction"
+        | "ppdefgeneric"
+        | "ppdefglobal"
+        | "ppdefrule"
+        | "ppdeftemplate"
+        | "set-current-module"
+        | "set-strategy"
+        | "symbol-to-instance-name"
+        | "undefgeneric" => "w",
+        "fact-existp" | "fact-relation" | "fact-slot-names" => "z",
+        _ => "",
+    }
+}
+
+/// The types a DefineFunction2 argument code admits, and CLIPS's words for
+/// them; None for `u` and `*`, which admit any value.
+fn argument_code(code: u8) -> Option<(u16, &'static str)> {
+    Some(match code {
+        b'd' | b'f' => (FLOAT, "float"),
+        b'g' => (INTEGER | FLOAT | SYMBOL, "integer, float, or symbol"),
+        b'i' | b'l' => (INTEGER, "integer"),
+        b'j' => (
+            SYMBOL | STRING | INSTANCE_NAME,
+            "symbol, string, or instance name",
+        ),
+        b'k' => (SYMBOL | STRING, "symbol or string"),
+        b'm' => (MULTIFIELD, "multifield"),
+        b'n' => (INTEGER | FLOAT, "integer or float"),
+        b'q' => (
+            MULTIFIELD | SYMBOL | STRING,
+            "multifield, symbol, or string",
+        ),
+        b's' => (STRING, "string"),
+        b'w' => (SYMBOL, "symbol"),
+        b'y' => (FACT_ADDRESS, "fact-address"),
+        b'z' => (
+            FACT_ADDRESS | INTEGER | SYMBOL,
+            "fact-address, integer, or symbol",
+        ),
+        _ => return None,
+    })
+}
+
+/// CLIPS's check of a built-in call's arguments as it reads the call: the
+/// first argument (from 1) whose constant's type, or whose call's declared
+/// return type, the function's restriction for that place cannot admit, and
+/// the restriction's words. Variables and user functions may give anything,
+/// so they always pass, as in CLIPS.
+pub fn refused_argument(function: &str, args: &[Expr]) -> Option<(usize, &'static str)> {
+    let codes = argument_codes(function).as_bytes();
+    let (&default, places) = codes.split_first()?;
+    for (k, arg) in args.iter().enumerate() {
+        let code = match places.get(k) {
+            Some(b'*') | None => default,
+            Some(&c) => c,
+        };
+        let Some((admits, words)) = argument_code(code) else {
+            continue;
+        };
+        let gives = match arg {
+            Expr::Const(v) => value_bits(v),
+            Expr::Call(call) if !call.user => return_bits(&call.name),
+            _ => UNKNOWN,
+        };
+        if gives != UNKNOWN && gives != 0 && gives & admits == 0 {
+            return Some((k + 1, words));
+        }
+    }
+    None
+}
+
 fn syntax(pos: Pos, what: &str, echo: Echo) -> RuleError {
     RuleError::at(
         pos,

@@ -338,13 +338,11 @@ impl Templates {
                 format!("{name} is a deftemplate; use (slot value) pairs, not ordered fields"),
             )),
             None => match split_name(name) {
-                // `M::name` names a template that must exist in M.
-                (Some(m), bare) => Err(RuleError::new(
-                    "PRNTUTIL1",
-                    match self.module(m) {
-                        None => format!("Unable to find defmodule {m}"),
-                        Some(_) => format!("Unable to find deftemplate {bare} in module {m}"),
-                    },
+                // `M::name` must name a deftemplate: an ordered fact takes no
+                // module, whether or not M exists.
+                (Some(_), _) => Err(RuleError::new(
+                    "MODULDEF1",
+                    "Illegal use of the module specifier.",
                 )),
                 (None, bare) => Ok(self.add(Template::implied(bare))),
             },

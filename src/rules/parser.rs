@@ -314,6 +314,18 @@ fn call(ctx: &mut Ctx, scope: &mut Scope, name: &str, args: &[Sexp], pos: Pos) -
                 e.phase = Phase::Counted;
                 return Err(e);
             }
+            // A context that reads every name as Own checks no types either.
+            let typed = arity.is_some_and(|a| a != Arity::Own);
+            if let Some((k, words)) = typed
+                .then(|| constraints::refused_argument(name, &args))
+                .flatten()
+            {
+                let message =
+                    format!("Function {name} expected argument #{k} to be of type {words}");
+                let mut e = RuleError::at(pos, "ARGACCES5", message).echo(Echo::Through(pos));
+                e.phase = Phase::Counted;
+                return Err(e);
+            }
             let spliced = ctx.settings.sequence_operators
                 && args.iter().any(|a| matches!(a, Expr::MultiLocal(_)));
             let op = if (ctx.functions)(name) || spliced {

@@ -509,6 +509,50 @@ fn slot_attributes_are_checked_as_clips_checks_them() {
     same_bytes(&dir, "slot-attributes", batch, "");
 }
 
+/// Calls refused as CLIPS reads them, by the argument counts and types its
+/// built-ins declare, in constructs (with the echo) and at top level; a
+/// variable passes until the call runs; a missing module named as CLIPS
+/// names it, with or without the compilations watch.
+#[test]
+fn argument_counts_and_types_are_checked_as_clips_reads_the_call() {
+    if !have_clips() {
+        return;
+    }
+    let dir = probes(&["argument-checks"]);
+    let calls = r#"(load "argument-checks.clp")
+(numberp)
+(numberp 3 a)
+(floatp)
+(evenp 8.5)
+(oddp "hit")
+(str-length 12)
+(sub-string a 2 "abc")
+(sub-string 1 2 (create$ a))
+(nth$ a (create$ a))
+(first$ abc)
+(fact-existp 1.5)
+(fact-relation "f")
+(set-strategy 3)
+(div 7)
+(max 1)
+(pi 1)
+(gensym 1)
+(str-cat)
+(pointerp 1)
+(pointerp)
+(fine)
+(later 4)
+(focus NOWHERE)
+(set-current-module NOWHERE)
+(assert (NOWHERE::t))
+(list-deffunctions)
+(exit)
+"#;
+    same_bytes(&dir, "argument-checks", calls, "");
+    let quiet = format!("(unwatch compilations)\n{calls}");
+    same_bytes(&dir, "argument-checks", &quiet, "");
+}
+
 /// CLIPS's settings: dynamic constraint checking is off by default, so a rule
 /// may assert a value its deftemplate does not allow; static checking refuses
 /// a literal one when the command or construct is read; sequence operator

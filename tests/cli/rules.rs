@@ -220,13 +220,13 @@ fn bad_modules_and_logical_ces_name_the_place() {
         ),
         (
             "(defrule NOPE::r => )\n",
-            "1:1:",
-            "module NOPE does not exist",
+            "1:10:",
+            "Unable to find defmodule NOPE.",
         ),
         (
             "(defrule r => (focus NOWHERE))\n(reset)\n(run)\n",
             "",
-            "module NOWHERE does not exist",
+            "Unable to find defmodule NOWHERE.",
         ),
         (
             "(defmodule A)\n(defmodule A)\n",

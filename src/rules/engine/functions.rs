@@ -108,7 +108,7 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["div"],
-        arity: Arity::AtLeast(1),
+        arity: Arity::AtLeast(2),
         call: |_e, name, a| {
             Ok({
                 let mut acc = int(name, &a[0])?;
@@ -151,7 +151,7 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["abs"],
-        arity: Arity::Own,
+        arity: Arity::Exactly(1),
         call: |_e, name, a| {
             Ok(match &a.first() {
                 Some(Value::Int(i)) => Value::Int(i.abs()),
@@ -162,7 +162,7 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["min", "max"],
-        arity: Arity::AtLeast(1),
+        arity: Arity::AtLeast(2),
         call: |_e, name, a| {
             Ok({
                 let mut best = a[0].clone();
@@ -183,17 +183,17 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["integer"],
-        arity: Arity::Own,
+        arity: Arity::Exactly(1),
         call: |_e, name, a| Ok(Value::Int(int(name, a.first().unwrap_or(&Value::Void))?)),
     },
     Builtin {
         names: &["float"],
-        arity: Arity::Own,
+        arity: Arity::Exactly(1),
         call: |_e, name, a| Ok(Value::Float(num(name, a.first().unwrap_or(&Value::Void))?)),
     },
     Builtin {
         names: &["round"],
-        arity: Arity::Own,
+        arity: Arity::Exactly(1),
         call: |_e, name, a| {
             Ok(Value::Int(
                 num(name, a.first().unwrap_or(&Value::Void))?.round() as i64,
@@ -202,7 +202,7 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["exp"],
-        arity: Arity::Own,
+        arity: Arity::Exactly(1),
         call: |_e, name, a| {
             Ok(Value::Float(
                 num(name, a.first().unwrap_or(&Value::Void))?.exp(),
@@ -216,47 +216,53 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["pi"],
-        arity: Arity::Own,
+        arity: Arity::Exactly(0),
         call: |_e, _name, _a| Ok(Value::Float(std::f64::consts::PI)),
     },
     Builtin {
+        // TRUE for an external address, which only C code makes.
+        names: &["pointerp"],
+        arity: Arity::Exactly(1),
+        call: |_e, _name, _a| Ok(Value::bool(false)),
+    },
+    Builtin {
         names: &["numberp"],
-        arity: Arity::Own,
+        arity: Arity::Exactly(1),
         call: |_e, _name, a| Ok(Value::bool(a.first().is_some_and(Value::is_number))),
     },
     Builtin {
         names: &["lexemep"],
-        arity: Arity::Own,
+        arity: Arity::Exactly(1),
         call: |_e, _name, a| Ok(Value::bool(a.first().is_some_and(|v| v.lexeme().is_some()))),
     },
     Builtin {
         names: &["symbolp", "wordp"],
-        arity: Arity::Own,
+        arity: Arity::Exactly(1),
         call: |_e, _name, a| Ok(Value::bool(matches!(a.first(), Some(Value::Symbol(_))))),
     },
     Builtin {
         names: &["stringp"],
-        arity: Arity::Own,
+        arity: Arity::Exactly(1),
         call: |_e, _name, a| Ok(Value::bool(matches!(a.first(), Some(Value::Str(_))))),
     },
     Builtin {
         names: &["integerp"],
-        arity: Arity::Own,
+        arity: Arity::Exactly(1),
         call: |_e, _name, a| Ok(Value::bool(matches!(a.first(), Some(Value::Int(_))))),
     },
     Builtin {
         names: &["floatp"],
-        arity: Arity::Own,
+        arity: Arity::Exactly(1),
         call: |_e, _name, a| Ok(Value::bool(matches!(a.first(), Some(Value::Float(_))))),
     },
     Builtin {
         names: &["multifieldp"],
-        arity: Arity::Own,
+        arity: Arity::Exactly(1),
         call: |_e, _name, a| Ok(Value::bool(matches!(a.first(), Some(Value::Multi(_))))),
     },
     Builtin {
         names: &["evenp"],
-        arity: Arity::Own,
+        arity: Arity::Exactly(1),
         call: |_e, name, a| {
             Ok(Value::bool(
                 int(name, a.first().unwrap_or(&Value::Void))? % 2 == 0,
@@ -265,7 +271,7 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["oddp"],
-        arity: Arity::Own,
+        arity: Arity::Exactly(1),
         call: |_e, name, a| {
             Ok(Value::bool(
                 int(name, a.first().unwrap_or(&Value::Void))? % 2 != 0,
@@ -274,7 +280,7 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["type"],
-        arity: Arity::Own,
+        arity: Arity::Exactly(1),
         call: |_e, _name, a| Ok(Value::sym(a.first().map_or("VOID", Value::type_name))),
     },
     Builtin {
@@ -355,7 +361,7 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["first$"],
-        arity: Arity::Own,
+        arity: Arity::Exactly(1),
         call: |_e, _name, a| {
             Ok(Value::multi(
                 a.first()
@@ -369,7 +375,7 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["rest$"],
-        arity: Arity::Own,
+        arity: Arity::Exactly(1),
         call: |_e, _name, a| {
             Ok(Value::multi(
                 a.first()
@@ -476,7 +482,7 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["str-cat", "sym-cat"],
-        arity: Arity::Own,
+        arity: Arity::AtLeast(1),
         call: |_e, name, a| {
             Ok({
                 let mut s = String::new();
@@ -523,7 +529,7 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["str-length"],
-        arity: Arity::Own,
+        arity: Arity::Exactly(1),
         call: |_e, name, a| {
             Ok(Value::Int(
                 text(name, a.first().unwrap_or(&Value::Void))?
@@ -577,7 +583,7 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["string-to-field"],
-        arity: Arity::Own,
+        arity: Arity::Exactly(1),
         call: |_e, name, a| {
             Ok({
                 let s = text(name, a.first().unwrap_or(&Value::Void))?;
@@ -612,7 +618,7 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["fact-existp"],
-        arity: Arity::Own,
+        arity: Arity::Exactly(1),
         call: |e, _name, a| {
             Ok(match a.first() {
                 Some(Value::Fact(id)) => Value::bool(e.facts.contains(*id)),
@@ -669,12 +675,12 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["read"],
-        arity: Arity::Own,
+        arity: Arity::Between(0, 1),
         call: |e, _name, _a| Ok(e.router.read_value()),
     },
     Builtin {
         names: &["readline"],
-        arity: Arity::Own,
+        arity: Arity::Between(0, 1),
         call: |e, _name, _a| {
             Ok(match e.router.read_rest_of_line() {
                 Some(line) => Value::string(&line),
@@ -753,7 +759,7 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["close"],
-        arity: Arity::Own,
+        arity: Arity::Between(0, 1),
         call: |e, name, a| {
             Ok({
                 let routers = match a.first() {
@@ -770,7 +776,7 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["halt"],
-        arity: Arity::Own,
+        arity: Arity::Exactly(0),
         call: |e, _name, _a| {
             Ok({
                 e.halted = true;
@@ -821,7 +827,7 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["pop-focus"],
-        arity: Arity::Own,
+        arity: Arity::Exactly(0),
         call: |e, _name, _a| {
             Ok(match e.pop_focus() {
                 Some(m) => e.module_symbol(m),
@@ -831,7 +837,7 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["clear-focus-stack"],
-        arity: Arity::Own,
+        arity: Arity::Exactly(0),
         call: |e, _name, _a| {
             Ok({
                 e.clear_focus();
@@ -841,7 +847,7 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["list-focus-stack"],
-        arity: Arity::Own,
+        arity: Arity::Exactly(0),
         call: |e, _name, _a| {
             Ok({
                 let names: Vec<String> = e
@@ -856,7 +862,7 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["get-focus-stack"],
-        arity: Arity::Own,
+        arity: Arity::Exactly(0),
         call: |e, _name, _a| {
             Ok(Value::multi(
                 e.focus.top_first().map(|m| e.module_symbol(m)).collect(),
@@ -865,7 +871,7 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["get-focus"],
-        arity: Arity::Own,
+        arity: Arity::Exactly(0),
         call: |e, _name, _a| {
             Ok(match e.focus.top() {
                 Some(m) => e.module_symbol(m),
@@ -875,7 +881,7 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["get-current-module"],
-        arity: Arity::Own,
+        arity: Arity::Exactly(0),
         call: |e, _name, _a| Ok(e.module_symbol(e.templates.current)),
     },
     Builtin {
@@ -944,7 +950,7 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["gensym", "gensym*"],
-        arity: Arity::Own,
+        arity: Arity::Exactly(0),
         call: |e, _name, _a| {
             Ok({
                 e.next_gensym += 1;
@@ -997,12 +1003,12 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["time"],
-        arity: Arity::Own,
+        arity: Arity::Exactly(0),
         call: |_e, _name, _a| Ok(Value::Float(0.0)),
     },
     Builtin {
         names: &["reset"],
-        arity: Arity::Own,
+        arity: Arity::Exactly(0),
         call: |e, _name, _a| {
             Ok({
                 e.reset()?;
@@ -1012,7 +1018,7 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["run"],
-        arity: Arity::Own,
+        arity: Arity::Between(0, 1),
         call: |e, name, a| {
             Ok({
                 // CLIPS's run returns nothing (it is declared void).
@@ -1065,7 +1071,7 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["symbol-to-instance-name"],
-        arity: Arity::Own,
+        arity: Arity::Exactly(1),
         call: |_e, name, _a| {
             Err(RuleError::new(
                 "",

@@ -1236,9 +1236,11 @@ impl Engine {
                     }
                     // CLIPS names the construct before parsing it, except when it
                     // refuses a redefinition, which it checks first, or finds no
-                    // name; defgeneric and defmethod have named theirs already.
+                    // name, or finds no module of that name for `M::name`;
+                    // defgeneric and defmethod have named theirs already.
                     let kind = construct.head().unwrap_or("");
                     let named = !matches!(e.id, "CSTRCPSR4" | "CSTRCPSR2")
+                        && !e.message.starts_with("Unable to find defmodule")
                         && !matches!(kind, "defgeneric" | "defmethod");
                     if self.echo && !self.watch.compilations && named {
                         self.print_mark(kind);
@@ -1457,7 +1459,7 @@ impl Engine {
         // `M::name` defines the construct in M, which becomes the current module.
         let (module, bare) = split_name(&name);
         if let (Some(m), false) = (module, matches!(head, "defmodule" | "defglobal")) {
-            self.enter_module(m, pos)?;
+            self.enter_module(m, items[1].pos())?;
         }
         let name = bare.to_string();
         match head {
@@ -1524,7 +1526,7 @@ impl Engine {
             "defglobal" => {
                 let mut i = 1;
                 if let Some(m) = items.get(1).and_then(Sexp::symbol) {
-                    self.enter_module(m, pos)?;
+                    self.enter_module(m, items[1].pos())?;
                     i = 2;
                 }
                 while i < items.len() {

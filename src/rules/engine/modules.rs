@@ -2,7 +2,7 @@
 //! with their `(watch focus)` trace, and `defmodule`. The stack itself is
 //! [`crate::rules::focus::FocusStack`].
 
-use crate::rules::error::{Pos, Result, RuleError};
+use crate::rules::error::{Echo, Phase, Pos, Result, RuleError};
 use crate::rules::lexer::Sexp;
 use crate::rules::modules::parse_defmodule;
 use crate::rules::value::Value;
@@ -74,17 +74,19 @@ impl Engine {
 
     /// The module a name means, or CLIPS's error for an unknown one.
     pub(crate) fn find_module(&self, name: &str) -> Result<usize> {
-        self.templates.module(name).ok_or_else(|| {
-            RuleError::new(
-                "MODULDEF1",
-                format!("The module {name} does not exist (define it with defmodule first)"),
-            )
-        })
+        self.templates
+            .module(name)
+            .ok_or_else(|| RuleError::new("PRNTUTIL1", format!("Unable to find defmodule {name}.")))
     }
 
-    /// Make a module the current one (a construct named `M::x`, `set-current-module`).
-    pub(crate) fn enter_module(&mut self, name: &str, pos: Pos) -> Result<()> {
-        let m = self.find_module(name).map_err(|e| e.or_at(pos))?;
+    /// Make the module of a construct named `M::x` the current one; `name_at` is
+    /// where the name is, which CLIPS echoes through, with no blank line first.
+    pub(crate) fn enter_module(&mut self, name: &str, name_at: Pos) -> Result<()> {
+        let m = self.find_module(name).map_err(|e| {
+            let mut e = e.or_at(name_at).echo(Echo::Token(name_at));
+            e.phase = Phase::Counted;
+            e
+        })?;
         self.templates.current = m;
         Ok(())
     }
