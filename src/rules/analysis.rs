@@ -650,51 +650,10 @@ fn test_slots(t: &Test, out: &mut Vec<usize>) {
 }
 
 fn expr_slots(e: &Expr, out: &mut Vec<usize>) {
-    let all = |es: &[Expr], out: &mut Vec<usize>| es.iter().for_each(|e| expr_slots(e, out));
-    match e {
-        Expr::Const(_) | Expr::Global(_) => {}
-        Expr::Local(s) | Expr::MultiLocal(s) => out.push(*s),
-        Expr::Call(c) => all(&c.args, out),
-        Expr::If(c, a, b) => {
-            expr_slots(c, out);
-            all(a, out);
-            all(b, out);
-        }
-        Expr::While(c, body) => {
-            expr_slots(c, out);
-            all(body, out);
-        }
-        Expr::Loop(_, from, to, body) => {
-            expr_slots(from, out);
-            expr_slots(to, out);
-            all(body, out);
-        }
-        Expr::Progn(_, _, list, body) => {
-            expr_slots(list, out);
-            all(body, out);
-        }
-        Expr::Switch(v, cases, default) => {
-            expr_slots(v, out);
-            for (t, body) in cases {
-                expr_slots(t, out);
-                all(body, out);
-            }
-            all(default, out);
-        }
-        Expr::Bind(_, values) => all(values, out),
-        Expr::Assert(specs, _) => specs
-            .iter()
-            .for_each(|s| s.slots.iter().for_each(|(_, es)| all(es, out))),
-        Expr::Modify(_, f, slots, _) => {
-            expr_slots(f, out);
-            slots.iter().for_each(|(_, es)| all(es, out));
-        }
-        Expr::Query(q) => {
-            expr_slots(&q.query, out);
-            all(&q.actions, out);
-        }
-        Expr::FactSlot(s, _, _) => out.push(*s),
-    }
+    e.visit(&mut |e| match e {
+        Expr::Local(s) | Expr::MultiLocal(s) | Expr::FactSlot(s, _, _) => out.push(*s),
+        _ => {}
+    });
 }
 
 /// A variable of a `test` CE that no earlier CE binds is CLIPS's ANALYSIS4,

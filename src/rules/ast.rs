@@ -37,6 +37,59 @@ pub enum Expr {
     FactSlot(usize, Rc<str>, Pos),
 }
 
+impl Expr {
+    /// Calls `f` on this expression and on every expression inside it, the
+    /// outer first. Expressions nest no deeper than the lists they are read
+    /// from, which the lexer bounds ([`super::lexer::MAX_NESTING`]).
+    pub fn visit(&self, f: &mut dyn FnMut(&Expr)) {
+        f(self);
+        let all = |es: &[Expr], f: &mut dyn FnMut(&Expr)| es.iter().for_each(|e| e.visit(f));
+        match self {
+            Expr::Const(_) | Expr::Local(_) | Expr::MultiLocal(_) | Expr::Global(_) => {}
+            Expr::FactSlot(..) => {}
+            Expr::Call(c) => all(&c.args, f),
+            Expr::If(c, then, otherwise) => {
+                c.visit(f);
+                all(then, f);
+                all(otherwise, f);
+            }
+            Expr::While(c, body) => {
+                c.visit(f);
+                all(body, f);
+            }
+            Expr::Loop(_, from, to, body) => {
+                from.visit(f);
+                to.visit(f);
+                all(body, f);
+            }
+            Expr::Progn(_, _, list, body) => {
+                list.visit(f);
+                all(body, f);
+            }
+            Expr::Switch(on, cases, default) => {
+                on.visit(f);
+                for (case, body) in cases {
+                    case.visit(f);
+                    all(body, f);
+                }
+                all(default, f);
+            }
+            Expr::Bind(_, values) => all(values, f),
+            Expr::Assert(specs, _) => specs
+                .iter()
+                .for_each(|s| s.slots.iter().for_each(|(_, es)| all(es, f))),
+            Expr::Modify(_, fact, slots, _) => {
+                fact.visit(f);
+                slots.iter().for_each(|(_, es)| all(es, f));
+            }
+            Expr::Query(q) => {
+                q.query.visit(f);
+                all(&q.actions, f);
+            }
+        }
+    }
+}
+
 /// CLIPS's fact-set query functions (factqury.c).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum QueryKind {

@@ -225,7 +225,16 @@ fn argument_codes(function: &str) -> &'static str {
         | "set-current-module"
         | "set-strategy"
         | "symbol-to-instance-name"
-        | "undefgeneric" => "w",
+        | "undefgeneric"
+        | "get-deffacts-list"
+        | "get-deffunction-list"
+        | "get-defgeneric-list"
+        | "get-defglobal-list"
+        | "get-defrule-list"
+        | "get-deftemplate-list"
+        | "undefrule"
+        | "undeffacts"
+        | "undeffunction" => "w",
         "fact-existp" | "fact-relation" | "fact-slot-names" => "z",
         _ => "",
     }

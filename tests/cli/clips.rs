@@ -553,6 +553,56 @@ fn argument_counts_and_types_are_checked_as_clips_reads_the_call() {
     same_bytes(&dir, "argument-checks", &quiet, "");
 }
 
+/// undefrule, undeffacts and undeffunction delete what CLIPS deletes and
+/// keep what it keeps (a construct in use, running, or called by another),
+/// with its messages, going on with the actions; the get-...-list functions
+/// list what is left, module by module.
+#[test]
+fn constructs_are_deleted_and_listed_as_in_clips() {
+    if !have_clips() {
+        return;
+    }
+    let dir = probes(&["undefine"]);
+    let batch = r#"(load "undefine.clp")
+(set-current-module MAIN)
+(printout t (get-deffacts-list) (get-deffunction-list *) crlf)
+(printout t (get-defrule-list MAIN) (get-deftemplate-list *) (get-defglobal-list) crlf)
+(printout t (get-defmodule-list) (get-deffacts-list BOGUS) crlf)
+(undeffunction f1)
+(undeffunction f9)
+(f3)
+(list-deffunctions)
+(reset)
+(agenda)
+(undefrule r1)
+(undefrule r9)
+(agenda)
+(run)
+(list-defrules)
+(undeffacts d1)
+(undeffacts d9)
+(list-deffacts)
+(undeffacts *)
+(list-deffacts)
+(undeffunction *)
+(list-deffunctions)
+(undefrule *)
+(undeffunction f1)
+(list-defrules)
+(list-deffunctions)
+(undeffacts *)
+(undeffacts initial-fact)
+(reset)
+(facts)
+(list-deffacts *)
+(printout t (get-deffunction-list *) crlf)
+(undeffunction "f2")
+(undefrule)
+(exit)
+"#;
+    same_bytes(&dir, "undefine", batch, "");
+}
+
 /// CLIPS's settings: dynamic constraint checking is off by default, so a rule
 /// may assert a value its deftemplate does not allow; static checking refuses
 /// a literal one when the command or construct is read; sequence operator

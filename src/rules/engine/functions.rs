@@ -1510,18 +1510,47 @@ pub const BUILTINS: &[Builtin] = &[
         },
     },
     Builtin {
-        names: &["get-defgeneric-list"],
+        names: &[
+            "get-deffacts-list",
+            "get-deffunction-list",
+            "get-defgeneric-list",
+            "get-defglobal-list",
+            "get-defrule-list",
+            "get-deftemplate-list",
+        ],
         arity: Arity::Between(0, 1),
         call: |e, name, a| {
+            let kind = &name["get-".len()..name.len() - "-list".len()];
+            // CLIPS prints an unknown module's error and returns ().
+            let modules = match module_scope(e, name, a.first()) {
+                Err(why) if e.recover => {
+                    e.report(&why, None);
+                    Vec::new()
+                }
+                scope => scope?,
+            };
+            // Every module's names are qualified with their module's.
+            let qualify = a.first().is_some_and(is_star);
             let mut names = Vec::new();
-            for m in module_scope(e, name, a.first())? {
-                names.extend(
-                    e.construct_names_in("defgeneric", m)
-                        .iter()
-                        .map(|n| Value::sym(n)),
-                );
+            for m in modules {
+                let module = &e.templates.modules[m].name;
+                names.extend(e.construct_names_in(kind, m).iter().map(|n| {
+                    if qualify {
+                        Value::sym(&format!("{module}::{n}"))
+                    } else {
+                        Value::sym(n)
+                    }
+                }));
             }
             Ok(Value::multi(names))
+        },
+    },
+    Builtin {
+        names: &["get-defmodule-list"],
+        arity: Arity::Exactly(0),
+        call: |e, _name, _a| {
+            let names = e.construct_names_in("defmodule", 0);
+            Ok(Value::multi(names.iter().map(|n| Value::sym(n)).collect()))
         },
     },
     Builtin {
@@ -1538,6 +1567,24 @@ pub const BUILTINS: &[Builtin] = &[
         call: |e, name, a| {
             let generic = text(name, &a[0])?;
             e.preview_generic(&generic, a[1..].to_vec())?;
+            Ok(Value::Void)
+        },
+    },
+    Builtin {
+        names: &["undefrule", "undeffacts", "undeffunction"],
+        arity: Arity::Exactly(1),
+        call: |e, name, a| {
+            let construct = text(name, &a[0])?;
+            let done = match name {
+                "undefrule" => e.undefrule(&construct),
+                "undeffacts" => e.undeffacts(&construct),
+                _ => e.undeffunction(&construct),
+            };
+            // CLIPS prints why it deletes nothing and goes on with the actions.
+            match done {
+                Err(why) if e.recover => e.report(&why, None),
+                done => done?,
+            }
             Ok(Value::Void)
         },
     },

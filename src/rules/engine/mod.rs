@@ -13,6 +13,7 @@ pub mod generics;
 pub mod matcher;
 pub mod matches;
 mod modules;
+mod undefine;
 
 use std::rc::Rc;
 
@@ -242,6 +243,10 @@ pub struct Engine {
     /// Truth maintenance ([`crate::rules::logical`]).
     pub(crate) support: Support,
     initial_fact: usize,
+    /// Whether reset asserts (initial-fact): `(undeffacts initial-fact)` stops it.
+    initial_fact_deffacts: bool,
+    /// The rule whose actions are running, which `undefrule` may not delete.
+    firing_rule: Option<usize>,
 }
 
 impl Engine {
@@ -292,6 +297,8 @@ impl Engine {
             focus: FocusStack::main(),
             support: Support::default(),
             initial_fact: 0,
+            initial_fact_deffacts: true,
+            firing_rule: None,
         };
         // CLIPS 6.30 starts (and clears) with (initial-fact) as f-0.
         let id = engine.templates.implied("initial-fact").expect("new");
@@ -622,22 +629,30 @@ impl Engine {
     }
 
     fn remove_rule(&mut self, rule: usize) {
+        self.remove_rules(&FxHashSet::from_iter([rule]));
+    }
+
+    /// Removes rules at once, so that removing many visits the agenda and
+    /// the network once rather than once a rule.
+    pub(crate) fn remove_rules(&mut self, rules: &FxHashSet<usize>) {
         let keys: Vec<(i32, u64)> = self
             .agenda
             .iter()
-            .filter(|(_, a)| a.rule == rule)
+            .filter(|(_, a)| rules.contains(&a.rule))
             .map(|(k, _)| k)
             .collect();
         for k in keys {
             self.deactivate(k);
         }
-        for j in self.rules[rule].last_joins.clone() {
-            self.net.joins[j]
-                .children
-                .retain(|c| !matches!(c, Child::Terminal(r, _) if *r == rule));
+        for &rule in rules {
+            for j in self.rules[rule].last_joins.clone() {
+                self.net.joins[j]
+                    .children
+                    .retain(|c| !matches!(c, Child::Terminal(r, _) if rules.contains(r)));
+            }
+            let name = self.rules[rule].name.clone();
+            self.rule_ids.remove(&name);
         }
-        let name = self.rules[rule].name.clone();
-        self.rule_ids.remove(&name);
         // The joins only this rule used go with it.
         let chain = |net: &Network, last: usize, set: &mut FxHashSet<usize>| {
             let mut todo = vec![last];
@@ -657,8 +672,10 @@ impl Engine {
             }
         };
         let mut retired = FxHashSet::default();
-        for &last in &self.rules[rule].last_joins {
-            chain(&self.net, last, &mut retired);
+        for &rule in rules {
+            for &last in &self.rules[rule].last_joins {
+                chain(&self.net, last, &mut retired);
+            }
         }
         let mut used = FxHashSet::default();
         for &r in self.rule_ids.values() {
@@ -824,6 +841,7 @@ impl Engine {
             let mut frame = self.net.frame(token, len);
             let name = rule.name.clone();
             let saved_bind = std::mem::replace(&mut self.support.firing, logical);
+            let saved_rule = self.firing_rule.replace(act.rule);
             self.focus.returned = false;
             let mut result = Ok(());
             self.evaluation_depth += 1;
@@ -847,6 +865,7 @@ impl Engine {
             }
             self.evaluation_depth -= 1;
             self.support.firing = saved_bind;
+            self.firing_rule = saved_rule;
             self.returning = None;
             result?;
             if std::mem::take(&mut self.focus.returned) {
@@ -890,7 +909,7 @@ impl Engine {
                 .map(|t| t.name.clone())
                 .collect(),
             // CLIPS 6.30 defines the initial-fact deffacts itself, in MAIN.
-            "deffacts" => (current == 0)
+            "deffacts" => (current == 0 && self.initial_fact_deffacts)
                 .then(|| Rc::from("initial-fact"))
                 .into_iter()
                 .chain(
@@ -978,7 +997,9 @@ impl Engine {
         for &j in empty.iter().rev().chain(negated.iter().rev()) {
             self.left_activate(j, ROOT)?;
         }
-        self.assert_fact(self.initial_fact, vec![Value::multi(Vec::new())])?;
+        if self.initial_fact_deffacts {
+            self.assert_fact(self.initial_fact, vec![Value::multi(Vec::new())])?;
+        }
         // Module by module, each module's deffacts in definition order.
         let mut deffacts = self.deffacts.clone();
         deffacts.sort_by_key(|d| d.1);
@@ -1030,7 +1051,7 @@ impl Engine {
         Ok(())
     }
 
-    /// `(facts)`: every fact and the count.
+    /// `(facts)`: every fact the current module sees, and their count.
     pub fn print_facts(&mut self) {
         let mut text = String::new();
         let mut n = 0;
@@ -1042,10 +1063,11 @@ impl Engine {
             n += 1;
             text.push_str(&format!("f-{:<5} {}\n", fact.id, self.fact_text(fact)));
         }
-        text.push_str(&format!(
-            "For a total of {n} fact{}.\n",
-            if n == 1 { "" } else { "s" }
-        ));
+        // CLIPS's tally is left out when there is nothing to count.
+        if n > 0 {
+            let word = if n == 1 { "fact" } else { "facts" };
+            text.push_str(&format!("For a total of {n} {word}.\n"));
+        }
         self.router.io.write("wdisplay", &text);
     }
 
@@ -1096,7 +1118,7 @@ impl Engine {
 
     /// Print a CLIPS error as CLIPS does, on its error router (standard output),
     /// echoing the construct it was found in, and count it.
-    fn report(&mut self, e: &RuleError, construct: Option<&Sexp>) {
+    pub(crate) fn report(&mut self, e: &RuleError, construct: Option<&Sexp>) {
         let text = self.error_text(e, construct);
         self.router.io.write("werror", &text);
         self.errors_reported += 1;

@@ -1,0 +1,181 @@
+//! Deleting constructs by name, as CLIPS 6.30's `undefrule`, `undeffacts` and
+//! `undeffunction` do: `*` names every one in the current module, an unknown
+//! name is PRNTUTIL1, and a construct CLIPS keeps (a rule whose actions are
+//! running, a deffunction that is running or that another construct calls)
+//! is PRNTUTIL4.
+
+use std::rc::Rc;
+
+use rustc_hash::FxHashSet;
+
+use super::Engine;
+use crate::rules::analysis::{AlphaPart, Test};
+use crate::rules::ast::{Call, Expr};
+use crate::rules::error::{Result, RuleError};
+
+fn cannot_find(kind: &str, name: &str) -> RuleError {
+    RuleError::new("PRNTUTIL1", format!("Unable to find {kind} {name}."))
+}
+
+fn cannot_delete(kind: &str, name: &str) -> RuleError {
+    RuleError::new("PRNTUTIL4", format!("Unable to delete {kind} {name}."))
+}
+
+impl Engine {
+    /// `(undefrule name)`: its activations leave the agenda, and the joins
+    /// only it used leave the network.
+    pub(crate) fn undefrule(&mut self, name: &str) -> Result<()> {
+        let names = self.named_for_deletion("defrule", name)?;
+        let mut kept = false;
+        let mut removed = FxHashSet::default();
+        for n in names {
+            let Some(&rule) = self.rule_ids.get(&n) else {
+                continue;
+            };
+            if self.firing_rule == Some(rule) {
+                kept = true;
+                continue;
+            }
+            removed.insert(rule);
+            self.pretty.remove(&format!("defrule {n}"));
+        }
+        self.remove_rules(&removed);
+        if kept {
+            return Err(cannot_delete("defrule", name));
+        }
+        Ok(())
+    }
+
+    /// `(undeffacts name)`: the next reset asserts its facts no more, the
+    /// built-in initial-fact's included.
+    pub(crate) fn undeffacts(&mut self, name: &str) -> Result<()> {
+        let names = self.named_for_deletion("deffacts", name)?;
+        let module = self.templates.current;
+        for n in &names {
+            if &**n == "initial-fact" && module == 0 {
+                self.initial_fact_deffacts = false;
+            }
+            self.pretty.remove(&format!("deffacts {n}"));
+        }
+        let names: FxHashSet<Rc<str>> = names.into_iter().collect();
+        self.deffacts
+            .retain(|(d, m, _)| !names.contains(d) || *m != module);
+        Ok(())
+    }
+
+    /// `(undeffunction name)`. With `*`, the ones CLIPS must keep stay, with
+    /// its warning instead of an error.
+    pub(crate) fn undeffunction(&mut self, name: &str) -> Result<()> {
+        let names = self.named_for_deletion("deffunction", name)?;
+        let called = self.called_elsewhere(&names);
+        let mut kept = Vec::new();
+        let mut removed = FxHashSet::default();
+        for n in &names {
+            let Some(f) = self.functions.get(n) else {
+                continue;
+            };
+            // A running call holds its own reference to the function.
+            let running = Rc::strong_count(f) > 1;
+            if running || called.contains(n) {
+                kept.push(n.clone());
+                continue;
+            }
+            self.functions.remove(n);
+            self.pretty.remove(&format!("deffunction {n}"));
+            removed.insert(n.clone());
+        }
+        self.function_order.retain(|(d, _)| !removed.contains(d));
+        match kept.first() {
+            None => Ok(()),
+            Some(_) if name != "*" => Err(cannot_delete("deffunction", name)),
+            Some(_) => {
+                for n in kept {
+                    let text = format!(
+                        "[DFFNXFUN1] WARNING: Deffunction {n} only partially deleted due to usage by other constructs.\n"
+                    );
+                    self.router.io.write("werror", &text);
+                }
+                Ok(())
+            }
+        }
+    }
+
+    /// The constructs of a kind in the current module that `name` names
+    /// (`*`: all of them, unless one is named `*`), or CLIPS's error for a
+    /// name it does not know.
+    fn named_for_deletion(&self, kind: &str, name: &str) -> Result<Vec<Rc<str>>> {
+        let all = self.construct_names(kind);
+        let bare = super::split_name(name).1;
+        match all.iter().find(|n| &***n == bare) {
+            Some(n) => Ok(vec![n.clone()]),
+            None if name == "*" => Ok(all),
+            None => Err(cannot_find(kind, name)),
+        }
+    }
+
+    /// The deffunctions that constructs other than the ones being deleted
+    /// call: from a deffunction's or a method's body, or a rule's conditions
+    /// or actions; one pass over them all.
+    fn called_elsewhere(&self, deleted: &[Rc<str>]) -> FxHashSet<Rc<str>> {
+        let mut called = FxHashSet::default();
+        let mut look = |call: &Call| {
+            if call.user {
+                called.insert(call.name.clone());
+            }
+        };
+        for (n, f) in &self.functions {
+            if !deleted.contains(n) {
+                f.body.iter().for_each(|e| each_call(e, &mut look));
+            }
+        }
+        for g in self.generics.names().filter_map(|n| self.generics.get(n)) {
+            for m in &g.methods {
+                m.body.iter().for_each(|e| each_call(e, &mut look));
+            }
+        }
+        for &rule in self.rule_ids.values() {
+            for d in &self.rules[rule].disjuncts {
+                d.rhs.iter().for_each(|e| each_call(e, &mut look));
+                for c in &d.conditions {
+                    c.tests.iter().for_each(|e| each_call(e, &mut look));
+                    for t in c.elems.iter().filter_map(|e| e.test.as_ref()) {
+                        test_calls(t, &mut look);
+                    }
+                    for part in c.alpha.iter().flat_map(|a| &a.parts) {
+                        match part {
+                            AlphaPart::Single(_, t) => {
+                                t.iter().for_each(|t| test_calls(t, &mut look))
+                            }
+                            AlphaPart::Multi(_, elems) => elems
+                                .iter()
+                                .filter_map(|e| e.1.as_ref())
+                                .for_each(|t| test_calls(t, &mut look)),
+                        }
+                    }
+                    for (_, t) in c.alpha.iter().flat_map(|a| &a.own) {
+                        test_calls(t, &mut look);
+                    }
+                }
+            }
+        }
+        called
+    }
+}
+
+fn test_calls(t: &Test, look: &mut dyn FnMut(&Call)) {
+    match t {
+        Test::Literal(_) | Test::Var(_) => {}
+        Test::Predicate(e) | Test::ReturnValue(e) => each_call(e, look),
+        Test::Not(t) => test_calls(t, look),
+        Test::And(ts) | Test::Or(ts) => ts.iter().for_each(|t| test_calls(t, look)),
+    }
+}
+
+/// Every call in an expression, the outer first.
+fn each_call(e: &Expr, look: &mut dyn FnMut(&Call)) {
+    e.visit(&mut |e| {
+        if let Expr::Call(call) = e {
+            look(call);
+        }
+    });
+}
