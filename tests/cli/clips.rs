@@ -540,6 +540,11 @@ fn argument_counts_and_types_are_checked_as_clips_reads_the_call() {
 (str-cat)
 (pointerp 1)
 (pointerp)
+(and 1)
+(or)
+(watch)
+(watch focus x)
+(unwatch all x)
 (fine)
 (later 4)
 (focus NOWHERE)
@@ -601,6 +606,19 @@ fn constructs_are_deleted_and_listed_as_in_clips() {
 (exit)
 "#;
     same_bytes(&dir, "undefine", batch, "");
+}
+
+/// Under `(watch focus)`, clear leaves MAIN and focuses it again, whatever
+/// was on the stack, before the new initial-fact is asserted.
+#[test]
+fn clear_refocuses_main_under_the_focus_watch() {
+    if !have_clips() {
+        return;
+    }
+    let dir = probes(&[]);
+    let batch = "(watch focus)\n(watch facts)\n(clear)\n(defmodule A)\n(focus A)\n(reset)\n\
+                 (clear)\n(run)\n(exit)\n";
+    same_bytes(&dir, "clear-focus", batch, "");
 }
 
 /// CLIPS's settings: dynamic constraint checking is off by default, so a rule

@@ -636,7 +636,20 @@ pub const BUILTINS: &[Builtin] = &[
         names: &["watch", "unwatch"],
         arity: Arity::AtLeast(1),
         call: |e, name, a| {
-            e.set_watch(name == "watch", &text(name, &a[0])?)?;
+            // Only the items that watch some constructs take their names.
+            let item = text(name, &a[0])?;
+            if a.len() > 1
+                && matches!(
+                    item.as_str(),
+                    "compilations" | "statistics" | "focus" | "all"
+                )
+            {
+                return Err(RuleError::new(
+                    "ARGACCES4",
+                    format!("Function {name} expected exactly 1 argument(s)"),
+                ));
+            }
+            e.set_watch(name == "watch", &item)?;
             Ok(Value::Void)
         },
     },
@@ -1805,7 +1818,7 @@ const SPECIAL_FORMS: &[&str] = &["and", "or"];
 /// parser counts a call's arguments with it, as CLIPS does when it reads the call).
 pub fn builtin_arity(name: &str) -> Option<Arity> {
     if SPECIAL_FORMS.contains(&name) {
-        return Some(Arity::Own);
+        return Some(Arity::AtLeast(2));
     }
     lookup(name).map(|b| b.arity)
 }

@@ -1298,14 +1298,6 @@ impl Engine {
         };
         let head = form.head().unwrap_or("");
         self.net.recycle_entries();
-        let arg_text = |i: usize| -> Option<String> {
-            match items.get(i) {
-                Some(Sexp::Atom(crate::rules::lexer::Atom::Value(v), _)) => {
-                    v.lexeme().map(str::to_string)
-                }
-                _ => None,
-            }
-        };
         let result: Result<Flow> = (|| {
             match head {
                 h if h.starts_with("def") => {
@@ -1341,7 +1333,14 @@ impl Engine {
                     self.router.out_dir = out_dir;
                     self.watch = watch;
                     (self.steps, self.firings, self.batch_depth) = (steps, firings, batch_depth);
-                    // The new initial-fact is asserted under the old watch.
+                    // Then CLIPS's clear leaves MAIN and focuses it again (the rest of
+                    // the old stack goes unwatched), and asserts the new initial-fact,
+                    // both under the old watch.
+                    if self.watch.focus {
+                        self.router
+                            .io
+                            .write("wtrace", "<== Focus MAIN\n==> Focus MAIN\n");
+                    }
                     if self.watch.facts {
                         let text = self.facts.values().next().map(|f| {
                             format!(
@@ -1372,10 +1371,6 @@ impl Engine {
                     self.run(limit)?;
                 }
                 "facts" => self.print_facts(),
-                "watch" | "unwatch" => {
-                    let what = arg_text(1).unwrap_or_default();
-                    self.set_watch(head == "watch", &what)?;
-                }
                 "load" | "load*" | "batch" | "batch*" => {
                     let path = match items.get(1) {
                         Some(e) => match self.eval_top(e)? {
