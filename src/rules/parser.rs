@@ -54,6 +54,8 @@ pub struct Settings {
     /// `$?x` among any function's arguments is spliced into them (without it,
     /// only `create$`, `str-cat` and the like splice).
     pub sequence_operators: bool,
+    /// `/` divides as floats even when every argument is an integer.
+    pub auto_float_dividend: bool,
 }
 
 impl Default for Settings {
@@ -62,6 +64,7 @@ impl Default for Settings {
             static_checks: true,
             dynamic_checks: false,
             sequence_operators: false,
+            auto_float_dividend: true,
         }
     }
 }

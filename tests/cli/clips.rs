@@ -512,7 +512,8 @@ fn slot_attributes_are_checked_as_clips_checks_them() {
 /// Calls refused as CLIPS reads them, by the argument counts and types its
 /// built-ins declare, in constructs (with the echo) and at top level; a
 /// variable passes until the call runs; a missing module named as CLIPS
-/// names it, with or without the compilations watch.
+/// names it, with or without the compilations watch; the poles CLIPS's
+/// trigonometry finds, and `/` with auto-float-dividend off.
 #[test]
 fn argument_counts_and_types_are_checked_as_clips_reads_the_call() {
     if !have_clips() {
@@ -545,6 +546,14 @@ fn argument_counts_and_types_are_checked_as_clips_reads_the_call() {
 (watch)
 (watch focus x)
 (unwatch all x)
+(csc 0)
+(cot 0)
+(csch 0)
+(coth 1e-30)
+(printout t (tan 1.5707963267948966) (/ 3 0) crlf)
+(printout t (acot 0) " " (/ 7 2) " " (set-auto-float-dividend FALSE) crlf)
+(printout t (/ 7 2) " " (/ 7 2 2) " " (/ 7 2.0) " " (/ -7 2) " " (/ 7 2 0.5) crlf)
+(div 3 0)
 (fine)
 (later 4)
 (focus NOWHERE)

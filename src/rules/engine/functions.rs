@@ -89,22 +89,38 @@ pub const BUILTINS: &[Builtin] = &[
     Builtin {
         names: &["/"],
         arity: Arity::AtLeast(2),
-        call: |_e, name, a| {
-            Ok({
-                let mut acc = number(name, 1, &a[0])?;
-                for (k, v) in a.iter().enumerate().skip(1) {
-                    let d = number(name, k + 1, v)?;
-                    if d == 0.0 {
-                        return Err(RuleError::new(
-                            "PRNTUTIL7",
-                            "Attempt to divide by zero in / function",
-                        ));
-                    }
-                    acc /= d;
+        call: |e, name, a| {
+            // Integers divide as integers (truncating) only with
+            // auto-float-dividend off, until a float comes.
+            let mut acc = match &a[0] {
+                Value::Int(i) if !e.settings.auto_float_dividend => Value::Int(*i),
+                v => Value::Float(number(name, 1, v)?),
+            };
+            for (k, v) in a.iter().enumerate().skip(1) {
+                let d = number(name, k + 1, v)?;
+                if d == 0.0 {
+                    return Err(RuleError::new(
+                        "PRNTUTIL7",
+                        "Attempt to divide by zero in / function.",
+                    ));
                 }
-                Value::Float(acc)
-            })
+                acc = match (&acc, v) {
+                    (Value::Int(x), Value::Int(y)) => Value::Int(x.wrapping_div(*y)),
+                    (x, _) => Value::Float(number(name, k, x)? / d),
+                };
+            }
+            Ok(acc)
         },
+    },
+    Builtin {
+        names: &["set-auto-float-dividend"],
+        arity: Arity::Exactly(1),
+        call: |e, _name, a| Ok(swap(&mut e.settings.auto_float_dividend, &a[0])),
+    },
+    Builtin {
+        names: &["get-auto-float-dividend"],
+        arity: Arity::Exactly(0),
+        call: |e, _name, _a| Ok(Value::bool(e.settings.auto_float_dividend)),
     },
     Builtin {
         names: &["div"],
@@ -117,7 +133,7 @@ pub const BUILTINS: &[Builtin] = &[
                     if d == 0 {
                         return Err(RuleError::new(
                             "PRNTUTIL7",
-                            "Attempt to divide by zero in div function",
+                            "Attempt to divide by zero in div function.",
                         ));
                     }
                     acc = acc.wrapping_div(d);
@@ -136,7 +152,7 @@ pub const BUILTINS: &[Builtin] = &[
                         if *y == 0 {
                             return Err(RuleError::new(
                                 "PRNTUTIL7",
-                                "Attempt to divide by zero in mod function",
+                                "Attempt to divide by zero in mod function.",
                             ));
                         }
                         Value::Int(x.wrapping_rem(*y))
@@ -1149,22 +1165,50 @@ pub const BUILTINS: &[Builtin] = &[
     Builtin {
         names: &["tan"],
         arity: Arity::Exactly(1),
-        call: |_e, name, a| math(name, &a[0], |x| x.tan(), |_| None),
+        call: |_e, name, a| {
+            math(
+                name,
+                &a[0],
+                |x| x.sin() / x.cos(),
+                |x| singular(near_zero(x.cos())),
+            )
+        },
     },
     Builtin {
         names: &["sec"],
         arity: Arity::Exactly(1),
-        call: |_e, name, a| math(name, &a[0], |x| 1.0 / x.cos(), |_| None),
+        call: |_e, name, a| {
+            math(
+                name,
+                &a[0],
+                |x| 1.0 / x.cos(),
+                |x| singular(near_zero(x.cos())),
+            )
+        },
     },
     Builtin {
         names: &["csc"],
         arity: Arity::Exactly(1),
-        call: |_e, name, a| math(name, &a[0], |x| 1.0 / x.sin(), |x| singular(x == 0.0)),
+        call: |_e, name, a| {
+            math(
+                name,
+                &a[0],
+                |x| 1.0 / x.sin(),
+                |x| singular(near_zero(x.sin())),
+            )
+        },
     },
     Builtin {
         names: &["cot"],
         arity: Arity::Exactly(1),
-        call: |_e, name, a| math(name, &a[0], |x| 1.0 / x.tan(), |x| singular(x == 0.0)),
+        call: |_e, name, a| {
+            math(
+                name,
+                &a[0],
+                |x| x.cos() / x.sin(),
+                |x| singular(near_zero(x.sin())),
+            )
+        },
     },
     Builtin {
         names: &["acos"],
@@ -1194,7 +1238,17 @@ pub const BUILTINS: &[Builtin] = &[
     Builtin {
         names: &["acot"],
         arity: Arity::Exactly(1),
-        call: |_e, name, a| math(name, &a[0], |x| (1.0 / x).atan(), |x| singular(x == 0.0)),
+        // CLIPS takes acot of (nearly) zero as pi/2.
+        call: |_e, name, a| {
+            let f = |x: f64| {
+                if x.abs() <= 1e-25 {
+                    std::f64::consts::FRAC_PI_2
+                } else {
+                    (1.0 / x).atan()
+                }
+            };
+            math(name, &a[0], f, |_| None)
+        },
     },
     Builtin {
         names: &["cosh"],
@@ -1219,12 +1273,12 @@ pub const BUILTINS: &[Builtin] = &[
     Builtin {
         names: &["csch"],
         arity: Arity::Exactly(1),
-        call: |_e, name, a| math(name, &a[0], |x| 1.0 / x.sinh(), |x| singular(x == 0.0)),
+        call: |_e, name, a| math(name, &a[0], |x| 1.0 / x.sinh(), hyperbolic_pole),
     },
     Builtin {
         names: &["coth"],
         arity: Arity::Exactly(1),
-        call: |_e, name, a| math(name, &a[0], |x| 1.0 / x.tanh(), |x| singular(x == 0.0)),
+        call: |_e, name, a| math(name, &a[0], |x| 1.0 / x.tanh(), hyperbolic_pole),
     },
     Builtin {
         names: &["acosh"],
@@ -1724,6 +1778,18 @@ fn domain(bad: bool) -> Option<MathError> {
 
 fn overflow(bad: bool) -> Option<MathError> {
     bad.then_some(MathError::Overflow)
+}
+
+/// Below CLIPS's SMALLEST_ALLOWED_NUMBER (1e-15), where its trigonometric
+/// functions call a divisor zero.
+fn near_zero(x: f64) -> bool {
+    x.abs() < 1e-15
+}
+
+/// csch and coth, as CLIPS checks them: a pole at zero, and an overflow
+/// within 1e-25 of it.
+fn hyperbolic_pole(x: f64) -> Option<MathError> {
+    singular(x == 0.0).or(overflow(x.abs() <= 1e-25))
 }
 
 fn singular(bad: bool) -> Option<MathError> {
