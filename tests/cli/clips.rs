@@ -554,6 +554,7 @@ fn argument_counts_and_types_are_checked_as_clips_reads_the_call() {
 (printout t (acot 0) " " (/ 7 2) " " (set-auto-float-dividend FALSE) crlf)
 (printout t (/ 7 2) " " (/ 7 2 2) " " (/ 7 2.0) " " (/ -7 2) " " (/ 7 2 0.5) crlf)
 (div 3 0)
+(mod 5.0 0.0)
 (fine)
 (later 4)
 (focus NOWHERE)

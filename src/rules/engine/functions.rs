@@ -99,10 +99,7 @@ pub const BUILTINS: &[Builtin] = &[
             for (k, v) in a.iter().enumerate().skip(1) {
                 let d = number(name, k + 1, v)?;
                 if d == 0.0 {
-                    return Err(RuleError::new(
-                        "PRNTUTIL7",
-                        "Attempt to divide by zero in / function.",
-                    ));
+                    return Err(divide_by_zero("/"));
                 }
                 acc = match (&acc, v) {
                     (Value::Int(x), Value::Int(y)) => Value::Int(x.wrapping_div(*y)),
@@ -131,10 +128,7 @@ pub const BUILTINS: &[Builtin] = &[
                 for v in &a[1..] {
                     let d = int(name, v)?;
                     if d == 0 {
-                        return Err(RuleError::new(
-                            "PRNTUTIL7",
-                            "Attempt to divide by zero in div function.",
-                        ));
+                        return Err(divide_by_zero("div"));
                     }
                     acc = acc.wrapping_div(d);
                 }
@@ -150,15 +144,15 @@ pub const BUILTINS: &[Builtin] = &[
                 match (&a[0], &a[1]) {
                     (Value::Int(x), Value::Int(y)) => {
                         if *y == 0 {
-                            return Err(RuleError::new(
-                                "PRNTUTIL7",
-                                "Attempt to divide by zero in mod function.",
-                            ));
+                            return Err(divide_by_zero("mod"));
                         }
                         Value::Int(x.wrapping_rem(*y))
                     }
                     (x, y) => {
                         let (x, y) = (num(name, x)?, num(name, y)?);
+                        if y == 0.0 {
+                            return Err(divide_by_zero("mod"));
+                        }
                         Value::Float(x - (x / y).trunc() * y)
                     }
                 }
@@ -1957,6 +1951,14 @@ fn write_whole_file(e: &mut Engine, name: &str, path: &str, text: &str) -> Resul
     e.router.io.write(&router, text);
     e.router.io.close(&router);
     Ok(())
+}
+
+/// CLIPS's error for a zero divisor of `/`, `div` or `mod`.
+fn divide_by_zero(name: &str) -> RuleError {
+    RuleError::new(
+        "PRNTUTIL7",
+        format!("Attempt to divide by zero in {name} function."),
+    )
 }
 
 fn wrong(name: &str, what: &str, v: &Value) -> RuleError {
