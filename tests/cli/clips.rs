@@ -631,6 +631,30 @@ fn clear_refocuses_main_under_the_focus_watch() {
     same_bytes(&dir, "clear-focus", batch, "");
 }
 
+/// The fact functions: a wrong argument or a fact that is gone is printed
+/// and the function gives FALSE, the actions going on; an unknown slot stops
+/// them; a fact that is gone has no relation, silently.
+#[test]
+fn fact_functions_complain_and_go_on_as_clips_does() {
+    if !have_clips() {
+        return;
+    }
+    let dir = probes(&[]);
+    let batch = r#"(deftemplate foo (slot x))
+(assert (foo))
+(assert (a))
+(printout t "x" (fact-relation a) "y" crlf)
+(printout t "x" (fact-existp -1) (fact-existp 9) "y" crlf)
+(printout t "x" (fact-slot-value 1 z) "y" crlf)
+(printout t "x" (fact-slot-names 7) "y" crlf)
+(printout t "x" (fact-slot-value 1 x) (fact-slot-value 2 implied) (fact-slot-names 2) "y" crlf)
+(defrule r => (printout t (fact-relation 9) (fact-slot-value 9 x) crlf) (printout t "after" crlf))
+(run)
+(exit)
+"#;
+    same_bytes(&dir, "fact-functions", batch, "");
+}
+
 /// CLIPS's settings: dynamic constraint checking is off by default, so a rule
 /// may assert a value its deftemplate does not allow; static checking refuses
 /// a literal one when the command or construct is read; sequence operator

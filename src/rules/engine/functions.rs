@@ -629,11 +629,10 @@ pub const BUILTINS: &[Builtin] = &[
     Builtin {
         names: &["fact-existp"],
         arity: Arity::Exactly(1),
-        call: |e, _name, a| {
-            Ok(match a.first() {
-                Some(Value::Fact(id)) => Value::bool(e.facts.contains(*id)),
-                Some(Value::Int(i)) => Value::bool(*i >= 0 && e.facts.contains(*i as u64)),
-                _ => Value::bool(false),
+        call: |e, name, a| {
+            Ok(match fact_index(e, name, &a[0])? {
+                Some(id) => Value::bool(e.facts.contains(id)),
+                None => Value::bool(false),
             })
         },
     },
@@ -1371,16 +1370,22 @@ pub const BUILTINS: &[Builtin] = &[
         names: &["fact-relation"],
         arity: Arity::Exactly(1),
         call: |e, name, a| {
-            let template = fact_of(e, name, &a[0])?.template;
-            Ok(Value::sym(&e.templates.list[template].name))
+            // A fact that is gone has no relation, and no complaint.
+            let fact = fact_index(e, name, &a[0])?.and_then(|id| e.facts.get(id));
+            Ok(match fact {
+                Some(fact) => Value::sym(&e.templates.list[fact.template].name),
+                None => Value::bool(false),
+            })
         },
     },
     Builtin {
         names: &["fact-slot-names"],
         arity: Arity::Exactly(1),
         call: |e, name, a| {
-            let template = fact_of(e, name, &a[0])?.template;
-            let slots = &e.templates.list[template].slots;
+            let Some(fact) = live_fact(e, name, &a[0])? else {
+                return Ok(Value::bool(false));
+            };
+            let slots = &e.templates.list[e.facts.get(fact).expect("live").template].slots;
             Ok(Value::multi(
                 slots.iter().map(|s| Value::sym(&s.name)).collect(),
             ))
@@ -1390,15 +1395,18 @@ pub const BUILTINS: &[Builtin] = &[
         names: &["fact-slot-value"],
         arity: Arity::Exactly(2),
         call: |e, name, a| {
-            let fact = fact_of(e, name, &a[0])?;
+            let Some(id) = live_fact(e, name, &a[0])? else {
+                return Ok(Value::bool(false));
+            };
             let slot = text(name, &a[1])?;
+            let fact = e.facts.get(id).expect("live");
             let template = &e.templates.list[fact.template];
             match template.slot(&slot) {
                 Some(k) => Ok(fact.fields[k].clone()),
                 None => Err(RuleError::new(
-                    "",
+                    "TMPLTDEF1",
                     format!(
-                        "fact-slot-value: deftemplate {} has no slot {slot}",
+                        "Invalid slot {slot} not defined in corresponding deftemplate {}.",
                         template.name
                     ),
                 )),
@@ -1584,11 +1592,11 @@ pub const BUILTINS: &[Builtin] = &[
             let kind = &name["get-".len()..name.len() - "-list".len()];
             // CLIPS prints an unknown module's error and returns ().
             let modules = match module_scope(e, name, a.first()) {
-                Err(why) if e.recover => {
-                    e.report(&why, None);
+                Err(why) => {
+                    e.complain(why)?;
                     Vec::new()
                 }
-                scope => scope?,
+                Ok(scope) => scope,
             };
             // Every module's names are qualified with their module's.
             let qualify = a.first().is_some_and(is_star);
@@ -1642,9 +1650,8 @@ pub const BUILTINS: &[Builtin] = &[
                 _ => e.undeffunction(&construct),
             };
             // CLIPS prints why it deletes nothing and goes on with the actions.
-            match done {
-                Err(why) if e.recover => e.report(&why, None),
-                done => done?,
+            if let Err(why) = done {
+                e.complain(why)?;
             }
             Ok(Value::Void)
         },
@@ -1848,19 +1855,39 @@ fn merge_sort(e: &mut Engine, order: &str, mut items: Vec<Value>) -> Result<Vec<
     Ok(out)
 }
 
-/// The live fact a fact address (or fact index) names.
-fn fact_of<'e>(e: &'e Engine, name: &str, v: &Value) -> Result<&'e crate::rules::facts::Fact> {
-    let id = match v {
-        Value::Fact(id) => *id,
-        Value::Int(i) if *i >= 0 => *i as u64,
-        v => return Err(wrong(name, "a fact address", v)),
+/// The fact index a fact function's argument gives: a fact address's, or a
+/// non-negative integer; anything else is CLIPS's complaint, after which
+/// the function gives FALSE (None).
+fn fact_index(e: &mut Engine, name: &str, v: &Value) -> Result<Option<u64>> {
+    match v {
+        Value::Fact(id) => Ok(Some(*id)),
+        Value::Int(i) if *i >= 0 => Ok(Some(*i as u64)),
+        _ => {
+            e.complain(RuleError::new(
+                "ARGACCES5",
+                format!(
+                    "Function {name} expected argument #1 to be of type fact-address or fact-index"
+                ),
+            ))?;
+            Ok(None)
+        }
+    }
+}
+
+/// As [`fact_index`], and the fact must be live: CLIPS complains of one
+/// that is gone, and the function gives FALSE.
+fn live_fact(e: &mut Engine, name: &str, v: &Value) -> Result<Option<u64>> {
+    let Some(id) = fact_index(e, name, v)? else {
+        return Ok(None);
     };
-    e.facts.get(id).ok_or_else(|| {
-        RuleError::new(
-            "",
-            format!("{name}: fact f-{id} does not exist (it was retracted)"),
-        )
-    })
+    if e.facts.contains(id) {
+        return Ok(Some(id));
+    }
+    e.complain(RuleError::new(
+        "PRNTUTIL1",
+        format!("Unable to find fact f-{id}."),
+    ))?;
+    Ok(None)
 }
 
 /// Whether `name` is a function of the subset: a built-in or a special form that

@@ -1118,7 +1118,18 @@ impl Engine {
 
     /// Print a CLIPS error as CLIPS does, on its error router (standard output),
     /// echoing the construct it was found in, and count it.
-    pub(crate) fn report(&mut self, e: &RuleError, construct: Option<&Sexp>) {
+    /// An error CLIPS prints and goes on from, in the middle of evaluating
+    /// (the function then gives its fallback value); under `--strict` it
+    /// stops the program as any other.
+    pub(crate) fn complain(&mut self, e: RuleError) -> Result<()> {
+        if !self.recover {
+            return Err(e);
+        }
+        self.report(&e, None);
+        Ok(())
+    }
+
+    fn report(&mut self, e: &RuleError, construct: Option<&Sexp>) {
         let text = self.error_text(e, construct);
         self.router.io.write("werror", &text);
         self.errors_reported += 1;
