@@ -15,6 +15,10 @@ use super::value::Value;
 pub enum Expr {
     Const(Value),
     Local(usize),
+    /// A `?x` of a top-level command (or another expression read outside a
+    /// construct), which may be read before a `bind` gives it a value:
+    /// CLIPS's EVALUATN1 then names it.
+    TopLocal(usize, Rc<str>),
     /// `$?x` in an expression: like Local, but spliced into facts and create$.
     MultiLocal(usize),
     Global(Rc<str>),
@@ -45,7 +49,8 @@ impl Expr {
         f(self);
         let all = |es: &[Expr], f: &mut dyn FnMut(&Expr)| es.iter().for_each(|e| e.visit(f));
         match self {
-            Expr::Const(_) | Expr::Local(_) | Expr::MultiLocal(_) | Expr::Global(_) => {}
+            Expr::Const(_) | Expr::Local(_) | Expr::TopLocal(..) | Expr::MultiLocal(_) => {}
+            Expr::Global(_) => {}
             Expr::FactSlot(..) => {}
             Expr::Call(c) => all(&c.args, f),
             Expr::If(c, then, otherwise) => {

@@ -110,6 +110,7 @@ pub fn expr(ctx: &mut Ctx, scope: &mut Scope, form: &Sexp) -> Result<Expr> {
             Atom::Value(v) => Ok(Expr::Const(v.clone())),
             Atom::Var(name) | Atom::MultiVar(name) => match scope.find(name) {
                 Some(slot) if matches!(atom, Atom::MultiVar(_)) => Ok(Expr::MultiLocal(slot)),
+                Some(slot) if !ctx.strict => Ok(Expr::TopLocal(slot, Rc::from(name.as_str()))),
                 Some(slot) => Ok(Expr::Local(slot)),
                 // `?f:slot`, where ?f is a fact-set query's member.
                 None if matches!(atom, Atom::Var(_))
@@ -127,7 +128,7 @@ pub fn expr(ctx: &mut Ctx, scope: &mut Scope, form: &Sexp) -> Result<Expr> {
                     format!("Undefined variable {name} referenced in {}.", ctx.what),
                 )
                 .echo(Echo::Whole)),
-                None => Ok(Expr::Local(scope.add(name))),
+                None => Ok(Expr::TopLocal(scope.add(name), Rc::from(name.as_str()))),
             },
             Atom::Global(name) => Ok(Expr::Global(Rc::from(name.as_str()))),
             _ => Err(syntax(*pos, ctx.what)),

@@ -655,6 +655,33 @@ fn fact_functions_complain_and_go_on_as_clips_does() {
     same_bytes(&dir, "fact-functions", batch, "");
 }
 
+/// A top-level command's variable read before anything binds it is CLIPS's
+/// EVALUATN1, which ends the command; CLIPS 6.30 keeps no variable from
+/// one command to the next; loop, progn$ and query variables are bound.
+#[test]
+fn unbound_top_level_variables_are_named_as_clips_names_them() {
+    if !have_clips() {
+        return;
+    }
+    let dir = probes(&[]);
+    let batch = r#"(numberp ?x)
+(printout t "a" ?x "b" crlf)
+(progn (bind ?y 3) (printout t ?y crlf))
+(bind ?z 4)
+(printout t ?z crlf)
+(bind ?s "ab")
+(while TRUE (bind ?s (str-cat ?s ?s)))
+(loop-for-count (?i 1 2) (printout t ?i crlf))
+(progn$ (?v (create$ a b)) (printout t ?v ?v-index crlf))
+(do-for-all-facts ((?f initial-fact)) TRUE (printout t ?f crlf))
+(reset)
+(do-for-all-facts ((?f initial-fact)) TRUE (printout t (fact-index ?f) crlf))
+(printout t $?m crlf)
+(exit)
+"#;
+    same_bytes(&dir, "top-level-variables", batch, "");
+}
+
 /// CLIPS's settings: dynamic constraint checking is off by default, so a rule
 /// may assert a value its deftemplate does not allow; static checking refuses
 /// a literal one when the command or construct is read; sequence operator

@@ -35,6 +35,7 @@ impl Engine {
             Expr::Local(s) | Expr::MultiLocal(s) => {
                 Ok(frame.get(*s).cloned().unwrap_or(Value::Void))
             }
+            Expr::TopLocal(s, name) => top_local(frame, *s, name),
             _ => {
                 if self.eval_depth >= MAX_EVAL_DEPTH {
                     return Err(RuleError::new(
@@ -94,6 +95,7 @@ impl Engine {
             Expr::Local(s) | Expr::MultiLocal(s) => {
                 Ok(frame.get(*s).cloned().unwrap_or(Value::Void))
             }
+            Expr::TopLocal(s, name) => top_local(frame, *s, name),
             Expr::Global(g) => self.global_values.get(g).cloned().ok_or_else(|| {
                 RuleError::new("GLOBLDEF1", format!("Global variable ?*{g}* is unbound"))
             }),
@@ -676,6 +678,18 @@ fn set(frame: &mut Vec<Value>, slot: usize, v: Value) {
         frame.resize(slot + 1, Value::Void);
     }
     frame[slot] = v;
+}
+
+/// A top-level command's variable: its value, or CLIPS's error when nothing
+/// has bound it yet.
+fn top_local(frame: &[Value], slot: usize, name: &str) -> Result<Value> {
+    match frame.get(slot) {
+        Some(Value::Void) | None => Err(RuleError::new(
+            "EVALUATN1",
+            format!("Variable {name} is unbound"),
+        )),
+        Some(v) => Ok(v.clone()),
+    }
 }
 
 /// CLIPS's error for a multifield value given to a single-field slot as the
