@@ -272,6 +272,9 @@ fn call(ctx: &mut Ctx, scope: &mut Scope, name: &str, args: &[Sexp], pos: Pos) -
             Ok(Expr::Bind(target, exprs(ctx, scope, &args[1..])?))
         }
         "assert" => {
+            if args.is_empty() {
+                return Err(syntax(pos, "assert command"));
+            }
             let specs = args
                 .iter()
                 .map(|f| fact_spec(ctx, scope, f))
@@ -425,11 +428,29 @@ pub fn fact_spec(ctx: &mut Ctx, scope: &mut Scope, form: &Sexp) -> Result<FactSp
     let items = form
         .list()
         .ok_or_else(|| syntax(form.pos(), "assert (expected a fact in parentheses)"))?;
-    let name = items
-        .first()
-        .and_then(Sexp::symbol)
-        .ok_or_else(|| syntax(form.pos(), "assert (a fact starts with a symbol)"))?;
+    let name = items.first().and_then(Sexp::symbol).ok_or_else(|| {
+        let what = "first field of a RHS pattern (a fact starts with a symbol)";
+        syntax(form.pos(), what).echo(Echo::Through(form.pos()))
+    })?;
     let pos = form.pos();
+    // A constraint's connectives belong to patterns, not to the facts made.
+    let connective = |f: &Sexp| matches!(f, Sexp::Atom(Atom::And | Atom::Or | Atom::Not, _));
+    let templated = ctx
+        .templates
+        .get(name)
+        .is_some_and(|id| !ctx.templates.list[id].implied);
+    let in_fact = |f: &Sexp| match f {
+        Sexp::List(parts, _) if templated => parts.iter().find(|p| connective(p)).map(Sexp::pos),
+        f => connective(f).then(|| f.pos()),
+    };
+    if let Some(at) = items[1..].iter().find_map(in_fact) {
+        let what = if templated {
+            "deftemplate pattern"
+        } else {
+            "RHS patterns"
+        };
+        return Err(syntax(at, what));
+    }
     match ctx.templates.get(name) {
         Some(id) if !ctx.templates.list[id].implied => {
             let mut slots = Vec::new();

@@ -682,6 +682,35 @@ fn unbound_top_level_variables_are_named_as_clips_names_them() {
     same_bytes(&dir, "top-level-variables", batch, "");
 }
 
+/// An assert CLIPS cannot read is named after the part that is wrong: the
+/// command with nothing to assert, a fact's first field, a pattern's
+/// connectives among the fields of an ordered fact or of a template's slot.
+#[test]
+fn assert_syntax_errors_are_named_as_clips_names_them() {
+    if !have_clips() {
+        return;
+    }
+    let dir = probes(&[]);
+    let batch = r#"(deftemplate t (slot s))
+(assert)
+(assert ())
+(assert (a) ())
+(assert () (b))
+(assert (c) () (d))
+(assert (a ~b))
+(assert (a &c))
+(assert (a |d))
+(assert (t (s ~b)))
+(assert (1 a))
+(assert ("x" a))
+(defrule r => (assert (a ~b)))
+(defrule r2 => (assert ()))
+(facts)
+(exit)
+"#;
+    same_bytes(&dir, "assert-syntax", batch, "");
+}
+
 /// CLIPS's settings: dynamic constraint checking is off by default, so a rule
 /// may assert a value its deftemplate does not allow; static checking refuses
 /// a literal one when the command or construct is read; sequence operator
