@@ -633,7 +633,8 @@ fn clear_refocuses_main_under_the_focus_watch() {
 
 /// The fact functions: a wrong argument or a fact that is gone is printed
 /// and the function gives FALSE, the actions going on; an unknown slot stops
-/// them; a fact that is gone has no relation, silently.
+/// them; a fact that is gone has no relation, silently; retract names each
+/// index that finds no fact.
 #[test]
 fn fact_functions_complain_and_go_on_as_clips_does() {
     if !have_clips() {
@@ -650,6 +651,11 @@ fn fact_functions_complain_and_go_on_as_clips_does() {
 (printout t "x" (fact-slot-value 1 x) (fact-slot-value 2 implied) (fact-slot-names 2) "y" crlf)
 (defrule r => (printout t (fact-relation 9) (fact-slot-value 9 x) crlf) (printout t "after" crlf))
 (run)
+(retract 8 9)
+(retract 2 7)
+(retract)
+(assert-string 7)
+(facts)
 (exit)
 "#;
     same_bytes(&dir, "fact-functions", batch, "");

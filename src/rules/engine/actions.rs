@@ -613,11 +613,12 @@ impl Engine {
                     ))
                 }
             };
+            // CLIPS names each index that finds no fact and goes on.
             if !self.retract_fact(id)? && matches!(a, Value::Int(_)) {
-                return Err(RuleError::new(
+                self.complain(RuleError::new(
                     "PRNTUTIL1",
                     format!("Unable to find fact f-{id}."),
-                ));
+                ))?;
             }
         }
         Ok(Value::Void)

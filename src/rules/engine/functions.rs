@@ -638,7 +638,7 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["retract"],
-        arity: Arity::Own,
+        arity: Arity::AtLeast(1),
         call: |e, _name, a| e.retract_values(a.to_vec()),
     },
     Builtin {
@@ -1440,7 +1440,10 @@ pub const BUILTINS: &[Builtin] = &[
         arity: Arity::Exactly(1),
         call: |e, name, a| {
             let Value::Str(fact) = &a[0] else {
-                return Err(wrong(name, "a string", &a[0]));
+                return Err(RuleError::new(
+                    "ARGACCES5",
+                    format!("Function {name} expected argument #1 to be of type string"),
+                ));
             };
             // The string is read as the pattern of an `assert`, as CLIPS reads it.
             let text = format!("(assert {fact})");
