@@ -21,9 +21,10 @@ use super::config::Setup;
 use super::control::{tendon_force, Phase, SwitchWatch};
 use super::friction::ContactLaw;
 use super::geometry::{capsule_overlap, cross, dot, sub, Segment, Solid};
+use super::model::Trig;
 use super::quality::{self, Contact, QualityError};
 use super::sim::{Event, Forces, Link, Plant, Sample, Stop, Trajectory, MAX_EVENTS};
-use super::spatial::{Chain, Mount, Pose};
+use super::spatial::{Chain, Mount};
 
 /// One finger of the hand: where it sits, its pre-shape, and its planar set-up
 /// (finger, controller, time step, initial joints; the set-up's own object and
@@ -245,24 +246,29 @@ impl SpatialHand {
             .collect()
     }
 
-    fn chains(&self, joints: &[Joint]) -> Vec<Chain> {
+    /// Each finger's closing direction: the spreads hold still over a grasp.
+    fn closings(&self) -> Vec<[f64; 3]> {
         self.fingers
             .iter()
-            .zip(joints)
-            .map(|(f, j)| {
-                f.mount.chain(
-                    &f.setup.finger,
-                    Pose {
-                        spread: f.spread,
-                        q: j.q,
-                    },
-                )
-            })
+            .map(|f| f.mount.closing(f.spread))
             .collect()
     }
 
-    fn evaluate(&self, plants: &[Plant], joints: &[Joint], object: &BodyState) -> Evaluation {
-        let chains = self.chains(joints);
+    fn evaluate(
+        &self,
+        plants: &[Plant],
+        closings: &[[f64; 3]],
+        joints: &[Joint],
+        object: &BodyState,
+    ) -> Evaluation {
+        let trigs: Vec<Trig> = joints.iter().map(|j| Trig::new(j.q[0], j.q[1])).collect();
+        let chains: Vec<Chain> = self
+            .fingers
+            .iter()
+            .zip(closings)
+            .zip(&trigs)
+            .map(|((f, &h), t)| f.mount.chain_at(&f.setup.finger, h, t))
+            .collect();
         let solid = Solid {
             centre: object.position,
             axes: axes(object.orientation),
@@ -271,7 +277,8 @@ impl SpatialHand {
         let mut forces: Vec<Forces> = plants
             .iter()
             .zip(joints)
-            .map(|(p, j)| p.forces(j.q, j.w))
+            .zip(&trigs)
+            .map(|((p, j), t)| p.forces_with(t, j.q, j.w))
             .collect();
         let mut load = ([0.0; 3], [0.0; 3]);
         let mut contacts = vec![[None; 3]; joints.len()];
@@ -399,6 +406,7 @@ impl SpatialHand {
     /// Simulates the grasp and judges it.
     pub fn grasp(&self) -> Result<SpatialGrasp, QualityError> {
         let plants = self.plants();
+        let closings = self.closings();
         let mut joints: Vec<Joint> = self
             .fingers
             .iter()
@@ -433,7 +441,7 @@ impl SpatialHand {
             let t = step as f64 * dt;
             let moving = self.free && t >= self.release - 1e-12;
             let gravity = if moving { self.gravity } else { [0.0; 3] };
-            let e = self.evaluate(&plants, &joints, &object);
+            let e = self.evaluate(&plants, &closings, &joints, &object);
             max_overlap = max_overlap.max(e.link_overlap);
             for i in 0..n {
                 for link in 0..3 {
@@ -510,11 +518,11 @@ impl SpatialHand {
             };
             let k1 = derivative(&joints, &object, &e);
             let (j2, o2) = shift(&k1, dt / 2.0);
-            let k2 = derivative(&j2, &o2, &self.evaluate(&plants, &j2, &o2));
+            let k2 = derivative(&j2, &o2, &self.evaluate(&plants, &closings, &j2, &o2));
             let (j3, o3) = shift(&k2, dt / 2.0);
-            let k3 = derivative(&j3, &o3, &self.evaluate(&plants, &j3, &o3));
+            let k3 = derivative(&j3, &o3, &self.evaluate(&plants, &closings, &j3, &o3));
             let (j4, o4) = shift(&k3, dt);
-            let k4 = derivative(&j4, &o4, &self.evaluate(&plants, &j4, &o4));
+            let k4 = derivative(&j4, &o4, &self.evaluate(&plants, &closings, &j4, &o4));
             let s = dt / 6.0;
             for (i, joint) in joints.iter_mut().enumerate() {
                 let mix = |f: fn(&Joint) -> [f64; 2], k: usize| {
@@ -566,7 +574,7 @@ impl SpatialHand {
                 }
             }
         }
-        let e = self.evaluate(&plants, &joints, &object);
+        let e = self.evaluate(&plants, &closings, &joints, &object);
         let t = step as f64 * dt;
         let trajectories: Vec<Trajectory> = records
             .into_iter()

@@ -407,13 +407,14 @@ impl<const D: usize> Facet<D> {
         let origin = points[verts[0]];
         let mut rows = [[0.0; D]; D];
         for (row, &v) in rows.iter_mut().zip(&verts[1..]) {
-            for (r, (p, o)) in row.iter_mut().zip(points[v].iter().zip(&origin)) {
-                *r = p - o;
+            let p = &points[v];
+            for k in 0..D {
+                row[k] = p[k] - origin[k];
             }
         }
         let mut normal = null_vector(&mut rows[..D - 1])?;
-        let length = dot(&normal, &normal).sqrt();
-        normal.iter_mut().for_each(|v| *v /= length);
+        let scale = 1.0 / dot(&normal, &normal).sqrt();
+        normal.iter_mut().for_each(|v| *v *= scale);
         let mut offset = dot(&normal, &origin);
         if dot(&normal, interior) > offset {
             normal.iter_mut().for_each(|v| *v = -*v);
@@ -433,50 +434,70 @@ impl<const D: usize> Facet<D> {
     }
 }
 
-/// A nonzero vector orthogonal to the D − 1 rows, by Gauss–Jordan elimination with
-/// partial pivoting; None when the rows are (numerically) dependent.
+/// A nonzero vector orthogonal to the D − 1 rows, by Gaussian elimination with
+/// partial pivoting and back substitution; None when the rows are (numerically)
+/// dependent. It runs once per hull facet, most of a hull's work.
 fn null_vector<const D: usize>(rows: &mut [[f64; D]]) -> Option<[f64; D]> {
-    let size = rows.iter().flatten().fold(0.0_f64, |s, v| s.max(v.abs()));
+    let mut size = 0.0_f64;
+    for row in rows.iter() {
+        for v in row {
+            size = size.max(v.abs());
+        }
+    }
     if size == 0.0 {
         return None;
     }
-    // pivot_of[c]: the row whose pivot is in column c; the one column left without
-    // a pivot is free and set to 1.
-    let mut pivot_of = [usize::MAX; D];
+    // pivot_col[r]: the column of row r's pivot; the one column left without a
+    // pivot is free and set to 1.
+    let mut pivot_col = [usize::MAX; D];
     let mut free = None;
     let mut next = 0;
     for c in 0..D {
-        let best =
-            (next..rows.len()).max_by(|&a, &b| rows[a][c].abs().total_cmp(&rows[b][c].abs()));
-        match best {
-            Some(r) if rows[r][c].abs() > 1e-13 * size => {
-                rows.swap(next, r);
-                let pivot = rows[next];
-                for (i, row) in rows.iter_mut().enumerate() {
-                    if i != next && row[c] != 0.0 {
-                        let f = row[c] / pivot[c];
-                        // Columns before c are (numerically) zero in the pivot row:
-                        // pivot columns were eliminated, and a free column was free
-                        // because every row not yet a pivot row was zero there.
-                        for (v, p) in row.iter_mut().zip(&pivot).skip(c) {
-                            *v -= f * p;
-                        }
-                    }
-                }
-                pivot_of[c] = next;
-                next += 1;
+        let mut best = None;
+        let mut largest = 1e-13 * size;
+        for (r, row) in rows.iter().enumerate().skip(next) {
+            let v = row[c].abs();
+            if v > largest {
+                largest = v;
+                best = Some(r);
             }
-            _ if free.is_none() => free = Some(c),
-            _ => return None,
         }
+        let Some(r) = best else {
+            if free.is_some() {
+                return None;
+            }
+            free = Some(c);
+            continue;
+        };
+        rows.swap(next, r);
+        let pivot = rows[next];
+        let inv = 1.0 / pivot[c];
+        // Only the rows below, and every column: full-width rows of a constant
+        // length compile to straight-line code, which is most of a facet's cost.
+        for row in rows[next + 1..].iter_mut() {
+            let f = row[c] * inv;
+            for k in 0..D {
+                row[k] -= f * pivot[k];
+            }
+        }
+        pivot_col[next] = c;
+        next += 1;
     }
     let free = free?;
     let mut x = [0.0; D];
     x[free] = 1.0;
-    for (c, &r) in pivot_of.iter().enumerate() {
-        if r != usize::MAX {
-            x[c] = -rows[r][free] / rows[r][c];
+    // Upwards: a row's pivot columns to its right are solved already.
+    for r in (0..next).rev() {
+        let c = pivot_col[r];
+        let row = &rows[r];
+        let mut sum = 0.0;
+        for k in c + 1..D {
+            sum += row[k] * x[k];
         }
+        if free < c {
+            sum += row[free];
+        }
+        x[c] = -sum / row[c];
     }
     Some(x)
 }

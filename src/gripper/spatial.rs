@@ -14,7 +14,7 @@
 //! z × h. With q2 = q3 = 0 the finger points straight out of the palm; positive
 //! angles curl it towards h.
 
-use super::model::Finger;
+use super::model::{Finger, Trig};
 
 /// Where and how a finger sits on the palm.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -69,14 +69,18 @@ impl Mount {
 
     /// Forward kinematics of the finger in the palm.
     pub fn chain(&self, finger: &Finger, pose: Pose) -> Chain {
-        let [l1, l2, l3] = finger.lengths;
         let [q2, q3] = pose.q;
-        let (s2, c2) = q2.sin_cos();
-        let (s23, c23) = (q2 + q3).sin_cos();
+        self.chain_at(finger, self.closing(pose.spread), &Trig::new(q2, q3))
+    }
+
+    /// Forward kinematics for the closing direction `h` of a spread and the joint
+    /// angles' sines and cosines `t`, which the finger's dynamics share: a hand's
+    /// step would otherwise take a third of its time in `sin_cos`.
+    pub fn chain_at(&self, finger: &Finger, h: [f64; 3], t: &Trig) -> Chain {
+        let [l1, l2, l3] = finger.lengths;
         let j2 = [l1, 0.0];
-        let j3 = [l1 + l2 * c2, l2 * s2];
-        let tip = [j3[0] + l3 * c23, j3[1] + l3 * s23];
-        let h = self.closing(pose.spread);
+        let j3 = [l1 + l2 * t.c2, l2 * t.s2];
+        let tip = [j3[0] + l3 * t.c23, j3[1] + l3 * t.s23];
         Chain {
             base: self.base,
             middle_joint: self.place(h, j2),
