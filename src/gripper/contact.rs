@@ -72,10 +72,14 @@ impl Shape {
                 if dist2 >= radius * radius {
                     return None;
                 }
+                // 1/dist as dist/dist²: the division and the square root run side
+                // by side rather than one after the other, on a stage's critical path.
                 let dist = dist2.sqrt();
+                let inv2 = 1.0 / dist2;
                 // The centre on the link itself: push the link to its extension side.
                 let normal = if dist > 1e-15 {
-                    [d[0] / dist, d[1] / dist]
+                    let inv = dist * inv2;
+                    [d[0] * inv, d[1] * inv]
                 } else {
                     [dir[1], -dir[0]]
                 };

@@ -69,9 +69,13 @@ impl Trig {
 /// sin and cos of |x| < 0.1 by their Taylor series (to x⁹ and x⁸).
 #[inline(always)]
 fn small_sin_cos(x: f64) -> (f64, f64) {
+    // Reciprocals fixed at compile time: six of these per step, eight divisions each,
+    // would be a fifth of a step.
+    const S: [f64; 4] = [1.0 / 6.0, 1.0 / 20.0, 1.0 / 42.0, 1.0 / 72.0];
+    const C: [f64; 4] = [0.5, 1.0 / 12.0, 1.0 / 30.0, 1.0 / 56.0];
     let x2 = x * x;
-    let sin = x * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0 * (1.0 - x2 / 72.0))));
-    let cos = 1.0 - x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0 * (1.0 - x2 / 56.0)));
+    let sin = x * (1.0 - x2 * S[0] * (1.0 - x2 * S[1] * (1.0 - x2 * S[2] * (1.0 - x2 * S[3]))));
+    let cos = 1.0 - x2 * C[0] * (1.0 - x2 * C[1] * (1.0 - x2 * C[2] * (1.0 - x2 * C[3])));
     (sin, cos)
 }
 
