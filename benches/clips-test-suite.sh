@@ -10,7 +10,8 @@
 # Each NAME.bat runs as its .tst runs it, after (unwatch all), (clear) and
 # (set-strategy depth), but as the batch file given to `clips -f2` (so
 # without the echo of each command), with its output on standard output
-# instead of a dribble file, in a copy of FOLDER; PATTERN (a shell glob, default '*')
+# instead of a dribble file, in a copy of FOLDER (asmplan with --out-dir there,
+# so both write their files in the same place); PATTERN (a shell glob, default '*')
 # picks tests by name. A test that uses COOL (defclass, instances, message
 # handlers), which asmplan does not have, is counted apart. Prints one line
 # per test (same, DIFFERS, COOL, or TIMEOUT) and the counts; each run gets 60 s.
@@ -42,7 +43,7 @@ for tst in *.tst; do
   { printf '(unwatch all)\n(clear)\n(set-strategy depth)\n'; cat "$name.bat"; printf '\n(exit)\n'; } > "run-$name.bat"
   status=same
   timeout 60 clips -f2 "run-$name.bat" < /dev/null > "$name.clips" 2>&1 || status=TIMEOUT
-  timeout 60 "$asmplan" rules "run-$name.bat" < /dev/null > "$name.ours" 2> "$name.err" || {
+  timeout 60 "$asmplan" rules --out-dir . "run-$name.bat" < /dev/null > "$name.ours" 2> "$name.err" || {
     [ $? -eq 124 ] && status=TIMEOUT
   }
   if [ "$status" = same ] && ! cmp -s "$name.clips" "$name.ours"; then status=DIFFERS; fi

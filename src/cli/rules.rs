@@ -83,18 +83,23 @@ impl Sandbox {
     /// The resolved path of `path` if it lies under one of the readable folders.
     ///
     /// # Errors
-    /// The file does not exist, or lies outside every readable folder.
-    pub fn readable(&self, path: &str) -> std::result::Result<PathBuf, String> {
-        let resolved = std::fs::canonicalize(path)
-            .map_err(|_| "no such file, or it cannot be read".to_string())?;
+    /// The file does not exist (`NotFound`: CLIPS's own message, and the program
+    /// goes on), or lies outside every readable folder (`PermissionDenied`).
+    pub fn readable(&self, path: &str) -> std::io::Result<PathBuf> {
+        let resolved = std::fs::canonicalize(path).map_err(|_| {
+            std::io::Error::new(
+                std::io::ErrorKind::NotFound,
+                "no such file, or it cannot be read",
+            )
+        })?;
         if self.read.iter().any(|root| resolved.starts_with(root)) {
             Ok(resolved)
         } else {
-            Err(
+            Err(refused(
                 "outside the folders a program may read (the current folder, the folders of \
                  the files named on the command line, and --allow-read DIR)"
                     .into(),
-            )
+            ))
         }
     }
 
@@ -103,18 +108,21 @@ impl Sandbox {
     /// and the file a regular file with no other name.
     ///
     /// # Errors
-    /// No writable folder, a link or missing folder on the way, or an unfit file.
-    pub fn create(&self, relative: &Path, append: bool) -> std::result::Result<File, String> {
+    /// A missing folder on the way (`NotFound`: `open` gives the program FALSE,
+    /// as CLIPS does); no writable folder, a link on the way, or an unfit file
+    /// (`PermissionDenied`: the run stops with the reason).
+    pub fn create(&self, relative: &Path, append: bool) -> std::io::Result<File> {
         use std::os::unix::fs::{MetadataExt, OpenOptionsExt};
-        let root = self
-            .write
-            .as_ref()
-            .ok_or("writing files needs an output directory (--out-dir DIR)")?;
+        let root = self.write.as_ref().ok_or_else(|| {
+            refused("writing files needs an output directory (--out-dir DIR)".into())
+        })?;
         let mut at = root.clone();
         let parts: Vec<Component> = relative.components().collect();
         for (k, part) in parts.iter().enumerate() {
             let Component::Normal(name) = part else {
-                return Err("only plain relative paths inside the output directory".into());
+                return Err(refused(
+                    "only plain relative paths inside the output directory".into(),
+                ));
             };
             at.push(name);
             let meta = std::fs::symlink_metadata(&at);
@@ -122,16 +130,21 @@ impl Sandbox {
                 match meta {
                     Ok(m) if m.file_type().is_dir() => {}
                     Ok(m) if m.file_type().is_symlink() => {
-                        return Err("a folder on the way is a symbolic link".into())
+                        return Err(refused("a folder on the way is a symbolic link".into()))
                     }
-                    _ => return Err("a folder on the way does not exist".into()),
+                    _ => {
+                        return Err(std::io::Error::new(
+                            std::io::ErrorKind::NotFound,
+                            "a folder on the way does not exist",
+                        ))
+                    }
                 }
             } else if let Ok(m) = meta {
                 if m.file_type().is_symlink() {
-                    return Err("the file is a symbolic link".into());
+                    return Err(refused("the file is a symbolic link".into()));
                 }
                 if !m.file_type().is_file() {
-                    return Err("not a regular file".into());
+                    return Err(refused("not a regular file".into()));
                 }
             }
         }
@@ -141,13 +154,13 @@ impl Sandbox {
             .append(append)
             .custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK)
             .open(&at)
-            .map_err(|e| e.to_string())?;
-        let meta = file.metadata().map_err(|e| e.to_string())?;
+            .map_err(|e| refused(e.to_string()))?;
+        let meta = file.metadata().map_err(|e| refused(e.to_string()))?;
         if !meta.is_file() || meta.nlink() > 1 {
-            return Err("not a regular file with a single name".into());
+            return Err(refused("not a regular file with a single name".into()));
         }
         if !append {
-            file.set_len(0).map_err(|e| e.to_string())?;
+            file.set_len(0).map_err(|e| refused(e.to_string()))?;
         }
         Ok(file)
     }
@@ -216,7 +229,7 @@ impl Io for ProcessIo {
         Some(text)
     }
     fn read_file(&mut self, path: &str) -> std::io::Result<String> {
-        let resolved = self.sandbox.readable(path).map_err(refused)?;
+        let resolved = self.sandbox.readable(path)?;
         let bytes = read_bytes(&resolved, MAX_TEXT_BYTES).map_err(|e| {
             // The message names the path and the reason, never the contents.
             let e = e.to_string();
@@ -234,10 +247,7 @@ impl Io for ProcessIo {
             .map(|r| format!("{}/", r.display()))
             .unwrap_or_default();
         let relative = path.strip_prefix(&root).unwrap_or(path);
-        let file = self
-            .sandbox
-            .create(Path::new(relative), append)
-            .map_err(refused)?;
+        let file = self.sandbox.create(Path::new(relative), append)?;
         self.files
             .insert(router.to_string(), (path.to_string(), BufWriter::new(file)));
         Ok(())

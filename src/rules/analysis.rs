@@ -309,6 +309,7 @@ pub fn analyse(
                 settings,
                 strict: true,
                 what,
+                addresses: &[],
             };
             add_ce(&mut ctx, &mut scope, rule, ce, i + 1, &mut conditions)?;
         }
@@ -325,6 +326,13 @@ pub fn analyse(
             cond.key_needs.dedup();
         }
         let mut rhs_scope = scope.clone();
+        let addresses: Vec<(String, usize)> = ces
+            .iter()
+            .filter_map(|ce| match ce {
+                Ce::Pattern(p) => Some((p.address.clone()?, p.template)),
+                _ => None,
+            })
+            .collect();
         let mut ctx = Ctx {
             templates,
             builtin,
@@ -332,6 +340,7 @@ pub fn analyse(
             settings,
             strict: true,
             what,
+            addresses: &addresses,
         };
         let rhs = rule
             .rhs
@@ -361,13 +370,13 @@ fn add_ce(
     match ce {
         Ce::Test(form) => {
             let test = parser::expr(ctx, scope, form)
-                .map_err(|e| undefined_in_test(e, form, scope, number))?;
+                .map_err(|e| undefined_in(e, form, scope, &format!("CE #{number}")))?;
             if conditions.is_empty() {
                 conditions.push(top(scope));
             }
             conditions.last_mut().expect("one").tests.push(test);
         }
-        Ce::Pattern(p) => conditions.push(pattern(ctx, scope, p, CondKind::Positive)?),
+        Ce::Pattern(p) => conditions.push(pattern(ctx, scope, p, CondKind::Positive, number)?),
         Ce::Not(inner) => negation(
             ctx,
             scope,
@@ -442,13 +451,13 @@ fn negation(
                 ));
             }
             let left = scope.names.len();
-            let mut cond = pattern(ctx, scope, p, kind)?;
+            let mut cond = pattern(ctx, scope, p, kind, number)?;
             if rest.is_empty() || !cond.elems.is_empty() {
                 for ce in rest {
                     let Ce::Test(form) = ce else { continue };
                     let test = Test::Predicate(
                         parser::expr(ctx, scope, form)
-                            .map_err(|e| undefined_in_test(e, form, scope, number))?,
+                            .map_err(|e| undefined_in(e, form, scope, &format!("CE #{number}")))?,
                     );
                     let last = &mut cond.elems.last_mut().expect("an element").test;
                     *last = Some(match last.take() {
@@ -478,8 +487,9 @@ fn negation(
         // A test first is a join of its own, on the group's left token.
         conditions.push(top(scope));
     }
-    for ce in flat {
-        add_ce(ctx, scope, rule, ce, number, conditions)?;
+    // CLIPS counts the CEs of a group on from the group's own number.
+    for (k, ce) in flat.into_iter().enumerate() {
+        add_ce(ctx, scope, rule, ce, number + k, conditions)?;
     }
     scope.names.truncate(left);
     let mut group = Condition::top_at(left);
@@ -656,29 +666,34 @@ fn expr_slots(e: &Expr, out: &mut Vec<usize>) {
     });
 }
 
-/// A variable of a `test` CE that no earlier CE binds is CLIPS's ANALYSIS4,
-/// which names the expression and the CE (counted from 1).
-fn undefined_in_test(e: RuleError, form: &Sexp, scope: &Scope, ce: usize) -> RuleError {
-    fn unbound<'a>(form: &'a Sexp, scope: &Scope) -> Option<&'a str> {
-        match form {
+/// A variable of a `test` CE, or of a pattern's predicate or return-value
+/// constraint, that nothing before binds is CLIPS's ANALYSIS4, which names the
+/// expression and where it is (`CE #2`, `CE #1 slot y`, `CE #1 field #1`).
+fn undefined_in(e: RuleError, form: &Sexp, scope: &Scope, at: &str) -> RuleError {
+    /// The first unbound variable, and the innermost call it is an argument of.
+    fn unbound<'a>(form: &'a Sexp, scope: &Scope) -> Option<(&'a str, &'a Sexp)> {
+        let Sexp::List(items, _) = form else {
+            return None;
+        };
+        items.iter().find_map(|item| match item {
             Sexp::Atom(Atom::Var(n) | Atom::MultiVar(n), _) => {
-                scope.find(n).is_none().then_some(n.as_str())
+                scope.find(n).is_none().then_some((n.as_str(), form))
             }
             Sexp::Atom(..) => None,
-            Sexp::List(items, _) => items.iter().find_map(|i| unbound(i, scope)),
-        }
+            Sexp::List(..) => unbound(item, scope),
+        })
     }
     if e.id != "PRCCODE3" {
         return e;
     }
-    let Some(name) = unbound(form, scope) else {
+    let Some((name, form)) = unbound(form, scope) else {
         return e;
     };
     let mut analysis = RuleError::at(
         e.pos.unwrap_or_default(),
         "ANALYSIS4",
         format!(
-            "Variable ?{name} found in the expression {}\nwas referenced in CE #{ce} before being defined.",
+            "Variable ?{name} found in the expression {}\nwas referenced in {at} before being defined.",
             crate::rules::pretty::flat(form)
         ),
     );
@@ -701,7 +716,14 @@ fn top(scope: &Scope) -> Condition {
     Condition::top_at(scope.names.len())
 }
 
-fn pattern(ctx: &mut Ctx, scope: &mut Scope, p: &Pattern, kind: CondKind) -> Result<Condition> {
+/// The joins of pattern `p`, CE number `ce` of its rule (for CLIPS's messages).
+fn pattern(
+    ctx: &mut Ctx,
+    scope: &mut Scope,
+    p: &Pattern,
+    kind: CondKind,
+    ce: usize,
+) -> Result<Condition> {
     let left = scope.names.len();
     // Every positive pattern binds its fact address, named or not, so that
     // `?f <- (p)` and `(p)` give the same layout and share a join as in CLIPS.
@@ -710,7 +732,8 @@ fn pattern(ctx: &mut Ctx, scope: &mut Scope, p: &Pattern, kind: CondKind) -> Res
     let compile_field = |ctx: &mut Ctx,
                          scope: &mut Scope,
                          f: &Field,
-                         slot: usize|
+                         slot: usize,
+                         place: &str|
      -> Result<(Option<Test>, ElemJoin)> {
         // Every element occupies one slot (its value), named when it
         // introduces a variable: slots follow the pattern's shape, not its
@@ -749,16 +772,23 @@ fn pattern(ctx: &mut Ctx, scope: &mut Scope, p: &Pattern, kind: CondKind) -> Res
                         None => {
                             return Err(RuleError::at(
                                 f.pos,
-                                "ANALYSIS1",
+                                "ANALYSIS4",
                                 format!(
-                                    "variable ?{name} is used in a constraint before it is bound"
+                                    "Variable ?{name} was referenced in CE #{ce} {place} before being defined."
                                 ),
-                            ))
+                            )
+                            .echo(Echo::Whole))
                         }
                     },
-                    TermKind::Predicate(form) => Test::Predicate(parser::expr(ctx, scope, form)?),
-                    TermKind::ReturnValue(form) => {
-                        Test::ReturnValue(parser::expr(ctx, scope, form)?)
+                    TermKind::Predicate(form) | TermKind::ReturnValue(form) => {
+                        let e = parser::expr(ctx, scope, form).map_err(|e| {
+                            undefined_in(e, form, scope, &format!("CE #{ce} {place}"))
+                        })?;
+                        if matches!(term.kind, TermKind::Predicate(_)) {
+                            Test::Predicate(e)
+                        } else {
+                            Test::ReturnValue(e)
+                        }
                     }
                 };
                 terms.push(if term.negated {
@@ -831,6 +861,9 @@ fn pattern(ctx: &mut Ctx, scope: &mut Scope, p: &Pattern, kind: CondKind) -> Res
         };
         singles.len() + n_multi
     ];
+    // For CLIPS's messages: where a field is.
+    let implied = template.implied;
+    let slot_names: Vec<String> = template.slots.iter().map(|s| s.name.to_string()).collect();
     let mut single_tests: Vec<Option<Test>> = vec![None; singles.len()];
     let mut next_multi = singles.len();
     let mut multis = Vec::new();
@@ -841,14 +874,20 @@ fn pattern(ctx: &mut Ctx, scope: &mut Scope, p: &Pattern, kind: CondKind) -> Res
                     .iter()
                     .position(|s| s == slot)
                     .expect("a single slot");
-                let (alpha, join) = compile_field(ctx, scope, f, base + k)?;
+                let place = format!("slot {}", slot_names[*slot]);
+                let (alpha, join) = compile_field(ctx, scope, f, base + k, &place)?;
                 single_tests[k] = alpha;
                 elems[k] = join;
             }
             PatternPart::Multi(slot, fields) => {
                 let mut alpha_elems = Vec::new();
-                for f in fields {
-                    let (alpha, join) = compile_field(ctx, scope, f, base + next_multi)?;
+                for (k, f) in fields.iter().enumerate() {
+                    let place = if implied {
+                        format!("field #{}", k + 1)
+                    } else {
+                        format!("slot {}", slot_names[*slot])
+                    };
+                    let (alpha, join) = compile_field(ctx, scope, f, base + next_multi, &place)?;
                     let keep = join.bind.is_some() || join.test.is_some();
                     alpha_elems.push((f.multi, alpha, keep));
                     elems[next_multi] = join;

@@ -197,7 +197,7 @@ fn argument_codes(function: &str) -> &'static str {
         "delete$" | "subseq$" => "im",
         "lowcase" | "str-index" | "str-length" | "string-to-field" | "upcase" => "j",
         "build" | "eval" => "k",
-        "first$" | "implode$" | "rest$" => "m",
+        "first$" | "implode$" | "str-implode" | "rest$" => "m",
         "!=" | "*" | "**" | "+" | "-" | "/" | "<" | "<=" | "<>" | "=" | ">" | ">=" | "abs"
         | "acos" | "acosh" | "acot" | "acoth" | "acsc" | "acsch" | "asec" | "asech" | "asin"
         | "asinh" | "atan" | "atanh" | "cos" | "cosh" | "cot" | "coth" | "csc" | "csch"

@@ -58,6 +58,9 @@ pub enum Unwound {
     /// and an arithmetic function then finds that argument `arg` (from 1) is not
     /// a number.
     NotANumber { function: String, arg: usize },
+    /// CLIPS takes an argument of `/` or `div` that was not a number as 0, and
+    /// then finds it is a zero divisor (`[PRNTUTIL7]`).
+    DivideByZero(&'static str),
     /// The error came while evaluating the arguments of this deffunction's or
     /// generic's call.
     Arguments(String),
@@ -165,6 +168,9 @@ impl RuleError {
                     "[ARGACCES5] Function {function} expected argument #{arg} to be of type \
                      integer or float\n"
                 ),
+                Unwound::DivideByZero(function) => {
+                    format!("[PRNTUTIL7] Attempt to divide by zero in {function} function.\n")
+                }
             });
         }
         text
@@ -204,7 +210,7 @@ impl fmt::Display for RuleError {
                     write!(f, " (while firing {what})")?
                 }
                 Unwound::Halted(what) => write!(f, " (in {what})")?,
-                Unwound::NotANumber { .. } | Unwound::Arguments(_) => {}
+                Unwound::NotANumber { .. } | Unwound::DivideByZero(_) | Unwound::Arguments(_) => {}
             }
         }
         Ok(())

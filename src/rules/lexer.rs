@@ -275,6 +275,41 @@ impl<'a> Reader<'a> {
     }
 }
 
+/// The fields `explode$` makes of a text, as CLIPS's scanner reads them: numbers,
+/// symbols and strings as they are, and every other token (a parenthesis, a
+/// variable, `&`, `|`, `~`) as a string of its text. Comments are skipped.
+///
+/// # Errors
+/// A string that is never closed.
+pub fn explode(text: &str) -> Result<Vec<Value>, RuleError> {
+    let mut reader = Reader::new(text);
+    let mut fields = Vec::new();
+    loop {
+        reader.skip_space();
+        let Some(c) = reader.peek() else {
+            return Ok(fields);
+        };
+        if matches!(c, b'(' | b')') {
+            reader.bump();
+            fields.push(Value::string(if c == b'(' { "(" } else { ")" }));
+            continue;
+        }
+        fields.push(match reader.atom()? {
+            Atom::Value(v) => v,
+            Atom::Var(n) => Value::string(&format!("?{n}")),
+            Atom::MultiVar(n) => Value::string(&format!("$?{n}")),
+            Atom::Global(n) => Value::string(&format!("?*{n}*")),
+            Atom::Wild => Value::string("?"),
+            Atom::MultiWild => Value::string("$?"),
+            Atom::And => Value::string("&"),
+            Atom::Or => Value::string("|"),
+            Atom::Not => Value::string("~"),
+            Atom::Colon => Value::sym(":"),
+            Atom::Equal => Value::sym("="),
+        });
+    }
+}
+
 fn classify(word: &str, next_is_paren: bool) -> Atom {
     match word {
         ":" if next_is_paren => return Atom::Colon,

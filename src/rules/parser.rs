@@ -84,6 +84,10 @@ pub struct Ctx<'a> {
     /// are not (CLIPS binds them on use).
     pub strict: bool,
     pub what: &'a str,
+    /// In a rule's RHS: each fact-address variable of the LHS with the
+    /// template of its pattern, so `modify` and `duplicate` of it can have their
+    /// slots checked as CLIPS checks them, when the rule is read.
+    pub addresses: &'a [(String, usize)],
 }
 
 /// CLIPS's syntax error for `what`; a detail in parentheses after it, as in
@@ -282,7 +286,17 @@ fn call(ctx: &mut Ctx, scope: &mut Scope, name: &str, args: &[Sexp], pos: Pos) -
             Ok(Expr::Assert(specs, pos))
         }
         "modify" | "duplicate" => {
-            let fact = expr(ctx, scope, args.first().ok_or_else(|| syntax(pos, name))?)?;
+            let first = args.first().ok_or_else(|| syntax(pos, name))?;
+            let template = match first {
+                Sexp::Atom(Atom::Var(v), _) => ctx
+                    .addresses
+                    .iter()
+                    .rfind(|(a, _)| a == v)
+                    .map(|&(_, t)| t)
+                    .filter(|&t| !ctx.templates.list[t].implied),
+                _ => None,
+            };
+            let fact = expr(ctx, scope, first)?;
             let mut slots = Vec::new();
             for pair in &args[1..] {
                 let items = pair.list().ok_or_else(|| syntax(pair.pos(), name))?;
@@ -290,7 +304,23 @@ fn call(ctx: &mut Ctx, scope: &mut Scope, name: &str, args: &[Sexp], pos: Pos) -
                     .first()
                     .and_then(Sexp::symbol)
                     .ok_or_else(|| syntax(pair.pos(), name))?;
-                // The slot is resolved against the fact's template when it runs.
+                // The slot is resolved against the fact's template when it
+                // runs; a fact of a known template is checked now.
+                if let Some(t) = template {
+                    let template = &ctx.templates.list[t];
+                    if template.slot(slot).is_none() {
+                        return Err(RuleError::at(
+                            pair.pos(),
+                            "TMPLTDEF1",
+                            format!(
+                                "Invalid slot {slot} not defined in corresponding deftemplate {}.",
+                                template.name
+                            ),
+                        )
+                        .parsing()
+                        .echo(Echo::Whole));
+                    }
+                }
                 slots.push((Rc::from(slot), exprs(ctx, scope, &items[1..])?));
             }
             Ok(Expr::Modify(
@@ -467,7 +497,7 @@ pub fn fact_spec(ctx: &mut Ctx, scope: &mut Scope, form: &Sexp) -> Result<FactSp
                     RuleError::at(
                         pair.pos(),
                         "TMPLTDEF1",
-                        format!("Invalid slot {slot_name} not defined in corresponding deftemplate {name}"),
+                        format!("Invalid slot {slot_name} not defined in corresponding deftemplate {name}."),
                     )
                 })?;
                 let single = !template.slots[slot].multi;
@@ -714,6 +744,7 @@ fn slot_default(
         settings: Settings::default(),
         strict: true,
         what: "a default",
+        addresses: &[],
     };
     let exprs = exprs(&mut ctx, &mut Scope::default(), values)?;
     let single = || {
@@ -920,8 +951,8 @@ fn pattern(templates: &mut Templates, name: &str, rest: &[Sexp], pos: Pos) -> Re
                 let slot = template.slot(slot_name).ok_or_else(|| {
                     RuleError::at(
                         item.pos(),
-                        "PRNTUTIL1",
-                        format!("Unable to find slot {slot_name} in deftemplate {name}"),
+                        "TMPLTDEF1",
+                        format!("Invalid slot {slot_name} not defined in corresponding deftemplate {name}."),
                     )
                 })?;
                 let fields = fields(&list[1..])?;

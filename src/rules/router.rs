@@ -1,6 +1,6 @@
 //! The I/O router (CLIPS router.c): the logical names a program prints to,
 //! standard input as `read` and `readline` take it, and the files `open`
-//! adds. Everything outside the process goes through [`Io`], so the engine
+//! adds, for writing or for reading. Everything outside the process goes through [`Io`], so the engine
 //! stays pure and testable.
 
 use std::collections::BTreeMap;
@@ -79,8 +79,26 @@ pub struct Router {
     line: String,
     at: usize,
     open: Vec<String>,
+    /// Files `open` opened for reading: their text, read whole when opened
+    /// (within the Io's size limit), and how far the program has read.
+    inputs: Vec<InputFile>,
     pub out_dir: Option<String>,
 }
+
+struct InputFile {
+    name: String,
+    text: String,
+    at: usize,
+}
+
+/// Where `read`, `readline` and `get-char` take their input from.
+pub enum Source<'a> {
+    Stdin,
+    File(&'a str),
+}
+
+/// Files open for reading at once: each holds its whole text in memory.
+pub const MAX_INPUT_FILES: usize = 8;
 
 impl Router {
     pub fn new(io: Box<dyn Io>) -> Router {
@@ -89,6 +107,7 @@ impl Router {
             line: String::new(),
             at: 0,
             open: Vec::new(),
+            inputs: Vec::new(),
             out_dir: None,
         }
     }
@@ -98,15 +117,72 @@ impl Router {
         self.open.push(name);
     }
 
-    /// The open file routers, oldest first.
+    /// The open file routers, oldest first: written ones, then read ones.
     pub fn open_names(&self) -> Vec<String> {
-        self.open.clone()
+        let mut names = self.open.clone();
+        names.extend(self.inputs.iter().map(|f| f.name.clone()));
+        names
+    }
+
+    /// Whether a logical name is taken: CLIPS's own names and every open file.
+    pub fn in_use(&self, name: &str) -> bool {
+        matches!(
+            name,
+            "stdin"
+                | "stdout"
+                | "wdisplay"
+                | "wdialog"
+                | "wtrace"
+                | "werror"
+                | "wwarning"
+                | "wprompt"
+                | "nil"
+        ) || self.open.iter().any(|x| x == name)
+            || self.inputs.iter().any(|f| f.name == name)
+    }
+
+    /// A file opened for reading under `name`, with all its text.
+    ///
+    /// # Errors
+    /// Already [`MAX_INPUT_FILES`] files open for reading (asmplan's limit).
+    pub fn opened_for_reading(&mut self, name: String, text: String) -> Result<()> {
+        if self.inputs.len() >= MAX_INPUT_FILES {
+            return Err(RuleError::new(
+                "",
+                format!("open {name}: more than {MAX_INPUT_FILES} files open for reading at once"),
+            ));
+        }
+        self.inputs.push(InputFile { name, text, at: 0 });
+        Ok(())
     }
 
     /// Closes a file router; whether one was open under that name.
     pub fn close(&mut self, name: &str) -> bool {
+        if let Some(k) = self.inputs.iter().position(|f| f.name == name) {
+            self.inputs.remove(k);
+            return true;
+        }
         self.open.retain(|x| x != name);
         self.io.close(name)
+    }
+
+    /// The source a logical name reads from, or CLIPS's ROUTER1 error.
+    pub fn source<'a>(&self, name: &'a str) -> Result<Source<'a>> {
+        match name {
+            "t" | "stdin" => Ok(Source::Stdin),
+            n if self.inputs.iter().any(|f| f.name == n) => Ok(Source::File(n)),
+            n => Err(RuleError::new(
+                "ROUTER1",
+                format!("Logical name {n} was not recognized by any routers"),
+            )),
+        }
+    }
+
+    fn input(&mut self, name: &str) -> &mut InputFile {
+        self.inputs
+            .iter_mut()
+            .find(|f| f.name == name)
+            .expect("source() found the file")
     }
 
     /// Writes to a logical name: standard output for `t` and CLIPS's w* names,
@@ -152,8 +228,14 @@ impl Router {
     }
 
     /// `(read)`: the next token of standard input (CLIPS leaves the rest of
-    /// the line for the next read).
-    pub fn read_value(&mut self) -> Value {
+    /// the line for the next read from a file, and drops it from the terminal).
+    pub fn read_value(&mut self, from: Source) -> Value {
+        if let Source::File(name) = from {
+            let file = self.input(name);
+            let (value, used) = read_token(&file.text[file.at..]);
+            file.at += used.min(file.text.len() - file.at);
+            return value;
+        }
         loop {
             if !self.fill_input() {
                 return Value::sym("EOF");
@@ -164,23 +246,54 @@ impl Router {
                 self.at = self.line.len();
                 continue;
             }
-            let skipped = rest.len() - trimmed.len();
-            let (value, used) = read_token(trimmed);
-            self.at += skipped + used;
-            // CLIPS consumes the rest of the line after a read from the terminal.
+            let (value, _) = read_token(trimmed);
             self.at = self.line.len();
             return value;
         }
     }
 
-    /// `(readline)`: the rest of the current line of standard input.
-    pub fn read_rest_of_line(&mut self) -> Option<String> {
+    /// `(readline)`: the rest of the current line, without its line break.
+    pub fn read_rest_of_line(&mut self, from: Source) -> Option<String> {
+        if let Source::File(name) = from {
+            let file = self.input(name);
+            let rest = &file.text[file.at..];
+            if rest.is_empty() {
+                return None;
+            }
+            let end = rest.find('\n').unwrap_or(rest.len());
+            let line = rest[..end].trim_end_matches('\r').to_string();
+            file.at += (end + 1).min(rest.len());
+            return Some(line);
+        }
         if !self.fill_input() {
             return None;
         }
         let line = self.line[self.at..].trim_end_matches('\n').to_string();
         self.at = self.line.len();
         Some(line)
+    }
+
+    /// `(get-char)`: the next character's code, -1 at the end of the input.
+    pub fn read_char(&mut self, from: Source) -> i64 {
+        let (text, at) = match from {
+            Source::File(name) => {
+                let file = self.input(name);
+                (&file.text, &mut file.at)
+            }
+            Source::Stdin => {
+                if !self.fill_input() {
+                    return -1;
+                }
+                (&self.line, &mut self.at)
+            }
+        };
+        match text[*at..].chars().next() {
+            Some(c) => {
+                *at += c.len_utf8();
+                i64::from(u32::from(c))
+            }
+            None => -1,
+        }
     }
 }
 

@@ -989,6 +989,23 @@ fn errors_are_printed_as_clips_prints_them_and_the_program_goes_on() {
     same_bytes(&dir, "errors-load", batch, "");
 }
 
+/// Files opened for reading, standard input, the logical names CLIPS refuses,
+/// and `format`'s directives and its checks of them.
+#[test]
+fn reading_files_and_format_print_what_clips_prints() {
+    if !have_clips() {
+        return;
+    }
+    let dir = probes(&["io"]);
+    std::fs::write(
+        dir.path("io-data.txt"),
+        "red green \"a string\" 3.5\n(paren) x\n\nlast line\nafter\n",
+    )
+    .expect("writing the data file");
+    let batch = std::fs::read_to_string(dir.path("io.clp")).expect("the probe");
+    same_bytes(&dir, "io", &batch, "7 rest\nabc def\nline\nxyz\n");
+}
+
 /// `ppdefrule` and its siblings print each construct as CLIPS's pretty-printer
 /// lays it out (the same layout as the `ERROR:` echo of a construct).
 #[test]

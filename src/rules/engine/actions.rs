@@ -3,7 +3,7 @@
 //! (assert, retract, modify, duplicate) and user deffunctions (CLIPS's
 //! prccode.c, factrhs.c, dffnxexe.c).
 
-use super::functions::{printed, text};
+use super::functions::{logical_name, printed};
 use super::Engine;
 use crate::rules::ast::{Expr, Op, Query, QueryKind, Target};
 use crate::rules::error::{Result, RuleError, Unwound};
@@ -136,7 +136,8 @@ impl Engine {
                     // Text is gathered while the arguments cannot print.
                     "printout" if !call.args.is_empty() => {
                         let first = self.eval(&call.args[0], frame)?;
-                        let router = text("printout", &first).map_err(|e| e.or_at(call.pos))?;
+                        let router = logical_name("printout", Some(&first))
+                            .map_err(|e| e.or_at(call.pos))?;
                         // An unknown router is refused before any argument runs.
                         self.router.check(&router).map_err(|e| e.or_at(call.pos))?;
                         let mut out = String::new();
@@ -348,7 +349,7 @@ impl Engine {
                             *pos,
                             "TMPLTDEF1",
                             format!(
-                                "Invalid slot {name} not defined in corresponding deftemplate {}",
+                                "Invalid slot {name} not defined in corresponding deftemplate {}.",
                                 self.templates.list[template].name
                             ),
                         )
@@ -652,24 +653,33 @@ pub(crate) fn fast_op(op: Op, a: &Value, b: &Value) -> Option<Value> {
     })
 }
 
-/// An error met while evaluating argument `arg` of `function`: where the argument
-/// was a deffunction that stopped, CLIPS gives the function FALSE for it and goes
-/// on, so an arithmetic function reports it as not a number.
+/// An error met while evaluating argument `arg` of `function`. Where the
+/// argument was a deffunction that stopped, or a top-level variable that is
+/// unbound, CLIPS gives the function FALSE for it and goes on, so an arithmetic
+/// function reports it as not a number; `/` and `div` take that argument as 0
+/// and, past the first, report a zero divisor too.
 #[cold]
 fn returned_false(mut e: RuleError, function: &str, arg: usize) -> RuleError {
     let numeric = matches!(
         function,
-        "+" | "-" | "*" | "/" | "<" | ">" | "<=" | ">=" | "=" | "<>" | "!="
+        "+" | "-" | "*" | "/" | "div" | "<" | ">" | "<=" | ">=" | "=" | "<>" | "!="
     );
+    let unbound = e.id == "EVALUATN1" && e.trail.is_empty();
     if numeric
         && e.is_recoverable()
-        && matches!(e.trail.last(), Some(Unwound::Halted(w))
-            if w.starts_with("deffunction") || w.starts_with("generic function"))
+        && (unbound
+            || matches!(e.trail.last(), Some(Unwound::Halted(w))
+            if w.starts_with("deffunction") || w.starts_with("generic function")))
     {
         e.trail.push(Unwound::NotANumber {
             function: function.to_string(),
             arg,
         });
+        match function {
+            "/" if arg > 1 => e.trail.push(Unwound::DivideByZero("/")),
+            "div" if arg > 1 => e.trail.push(Unwound::DivideByZero("div")),
+            _ => {}
+        }
     }
     e
 }

@@ -10,9 +10,9 @@ use super::Engine;
 use crate::rules::agenda::Strategy;
 pub use crate::rules::ast::Arity;
 use crate::rules::clib_rand::ClibRand;
-use crate::rules::error::{Result, RuleError};
+use crate::rules::error::{Result, RuleError, Unwound};
 use crate::rules::router::read_token;
-use crate::rules::value::{float_text, format_e, format_g, Value};
+use crate::rules::value::{format_e, format_g, Value};
 use std::cmp::Ordering::{Equal, Greater, Less};
 
 /// Every built-in function of the subset.
@@ -97,7 +97,7 @@ pub const BUILTINS: &[Builtin] = &[
                 v => Value::Float(number(name, 1, v)?),
             };
             for (k, v) in a.iter().enumerate().skip(1) {
-                let d = number(name, k + 1, v)?;
+                let d = divisor("/", k + 1, v)?;
                 if d == 0.0 {
                     return Err(divide_by_zero("/"));
                 }
@@ -124,9 +124,9 @@ pub const BUILTINS: &[Builtin] = &[
         arity: Arity::AtLeast(2),
         call: |_e, name, a| {
             Ok({
-                let mut acc = int(name, &a[0])?;
-                for v in &a[1..] {
-                    let d = int(name, v)?;
+                let mut acc = number(name, 1, &a[0])? as i64;
+                for (k, v) in a.iter().enumerate().skip(1) {
+                    let d = divisor("div", k + 1, v)? as i64;
                     if d == 0 {
                         return Err(divide_by_zero("div"));
                     }
@@ -452,7 +452,7 @@ pub const BUILTINS: &[Builtin] = &[
         },
     },
     Builtin {
-        names: &["implode$"],
+        names: &["implode$", "str-implode"],
         arity: Arity::Exactly(1),
         call: |_e, _name, a| {
             Ok({
@@ -473,20 +473,17 @@ pub const BUILTINS: &[Builtin] = &[
         call: |_e, name, a| {
             Ok({
                 let s = text(name, &a[0])?;
-                let forms = crate::rules::lexer::read_all(&s)
-                    .map_err(|e| RuleError::new("", e.message.clone()))?;
-                Value::multi(
-                    forms
-                        .into_iter()
-                        .filter_map(|f| match f {
-                            crate::rules::lexer::Sexp::Atom(
-                                crate::rules::lexer::Atom::Value(v),
-                                _,
-                            ) => Some(v),
-                            _ => None,
-                        })
-                        .collect(),
-                )
+                let fields = crate::rules::lexer::explode(&s)?;
+                if fields.len() > super::actions::MAX_MULTIFIELD {
+                    return Err(RuleError::new(
+                        "",
+                        format!(
+                            "{name}: more than {} fields",
+                            super::actions::MAX_MULTIFIELD
+                        ),
+                    ));
+                }
+                Value::multi(fields)
             })
         },
     },
@@ -667,7 +664,7 @@ pub const BUILTINS: &[Builtin] = &[
         arity: Arity::AtLeast(1),
         call: |e, name, a| {
             Ok({
-                let router = text(name, &a[0])?;
+                let router = logical_name(name, Some(&a[0]))?;
                 let mut out = String::new();
                 for v in &a[1..] {
                     printed(&mut out, v);
@@ -681,59 +678,120 @@ pub const BUILTINS: &[Builtin] = &[
         names: &["format"],
         arity: Arity::AtLeast(2),
         call: |e, name, a| {
-            Ok({
-                let control = text(name, &a[1])?;
-                let s = format(&control, &a[2..])?;
-                match &a[0] {
-                    Value::Symbol(r) if &**r == "nil" => {}
-                    r => {
-                        let router = text(name, r)?;
-                        e.router.route(&router, &s)?;
-                    }
+            let router = logical_name(name, Some(&a[0]))?;
+            let router = if router == "t" {
+                "stdout".into()
+            } else {
+                router
+            };
+            if router != "nil" {
+                e.router.check(&router)?;
+            }
+            let Value::Str(control) = &a[1] else {
+                return Err(expected(name, 2, "string"));
+            };
+            let s = match format(control, &a[2..]) {
+                Ok(s) => s,
+                Err(error) if error.message.ends_with(FORMAT_CHAR_TYPE) => {
+                    e.complain(error)?;
+                    return Ok(Value::string(""));
                 }
-                Value::string(&s)
-            })
+                Err(error) => return Err(error),
+            };
+            if router != "nil" {
+                e.router.route(&router, &s)?;
+            }
+            Ok(Value::string(&s))
         },
     },
     Builtin {
         names: &["read"],
         arity: Arity::Between(0, 1),
-        call: |e, _name, _a| Ok(e.router.read_value()),
+        call: |e, name, a| {
+            let from = logical_name(name, a.first())?;
+            let source = e.router.source(&from)?;
+            Ok(e.router.read_value(source))
+        },
     },
     Builtin {
         names: &["readline"],
         arity: Arity::Between(0, 1),
-        call: |e, _name, _a| {
-            Ok(match e.router.read_rest_of_line() {
+        call: |e, name, a| {
+            let from = logical_name(name, a.first())?;
+            let source = e.router.source(&from)?;
+            Ok(match e.router.read_rest_of_line(source) {
                 Some(line) => Value::string(&line),
                 None => Value::sym("EOF"),
             })
         },
     },
     Builtin {
+        names: &["get-char"],
+        arity: Arity::Between(0, 1),
+        call: |e, name, a| {
+            let from = logical_name(name, a.first())?;
+            let source = e.router.source(&from)?;
+            Ok(Value::Int(e.router.read_char(source)))
+        },
+    },
+    Builtin {
         names: &["open"],
         arity: Arity::Between(2, 3),
         call: |e, name, a| {
-            Ok({
-                let path = text(name, &a[0])?;
-                let router = text(name, &a[1])?;
-                let mode = a
-                    .get(2)
-                    .map(|m| text(name, m))
-                    .transpose()?
-                    .unwrap_or_else(|| "r".into());
-                if !matches!(mode.as_str(), "w" | "a") {
-                    return Err(RuleError::new("", format!("open {path}: only the modes \"w\" and \"a\" are supported (files are written into the output directory)")));
+            let path = match &a[0] {
+                Value::Symbol(s) | Value::Str(s) => s.to_string(),
+                _ => return Err(expected(name, 1, "symbol or string")),
+            };
+            let router = logical_name(name, Some(&a[1]))?;
+            if router == "t" {
+                return Err(illegal_logical_name(name));
+            }
+            let mode = match a.get(2) {
+                None => "r".to_string(),
+                Some(Value::Str(m)) => m.to_string(),
+                Some(_) => return Err(expected(name, 3, "string")),
+            };
+            let (write, append) = match mode.as_str() {
+                "r" | "rb" => (false, false),
+                "w" | "wb" => (true, false),
+                "a" | "ab" => (true, true),
+                _ => {
+                    return Err(expected(
+                        name,
+                        3,
+                        "string with value \"r\", \"w\", \"a\", \"rb\", \"wb\", or \"ab\"",
+                    ))
                 }
-                let full = output_path(e, name, &path)?;
-                match e.router.io.open(&full, &router, mode == "a") {
-                    Ok(()) => {
-                        e.router.opened(router);
-                        Value::bool(true)
+            };
+            if e.router.in_use(&router) {
+                return Err(RuleError::new(
+                    "IOFUN2",
+                    format!("Logical name {router} already in use."),
+                ));
+            }
+            if !write {
+                // A file that is not there is FALSE, as in CLIPS; one the
+                // sandbox refuses stops the run with the reason.
+                return match e.router.io.read_file(&path) {
+                    Ok(text) => {
+                        e.router.opened_for_reading(router, text)?;
+                        Ok(Value::bool(true))
                     }
-                    Err(e) => return Err(RuleError::new("", format!("open {path}: {e}"))),
+                    Err(why) if why.kind() == std::io::ErrorKind::NotFound => {
+                        Ok(Value::bool(false))
+                    }
+                    Err(why) => Err(RuleError::new("", format!("open {path}: {why}"))),
+                };
+            }
+            let full = output_path(e, name, &path)?;
+            match e.router.io.open(&full, &router, append) {
+                Ok(()) => {
+                    e.router.opened(router);
+                    Ok(Value::bool(true))
                 }
-            })
+                Err(why) if why.kind() == std::io::ErrorKind::NotFound => Ok(Value::bool(false)),
+                Err(why) => Err(RuleError::new("", format!("open {path}: {why}"))),
+            }
         },
     },
     Builtin {
@@ -785,7 +843,7 @@ pub const BUILTINS: &[Builtin] = &[
         call: |e, name, a| {
             Ok({
                 let routers = match a.first() {
-                    Some(r) => vec![text(name, r)?],
+                    Some(r) => vec![logical_name(name, Some(r))?],
                     None => e.router.open_names(),
                 };
                 let mut any = false;
@@ -1458,9 +1516,17 @@ pub const BUILTINS: &[Builtin] = &[
         arity: Arity::Exactly(1),
         call: |e, name, a| {
             let path = text(name, &a[0])?;
-            let facts = e.router.io.read_file(&path).map_err(|why| {
-                RuleError::new("", format!("load-facts: cannot read {path}: {why}"))
-            })?;
+            let facts = match e.router.io.read_file(&path) {
+                Ok(facts) => facts,
+                Err(why) => {
+                    let error = super::unreadable(name, &path, &why);
+                    if error.is_recoverable() {
+                        e.complain(error)?;
+                        return Ok(Value::bool(false));
+                    }
+                    return Err(error);
+                }
+            };
             // The file is a list of facts; one assert of all of them asserts them in order.
             let text = format!("(assert {facts}\n)");
             let mut reader = crate::rules::lexer::Reader::new(&text);
@@ -2022,6 +2088,41 @@ fn number(name: &str, k: usize, v: &Value) -> Result<f64> {
     })
 }
 
+/// A logical name given to an I/O function: `t` when there is none; a
+/// symbol, string or number; anything else is CLIPS's IOFUN1.
+pub(crate) fn logical_name(name: &str, v: Option<&Value>) -> Result<String> {
+    match v {
+        None => Ok("t".into()),
+        Some(Value::Symbol(s) | Value::Str(s)) => Ok(s.to_string()),
+        Some(v @ (Value::Int(_) | Value::Float(_))) => Ok(v.display().to_string()),
+        Some(_) => Err(illegal_logical_name(name)),
+    }
+}
+
+fn illegal_logical_name(name: &str) -> RuleError {
+    RuleError::new(
+        "IOFUN1",
+        format!("Illegal logical name used for {name} function."),
+    )
+}
+
+/// CLIPS's message for argument `k` (from 1) of the wrong type.
+fn expected(name: &str, k: usize, what: &str) -> RuleError {
+    RuleError::new(
+        "ARGACCES5",
+        format!("Function {name} expected argument #{k} to be of type {what}"),
+    )
+}
+
+/// Divisor `k` (from 2) of `/` or `div`: CLIPS takes one that is not a number
+/// as 0 once it has said so, and then says that it divides by zero.
+fn divisor(name: &'static str, k: usize, v: &Value) -> Result<f64> {
+    number(name, k, v).map_err(|mut e| {
+        e.trail.push(Unwound::DivideByZero(name));
+        e
+    })
+}
+
 fn num(name: &str, v: &Value) -> Result<f64> {
     v.as_number().ok_or_else(|| wrong(name, "a number", v))
 }
@@ -2039,9 +2140,14 @@ fn int(name: &str, v: &Value) -> Result<i64> {
 fn index_range(name: &str, from: &Value, to: &Value, len: usize) -> Result<std::ops::Range<usize>> {
     let (from, to) = (int(name, from)?, int(name, to)?);
     if from < 1 || to > len as i64 || from > to {
+        let range = if from == to {
+            format!("{from}")
+        } else {
+            format!("range {from}..{to}")
+        };
         return Err(RuleError::new(
             "MULTIFUN1",
-            format!("Multifield index range {from}..{to} out of range in function {name}"),
+            format!("Multifield index {range} out of range 1..{len} in function {name}."),
         ));
     }
     Ok(from as usize - 1..to as usize)
@@ -2133,102 +2239,199 @@ fn field_number(digits: &str) -> Option<usize> {
 /// The widest field and longest precision a `format` directive may ask for.
 pub const MAX_FORMAT_WIDTH: usize = 10_000;
 
-/// CLIPS's `format`: C-style directives %d %f %g %e %s %n %% with flags,
-/// width and precision.
-pub fn format(control: &str, args: &[Value]) -> Result<String> {
-    let mut out = String::new();
-    let mut chars = control.chars().peekable();
-    let mut next = 0;
-    while let Some(c) = chars.next() {
-        if c != '%' {
-            out.push(c);
-            continue;
+/// One directive of a `format` control string, as CLIPS 6.30 reads it
+/// (iofun.c): after `%`, either a character that takes no argument (`n`, `r`,
+/// `t`, `v`, `%`), or digits, `.` and `-` up to a conversion (`d o x u c s e
+/// f g`). Any other character makes the directive invalid; the text read so far
+/// is what CLIPS names in its message.
+enum Directive {
+    /// Text printed as it is: a fixed escape, or a directive the string ended
+    /// in (CLIPS prints what it had read).
+    Text(String),
+    /// A conversion with its flags, width and precision, taking one argument.
+    Takes {
+        spec: String,
+        kind: char,
+    },
+    Invalid(String),
+}
+
+/// The directive after the `%` at byte `*at`; `*at` moves past it.
+fn directive(control: &str, at: &mut usize) -> Directive {
+    let rest = &control[*at..];
+    if let Some(c) = rest.chars().next() {
+        let fixed = match c {
+            'n' => Some("\n"),
+            'r' => Some("\r"),
+            't' => Some("\t"),
+            'v' => Some("\u{b}"),
+            '%' => Some("%"),
+            _ => None,
+        };
+        if let Some(text) = fixed {
+            *at += 1;
+            return Directive::Text(text.into());
         }
-        let mut spec = String::new();
-        while let Some(&d) = chars.peek() {
-            if d.is_ascii_digit() || matches!(d, '-' | '.' | '+' | ' ' | '#' | '0') {
-                spec.push(d);
-                chars.next();
-            } else {
-                break;
-            }
-        }
-        let Some(kind) = chars.next() else {
-            out.push('%');
+    }
+    let mut spec = String::new();
+    for c in rest.chars() {
+        if c == '%' {
             break;
-        };
-        let left = spec.contains('-');
-        let zero = spec.trim_start_matches('-').starts_with('0');
-        let digits: String = spec
-            .chars()
-            .filter(|c| c.is_ascii_digit() || *c == '.')
-            .collect();
-        let (width, precision) = match digits.split_once('.') {
-            Some((w, p)) => (field_number(w), Some(field_number(p).unwrap_or(0))),
-            None => (field_number(&digits), None),
-        };
-        if width.unwrap_or(0) > MAX_FORMAT_WIDTH || precision.unwrap_or(0) > MAX_FORMAT_WIDTH {
-            return Err(RuleError::new(
-                "",
-                format!("format: %{spec}{kind} asks for more than {MAX_FORMAT_WIDTH} characters"),
-            ));
         }
-        let mut arg = || -> Result<Value> {
-            let v = args.get(next).cloned().ok_or_else(|| {
-                RuleError::new("IOFUN3", "format: fewer arguments than directives")
-            })?;
-            next += 1;
-            Ok(v)
-        };
-        let body = match kind {
-            '%' => "%".to_string(),
-            'n' => "\n".to_string(),
-            't' => "\t".to_string(),
-            'd' => match arg()? {
-                v @ (Value::Int(_) | Value::Float(_)) => (num("format", &v)? as i64).to_string(),
-                v => return Err(wrong("format", "a number for %d", &v)),
-            },
-            'f' => format!("{:.*}", precision.unwrap_or(6), num("format", &arg()?)?),
-            'e' => format_e(num("format", &arg()?)?, precision.unwrap_or(6)),
-            'g' => format_g(
-                num("format", &arg()?)?,
-                precision.unwrap_or(6),
-                spec.contains('#'),
-            ),
-            's' => {
-                let v = arg()?;
-                let s = match &v {
-                    Value::Float(x) => float_text(*x),
-                    v => v.display().to_string(),
-                };
-                match precision {
-                    Some(p) => s.chars().take(p).collect(),
-                    None => s,
-                }
-            }
-            other => {
-                // CLIPS 6.30 has no length modifiers either: `%ld` is refused so.
+        *at += c.len_utf8();
+        if matches!(c, 'd' | 'o' | 'x' | 'u' | 'c' | 's' | 'e' | 'f' | 'g') {
+            return Directive::Takes { spec, kind: c };
+        }
+        spec.push(c);
+        if !(c.is_ascii_digit() || matches!(c, '.' | '-')) {
+            return Directive::Invalid(format!("%{spec}"));
+        }
+    }
+    Directive::Text(format!("%{spec}"))
+}
+
+/// CLIPS's `format` of `args` (the arguments after the control string, so
+/// argument k of the call is `args[k - 3]`): the control string is checked
+/// whole first (an invalid directive, then the count of arguments, which must
+/// be exact), then each directive prints its argument as C's printf does.
+pub fn format(control: &str, args: &[Value]) -> Result<String> {
+    let mut wanted = 0;
+    let mut at = 0;
+    while let Some(k) = control[at..].find('%') {
+        at += k + 1;
+        match directive(control, &mut at) {
+            Directive::Invalid(text) => {
                 return Err(RuleError::new(
                     "IOFUN3",
-                    format!("Invalid format flag \"%{spec}{other}\" specified in format function."),
-                ));
+                    format!("Invalid format flag \"{text}\" specified in format function."),
+                ))
             }
-        };
-        let pad = width.unwrap_or(0).saturating_sub(body.chars().count());
-        if left {
-            out.push_str(&body);
-            out.extend(std::iter::repeat_n(' ', pad));
-        } else if zero && matches!(kind, 'd' | 'f' | 'e' | 'g') {
-            let (sign, digits) = body
-                .strip_prefix('-')
-                .map_or(("", body.as_str()), |d| ("-", d));
-            out.push_str(sign);
-            out.extend(std::iter::repeat_n('0', pad));
-            out.push_str(digits);
-        } else {
-            out.extend(std::iter::repeat_n(' ', pad));
-            out.push_str(&body);
+            Directive::Takes { .. } => wanted += 1,
+            Directive::Text(_) => {}
         }
+    }
+    if wanted != args.len() {
+        return Err(RuleError::new(
+            "ARGACCES4",
+            format!(
+                "Function format expected exactly {} argument(s)",
+                wanted + 2
+            ),
+        ));
+    }
+    let mut out = String::new();
+    let mut at = 0;
+    let mut next = args.iter().zip(3..);
+    while let Some(k) = control[at..].find('%') {
+        out.push_str(&control[at..at + k]);
+        at += k + 1;
+        let (spec, kind) = match directive(control, &mut at) {
+            Directive::Takes { spec, kind } => (spec, kind),
+            Directive::Text(text) => {
+                out.push_str(&text);
+                continue;
+            }
+            Directive::Invalid(_) => unreachable!("refused above"),
+        };
+        let (arg, k) = next.next().expect("counted above");
+        out.push_str(&conversion(&spec, kind, arg, k)?);
+    }
+    out.push_str(&control[at..]);
+    Ok(out)
+}
+
+/// The message of a `%c` given neither a symbol, a string nor an integer:
+/// CLIPS prints it and `format` returns "" without stopping the caller.
+pub const FORMAT_CHAR_TYPE: &str = "symbol, string, or integer";
+
+/// One conversion of `format` (argument `k` of the call), as printf prints it
+/// with the flags CLIPS lets through: `-` (left-justify), a leading `0`
+/// (zero-pad numbers), a width and a precision.
+fn conversion(spec: &str, kind: char, arg: &Value, k: usize) -> Result<String> {
+    let left = spec.starts_with('-');
+    let digits = spec.trim_start_matches('-');
+    // printf prints a directive it cannot read (a second `.`, a `-` after the
+    // width) as it stands, with the `ll` CLIPS puts before an integer
+    // conversion.
+    if digits.contains('-') || digits.matches('.').count() > 1 {
+        let long = if matches!(kind, 'd' | 'o' | 'x' | 'u') {
+            "ll"
+        } else {
+            ""
+        };
+        return Ok(format!("%{spec}{long}{kind}"));
+    }
+    let zero = digits.starts_with('0');
+    let (width, precision) = match digits.split_once('.') {
+        Some((w, p)) => (field_number(w), Some(field_number(p).unwrap_or(0))),
+        None => (field_number(digits), None),
+    };
+    if width.unwrap_or(0) > MAX_FORMAT_WIDTH || precision.unwrap_or(0) > MAX_FORMAT_WIDTH {
+        return Err(RuleError::new(
+            "",
+            format!("format: %{spec}{kind} asks for more than {MAX_FORMAT_WIDTH} characters"),
+        ));
+    }
+    let number = || number("format", k, arg);
+    let body = match kind {
+        'd' | 'o' | 'x' | 'u' => {
+            let n = match arg {
+                Value::Int(i) => *i,
+                // CLIPS truncates a float.
+                _ => number()? as i64,
+            };
+            let mut text = match kind {
+                'd' => n.unsigned_abs().to_string(),
+                'o' => format!("{:o}", n as u64),
+                'x' => format!("{:x}", n as u64),
+                _ => (n as u64).to_string(),
+            };
+            if let Some(p) = precision {
+                let pad = p.saturating_sub(text.len());
+                text.insert_str(0, &"0".repeat(pad));
+            }
+            if kind == 'd' && n < 0 {
+                text.insert(0, '-');
+            }
+            text
+        }
+        'f' => format!("{:.*}", precision.unwrap_or(6), number()?),
+        'e' => format_e(number()?, precision.unwrap_or(6)),
+        'g' => format_g(number()?, precision.unwrap_or(6), false),
+        's' => {
+            let s = match arg {
+                Value::Symbol(s) | Value::Str(s) => s.to_string(),
+                _ => return Err(expected("format", k, "symbol or string")),
+            };
+            match precision {
+                Some(p) => s.chars().take(p).collect(),
+                None => s,
+            }
+        }
+        _ => match arg {
+            Value::Symbol(s) | Value::Str(s) => s.chars().take(1).collect(),
+            Value::Int(i) => char::from(*i as u8).to_string(),
+            _ => return Err(expected("format", k, FORMAT_CHAR_TYPE)),
+        },
+    };
+    let pad = width.unwrap_or(0).saturating_sub(body.chars().count());
+    let mut out = String::with_capacity(body.len() + pad);
+    if left {
+        out.push_str(&body);
+        out.extend(std::iter::repeat_n(' ', pad));
+    } else if zero
+        && (matches!(kind, 'f' | 'e' | 'g')
+            || matches!(kind, 'd' | 'o' | 'x' | 'u') && precision.is_none())
+    {
+        let (sign, digits) = body
+            .strip_prefix('-')
+            .map_or(("", body.as_str()), |d| ("-", d));
+        out.push_str(sign);
+        out.extend(std::iter::repeat_n('0', pad));
+        out.push_str(digits);
+    } else {
+        out.extend(std::iter::repeat_n(' ', pad));
+        out.push_str(&body);
     }
     Ok(out)
 }

@@ -520,6 +520,7 @@ impl Engine {
                     settings: Settings::default(),
                     strict: false,
                     what: "a salience",
+                    addresses: &[],
                 };
                 let e = parser::expr(&mut ctx, &mut scope, form)?;
                 match self.eval(&e, &mut vec![Value::Void; scope.names.len()])? {
@@ -768,6 +769,7 @@ impl Engine {
             settings: self.settings,
             strict,
             what,
+            addresses: &[],
         };
         compile(&mut ctx)
     }
@@ -1410,7 +1412,9 @@ impl Engine {
                         ));
                     }
                     let text = self.router.io.read_file(&path).map_err(|e| {
-                        RuleError::new("", format!("{head}: cannot read {path}: {e}"))
+                        // CLIPS names batch* as batch.
+                        let function = if head == "batch*" { "batch" } else { head };
+                        unreadable(function, &path, &e)
                     })?;
                     self.batch_depth += 1;
                     let r = if head.starts_with("load") {
@@ -1810,6 +1814,20 @@ fn is_construct(head: &str) -> bool {
             | "defgeneric"
             | "defmethod"
     )
+}
+
+/// The error for a file `function` could not read: CLIPS's own when there is no
+/// such file (the program goes on), asmplan's when its sandbox or its size limit
+/// refused the file (that stops the run, with the reason).
+pub(crate) fn unreadable(function: &str, path: &str, why: &std::io::Error) -> RuleError {
+    if why.kind() == std::io::ErrorKind::NotFound {
+        RuleError::new(
+            "ARGACCES2",
+            format!("Function {function} was unable to open file {path}."),
+        )
+    } else {
+        RuleError::new("", format!("{function}: cannot read {path}: {why}"))
+    }
 }
 
 #[cfg(test)]
