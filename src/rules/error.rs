@@ -40,6 +40,9 @@ pub enum Echo {
     /// As `Token`, and the space CLIPS lays out after that token before it
     /// reads the next (an attribute's value that it then refuses).
     TokenSpace(Pos),
+    /// As `TokenSpace`, and the `)` CLIPS then read: a list that ended where
+    /// a value was wanted (`(salience )`).
+    TokenClose(Pos),
     /// Up to the list that starts at this place: the line break and indent
     /// laid out before it, not its `(`.
     Before(Pos),

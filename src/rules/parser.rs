@@ -271,7 +271,10 @@ fn call(ctx: &mut Ctx, scope: &mut Scope, name: &str, args: &[Sexp], pos: Pos) -
                     Target::Local(scope.find_or_add(n))
                 }
                 Some(Sexp::Atom(Atom::Global(g), _)) => Target::Global(Rc::from(g.as_str())),
-                _ => return Err(syntax(pos, "bind")),
+                Some(other) => {
+                    return Err(syntax(other.pos(), "bind function").echo(Echo::Token(other.pos())))
+                }
+                None => return Err(syntax(pos, "bind function")),
             };
             Ok(Expr::Bind(target, exprs(ctx, scope, &args[1..])?))
         }
@@ -796,14 +799,37 @@ pub fn defrule(templates: &mut Templates, form: &[Sexp], pos: Pos) -> Result<Rul
     let mut salience = None;
     let mut auto_focus = false;
     if form.get(at).and_then(Sexp::head) == Some("declare") {
+        // CLIPS's messages, each at the token it stops on: `declare statement`
+        // for what is not a property or one value too many, a property's own
+        // for its value.
         for prop in &form[at].list().expect("a list")[1..] {
-            let items = prop.list().ok_or_else(|| syntax(prop.pos(), "declare"))?;
-            match prop.head() {
-                Some("salience") if items.len() == 2 => salience = Some(items[1].clone()),
-                Some("auto-focus") if items.len() == 2 => {
-                    auto_focus = items[1].symbol() == Some("TRUE")
+            let items = prop
+                .list()
+                .ok_or_else(|| syntax(prop.pos(), "declare statement"))?;
+            let head = items.first().map_or(prop.pos(), Sexp::pos);
+            if let Some(extra) = items.get(2) {
+                return Err(syntax(extra.pos(), "declare statement"));
+            }
+            match (prop.head(), items.get(1)) {
+                (Some("salience"), Some(value)) => salience = Some(value.clone()),
+                (Some("salience"), None) => {
+                    return Err(RuleError::at(
+                        head,
+                        "EXPRNPSR2",
+                        "Expected a constant, variable, or expression.",
+                    )
+                    .parsing()
+                    .echo(Echo::TokenClose(head)))
                 }
-                _ => return Err(syntax(prop.pos(), "declare (salience or auto-focus)")),
+                (Some("auto-focus"), Some(value)) => match value.symbol() {
+                    Some("TRUE") => auto_focus = true,
+                    Some("FALSE") => auto_focus = false,
+                    _ => return Err(syntax(value.pos(), "auto-focus statement")),
+                },
+                (Some("auto-focus"), None) => {
+                    return Err(syntax(head, "auto-focus statement").echo(Echo::TokenClose(head)))
+                }
+                _ => return Err(syntax(head, "declare statement")),
             }
         }
         at += 1;

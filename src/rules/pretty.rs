@@ -21,7 +21,9 @@ use super::value::Value;
 pub fn echo(form: &Sexp, module: &str, echo: Echo, place: Option<Pos>) -> String {
     let (cut, cut_after_list) = match echo {
         Echo::Whole => (None, None),
-        Echo::Token(p) | Echo::TokenSpace(p) | Echo::Before(p) => (Some(p), None),
+        Echo::Token(p) | Echo::TokenSpace(p) | Echo::TokenClose(p) | Echo::Before(p) => {
+            (Some(p), None)
+        }
         Echo::Through(p) => (None, Some(p)),
         Echo::AtPlace => (
             place
@@ -39,8 +41,10 @@ pub fn echo(form: &Sexp, module: &str, echo: Echo, place: Option<Pos>) -> String
     };
     out.before = matches!(echo, Echo::Before(_));
     out.construct(form, module, echo == Echo::Whole);
-    if matches!(echo, Echo::TokenSpace(_)) {
-        out.text.push(' ');
+    match echo {
+        Echo::TokenSpace(_) => out.text.push(' '),
+        Echo::TokenClose(_) => out.text.push_str(" )"),
+        _ => {}
     }
     out.text
 }

@@ -307,11 +307,15 @@ impl Engine {
             Expr::Assert(specs, pos) => {
                 let mut last = Value::bool(false);
                 for spec in specs {
-                    let (t, fields) = self.build_fact(spec, frame)?;
+                    let mut cut_short = false;
+                    let (t, fields) = self.build_fact(spec, frame, Some(&mut cut_short))?;
                     last = match self.assert_fact(t, fields).map_err(|e| e.or_at(*pos))? {
                         Some(id) => Value::Fact(id),
                         None => Value::bool(false),
                     };
+                    if cut_short {
+                        break;
+                    }
                 }
                 Ok(last)
             }

@@ -23,7 +23,7 @@ use crate::rules::agenda::{self, Activation, Agenda, Recency};
 use crate::rules::analysis::{self, CondKind, Disjunct};
 use crate::rules::ast::{Expr, FactSpec};
 use crate::rules::clib_rand::ClibRand;
-use crate::rules::error::{Phase, Result, RuleError, Unwound};
+use crate::rules::error::{Echo, Phase, Result, RuleError, Unwound};
 use crate::rules::facts::{fields_weight, Fact, FactList, FactText, Templates};
 use crate::rules::focus::FocusStack;
 use crate::rules::lexer::{read_all, Sexp};
@@ -404,18 +404,35 @@ impl Engine {
     }
 
     /// Build a fact from a spec: given slots, defaults for the rest.
+    ///
+    /// With `cut_short`, an ordered fact with a top-level variable that nothing
+    /// bound is what CLIPS makes of it: the error is reported, the fact keeps the
+    /// fields before it, and `cut_short` is set (the `assert` asserts no more).
     pub fn build_fact(
         &mut self,
         spec: &FactSpec,
         frame: &mut Vec<Value>,
+        mut cut_short: Option<&mut bool>,
     ) -> Result<(usize, Vec<Value>)> {
         let template = spec.template;
         let n = self.templates.list[template].slots.len();
         let mut fields: Vec<Option<Value>> = vec![None; n];
+        let implied = self.templates.list[template].implied;
         for (slot, exprs) in &spec.slots {
             let mut values = Vec::new();
             for e in exprs {
-                let v = self.eval(e, frame)?;
+                let v = match self.eval(e, frame) {
+                    Ok(v) => v,
+                    Err(error) if implied && error.id == "EVALUATN1" && error.trail.is_empty() => {
+                        let Some(flag) = cut_short.as_deref_mut() else {
+                            return Err(error);
+                        };
+                        self.complain(error)?;
+                        *flag = true;
+                        break;
+                    }
+                    Err(error) => return Err(error),
+                };
                 match v {
                     Value::Multi(items) => values.extend(items.iter().cloned()),
                     Value::Void => {}
@@ -523,17 +540,37 @@ impl Engine {
                     addresses: &[],
                 };
                 let e = parser::expr(&mut ctx, &mut scope, form)?;
-                match self.eval(&e, &mut vec![Value::Void; scope.names.len()])? {
+                // CLIPS echoes the rule through the salience's expression, and
+                // prints an error of its evaluation without a blank line first.
+                let echo = match form {
+                    Sexp::List(..) => Echo::Through(form.pos()),
+                    Sexp::Atom(..) => Echo::AtPlace,
+                };
+                let value = self
+                    .eval(&e, &mut vec![Value::Void; scope.names.len()])
+                    .map_err(|mut error| {
+                        if error.phase == Phase::Run {
+                            error.phase = Phase::Counted;
+                        }
+                        error.or_at(form.pos()).echo(echo)
+                    })?;
+                match value {
                     Value::Int(i) if (-10000..=10000).contains(&i) => i as i32,
-                    v => {
+                    Value::Int(_) => {
                         return Err(RuleError::at(
                             form.pos(),
-                            "PRNTUTIL8",
-                            format!(
-                                "salience must be an integer from -10000 to 10000, not {}",
-                                v.written()
-                            ),
-                        ))
+                            "PRNTUTIL9",
+                            "Salience value out of range -10000 to 10000.",
+                        )
+                        .echo(echo))
+                    }
+                    _ => {
+                        return Err(RuleError::at(
+                            form.pos(),
+                            "PRNTUTIL10",
+                            "Salience value must be an integer value.",
+                        )
+                        .echo(echo))
                     }
                 }
             }
@@ -1007,7 +1044,7 @@ impl Engine {
         deffacts.sort_by_key(|d| d.1);
         for (_, _, specs) in deffacts {
             for spec in specs {
-                let (t, fields) = self.build_fact(&spec, &mut Vec::new())?;
+                let (t, fields) = self.build_fact(&spec, &mut Vec::new(), None)?;
                 self.assert_fact(t, fields)?;
             }
         }
