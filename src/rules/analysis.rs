@@ -414,6 +414,15 @@ fn negation(
                 negated = !negated;
                 inner = std::slice::from_ref(&**x);
             }
+            // (not (exists (or A B))) is one join, as in CLIPS: a group that
+            // holds when no alternative does.
+            [Ce::Exists(list)] if negated && has_or(list) => {
+                let alternatives: Vec<Ce> = disjuncts(list)?
+                    .into_iter()
+                    .map(|alternative| Ce::Not(Box::new(Ce::And(alternative))))
+                    .collect();
+                return negation(ctx, scope, rule, false, &alternatives, number, conditions);
+            }
             [Ce::Exists(list)] => inner = list,
             _ => break,
         }
@@ -422,7 +431,24 @@ fn negation(
     flatten_and(inner, &mut flat);
     if flat.iter().any(|ce| matches!(ce, Ce::Or(_))) {
         if !negated {
-            return Err(unsupported(rule, "or inside exists"));
+            // (exists (or A B)) is (not (and (not A) (not B))): one match for
+            // each left token that any alternative matches, as CLIPS gives it
+            // (CLIPS builds exists as a not of a not).
+            let owned: Vec<Ce> = flat.into_iter().cloned().collect();
+            let alternatives = disjuncts(&owned)?
+                .into_iter()
+                .map(|alternative| Ce::Not(Box::new(Ce::And(alternative))))
+                .collect();
+            let none = Ce::And(alternatives);
+            return negation(
+                ctx,
+                scope,
+                rule,
+                true,
+                std::slice::from_ref(&none),
+                number,
+                conditions,
+            );
         }
         // (not (or A B)) is (not A) (not B), as CLIPS builds it; an `or`
         // among several CEs is expanded first, as at the top of a rule.
@@ -501,6 +527,13 @@ fn negation(
     group.group = conditions.len() - start;
     conditions.push(group);
     Ok(())
+}
+
+/// Whether an `or` is among CEs, within nested `and`s.
+fn has_or(ces: &[Ce]) -> bool {
+    let mut flat = Vec::new();
+    flatten_and(ces, &mut flat);
+    flat.iter().any(|ce| matches!(ce, Ce::Or(_)))
 }
 
 /// The CEs of nested `and`s, in order.

@@ -989,6 +989,19 @@ fn errors_are_printed_as_clips_prints_them_and_the_program_goes_on() {
     same_bytes(&dir, "errors-load", batch, "");
 }
 
+/// `or` inside `exists` and inside `not (exists ...)`, under churn.
+#[test]
+fn exists_of_or_prints_what_clips_prints() {
+    if !have_clips() {
+        return;
+    }
+    let dir = probes(&["exists-or"]);
+    let batch = "(load \"exists-or.clp\")\n(watch activations)\n(reset)\n(run)\n(retract 5)\n\
+                 (assert (red 3))\n(retract 6)\n(agenda)\n(run)\n(retract 8 9)\n(assert (b 5))\n\
+                 (agenda)\n(exit)\n";
+    same_bytes(&dir, "exists-or", batch, "");
+}
+
 /// Files opened for reading, standard input, the logical names CLIPS refuses,
 /// and `format`'s directives and its checks of them.
 #[test]

@@ -1896,6 +1896,8 @@ mod tests {
         Pat(Pattern),
         Not(Vec<Item>),
         Exists(Vec<Item>),
+        /// `(exists (or A B ...))`, each item one alternative.
+        ExistsOr(Vec<Item>),
     }
 
     fn field() -> impl Strategy<Value = Field> {
@@ -1916,11 +1918,12 @@ mod tests {
     fn item() -> impl Strategy<Value = Item> {
         let leaf = pattern().prop_map(Item::Pat);
         leaf.prop_recursive(2, 8, 3, |inner| {
-            let group = prop::collection::vec(inner, 1..=3);
+            let group = prop::collection::vec(inner.clone(), 1..=3);
             prop_oneof![
                 6 => pattern().prop_map(Item::Pat),
                 2 => group.clone().prop_map(Item::Not),
-                1 => group.prop_map(Item::Exists),
+                1 => group.clone().prop_map(Item::Exists),
+                1 => prop::collection::vec(inner, 2..=3).prop_map(Item::ExistsOr),
             ]
         })
     }
@@ -1946,7 +1949,7 @@ mod tests {
                             }
                         }
                     }
-                    Item::Not(group) | Item::Exists(group) => {
+                    Item::Not(group) | Item::Exists(group) | Item::ExistsOr(group) => {
                         scope(group, &mut bound.clone(), true, locals);
                     }
                 }
@@ -1976,6 +1979,7 @@ mod tests {
             Item::Not(items) if items.len() == 1 => format!("(not {})", group(items)),
             Item::Not(items) => format!("(not (and {}))", group(items)),
             Item::Exists(items) => format!("(exists {})", group(items)),
+            Item::ExistsOr(items) => format!("(exists (or {}))", group(items)),
         }
     }
 
@@ -2030,6 +2034,17 @@ mod tests {
                     let mut inner = Vec::new();
                     walk(group, facts, bound.clone(), Vec::new(), &mut inner);
                     if inner.is_empty() == matches!(item, Item::Not(_)) {
+                        walk(rest, facts, bound, chosen, out);
+                    }
+                }
+                Item::ExistsOr(alternatives) => {
+                    let holds = alternatives.iter().any(|alternative| {
+                        let mut inner = Vec::new();
+                        let one = std::slice::from_ref(alternative);
+                        walk(one, facts, bound.clone(), Vec::new(), &mut inner);
+                        !inner.is_empty()
+                    });
+                    if holds {
                         walk(rest, facts, bound, chosen, out);
                     }
                 }
@@ -2102,22 +2117,18 @@ mod tests {
         }
     }
 
-    /// What groups cannot hold yet is refused by name, with the rule's.
+    /// What a group cannot hold is refused by name, with the rule's.
     #[test]
-    fn groups_refuse_what_they_cannot_hold_by_name() {
-        for (rule, what) in [
-            ("(defrule r (exists (or (a) (b))) =>)", "or inside exists"),
-            ("(defrule r (not (and)) =>)", "an empty not or exists"),
-        ] {
-            let mut e = Engine::new(Box::new(BufferIo::default()));
-            let err = e.load_text(rule, false).unwrap_err().to_string();
-            assert!(
-                err.contains(&format!(
-                    "defrule r: {what} is outside asmplan's CLIPS subset"
-                )),
-                "{rule}: {err}"
-            );
-        }
+    fn an_empty_group_is_refused_by_name() {
+        let mut e = Engine::new(Box::new(BufferIo::default()));
+        let err = e
+            .load_text("(defrule r (not (and)) =>)", false)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("defrule r: an empty not or exists is outside asmplan's CLIPS subset"),
+            "{err}"
+        );
     }
 
     /// The matcher's fast path needs the operator decided at compile time: a
