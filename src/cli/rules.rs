@@ -166,6 +166,48 @@ impl Sandbox {
     }
 }
 
+impl Sandbox {
+    /// A path the engine gave inside the writable folder, relative to it.
+    fn relative(&self, path: &str) -> PathBuf {
+        let root = self
+            .write
+            .as_ref()
+            .map(|r| format!("{}/", r.display()))
+            .unwrap_or_default();
+        PathBuf::from(path.strip_prefix(&root).unwrap_or(path))
+    }
+
+    /// The path of an existing regular file (or, with `folder`, a real folder)
+    /// that `relative` names under the writable folder, through no link;
+    /// `NotFound` when there is none.
+    fn existing(&self, relative: &Path, folder: bool) -> std::io::Result<PathBuf> {
+        let mut at = self.write.clone().ok_or_else(|| {
+            refused("changing files needs an output directory (--out-dir DIR)".into())
+        })?;
+        for part in relative.components() {
+            let Component::Normal(name) = part else {
+                return Err(refused(
+                    "only plain relative paths inside the output directory".into(),
+                ));
+            };
+            at.push(name);
+            match std::fs::symlink_metadata(&at) {
+                Ok(m) if m.file_type().is_symlink() => {
+                    return Err(refused("a symbolic link on the way".into()))
+                }
+                Ok(_) => {}
+                Err(e) => return Err(std::io::Error::new(std::io::ErrorKind::NotFound, e)),
+            }
+        }
+        let meta = std::fs::symlink_metadata(&at)?;
+        match (folder, meta.is_dir(), meta.is_file()) {
+            (true, true, _) | (false, _, true) => Ok(at),
+            (true, ..) => Err(refused("not a folder".into())),
+            (false, ..) => Err(refused("not a regular file".into())),
+        }
+    }
+}
+
 impl ProcessIo {
     /// Printing goes to `out`.
     pub fn new(sandbox: Sandbox, out: Box<dyn Write>) -> ProcessIo {
@@ -240,20 +282,38 @@ impl Io for ProcessIo {
         Ok(text)
     }
     fn open(&mut self, path: &str, router: &str, append: bool) -> std::io::Result<()> {
-        let root = self
-            .sandbox
-            .write
-            .as_ref()
-            .map(|r| format!("{}/", r.display()))
-            .unwrap_or_default();
-        let relative = path.strip_prefix(&root).unwrap_or(path);
-        let file = self.sandbox.create(Path::new(relative), append)?;
+        let file = self.sandbox.create(&self.sandbox.relative(path), append)?;
         self.files
             .insert(router.to_string(), (path.to_string(), BufWriter::new(file)));
         Ok(())
     }
     fn note(&mut self, text: &str) {
         eprintln!("asmplan: note: {text}");
+    }
+    fn remove(&mut self, path: &str, rename_to: Option<&str>) -> std::io::Result<()> {
+        let relative = |p: &str| self.sandbox.relative(p);
+        let file = self.sandbox.existing(&relative(path), false)?;
+        match rename_to {
+            None => std::fs::remove_file(file),
+            Some(new) => {
+                let new = relative(new);
+                // The new name's folder must be a real folder inside the output
+                // directory, and the name itself free or a regular file.
+                let folder = new.parent().filter(|p| !p.as_os_str().is_empty());
+                let at = match folder {
+                    Some(f) => self.sandbox.existing(f, true)?,
+                    None => self.sandbox.write.clone().expect("checked by existing"),
+                };
+                let target = at.join(
+                    new.file_name()
+                        .ok_or_else(|| refused("no file name".into()))?,
+                );
+                if std::fs::symlink_metadata(&target).is_ok_and(|m| !m.is_file()) {
+                    return Err(refused("the new name is not a regular file".into()));
+                }
+                std::fs::rename(file, target)
+            }
+        }
     }
     fn close(&mut self, router: &str) -> bool {
         match self.files.remove(router) {

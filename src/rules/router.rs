@@ -23,6 +23,15 @@ pub trait Io {
     /// path to the output directory.
     fn open(&mut self, path: &str, router: &str, append: bool) -> std::io::Result<()>;
     fn close(&mut self, router: &str) -> bool;
+    /// Deletes a file (`rename` to `Some(new)` renames it instead); the engine has
+    /// already confined the paths to the output directory. `NotFound` when there
+    /// is no such file.
+    fn remove(&mut self, _path: &str, _rename_to: Option<&str>) -> std::io::Result<()> {
+        Err(std::io::Error::new(
+            std::io::ErrorKind::PermissionDenied,
+            "this engine has no output directory",
+        ))
+    }
     /// A remark for the person running the program, kept out of its output
     /// (what CLIPS passes over without a word, such as a second command on a
     /// line). Dropped unless the Io shows it.

@@ -191,7 +191,7 @@ def toml_cases(stem, text, args, key):
 
 toml_cases("product", fixture("paper14.toml"), ["sequence", "in.toml", "-q"], "tool")
 toml_cases("finger", fixture("finger.toml"), ["grasp", "in.toml"], "spring")
-toml_cases("gripper", fixture("gripper.toml"), ["grasp", "in.toml"], "palm_width")
+toml_cases("gripper", fixture("gripper.toml"), ["grasp", "in.toml"], "link_radius")
 toml_cases("points", fixture("points.toml"), ["calibrate", "in.toml"], "pixel")
 toml_cases("cell", fixture("cell.toml"), ["robot", "program.json", "--cell", "in.toml"], "safe_z_mm")
 
@@ -360,8 +360,8 @@ rules("multifield-doubling", "(deffacts d (m a))\n(defrule grow ?f <- (m $?x) =>
 # The two heaviest rules cases (a string doubled up to the length limit; three million
 # firings) take 10-14 s on a busy 2-core machine while other cases run beside them:
 # their limit is a guard against a hang, with room for that.
-rules("string-doubling", '(bind ?s "ab")\n(while TRUE (bind ?s (str-cat ?s ?s)))', 1, "longer than|max-steps",
-      seconds=40)
+rules("string-doubling", '(deffunction double ()\n  (bind ?s "ab")\n  (while TRUE (bind ?s (str-cat ?s ?s))))\n(double)',
+      1, "longer than|max-steps", seconds=40)
 rules("create-doubling", "(deffunction grow () (bind ?m (create$ a)) (while TRUE (bind ?m (create$ ?m ?m))))\n(grow)", 1, "more than")
 rules("churn-flat-memory", "(deffacts d (n 0))\n(defrule r ?f <- (n ?i&:(< ?i 3000000)) => (retract ?f) (assert (n (+ ?i 1))))\n(reset)\n(run)",
       0, "", seconds=40)
@@ -387,6 +387,31 @@ rules("open-link-dir", '(open "ldir/x" f "w") (printout f "PWNED" crlf) (close f
       args=["--out-dir", "out"], files=[{"path": "out/ldir", "link": "{outside}/folder"}])
 rules("open-hard-link", '(open "h" f "w") (printout f "PWNED") (close f)', 1, "single name",
       args=["--out-dir", "out"], files=[{"path": "out/h", "hardlink": "{outside}/victim"}])
+rules("open-read-outside", '(open "{outside}/secret.clp" f "r") (printout t (readline f))', 1,
+      "outside the folders", stderr_not="SECRET")
+rules("open-read-link", '(open "link.clp" f) (printout t (readline f))', 1, "outside the folders",
+      stderr_not="SECRET", files=[{"path": "link.clp", "link": "{outside}/secret.clp"}])
+rules("open-read-many", '(loop-for-count (?i 1 9) (open "p.clp" (sym-cat f ?i) "r"))', 1, "more than 8")
+rules("remove-without-out-dir", '(remove "x.txt")', 1, "out-dir")
+rules("remove-dotdot", '(remove "../outside/victim")', 1, "plain relative", args=["--out-dir", "out"])
+rules("remove-link", '(remove "l")', 1, "symbolic link",
+      args=["--out-dir", "out"], files=[{"path": "out/l", "link": "{outside}/victim"}])
+rules("remove-through-link-dir", '(remove "ldir/victim")', 1, "symbolic link",
+      args=["--out-dir", "out"], files=[{"path": "out/ldir", "link": "{outside}"}])
+rules("rename-out-of-out-dir", '(rename "a.txt" "../a.txt")', 1, "plain relative",
+      args=["--out-dir", "out"], files=[{"path": "out/a.txt", "text": "a"}])
+rules("cardinality-huge-minimum", "(deftemplate t (multislot s (cardinality 999999999999 ?VARIABLE)))\n(assert (t))",
+      1, "derived default of 999999999999 fields", args=["--strict"])
+rules("wildcard-splice-bounded", "(deffunction f ($?r) (length$ ?r))\n(defglobal ?*m* = (create$))\n"
+      "(loop-for-count (?i 1 19) (bind ?*m* (create$ ?*m* ?*m* 1)))\n(printout t (length$ ?*m*) crlf)\n"
+      "(f" + " ?*m*" * 10 + ")", 1, "wildcard arguments")
+# Deleting 3000 deffunctions that call each other and the rules that call them: one
+# pass over the constructs, not one per deletion.
+rules("undefine-many-at-once", "\n".join(
+    ["(deffunction f0 () 0)"] + [f"(deffunction f{i} () (f{i - 1}))" for i in range(1, 3000)]
+    + [f"(defrule r{i} (a {i} ?x) => (f{i}))" for i in range(3000)]
+    + ["(reset)", "(assert (a 5 1))", "(undeffunction *)", "(undefrule *)", "(undeffunction *)", "(undeffacts *)",
+       '(printout t (length$ (get-deffunction-list)) " " (length$ (get-defrule-list)) crlf)']), 0, "")
 # CLIPS ignores a reset called while one runs; so does asmplan (it used to recurse).
 rules("deffacts-reset-inside", "(deffacts first (fact1 =(reset)))\n(reset)\n(facts)", 0, "")
 rules("secret-not-echoed", '(batch "/etc/shadow")', 1, "outside the folders|no such file", stderr_not="root:")

@@ -795,6 +795,46 @@ pub const BUILTINS: &[Builtin] = &[
         },
     },
     Builtin {
+        names: &["remove"],
+        arity: Arity::Exactly(1),
+        call: remove_or_rename,
+    },
+    Builtin {
+        names: &["rename"],
+        arity: Arity::Exactly(2),
+        call: remove_or_rename,
+    },
+    Builtin {
+        names: &["mem-used", "mem-requests"],
+        arity: Arity::Exactly(0),
+        call: |e, name, _a| {
+            // An estimate, not CLIPS's allocator count: the live facts and
+            // their fields, at 64 and 16 bytes (one request each).
+            let facts = e.facts.len() as u64;
+            let fields = e.facts.fields_held();
+            let n = if name == "mem-used" {
+                64 * facts + 16 * fields
+            } else {
+                facts + fields
+            };
+            Ok(Value::Int(i64::try_from(n).unwrap_or(i64::MAX)))
+        },
+    },
+    Builtin {
+        names: &["release-mem"],
+        arity: Arity::Exactly(0),
+        // Memory goes back as values are dropped: nothing is held to release.
+        call: |_e, _name, _a| Ok(Value::Int(0)),
+    },
+    Builtin {
+        names: &["conserve-mem"],
+        arity: Arity::Exactly(1),
+        call: |_e, name, a| match a[0].lexeme() {
+            Some("on" | "off") if matches!(a[0], Value::Symbol(_)) => Ok(Value::Void),
+            _ => Err(expected(name, 1, "symbol with value on or off")),
+        },
+    },
+    Builtin {
         names: &["check-syntax"],
         arity: Arity::Exactly(1),
         call: |e, name, a| {
@@ -2086,6 +2126,31 @@ fn number(name: &str, k: usize, v: &Value) -> Result<f64> {
             format!("Function {name} expected argument #{k} to be of type integer or float"),
         )
     })
+}
+
+/// `(remove file)` and `(rename file new)`, inside the output directory: a
+/// file that is not there is FALSE, as in CLIPS; a path the sandbox refuses
+/// stops the run with the reason.
+fn remove_or_rename(e: &mut Engine, name: &str, a: &[Value]) -> Result<Value> {
+    let mut paths = Vec::new();
+    for (k, v) in a.iter().enumerate() {
+        match v {
+            Value::Symbol(s) | Value::Str(s) => paths.push(output_path(e, name, s)?),
+            _ => return Err(expected(name, k + 1, "symbol or string")),
+        }
+    }
+    match e
+        .router
+        .io
+        .remove(&paths[0], paths.get(1).map(String::as_str))
+    {
+        Ok(()) => Ok(Value::bool(true)),
+        Err(why) if why.kind() == std::io::ErrorKind::NotFound => Ok(Value::bool(false)),
+        Err(why) => Err(RuleError::new(
+            "",
+            format!("{name} {}: {why}", text(name, &a[0])?),
+        )),
+    }
 }
 
 /// A logical name given to an I/O function: `t` when there is none; a
