@@ -1660,6 +1660,31 @@ pub const BUILTINS: &[Builtin] = &[
         },
     },
     Builtin {
+        names: &["show-defglobals"],
+        arity: Arity::Between(0, 1),
+        call: |e, name, a| {
+            let all = a.first().is_some_and(is_star);
+            let mut text = String::new();
+            for m in module_scope(e, name, a.first())? {
+                let indent = if all {
+                    text.push_str(&format!("{}:\n", e.templates.modules[m].name));
+                    "   "
+                } else {
+                    ""
+                };
+                for g in e.construct_names_in("defglobal", m) {
+                    let value = e
+                        .global_values
+                        .get(&g)
+                        .map_or(String::new(), |v| v.written().to_string());
+                    text.push_str(&format!("{indent}?*{g}* = {value}\n"));
+                }
+            }
+            e.router.io.write("wdisplay", &text);
+            Ok(Value::Void)
+        },
+    },
+    Builtin {
         names: &["ppdefgeneric"],
         arity: Arity::Exactly(1),
         call: |e, name, a| {
@@ -1749,14 +1774,17 @@ pub const BUILTINS: &[Builtin] = &[
         },
     },
     Builtin {
-        names: &["undefrule", "undeffacts", "undeffunction"],
+        names: &["undefrule", "undeffacts", "undeffunction", "undefglobal"],
         arity: Arity::Exactly(1),
         call: |e, name, a| {
-            let construct = text(name, &a[0])?;
+            let Value::Symbol(construct) = &a[0] else {
+                return Err(expected(name, 1, "symbol"));
+            };
             let done = match name {
-                "undefrule" => e.undefrule(&construct),
-                "undeffacts" => e.undeffacts(&construct),
-                _ => e.undeffunction(&construct),
+                "undefrule" => e.undefrule(construct),
+                "undeffacts" => e.undeffacts(construct),
+                "undefglobal" => e.undefglobal(construct),
+                _ => e.undeffunction(construct),
             };
             // CLIPS prints why it deletes nothing and goes on with the actions.
             if let Err(why) = done {

@@ -1,8 +1,8 @@
-//! Deleting constructs by name, as CLIPS 6.30's `undefrule`, `undeffacts` and
-//! `undeffunction` do: `*` names every one in the current module, an unknown
-//! name is PRNTUTIL1, and a construct CLIPS keeps (a rule whose actions are
-//! running, a deffunction that is running or that another construct calls)
-//! is PRNTUTIL4.
+//! Deleting constructs by name, as CLIPS 6.30's `undefrule`, `undeffacts`,
+//! `undeffunction` and `undefglobal` do: `*` names every one in the current
+//! module, an unknown name is PRNTUTIL1, and a construct CLIPS keeps (a rule
+//! whose actions are running, a deffunction that is running or that another
+//! construct calls, a defglobal a construct refers to) is PRNTUTIL4.
 
 use std::rc::Rc;
 
@@ -10,7 +10,7 @@ use rustc_hash::FxHashSet;
 
 use super::Engine;
 use crate::rules::analysis::{AlphaPart, Test};
-use crate::rules::ast::{Call, Expr};
+use crate::rules::ast::Expr;
 use crate::rules::error::{Result, RuleError};
 
 fn cannot_find(kind: &str, name: &str) -> RuleError {
@@ -100,6 +100,40 @@ impl Engine {
         }
     }
 
+    /// `(undefglobal name)`: gone with its value, unless a construct refers
+    /// to it.
+    pub(crate) fn undefglobal(&mut self, name: &str) -> Result<()> {
+        let names = self.named_for_deletion("defglobal", name)?;
+        let mut used = FxHashSet::default();
+        self.visit_constructs(&[], &mut |e| {
+            if let Expr::Global(g) = e {
+                used.insert(g.clone());
+            }
+        });
+        let module = self.templates.current;
+        let mut kept = Vec::new();
+        let mut removed = FxHashSet::default();
+        for n in names {
+            if used.contains(&n) {
+                kept.push(n);
+                continue;
+            }
+            self.global_values.remove(&n);
+            self.pretty.remove(&format!("defglobal {n}"));
+            removed.insert(n);
+        }
+        self.globals
+            .retain(|(n, _, m)| !removed.contains(n) || *m != module);
+        // CLIPS names each one it keeps.
+        let Some(last) = kept.pop() else {
+            return Ok(());
+        };
+        for n in kept {
+            self.complain(cannot_delete("defglobal", &n))?;
+        }
+        Err(cannot_delete("defglobal", &last))
+    }
+
     /// The constructs of a kind in the current module that `name` names
     /// (`*`: all of them, unless one is named `*`), or CLIPS's error for a
     /// name it does not know.
@@ -118,64 +152,61 @@ impl Engine {
     /// or actions; one pass over them all.
     fn called_elsewhere(&self, deleted: &[Rc<str>]) -> FxHashSet<Rc<str>> {
         let mut called = FxHashSet::default();
-        let mut look = |call: &Call| {
-            if call.user {
-                called.insert(call.name.clone());
+        self.visit_constructs(deleted, &mut |e| {
+            if let Expr::Call(call) = e {
+                if call.user {
+                    called.insert(call.name.clone());
+                }
             }
-        };
+        });
+        called
+    }
+
+    /// Every expression of the deffunctions (but the `skipped` ones), the
+    /// methods and the rules (conditions and actions), the outer first.
+    fn visit_constructs(&self, skipped: &[Rc<str>], look: &mut dyn FnMut(&Expr)) {
         for (n, f) in &self.functions {
-            if !deleted.contains(n) {
-                f.body.iter().for_each(|e| each_call(e, &mut look));
+            if !skipped.contains(n) {
+                f.body.iter().for_each(|e| e.visit(look));
             }
         }
         for g in self.generics.names().filter_map(|n| self.generics.get(n)) {
             for m in &g.methods {
-                m.body.iter().for_each(|e| each_call(e, &mut look));
+                m.body.iter().for_each(|e| e.visit(look));
             }
         }
         for &rule in self.rule_ids.values() {
             for d in &self.rules[rule].disjuncts {
-                d.rhs.iter().for_each(|e| each_call(e, &mut look));
+                d.rhs.iter().for_each(|e| e.visit(look));
                 for c in &d.conditions {
-                    c.tests.iter().for_each(|e| each_call(e, &mut look));
+                    c.tests.iter().for_each(|e| e.visit(look));
                     for t in c.elems.iter().filter_map(|e| e.test.as_ref()) {
-                        test_calls(t, &mut look);
+                        test_exprs(t, look);
                     }
                     for part in c.alpha.iter().flat_map(|a| &a.parts) {
                         match part {
-                            AlphaPart::Single(_, t) => {
-                                t.iter().for_each(|t| test_calls(t, &mut look))
-                            }
+                            AlphaPart::Single(_, t) => t.iter().for_each(|t| test_exprs(t, look)),
                             AlphaPart::Multi(_, elems) => elems
                                 .iter()
                                 .filter_map(|e| e.1.as_ref())
-                                .for_each(|t| test_calls(t, &mut look)),
+                                .for_each(|t| test_exprs(t, look)),
                         }
                     }
                     for (_, t) in c.alpha.iter().flat_map(|a| &a.own) {
-                        test_calls(t, &mut look);
+                        test_exprs(t, look);
                     }
                 }
             }
         }
-        called
     }
 }
 
-fn test_calls(t: &Test, look: &mut dyn FnMut(&Call)) {
+/// Every expression of a constraint test, the outer first.
+fn test_exprs(t: &Test, look: &mut dyn FnMut(&Expr)) {
     match t {
         Test::Literal(_) | Test::Var(_) => {}
-        Test::Predicate(e) | Test::ReturnValue(e) => each_call(e, look),
-        Test::Not(t) => test_calls(t, look),
-        Test::And(ts) | Test::Or(ts) => ts.iter().for_each(|t| test_calls(t, look)),
+        Test::Predicate(e) | Test::ReturnValue(e) => e.visit(look),
+        Test::Not(t) => test_exprs(t, look),
+        Test::And(ts) | Test::Or(ts) => ts.iter().for_each(|t| test_exprs(t, look)),
     }
-}
-
-/// Every call in an expression, the outer first.
-fn each_call(e: &Expr, look: &mut dyn FnMut(&Call)) {
-    e.visit(&mut |e| {
-        if let Expr::Call(call) = e {
-            look(call);
-        }
-    });
 }
