@@ -299,11 +299,9 @@ impl Io for ProcessIo {
                 let new = relative(new);
                 // The new name's folder must be a real folder inside the output
                 // directory, and the name itself free or a regular file.
-                let folder = new.parent().filter(|p| !p.as_os_str().is_empty());
-                let at = match folder {
-                    Some(f) => self.sandbox.existing(f, true)?,
-                    None => self.sandbox.write.clone().expect("checked by existing"),
-                };
+                let at = self
+                    .sandbox
+                    .existing(new.parent().unwrap_or(Path::new("")), true)?;
                 let target = at.join(
                     new.file_name()
                         .ok_or_else(|| refused("no file name".into()))?,

@@ -749,6 +749,23 @@ fn top(scope: &Scope) -> Condition {
     Condition::top_at(scope.names.len())
 }
 
+/// Where a field is in its pattern, for CLIPS's messages: a slot of a
+/// deftemplate, or a field (from 1) of an ordered fact.
+#[derive(Clone, Copy)]
+enum Place {
+    Slot(usize),
+    Field(usize),
+}
+
+impl Place {
+    fn text(self, ctx: &Ctx, template: usize) -> String {
+        match self {
+            Place::Slot(s) => format!("slot {}", ctx.templates.list[template].slots[s].name),
+            Place::Field(k) => format!("field #{k}"),
+        }
+    }
+}
+
 /// The joins of pattern `p`, CE number `ce` of its rule (for CLIPS's messages).
 fn pattern(
     ctx: &mut Ctx,
@@ -766,7 +783,7 @@ fn pattern(
                          scope: &mut Scope,
                          f: &Field,
                          slot: usize,
-                         place: &str|
+                         place: Place|
      -> Result<(Option<Test>, ElemJoin)> {
         // Every element occupies one slot (its value), named when it
         // introduces a variable: slots follow the pattern's shape, not its
@@ -807,7 +824,8 @@ fn pattern(
                                 f.pos,
                                 "ANALYSIS4",
                                 format!(
-                                    "Variable ?{name} was referenced in CE #{ce} {place} before being defined."
+                                    "Variable ?{name} was referenced in CE #{ce} {} before being defined.",
+                                    place.text(ctx, p.template)
                                 ),
                             )
                             .echo(Echo::Whole))
@@ -815,7 +833,8 @@ fn pattern(
                     },
                     TermKind::Predicate(form) | TermKind::ReturnValue(form) => {
                         let e = parser::expr(ctx, scope, form).map_err(|e| {
-                            undefined_in(e, form, scope, &format!("CE #{ce} {place}"))
+                            let at = format!("CE #{ce} {}", place.text(ctx, p.template));
+                            undefined_in(e, form, scope, &at)
                         })?;
                         if matches!(term.kind, TermKind::Predicate(_)) {
                             Test::Predicate(e)
@@ -894,9 +913,7 @@ fn pattern(
         };
         singles.len() + n_multi
     ];
-    // For CLIPS's messages: where a field is.
     let implied = template.implied;
-    let slot_names: Vec<String> = template.slots.iter().map(|s| s.name.to_string()).collect();
     let mut single_tests: Vec<Option<Test>> = vec![None; singles.len()];
     let mut next_multi = singles.len();
     let mut multis = Vec::new();
@@ -907,8 +924,7 @@ fn pattern(
                     .iter()
                     .position(|s| s == slot)
                     .expect("a single slot");
-                let place = format!("slot {}", slot_names[*slot]);
-                let (alpha, join) = compile_field(ctx, scope, f, base + k, &place)?;
+                let (alpha, join) = compile_field(ctx, scope, f, base + k, Place::Slot(*slot))?;
                 single_tests[k] = alpha;
                 elems[k] = join;
             }
@@ -916,11 +932,11 @@ fn pattern(
                 let mut alpha_elems = Vec::new();
                 for (k, f) in fields.iter().enumerate() {
                     let place = if implied {
-                        format!("field #{}", k + 1)
+                        Place::Field(k + 1)
                     } else {
-                        format!("slot {}", slot_names[*slot])
+                        Place::Slot(*slot)
                     };
-                    let (alpha, join) = compile_field(ctx, scope, f, base + next_multi, &place)?;
+                    let (alpha, join) = compile_field(ctx, scope, f, base + next_multi, place)?;
                     let keep = join.bind.is_some() || join.test.is_some();
                     alpha_elems.push((f.multi, alpha, keep));
                     elems[next_multi] = join;

@@ -96,6 +96,19 @@ impl Template {
     pub fn slot(&self, name: &str) -> Option<usize> {
         self.slots.iter().position(|s| &*s.name == name)
     }
+    /// The slot named `name`, or CLIPS's TMPLTDEF1 for a name the template
+    /// does not have.
+    pub fn slot_named(&self, name: &str) -> Result<usize> {
+        self.slot(name).ok_or_else(|| {
+            RuleError::new(
+                "TMPLTDEF1",
+                format!(
+                    "Invalid slot {name} not defined in corresponding deftemplate {}.",
+                    self.name
+                ),
+            )
+        })
+    }
 }
 
 /// A fact: its index (`f-N`), its template and one value per slot (a

@@ -280,8 +280,8 @@ impl<'a> Reader<'a> {
 /// variable, `&`, `|`, `~`) as a string of its text. Comments are skipped.
 ///
 /// # Errors
-/// A string that is never closed.
-pub fn explode(text: &str) -> Result<Vec<Value>, RuleError> {
+/// A string that is never closed; more than `max` fields (asmplan's limit).
+pub fn explode(text: &str, max: usize) -> Result<Vec<Value>, RuleError> {
     let mut reader = Reader::new(text);
     let mut fields = Vec::new();
     loop {
@@ -289,6 +289,12 @@ pub fn explode(text: &str) -> Result<Vec<Value>, RuleError> {
         let Some(c) = reader.peek() else {
             return Ok(fields);
         };
+        if fields.len() == max {
+            return Err(RuleError::new(
+                "",
+                format!("explode$: more than {max} fields"),
+            ));
+        }
         if matches!(c, b'(' | b')') {
             reader.bump();
             fields.push(Value::string(if c == b'(' { "(" } else { ")" }));

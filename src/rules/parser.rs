@@ -310,19 +310,9 @@ fn call(ctx: &mut Ctx, scope: &mut Scope, name: &str, args: &[Sexp], pos: Pos) -
                 // The slot is resolved against the fact's template when it
                 // runs; a fact of a known template is checked now.
                 if let Some(t) = template {
-                    let template = &ctx.templates.list[t];
-                    if template.slot(slot).is_none() {
-                        return Err(RuleError::at(
-                            pair.pos(),
-                            "TMPLTDEF1",
-                            format!(
-                                "Invalid slot {slot} not defined in corresponding deftemplate {}.",
-                                template.name
-                            ),
-                        )
-                        .parsing()
-                        .echo(Echo::Whole));
-                    }
+                    ctx.templates.list[t]
+                        .slot_named(slot)
+                        .map_err(|e| e.or_at(pair.pos()).parsing().echo(Echo::Whole))?;
                 }
                 slots.push((Rc::from(slot), exprs(ctx, scope, &items[1..])?));
             }
@@ -496,13 +486,9 @@ pub fn fact_spec(ctx: &mut Ctx, scope: &mut Scope, form: &Sexp) -> Result<FactSp
                     .and_then(Sexp::symbol)
                     .ok_or_else(|| syntax(pair.pos(), "a slot"))?;
                 let template = &ctx.templates.list[id];
-                let slot = template.slot(slot_name).ok_or_else(|| {
-                    RuleError::at(
-                        pair.pos(),
-                        "TMPLTDEF1",
-                        format!("Invalid slot {slot_name} not defined in corresponding deftemplate {name}."),
-                    )
-                })?;
+                let slot = template
+                    .slot_named(slot_name)
+                    .map_err(|e| e.or_at(pair.pos()))?;
                 let single = !template.slots[slot].multi;
                 let values = exprs(ctx, scope, &parts[1..])?;
                 // CLIPS refuses, as it reads it, what cannot be one field.
@@ -974,13 +960,9 @@ fn pattern(templates: &mut Templates, name: &str, rest: &[Sexp], pos: Pos) -> Re
                 })?;
                 let slot_name = item.head().ok_or_else(|| syntax(item.pos(), "a slot"))?;
                 let template = &templates.list[id];
-                let slot = template.slot(slot_name).ok_or_else(|| {
-                    RuleError::at(
-                        item.pos(),
-                        "TMPLTDEF1",
-                        format!("Invalid slot {slot_name} not defined in corresponding deftemplate {name}."),
-                    )
-                })?;
+                let slot = template
+                    .slot_named(slot_name)
+                    .map_err(|e| e.or_at(item.pos()))?;
                 let fields = fields(&list[1..])?;
                 if template.slots[slot].multi {
                     parts.push(PatternPart::Multi(slot, fields));

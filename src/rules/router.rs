@@ -1,7 +1,7 @@
 //! The I/O router (CLIPS router.c): the logical names a program prints to,
 //! standard input as `read` and `readline` take it, and the files `open`
-//! adds, for writing or for reading. Everything outside the process goes through [`Io`], so the engine
-//! stays pure and testable.
+//! adds, for writing or for reading. Everything outside the process goes
+//! through [`Io`], so the engine stays pure and testable.
 
 use std::collections::BTreeMap;
 
@@ -109,6 +109,11 @@ pub enum Source<'a> {
 /// Files open for reading at once: each holds its whole text in memory.
 pub const MAX_INPUT_FILES: usize = 8;
 
+/// CLIPS's own logical names for output: all of them standard output but `nil`.
+const OUTPUT_NAMES: [&str; 9] = [
+    "nil", "t", "stdout", "wdisplay", "wdialog", "wtrace", "werror", "wwarning", "wprompt",
+];
+
 impl Router {
     pub fn new(io: Box<dyn Io>) -> Router {
         Router {
@@ -135,18 +140,9 @@ impl Router {
 
     /// Whether a logical name is taken: CLIPS's own names and every open file.
     pub fn in_use(&self, name: &str) -> bool {
-        matches!(
-            name,
-            "stdin"
-                | "stdout"
-                | "wdisplay"
-                | "wdialog"
-                | "wtrace"
-                | "werror"
-                | "wwarning"
-                | "wprompt"
-                | "nil"
-        ) || self.open.iter().any(|x| x == name)
+        name == "stdin"
+            || OUTPUT_NAMES.contains(&name)
+            || self.open.iter().any(|x| x == name)
             || self.inputs.iter().any(|f| f.name == name)
     }
 
@@ -187,11 +183,10 @@ impl Router {
         }
     }
 
-    fn input(&mut self, name: &str) -> &mut InputFile {
-        self.inputs
-            .iter_mut()
-            .find(|f| f.name == name)
-            .expect("source() found the file")
+    /// The text of a file open for reading, and how far it has been read.
+    fn input(&mut self, name: &str) -> Option<(&str, &mut usize)> {
+        let f = self.inputs.iter_mut().find(|f| f.name == name)?;
+        Some((&f.text, &mut f.at))
     }
 
     /// Writes to a logical name: standard output for `t` and CLIPS's w* names,
@@ -200,8 +195,7 @@ impl Router {
         self.check(router)?;
         match router {
             "nil" => {}
-            "t" | "stdout" | "wdisplay" | "wdialog" | "wtrace" | "werror" | "wwarning"
-            | "wprompt" => self.io.write("t", text),
+            r if OUTPUT_NAMES.contains(&r) => self.io.write("t", text),
             r => self.io.write(r, text),
         }
         Ok(())
@@ -210,9 +204,7 @@ impl Router {
     /// Whether a logical name has a router, or CLIPS's ROUTER1 error.
     pub fn check(&self, router: &str) -> Result<()> {
         match router {
-            "nil" | "t" | "stdout" | "wdisplay" | "wdialog" | "wtrace" | "werror" | "wwarning"
-            | "wprompt" => Ok(()),
-            r if self.open.iter().any(|x| x == r) => Ok(()),
+            r if OUTPUT_NAMES.contains(&r) || self.open.iter().any(|x| x == r) => Ok(()),
             r => Err(RuleError::new(
                 "ROUTER1",
                 format!("Logical name {r} was not recognized by any routers"),
@@ -240,9 +232,11 @@ impl Router {
     /// the line for the next read from a file, and drops it from the terminal).
     pub fn read_value(&mut self, from: Source) -> Value {
         if let Source::File(name) = from {
-            let file = self.input(name);
-            let (value, used) = read_token(&file.text[file.at..]);
-            file.at += used.min(file.text.len() - file.at);
+            let Some((text, at)) = self.input(name) else {
+                return Value::sym("EOF");
+            };
+            let (value, used) = read_token(&text[*at..]);
+            *at += used.min(text.len() - *at);
             return value;
         }
         loop {
@@ -264,14 +258,14 @@ impl Router {
     /// `(readline)`: the rest of the current line, without its line break.
     pub fn read_rest_of_line(&mut self, from: Source) -> Option<String> {
         if let Source::File(name) = from {
-            let file = self.input(name);
-            let rest = &file.text[file.at..];
+            let (text, at) = self.input(name)?;
+            let rest = &text[*at..];
             if rest.is_empty() {
                 return None;
             }
             let end = rest.find('\n').unwrap_or(rest.len());
             let line = rest[..end].trim_end_matches('\r').to_string();
-            file.at += (end + 1).min(rest.len());
+            *at += (end + 1).min(rest.len());
             return Some(line);
         }
         if !self.fill_input() {
@@ -285,15 +279,15 @@ impl Router {
     /// `(get-char)`: the next character's code, -1 at the end of the input.
     pub fn read_char(&mut self, from: Source) -> i64 {
         let (text, at) = match from {
-            Source::File(name) => {
-                let file = self.input(name);
-                (&file.text, &mut file.at)
-            }
+            Source::File(name) => match self.input(name) {
+                Some(input) => input,
+                None => return -1,
+            },
             Source::Stdin => {
                 if !self.fill_input() {
                     return -1;
                 }
-                (&self.line, &mut self.at)
+                (self.line.as_str(), &mut self.at)
             }
         };
         match text[*at..].chars().next() {

@@ -348,16 +348,9 @@ impl Engine {
                 }
                 let mut fields: Vec<Value> = old.fields.to_vec();
                 for (name, exprs) in slots {
-                    let slot = self.templates.list[template].slot(name).ok_or_else(|| {
-                        RuleError::at(
-                            *pos,
-                            "TMPLTDEF1",
-                            format!(
-                                "Invalid slot {name} not defined in corresponding deftemplate {}.",
-                                self.templates.list[template].name
-                            ),
-                        )
-                    })?;
+                    let slot = self.templates.list[template]
+                        .slot_named(name)
+                        .map_err(|e| e.or_at(*pos))?;
                     let mut values = Vec::new();
                     for e in exprs {
                         values.extend(self.eval(e, frame)?.fields());

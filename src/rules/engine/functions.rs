@@ -473,16 +473,7 @@ pub const BUILTINS: &[Builtin] = &[
         call: |_e, name, a| {
             Ok({
                 let s = text(name, &a[0])?;
-                let fields = crate::rules::lexer::explode(&s)?;
-                if fields.len() > super::actions::MAX_MULTIFIELD {
-                    return Err(RuleError::new(
-                        "",
-                        format!(
-                            "{name}: more than {} fields",
-                            super::actions::MAX_MULTIFIELD
-                        ),
-                    ));
-                }
+                let fields = crate::rules::lexer::explode(&s, super::actions::MAX_MULTIFIELD)?;
                 Value::multi(fields)
             })
         },
@@ -690,13 +681,12 @@ pub const BUILTINS: &[Builtin] = &[
             let Value::Str(control) = &a[1] else {
                 return Err(expected(name, 2, "string"));
             };
-            let s = match format(control, &a[2..]) {
+            let s = match format(control, &a[2..])? {
                 Ok(s) => s,
-                Err(error) if error.message.ends_with(FORMAT_CHAR_TYPE) => {
+                Err(error) => {
                     e.complain(error)?;
                     return Ok(Value::string(""));
                 }
-                Err(error) => return Err(error),
             };
             if router != "nil" {
                 e.router.route(&router, &s)?;
@@ -1499,16 +1489,8 @@ pub const BUILTINS: &[Builtin] = &[
             let slot = text(name, &a[1])?;
             let fact = e.facts.get(id).expect("live");
             let template = &e.templates.list[fact.template];
-            match template.slot(&slot) {
-                Some(k) => Ok(fact.fields[k].clone()),
-                None => Err(RuleError::new(
-                    "TMPLTDEF1",
-                    format!(
-                        "Invalid slot {slot} not defined in corresponding deftemplate {}.",
-                        template.name
-                    ),
-                )),
-            }
+            let k = template.slot_named(&slot)?;
+            Ok(fact.fields[k].clone())
         },
     },
     Builtin {
@@ -2387,10 +2369,16 @@ fn directive(control: &str, at: &mut usize) -> Directive {
 /// argument k of the call is `args[k - 3]`): the control string is checked
 /// whole first (an invalid directive, then the count of arguments, which must
 /// be exact), then each directive prints its argument as C's printf does.
-pub fn format(control: &str, args: &[Value]) -> Result<String> {
-    let mut wanted = 0;
+///
+/// The outer error stops the caller; the inner one is a `%c` given neither a
+/// symbol, a string nor an integer, which CLIPS prints while `format` returns
+/// "" and the caller goes on.
+pub fn format(control: &str, args: &[Value]) -> Result<std::result::Result<String, RuleError>> {
+    // The text before each directive, and the directive.
+    let mut pieces = Vec::new();
     let mut at = 0;
     while let Some(k) = control[at..].find('%') {
+        let before = &control[at..at + k];
         at += k + 1;
         match directive(control, &mut at) {
             Directive::Invalid(text) => {
@@ -2399,10 +2387,13 @@ pub fn format(control: &str, args: &[Value]) -> Result<String> {
                     format!("Invalid format flag \"{text}\" specified in format function."),
                 ))
             }
-            Directive::Takes { .. } => wanted += 1,
-            Directive::Text(_) => {}
+            d => pieces.push((before, d)),
         }
     }
+    let wanted = pieces
+        .iter()
+        .filter(|(_, d)| matches!(d, Directive::Takes { .. }))
+        .count();
     if wanted != args.len() {
         return Err(RuleError::new(
             "ARGACCES4",
@@ -2413,34 +2404,34 @@ pub fn format(control: &str, args: &[Value]) -> Result<String> {
         ));
     }
     let mut out = String::new();
-    let mut at = 0;
     let mut next = args.iter().zip(3..);
-    while let Some(k) = control[at..].find('%') {
-        out.push_str(&control[at..at + k]);
-        at += k + 1;
-        let (spec, kind) = match directive(control, &mut at) {
-            Directive::Takes { spec, kind } => (spec, kind),
-            Directive::Text(text) => {
-                out.push_str(&text);
-                continue;
+    for (before, d) in pieces {
+        out.push_str(before);
+        match d {
+            Directive::Takes { spec, kind } => {
+                // One argument for each conversion, as counted above.
+                let Some((arg, k)) = next.next() else { break };
+                match conversion(&spec, kind, arg, k)? {
+                    Ok(text) => out.push_str(&text),
+                    Err(soft) => return Ok(Err(soft)),
+                }
             }
-            Directive::Invalid(_) => unreachable!("refused above"),
-        };
-        let (arg, k) = next.next().expect("counted above");
-        out.push_str(&conversion(&spec, kind, arg, k)?);
+            Directive::Text(text) | Directive::Invalid(text) => out.push_str(&text),
+        }
     }
     out.push_str(&control[at..]);
-    Ok(out)
+    Ok(Ok(out))
 }
-
-/// The message of a `%c` given neither a symbol, a string nor an integer:
-/// CLIPS prints it and `format` returns "" without stopping the caller.
-pub const FORMAT_CHAR_TYPE: &str = "symbol, string, or integer";
 
 /// One conversion of `format` (argument `k` of the call), as printf prints it
 /// with the flags CLIPS lets through: `-` (left-justify), a leading `0`
 /// (zero-pad numbers), a width and a precision.
-fn conversion(spec: &str, kind: char, arg: &Value, k: usize) -> Result<String> {
+fn conversion(
+    spec: &str,
+    kind: char,
+    arg: &Value,
+    k: usize,
+) -> Result<std::result::Result<String, RuleError>> {
     let left = spec.starts_with('-');
     let digits = spec.trim_start_matches('-');
     // printf prints a directive it cannot read (a second `.`, a `-` after the
@@ -2452,7 +2443,7 @@ fn conversion(spec: &str, kind: char, arg: &Value, k: usize) -> Result<String> {
         } else {
             ""
         };
-        return Ok(format!("%{spec}{long}{kind}"));
+        return Ok(Ok(format!("%{spec}{long}{kind}")));
     }
     let zero = digits.starts_with('0');
     let (width, precision) = match digits.split_once('.') {
@@ -2504,7 +2495,7 @@ fn conversion(spec: &str, kind: char, arg: &Value, k: usize) -> Result<String> {
         _ => match arg {
             Value::Symbol(s) | Value::Str(s) => s.chars().take(1).collect(),
             Value::Int(i) => char::from(*i as u8).to_string(),
-            _ => return Err(expected("format", k, FORMAT_CHAR_TYPE)),
+            _ => return Ok(Err(expected("format", k, "symbol, string, or integer"))),
         },
     };
     let pad = width.unwrap_or(0).saturating_sub(body.chars().count());
@@ -2526,7 +2517,7 @@ fn conversion(spec: &str, kind: char, arg: &Value, k: usize) -> Result<String> {
         out.extend(std::iter::repeat_n(' ', pad));
         out.push_str(&body);
     }
-    Ok(out)
+    Ok(Ok(out))
 }
 
 #[cfg(test)]
@@ -2588,12 +2579,14 @@ mod tests {
             Value::string("q"),
             Value::sym("x"),
         ];
-        let s = format("%d|%5d|%-5d|%f|%.2f|%e|%g|%10.3g|%s|%5s|%-5s|%%|%n", &args).unwrap();
+        let s = format("%d|%5d|%-5d|%f|%.2f|%e|%g|%10.3g|%s|%5s|%-5s|%%|%n", &args)
+            .unwrap()
+            .unwrap();
         assert_eq!(
             s,
             "12|    3|4    |1.500000|2.35|1.234568e+04|0.0001|      3.14|abc|    q|x    |%|\n"
         );
-        assert_eq!(format("%d", &[Value::Float(3.7)]).unwrap(), "3");
+        assert_eq!(format("%d", &[Value::Float(3.7)]).unwrap().unwrap(), "3");
         // What CLIPS 6.30 prints for `(format nil "%ld" 5)`.
         let e = format("%ld", &[Value::Int(5)]).unwrap_err();
         assert_eq!(
