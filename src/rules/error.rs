@@ -178,6 +178,11 @@ impl RuleError {
         }
         text
     }
+    /// The same error, printed after a blank line as CLIPS prints some.
+    pub fn spaced(mut self) -> RuleError {
+        self.phase = Phase::RunSpaced;
+        self
+    }
     /// Fill in the place if the error has none yet.
     pub fn or_at(mut self, pos: Pos) -> RuleError {
         self.pos.get_or_insert(pos);

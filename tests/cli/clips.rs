@@ -1002,6 +1002,20 @@ fn exists_of_or_prints_what_clips_prints() {
     same_bytes(&dir, "exists-or", batch, "");
 }
 
+/// A function a pattern calls, trying to assert, retract, modify, build or
+/// delete a rule while a fact (or a new rule) goes through the network.
+#[test]
+fn changes_during_pattern_matching_are_refused_as_clips_refuses_them() {
+    if !have_clips() {
+        return;
+    }
+    let dir = probes(&["during-match"]);
+    let batch = "(load \"during-match.clp\")\n(reset)\n(run)\n(facts)\n\
+                 (defrule after-facts (b ?y&:(add-one)) => (printout t \"after \" ?y crlf))\n\
+                 (run)\n(rules)\n(assert (b 4))\n(run)\n(facts)\n(exit)\n";
+    same_bytes(&dir, "during-match", batch, "");
+}
+
 /// Files opened for reading, standard input, the logical names CLIPS refuses,
 /// and `format`'s directives and its checks of them.
 #[test]

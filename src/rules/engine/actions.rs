@@ -703,14 +703,13 @@ fn top_local(frame: &[Value], slot: usize, name: &str) -> Result<Value> {
 /// CLIPS's error for a multifield value given to a single-field slot as the
 /// fact is made.
 pub(crate) fn multi_into_single(slot: &str, template: &str) -> RuleError {
-    let mut e = RuleError::new(
+    RuleError::new(
         "TMPLTFUN2",
         format!(
             "Attempted to assert a multifield value \ninto the single field slot {slot} of deftemplate {template}."
         ),
-    );
-    e.phase = crate::rules::error::Phase::RunSpaced;
-    e
+    )
+    .spaced()
 }
 
 /// A deffunction's or a method's wildcard arguments as the one multifield

@@ -1577,6 +1577,10 @@ pub const BUILTINS: &[Builtin] = &[
         arity: Arity::Exactly(1),
         call: |e, name, a| {
             let text = text(name, &a[0])?;
+            // No construct is added while the network is being walked.
+            if e.matching {
+                return Ok(Value::bool(false));
+            }
             e.load_text(&text, false)?;
             Ok(Value::bool(true))
         },
@@ -1615,6 +1619,7 @@ pub const BUILTINS: &[Builtin] = &[
     Builtin {
         names: &[
             "list-defrules",
+            "rules",
             "list-deftemplates",
             "list-deffacts",
             "list-defglobals",
@@ -1623,7 +1628,11 @@ pub const BUILTINS: &[Builtin] = &[
         ],
         arity: Arity::Between(0, 1),
         call: |e, name, a| {
-            let plural = name.trim_start_matches("list-");
+            // `rules` is CLIPS's older name of list-defrules.
+            let plural = match name {
+                "rules" => "defrules",
+                _ => name.trim_start_matches("list-"),
+            };
             // "deffacts" is its own singular.
             let kind = plural
                 .strip_suffix('s')

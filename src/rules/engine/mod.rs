@@ -247,6 +247,11 @@ pub struct Engine {
     initial_fact_deffacts: bool,
     /// The rule whose actions are running, which `undefrule` may not delete.
     firing_rule: Option<usize>,
+    /// Whether a fact or a new rule is going through the network. A function
+    /// a pattern calls may then not assert, retract, build or delete a rule,
+    /// as in CLIPS (FACTMNGR1/2): the network is half updated, and a walk
+    /// over its memories is under way.
+    pub(crate) matching: bool,
 }
 
 impl Engine {
@@ -299,6 +304,7 @@ impl Engine {
             initial_fact: 0,
             initial_fact_deffacts: true,
             firing_rule: None,
+            matching: false,
         };
         // CLIPS 6.30 starts (and clears) with (initial-fact) as f-0.
         let id = engine.templates.implied("initial-fact").expect("new");
@@ -325,6 +331,16 @@ impl Engine {
 
     /// Assert a fact; None when an equal fact exists (duplication off).
     pub fn assert_fact(&mut self, template: usize, fields: Vec<Value>) -> Result<Option<u64>> {
+        if self.matching {
+            self.complain(
+                RuleError::new(
+                    "FACTMNGR2",
+                    "Facts may not be asserted during pattern-matching",
+                )
+                .spaced(),
+            )?;
+            return Ok(None);
+        }
         let fields: Rc<[Value]> = Rc::from(fields);
         let weight = fields_weight(&fields);
         if !self.fact_duplication {
@@ -365,9 +381,17 @@ impl Engine {
         if let Some(t) = self.support.firing {
             self.support.add(id, t);
         }
-        self.match_assert(&fact)?;
+        self.while_matching(|e| e.match_assert(&fact))?;
         self.force_logical_retractions()?;
         Ok(Some(id))
+    }
+
+    /// Runs `f` with [`Engine::matching`] set.
+    fn while_matching<T>(&mut self, f: impl FnOnce(&mut Engine) -> T) -> T {
+        let outer = std::mem::replace(&mut self.matching, true);
+        let result = f(self);
+        self.matching = outer;
+        result
     }
 
     /// Retract the facts that lost their logical support, last queued first; the
@@ -390,6 +414,16 @@ impl Engine {
 
     /// Retract a fact; false when it does not exist.
     pub fn retract_fact(&mut self, id: u64) -> Result<bool> {
+        if self.matching && self.facts.get(id).is_some() {
+            self.complain(
+                RuleError::new(
+                    "FACTMNGR1",
+                    "Facts may not be retracted during pattern-matching",
+                )
+                .spaced(),
+            )?;
+            return Ok(true);
+        }
         let Some(fact) = self.facts.remove(id) else {
             return Ok(false);
         };
@@ -398,7 +432,7 @@ impl Engine {
             self.router.io.write("wtrace", &text);
         }
         self.support.drop(id);
-        self.match_retract(id)?;
+        self.while_matching(|e| e.match_retract(id))?;
         self.force_logical_retractions()?;
         Ok(true)
     }
@@ -481,16 +515,15 @@ impl Engine {
                 None => match &def.default {
                     crate::rules::facts::SlotDefault::Derive => def.derived()?,
                     crate::rules::facts::SlotDefault::Required => {
-                        let mut e = RuleError::at(
+                        return Err(RuleError::at(
                             pos,
                             "TMPLTRHS1",
                             format!(
                                 "Slot {} requires a value because of its (default ?NONE) attribute.",
                                 def.name
                             ),
-                        );
-                        e.phase = Phase::RunSpaced;
-                        return Err(e);
+                        )
+                        .spaced());
                     }
                     crate::rules::facts::SlotDefault::Static(values) => {
                         default_value(def.multi, values.clone())
@@ -603,7 +636,7 @@ impl Engine {
                     let (j, new) = self.net.group_join(parents[c - cond.group], cond, partner);
                     if new {
                         marks.push_str("+j");
-                        self.prime_group(j, partner)?;
+                        self.while_matching(|e| e.prime_group(j, partner))?;
                     } else {
                         marks.push_str("=j");
                     }
@@ -617,9 +650,9 @@ impl Engine {
                     Some(spec) => {
                         let (a, new, widened) = self.net.alpha(spec);
                         if new {
-                            self.prime_alpha(a)?;
+                            self.while_matching(|e| e.prime_alpha(a))?;
                         } else if widened {
-                            self.rekeep_alpha(a)?;
+                            self.while_matching(|e| e.rekeep_alpha(a))?;
                         }
                         Some(a)
                     }
@@ -629,7 +662,7 @@ impl Engine {
                 let bare_top = cond.kind == CondKind::Top && cond.tests.is_empty();
                 if new {
                     marks.push_str("+j");
-                    self.prime_join(j)?;
+                    self.while_matching(|e| e.prime_join(j))?;
                 } else if !bare_top {
                     marks.push_str("=j");
                 }

@@ -26,6 +26,9 @@ impl Engine {
     /// only it used leave the network.
     pub(crate) fn undefrule(&mut self, name: &str) -> Result<()> {
         let names = self.named_for_deletion("defrule", name)?;
+        if self.matching {
+            return Err(cannot_delete("defrule", name));
+        }
         let mut kept = false;
         let mut removed = FxHashSet::default();
         for n in names {
