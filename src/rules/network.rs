@@ -64,6 +64,10 @@ pub enum Child {
 
 #[derive(Debug)]
 pub struct Join {
+    /// The first join made under this one: its tokens keep their key in
+    /// this join's left memory ([`Token::left_key`]), so that a token that
+    /// goes finds its bucket there without walking its chain again.
+    pub keyed_child: Option<JoinId>,
     /// `cond.base` and `cond.out_len`, here for walks up a token chain,
     /// which read them at every step.
     pub base: u32,
@@ -178,6 +182,8 @@ pub type AgendaKey = (i32, u64);
 
 /// No token (the end of an intrusive list).
 const NONE: u32 = u32::MAX;
+/// The join of a freed token slot.
+const DEAD: u32 = u32::MAX - 1;
 const NO_ENTRY: u32 = u32::MAX;
 /// A token's packed first activation ([`pack_activation`]), or none, or one
 /// too large to pack, kept first in `Network::more_activations`.
@@ -205,11 +211,17 @@ fn unpack_activation(packed: u64) -> AgendaKey {
 #[derive(Debug)]
 pub struct Token {
     pub gen: u32,
-    pub join: u32,
+    /// Its join, or DEAD once the slot is freed.
+    join: u32,
     /// Creation order, for listing a join's tokens oldest first
     /// ([`Network::live_outputs`]).
     pub seq: u64,
-    pub parent: TokRef,
+    /// Its parent's slot (the parent outlives it, so the slot's generation is
+    /// the parent's).
+    parent: u32,
+    /// Its key in the left memory of its join's `keyed_child`, written when
+    /// it goes in there.
+    pub left_key: u64,
     /// The alpha entry whose fact and values are this join's own
     /// (NO_ENTRY for not/exists/top); earlier slots live in the parents.
     entry: u32,
@@ -222,7 +234,6 @@ pub struct Token {
     next_sibling: u32,
     prev_of_fact: u32,
     next_of_fact: u32,
-    pub alive: bool,
 }
 
 const _: () = assert!(
@@ -236,7 +247,8 @@ impl Token {
             gen,
             join: join as u32,
             seq,
-            parent,
+            parent: parent.id,
+            left_key: 0,
             entry: entry.map_or(NO_ENTRY, |e| e as u32),
             activation: NO_ACTIVATION,
             first_child: NONE,
@@ -245,12 +257,20 @@ impl Token {
             next_sibling: NONE,
             prev_of_fact: NONE,
             next_of_fact: NONE,
-            alive: true,
         }
     }
 
     pub fn join(&self) -> JoinId {
         self.join as usize
+    }
+
+    pub fn alive(&self) -> bool {
+        self.join != DEAD
+    }
+
+    /// Its parent's slot id (0 for the root).
+    pub fn parent_id(&self) -> u32 {
+        self.parent
     }
 }
 
@@ -358,6 +378,7 @@ impl Network {
         self.join_by_key.insert(key, id);
         if let Some(p) = parent {
             self.joins[p].children.push(Child::Join(id));
+            self.joins[p].keyed_child.get_or_insert(id);
         }
         if let Some(a) = alpha {
             self.alphas[a].joins.push(id);
@@ -377,6 +398,7 @@ impl Network {
             cond: Rc::new(cond.clone()),
             parent,
             alpha,
+            keyed_child: None,
             children: Vec::new(),
             left: Memory::default(),
             right: Memory::default(),
@@ -452,17 +474,19 @@ impl Network {
 
     pub fn token(&self, t: TokRef) -> Option<&Token> {
         let tok = self.tokens.get(t.id as usize)?;
-        (tok.alive && tok.gen == t.gen).then_some(tok)
+        (tok.alive() && tok.gen == t.gen).then_some(tok)
     }
 
     /// The token's ancestor made by join `j` (itself included), if any.
-    pub fn ancestor_of(&self, mut t: TokRef, j: JoinId) -> Option<TokRef> {
-        while t != ROOT {
-            let tok = self.token(t)?;
+    pub fn ancestor_of(&self, t: TokRef, j: JoinId) -> Option<TokRef> {
+        self.token(t)?;
+        let mut id = t.id;
+        while id != ROOT.id {
+            let tok = &self.tokens[id as usize];
             if tok.join() == j {
-                return Some(t);
+                return self.live_ref(id);
             }
-            t = tok.parent;
+            id = tok.parent;
         }
         None
     }
@@ -533,7 +557,7 @@ impl Network {
             .tokens
             .iter()
             .enumerate()
-            .filter(|(_, tok)| tok.alive && tok.join() == j)
+            .filter(|(_, tok)| tok.alive() && tok.join() == j)
             .map(|(id, tok)| {
                 let t = TokRef {
                     id: id as u32,
@@ -656,13 +680,13 @@ impl Network {
             let tok = &self.tokens[id];
             (tok.parent, tok.prev_sibling, tok.next_sibling)
         };
-        if parent != ROOT {
+        if parent != ROOT.id {
             match prev {
-                NONE => self.tokens[parent.id as usize].first_child = next,
+                NONE => self.tokens[parent as usize].first_child = next,
                 p => self.tokens[p as usize].next_sibling = next,
             }
             match next {
-                NONE => self.tokens[parent.id as usize].last_child = prev,
+                NONE => self.tokens[parent as usize].last_child = prev,
                 n => self.tokens[n as usize].prev_sibling = prev,
             }
         }
@@ -689,7 +713,7 @@ impl Network {
             }
         }
         let tok = &mut self.tokens[id];
-        tok.alive = false;
+        tok.join = DEAD;
         self.free_tokens.push(TokRef {
             id: t.id,
             gen: tok.gen.wrapping_add(1),
@@ -776,9 +800,9 @@ impl Network {
     /// Every slot of a token, as the right-hand side sees them.
     pub fn frame(&self, t: TokRef, len: usize) -> Vec<Value> {
         let mut frame = vec![Value::Void; len];
-        let mut cur = t;
-        while cur != ROOT {
-            let tok = &self.tokens[cur.id as usize];
+        let mut cur = t.id;
+        while cur != ROOT.id {
+            let tok = &self.tokens[cur as usize];
             let cond = &self.joins[tok.join()].cond;
             if cond.out_len > cond.base && cond.out_len <= len {
                 frame[cond.base] = self.fact_of(tok).map_or(Value::Void, Value::Fact);
@@ -804,9 +828,9 @@ impl Network {
             env.truncate(base);
         }
         let mut i = needs.len();
-        let mut cur = t;
-        while i > 0 && cur != ROOT {
-            let tok = &self.tokens[cur.id as usize];
+        let mut cur = t.id;
+        while i > 0 && cur != ROOT.id {
+            let tok = &self.tokens[cur as usize];
             let join = &self.joins[tok.join()];
             let (base, out_len) = (join.base as usize, join.out_len as usize);
             // Slots grow down the chain: the ones at or above this token's
@@ -832,9 +856,9 @@ impl Network {
     /// The fact ids (or None for not/exists/top) of a token, first join first.
     pub fn basis(&self, t: TokRef) -> Vec<Option<u64>> {
         let mut out = Vec::new();
-        let mut cur = t;
-        while cur != ROOT {
-            let tok = &self.tokens[cur.id as usize];
+        let mut cur = t.id;
+        while cur != ROOT.id {
+            let tok = &self.tokens[cur as usize];
             let kind = self.joins[tok.join()].cond.kind;
             out.push(if kind == CondKind::Positive {
                 self.fact_of(tok)
@@ -863,7 +887,7 @@ pub fn elems_key(elems: &[usize], values: &[Value]) -> u64 {
 /// Whether a reference names a live token (not a freed or reused slot).
 pub fn is_live_in(tokens: &[Token], t: TokRef) -> bool {
     let tok = &tokens[t.id as usize];
-    tok.alive && tok.gen == t.gen
+    tok.alive() && tok.gen == t.gen
 }
 
 /// Drop stale references once a list has doubled since its last cleaning.
@@ -872,7 +896,7 @@ fn compact_if_due(list: &mut Vec<TokRef>, tokens: &[Token]) {
     if n >= 64 && n.is_power_of_two() {
         list.retain(|t| {
             let tok = &tokens[t.id as usize];
-            tok.alive && tok.gen == t.gen
+            tok.alive() && tok.gen == t.gen
         });
     }
 }
@@ -882,18 +906,18 @@ impl Network {
     /// Every live token is linked once under its parent and its fact, and
     /// the lists hold nothing else.
     pub fn check_lists(&self) {
-        let live = |id: u32| self.tokens[id as usize].alive;
+        let live = |id: u32| self.tokens[id as usize].alive();
         let mut seen_child = vec![0u32; self.tokens.len()];
         let mut seen_fact = vec![0u32; self.tokens.len()];
         for (id, tok) in self.tokens.iter().enumerate().skip(1) {
-            if !tok.alive {
+            if !tok.alive() {
                 continue;
             }
             let mut prev = NONE;
             let mut c = tok.first_child;
             while c != NONE {
                 assert!(live(c), "a dead token in a child list");
-                assert_eq!(self.tokens[c as usize].parent.id as usize, id);
+                assert_eq!(self.tokens[c as usize].parent as usize, id);
                 assert_eq!(self.tokens[c as usize].prev_sibling, prev);
                 seen_child[c as usize] += 1;
                 prev = c;
@@ -914,8 +938,8 @@ impl Network {
             assert_eq!(last, prev);
         }
         for (id, tok) in self.tokens.iter().enumerate().skip(1) {
-            if tok.alive {
-                assert_eq!(seen_child[id], u32::from(tok.parent != ROOT));
+            if tok.alive() {
+                assert_eq!(seen_child[id], u32::from(tok.parent != ROOT.id));
                 assert_eq!(seen_fact[id], u32::from(self.fact_of(tok).is_some()));
             }
         }

@@ -428,7 +428,7 @@ impl Engine {
             let tokens = &self.net.tokens;
             list.retain(|t| {
                 let tok = &tokens[t.id as usize];
-                tok.alive && tok.gen == t.gen && blocker.get(t) == Some(&e)
+                tok.alive() && tok.gen == t.gen && blocker.get(t) == Some(&e)
             });
         }
     }
@@ -673,8 +673,11 @@ impl Engine {
         // A group keeps its left tokens in `group_lefts` (nothing walks its
         // left memory: no fact reaches it from the right).
         let group = matches!(cond.kind, CondKind::NotGroup | CondKind::ExistsGroup);
-        if self.net.joins[j].parent.is_some() && !group {
+        if let Some(p) = self.net.joins[j].parent.filter(|_| !group) {
             self.net.joins[j].left.insert(key, t);
+            if self.net.joins[p].keyed_child == Some(j) {
+                self.net.tokens[t.id as usize].left_key = key;
+            }
         }
         let result = self.left_activate_with(j, &cond, t, key, &mut env);
         self.give_env(env);
@@ -785,7 +788,7 @@ impl Engine {
             if self
                 .net
                 .token(c)
-                .is_some_and(|tok| tok.join() == j && tok.parent == t)
+                .is_some_and(|tok| tok.join() == j && tok.parent_id() == t.id)
             {
                 keep_first_error(&mut result, self.delete_token(c));
             }
@@ -827,10 +830,14 @@ impl Engine {
             if let Child::Join(c) = self.net.joins[j].children[i] {
                 let net = &mut self.net;
                 let cond = &net.joins[c].cond;
-                if !cond.keys.is_empty() {
-                    net.fill_slots(cond.base, &cond.key_needs, t, &mut env);
-                }
-                let key = left_key(cond, &env);
+                let key = if net.joins[j].keyed_child == Some(c) {
+                    net.tokens[t.id as usize].left_key
+                } else {
+                    if !cond.keys.is_empty() {
+                        net.fill_slots(cond.base, &cond.key_needs, t, &mut env);
+                    }
+                    left_key(cond, &env)
+                };
                 let tokens = &net.tokens;
                 let join = &mut net.joins[c];
                 join.left
@@ -1209,8 +1216,27 @@ mod tests {
         e.reset().expect("reset again");
         e.net.check_lists();
         check_memories(&e);
-        let live = e.net.tokens.iter().skip(1).filter(|t| t.alive).count();
+        let live = e.net.tokens.iter().skip(1).filter(|t| t.alive()).count();
         assert!(live > 0, "the start facts match again");
+    }
+
+    /// A pattern whose function resets, asserts or retracts while a fact
+    /// goes through the network changes nothing there: the fact matches
+    /// once, and the token lists stay whole.
+    #[test]
+    fn a_pattern_cannot_reset_or_change_facts_while_matching() {
+        let mut e = engine(
+            "(deffunction meddle () (reset) (assert (c 1)) (retract 1) TRUE)
+             (deffacts f (a 1))
+             (defrule r (a ?x) (b ?y&:(meddle)) =>)",
+        );
+        e.recover = true;
+        e.reset().expect("reset");
+        e.batch("(assert (b 3))").expect("assert");
+        assert_eq!(e.agenda.len(), 1, "one activation of r");
+        assert_eq!(e.facts.len(), 3, "(initial-fact), (a 1) and (b 3)");
+        e.net.check_lists();
+        check_memories(&e);
     }
 
     /// A long run through ever new keys leaves no buckets behind: memory

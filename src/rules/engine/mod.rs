@@ -1021,8 +1021,10 @@ impl Engine {
 
     pub fn reset(&mut self) -> Result<()> {
         // A reset called while one runs (`(deffacts d (f =(reset)))`) is ignored, as
-        // CLIPS ignores it; it would otherwise recurse without end.
-        if self.resetting {
+        // CLIPS ignores it; it would otherwise recurse without end. So is one a
+        // pattern calls while a fact goes through the network, which CLIPS
+        // refuses too (it may not delete its initial instance then).
+        if self.resetting || self.matching {
             return Ok(());
         }
         self.resetting = true;
