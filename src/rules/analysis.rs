@@ -495,7 +495,7 @@ fn negation(
                         Some(t) => Test::And(vec![t, test]),
                     });
                 }
-                scope.names.truncate(left);
+                scope.truncate(left);
                 conditions.push(Condition {
                     out_len: left,
                     ..cond
@@ -503,7 +503,7 @@ fn negation(
                 return Ok(());
             }
             // A pattern without elements has nowhere to test: a group.
-            scope.names.truncate(left);
+            scope.truncate(left);
         }
         _ => {}
     }
@@ -517,7 +517,7 @@ fn negation(
     for (k, ce) in flat.into_iter().enumerate() {
         add_ce(ctx, scope, rule, ce, number + k, conditions)?;
     }
-    scope.names.truncate(left);
+    scope.truncate(left);
     let mut group = Condition::top_at(left);
     group.kind = if negated {
         CondKind::NotGroup
@@ -775,10 +775,31 @@ fn pattern(
     ce: usize,
 ) -> Result<Condition> {
     let left = scope.names.len();
+    // A fact address names a variable of its own: CLIPS refuses one bound
+    // before, as an address (ANALYSIS1) or in a pattern (ANALYSIS2).
+    if let Some(name) = p.address.as_deref().filter(|_| kind == CondKind::Positive) {
+        if let Some(slot) = scope.find(name) {
+            let (id, text) = if scope.addresses.contains(&slot) {
+                (
+                    "ANALYSIS1",
+                    format!("Duplicate pattern-address ?{name} found in CE #{ce}."),
+                )
+            } else {
+                (
+                    "ANALYSIS2",
+                    format!("Pattern-address ?{name} used in CE #{ce} was previously bound within a pattern CE."),
+                )
+            };
+            return Err(RuleError::at(p.pos, id, text).echo(Echo::Whole));
+        }
+    }
     // Every positive pattern binds its fact address, named or not, so that
     // `?f <- (p)` and `(p)` give the same layout and share a join as in CLIPS.
     let address =
         (kind == CondKind::Positive).then(|| scope.add(p.address.as_deref().unwrap_or("")));
+    if let (Some(slot), Some(_)) = (address, &p.address) {
+        scope.addresses.push(slot);
+    }
     let compile_field = |ctx: &mut Ctx,
                          scope: &mut Scope,
                          f: &Field,

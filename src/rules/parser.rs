@@ -21,6 +21,8 @@ pub struct Scope {
     pub names: Vec<Rc<str>>,
     /// The slots of the members of the fact-set queries being compiled.
     pub members: Vec<usize>,
+    /// The slots that hold a pattern's fact address (`?f <- (p)`).
+    pub addresses: Vec<usize>,
 }
 
 impl Scope {
@@ -30,6 +32,11 @@ impl Scope {
     pub fn add(&mut self, name: &str) -> usize {
         self.names.push(Rc::from(name));
         self.names.len() - 1
+    }
+    /// Forgets the names from slot `len` on (a group's own variables).
+    pub fn truncate(&mut self, len: usize) {
+        self.names.truncate(len);
+        self.addresses.retain(|&slot| slot < len);
     }
     pub fn find_or_add(&mut self, name: &str) -> usize {
         self.find(name).unwrap_or_else(|| self.add(name))

@@ -289,7 +289,9 @@ fn probes_print_what_clips_prints() {
                  (matches pair)\n(matches one)\n(assert (c 2) (c 3))\n(matches one)\n(matches gate)\n\
                  (matches empty)\n(printout t (matches some succinct) crlf)\n(matches either)\n\
                  (printout t (matches pair terse) crlf)\n(run)\n(matches pair succinct)\n\
-                 (matches nope)\n(matches pair loud)\n(matches 3)\n(exit)\n";
+                 (matches nope)\n(matches pair loud)\n(matches 3)\n(matches grouped succinct)\n\
+                 (matches split succinct)\n(refresh pair)\n(refresh one)\n(agenda)\n(refresh nope)\n\
+                 (refresh 3)\n(run)\n(refresh pair)\n(refresh pair)\n(agenda)\n(exit)\n";
     same_bytes(&dir, "matches", batch, "");
     let batch = "(watch statistics)\n(run)\n(load \"statistics.clp\")\n(assert (x 0))\n(run)\n\
                  (run)\n(reset)\n(assert (x 0))\n(run 3)\n(focus OTHER)\n(run)\n(unwatch statistics)\n\

@@ -1229,6 +1229,20 @@ pub const BUILTINS: &[Builtin] = &[
         },
     },
     Builtin {
+        names: &["refresh"],
+        arity: Arity::Exactly(1),
+        call: |e, name, a| {
+            let Value::Symbol(rule) = &a[0] else {
+                return Err(RuleError::new(
+                    "ARGACCES5",
+                    format!("Function {name} expected argument #1 to be of type symbol"),
+                ));
+            };
+            e.refresh(rule)?;
+            Ok(Value::Void)
+        },
+    },
+    Builtin {
         names: &["get-strategy"],
         arity: Arity::Exactly(0),
         call: |e, _name, _a| Ok(Value::sym(e.agenda.strategy().as_str())),

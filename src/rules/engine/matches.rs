@@ -1,12 +1,12 @@
 //! `matches`: what a rule's patterns, its partial matches and its
 //! activations hold, as CLIPS 6.30 prints them.
 
-use rustc_hash::FxHashMap;
+use rustc_hash::{FxHashMap, FxHashSet};
 
 use super::Engine;
 use crate::rules::error::{self, RuleError};
 use crate::rules::modules::split_name;
-use crate::rules::network::JoinId;
+use crate::rules::network::{JoinId, TokRef};
 use crate::rules::value::Value;
 
 crate::vocabulary! {
@@ -24,6 +24,28 @@ impl Engine {
     /// 1 to k for k from 2 (newest first, as CLIPS keeps its beta
     /// memories); then the rule's activations in agenda order. Succinct
     /// prints their counts, terse nothing. Returns the three totals.
+    /// `(refresh rule)`: each whole match of the rule whose activation has
+    /// fired goes back on the agenda. CLIPS walks the rule's last memory,
+    /// where the newest match is first.
+    pub(crate) fn refresh(&mut self, name: &str) -> error::Result<()> {
+        let unknown = || RuleError::new("PRNTUTIL1", format!("Unable to find defrule {name}."));
+        let &rule = self.rule_ids.get(split_name(name).1).ok_or_else(unknown)?;
+        let waiting: FxHashSet<(usize, TokRef)> = self
+            .agenda
+            .iter()
+            .filter(|(_, a)| a.rule == rule)
+            .map(|(_, a)| (a.disjunct, a.token))
+            .collect();
+        for (d, last) in self.rules[rule].last_joins.clone().into_iter().enumerate() {
+            for t in self.net.live_outputs(last).into_iter().rev() {
+                if !waiting.contains(&(d, t)) {
+                    self.activate(rule, d, t);
+                }
+            }
+        }
+        Ok(())
+    }
+
     pub(crate) fn matches(&mut self, name: &str, detail: Detail) -> error::Result<Value> {
         let unknown = || RuleError::new("PRNTUTIL1", format!("Unable to find defrule {name}."));
         let &rule = self.rule_ids.get(split_name(name).1).ok_or_else(unknown)?;
@@ -150,28 +172,35 @@ impl Engine {
     }
 }
 
-/// CLIPS's name for the CEs a partial match spans: `1 - 3` while each is
-/// one pattern, else each CE with its patterns, `1 (P1) , 2 (P2 - P3)`.
+/// CLIPS's name for the CEs a partial match spans: each run of CEs of one
+/// pattern as its first and last (`1 - 3`), runs and CEs of several
+/// patterns apart (` , `), and, once any CE has several, each CE with its
+/// patterns: `1 (P1) - 2 (P2) , 3 (P3 - P4)`.
 fn spans_label(spans: &[(usize, usize)]) -> String {
-    if spans
-        .iter()
-        .enumerate()
-        .all(|(i, &(a, b))| a == i + 1 && b == a)
-    {
-        return format!("1 - {}", spans.len());
-    }
-    let ces: Vec<String> = spans
-        .iter()
-        .enumerate()
-        .map(|(i, &(a, b))| {
-            if a == b {
-                format!("{} (P{a})", i + 1)
-            } else {
-                format!("{} (P{a} - P{b})", i + 1)
+    let nested = spans.iter().any(|&(a, b)| a != b);
+    let label = |i: usize| match spans[i] {
+        _ if !nested => format!("{}", i + 1),
+        (a, b) if a == b => format!("{} (P{a})", i + 1),
+        (a, b) => format!("{} (P{a} - P{b})", i + 1),
+    };
+    let single = |i: usize| spans[i].0 == spans[i].1;
+    let mut parts = Vec::new();
+    let mut i = 0;
+    while i < spans.len() {
+        let mut end = i;
+        if single(i) {
+            while end + 1 < spans.len() && single(end + 1) {
+                end += 1;
             }
-        })
-        .collect();
-    ces.join(" , ")
+        }
+        parts.push(if end == i {
+            label(i)
+        } else {
+            format!("{} - {}", label(i), label(end))
+        });
+        i = end + 1;
+    }
+    parts.join(" , ")
 }
 
 /// One part of the listing: verbose, its heading and items (or " None");

@@ -97,6 +97,10 @@ stray-word
 (undefglobal "kept")
 (list-defglobals)
 (undefrule "uses-global")
+;; A fact address bound before, as an address or inside a pattern.
+(defrule twice-address ?f <- (a) ?f <- (b) =>)
+(defrule field-then-address (a ?f) ?f <- (b) =>)
+(defrule address-then-field ?f <- (a) (b ?f) =>)
 (printout t (list-deffunctions) crlf)
 (facts)
 (exit)

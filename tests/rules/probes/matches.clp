@@ -8,3 +8,7 @@
 (defrule empty =>)
 (defrule some (a ?x) (exists (c ?)) =>)
 (defrule either (or (a ?x) (b (x ?x))) (d) =>)
+;;; CEs of one pattern in a run are named first - last, beside a CE of
+;;; several patterns: 1 (P1) - 2 (P2) , 3 (P3 - P4).
+(defrule grouped (a ?x) (d) (forall (c ?y) (a ?y)) =>)
+(defrule split (forall (c ?y) (a ?y)) (a ?x) (d) =>)
