@@ -1211,10 +1211,7 @@ pub const BUILTINS: &[Builtin] = &[
         arity: Arity::Between(1, 2),
         call: |e, name, a| {
             let Value::Symbol(rule) = &a[0] else {
-                return Err(RuleError::new(
-                    "ARGACCES5",
-                    format!("Function {name} expected argument #1 to be of type symbol"),
-                ));
+                return Err(expected(name, 1, "symbol"));
             };
             let detail = match a.get(1) {
                 None => Detail::Verbose,
@@ -1233,10 +1230,7 @@ pub const BUILTINS: &[Builtin] = &[
         arity: Arity::Exactly(1),
         call: |e, name, a| {
             let Value::Symbol(rule) = &a[0] else {
-                return Err(RuleError::new(
-                    "ARGACCES5",
-                    format!("Function {name} expected argument #1 to be of type symbol"),
-                ));
+                return Err(expected(name, 1, "symbol"));
             };
             e.refresh(rule)?;
             Ok(Value::Void)
@@ -1534,10 +1528,7 @@ pub const BUILTINS: &[Builtin] = &[
         arity: Arity::Exactly(1),
         call: |e, name, a| {
             let Value::Str(fact) = &a[0] else {
-                return Err(RuleError::new(
-                    "ARGACCES5",
-                    format!("Function {name} expected argument #1 to be of type string"),
-                ));
+                return Err(expected(name, 1, "string"));
             };
             // The string is read as the pattern of an `assert`, as CLIPS reads it.
             let text = format!("(assert {fact})");
