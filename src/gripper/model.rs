@@ -64,6 +64,17 @@ impl Trig {
             self.c3 * cd3 - self.s3 * sd3,
         )
     }
+
+    /// The sines and cosines at `to` from these at `from`: [`Trig::shifted`] by the
+    /// difference, or libm's at `to` when the move is large.
+    #[inline(always)]
+    pub fn moved(&self, from: [f64; 2], to: [f64; 2]) -> Trig {
+        let (d2, d3) = (to[0] - from[0], to[1] - from[1]);
+        if d2.abs() >= 0.1 || d3.abs() >= 0.1 {
+            return Trig::new(to[0], to[1]);
+        }
+        self.shifted(from[0], from[1], d2, d3)
+    }
 }
 
 /// sin and cos of |x| < 0.1 by their Taylor series (to x⁹ and x⁸).
@@ -394,6 +405,30 @@ mod tests {
         // τp3 = −r2 (T0 − k e1): solve r2 fa − r2 (T0 − k e1) − G3 = 0 for T0.
         let t0 = fa + tp0[1] / d.r2 - g[1] / d.r2;
         assert!((t0 - 9.43).abs() < 0.01, "{t0}");
+    }
+
+    /// The simulation moves its sines and cosines for 63 steps before computing them
+    /// afresh: the error built up over 64 moves of a grasp's size stays under 1e-14.
+    #[test]
+    fn trig_moved_step_by_step_stays_on_libm() {
+        let mut q = [0.4, -0.9];
+        let mut t = Trig::new(q[0], q[1]);
+        for k in 0..64 {
+            let to = [q[0] + 0.013 * (k as f64 * 0.7).sin(), q[1] - 0.021];
+            t = t.moved(q, to);
+            q = to;
+            let want = Trig::new(q[0], q[1]);
+            for (a, b) in [
+                (t.s2, want.s2),
+                (t.c2, want.c2),
+                (t.s23, want.s23),
+                (t.c23, want.c23),
+            ] {
+                assert!((a - b).abs() < 1e-14, "after {k} moves: {a} vs {b}");
+            }
+        }
+        let far = t.moved(q, [q[0] + 0.5, q[1]]);
+        assert_eq!(far.s2, (q[0] + 0.5).sin());
     }
 
     #[test]

@@ -312,6 +312,11 @@ fn sample(t: f64, q: [f64; 2], w: [f64; 2], fa: f64, phase: Phase, f: &Forces) -
     }
 }
 
+/// A step's sines and cosines are its predecessor's moved by the step's small
+/// offset ([`Trig::moved`]), a few ulps off libm each time; every this many steps
+/// they are computed afresh, so the error cannot build up beyond about 1e-15.
+const EXACT_TRIG_EVERY: u64 = 64;
+
 /// Simulates a validated set-up.
 pub fn simulate(s: &Setup) -> Trajectory {
     let plant = Plant::new(s);
@@ -339,9 +344,10 @@ pub fn simulate(s: &Setup) -> Trajectory {
     let control =
         |f: &Forces, q, w, phase| tendon_force(c, &plant.dynamics, phase, q, w, f.bias, f.passive);
     let mut step = 0u64;
+    let mut trig = Trig::new(q[0], q[1]);
+    let mut until_sample = 0;
     loop {
         let t = step as f64 * dt;
-        let trig = Trig::new(q[0], q[1]);
         let f = plant.forces_with(&trig, q, w);
         let fa = control(&f, q, w, phase);
         for (i, link) in [Link::Middle, Link::Distal].into_iter().enumerate() {
@@ -372,9 +378,12 @@ pub fn simulate(s: &Setup) -> Trajectory {
                 }
             }
         }
-        if step.is_multiple_of(every) || step == s.sim.steps {
+        // A countdown, not step % every: a division would be a twentieth of a step.
+        if until_sample == 0 || step == s.sim.steps {
             samples.push(sample(t, q, w, fa, phase, &f));
+            until_sample = every;
         }
+        until_sample -= 1;
         if step == s.sim.steps {
             break;
         }
@@ -394,6 +403,11 @@ pub fn simulate(s: &Setup) -> Trajectory {
             stop = Stop::Diverged;
             break;
         }
+        trig = if step.is_multiple_of(EXACT_TRIG_EVERY) {
+            Trig::new(nq[0], nq[1])
+        } else {
+            trig.moved(q, nq)
+        };
         (q, w) = (nq, nw);
         if phase == Phase::Middle {
             if let Some(reason) = watch.check(c, step as f64 * dt, q[0], w[0]) {
