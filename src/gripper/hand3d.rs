@@ -813,6 +813,25 @@ mod tests {
         assert!(d.iter().all(|&x| x > 0.0), "{d:?}");
     }
 
+    /// A free cylinder of 30 mm that the fingers pull in towards the palm ends
+    /// with forty primitive wrenches, many nearly coplanar, on which every hull
+    /// tolerance once failed and the grasp could not be judged. It is judged now:
+    /// not force-closed, as linear programming and Qhull (1706 facets, the origin
+    /// 0.72 outside the nearest) agree.
+    #[test]
+    fn a_cylinder_pulled_deep_into_the_hand_is_judged() {
+        let text = include_str!("../../fixtures/gripper.toml")
+            .replace("center = [0.0, 0.0, 0.1]", "center = [0.0, 0.0, 0.098]")
+            .replace("radius = 0.020", "radius = 0.030")
+            .replace("free = false", "free = true");
+        let h = parse_gripper(&text).unwrap().hand;
+        let g = h.grasp().expect("a verdict");
+        let w = h.wrenches(&g.fingers, &g.object);
+        assert_eq!(w.wrenches.len(), 40);
+        assert!(!g.verdict.force_closure && g.verdict.epsilon == 0.0);
+        assert!(!quality::closed_by_lp(&w.wrenches));
+    }
+
     /// Where the cylinder sits closer to the palm, only the middle links reach it:
     /// every contact pushes towards the palm and nothing pushes back, so the grasp is
     /// not force-closed. Across placements, force closure by the hull agrees with

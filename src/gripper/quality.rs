@@ -247,6 +247,12 @@ pub fn inradius<const D: usize>(points: &[[f64; D]]) -> Result<f64, QualityError
             return Ok(radius);
         }
     }
+    // Every hull was spoilt (many nearly coplanar wrenches, as from an object that
+    // dropped deep into the hand). Where the origin is not inside, ε is 0 whatever
+    // the hull, and linear programming says so without one.
+    if !closed_by_lp(points) {
+        return Ok(0.0);
+    }
     Err(QualityError::Degenerate)
 }
 
@@ -546,11 +552,11 @@ fn initial_simplex<const D: usize>(points: &[[f64; D]], tol: f64) -> Option<Vec<
     Some(chosen)
 }
 
-#[cfg(test)]
 /// Force closure by linear programming, independent of the hull: the origin is
 /// inside the hull exactly when the wrenches span the space and some strictly
 /// positive combination of all of them is zero. Maximise s with Σ λ w = 0,
-/// Σ λ = 1, λ_i ≥ s.
+/// Σ λ = 1, λ_i ≥ s. The tests check the hull against it; [`inradius`] falls back
+/// on it where no hull is sound.
 pub(crate) fn closed_by_lp<const D: usize>(w: &[[f64; D]]) -> bool {
     let k = w.len();
     use super::lp::{maximise, Outcome, Relation, Row};
