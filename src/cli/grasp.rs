@@ -290,6 +290,47 @@ fn hand_text(g: &Gripper, out: &SpatialGrasp) -> String {
         "  link overlap   {:.3} mm at most (links of different fingers, and the palm)",
         out.max_link_penetration * 1e3
     );
+    let pressing: Vec<f64> = out
+        .palm
+        .iter()
+        .map(|c| c.force)
+        .filter(|&f| f > 0.0)
+        .collect();
+    let _ = writeln!(
+        text,
+        "  palm           {}",
+        if pressing.is_empty() {
+            "not touched".to_string()
+        } else {
+            format!(
+                "{:.3} N at {} point{}, {:.2} mm into it (the contact's spring)",
+                pressing.iter().sum::<f64>(),
+                pressing.len(),
+                if pressing.len() == 1 { "" } else { "s" },
+                -out.palm.iter().map(|c| c.point[2]).fold(0.0, f64::min) * 1e3
+            )
+        }
+    );
+    if g.hand.free {
+        // Where the fixture let go, against where the object ends.
+        let released = out
+            .path
+            .iter()
+            .find(|(t, _)| *t >= g.hand.release - 1e-12)
+            .map(|(_, s)| s.position);
+        if let Some(at) = released {
+            let moved = (0..3)
+                .map(|k| (out.object.position[k] - at[k]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            let _ = writeln!(
+                text,
+                "  object         let go at {:.3} s, ends {:.2} mm from there",
+                g.hand.release,
+                moved * 1e3
+            );
+        }
+    }
     if out.diverged {
         text.push_str("  DIVERGED: shorten sim.dt\n");
     }

@@ -83,6 +83,24 @@ impl Body {
         [0, 1, 2].map(|k| s.velocity[k] + w[k])
     }
 
+    /// The inverse mass (1/kg) of the body's material point at `p` along the
+    /// tangent plane of the unit normal `n`: the trace on that plane of
+    /// 1/m + [r]ₓᵀ I⁻¹ [r]ₓ, r = p − x. The rotation counts as much as the
+    /// translation: a cylinder's surface point has twice the inverse mass of its
+    /// centre about its axis.
+    pub fn tangent_mobility(&self, s: &BodyState, p: [f64; 3], n: [f64; 3]) -> f64 {
+        let r = [0, 1, 2].map(|k| p[k] - s.position[k]);
+        let turning: f64 = axes(s.orientation)
+            .iter()
+            .zip(self.inertia)
+            .map(|(e, i)| {
+                let u = cross(*e, r);
+                (dot(u, u) - dot(n, u).powi(2)) / i
+            })
+            .sum();
+        2.0 / self.mass + turning
+    }
+
     /// The state's time derivative under `load`, as a state-shaped tuple.
     pub fn derivative(&self, s: &BodyState, load: Load, gravity: [f64; 3]) -> BodyState {
         let (force, torque) = load;
@@ -213,6 +231,52 @@ mod tests {
     use crate::gripper::geometry::{Segment, Shape, Solid};
 
     const G: [f64; 3] = [0.0, 0.0, -9.81];
+
+    /// The tangent mobility is what Newton–Euler gives: a unit force along each of
+    /// two tangents at p, through [`Body::derivative`] at rest, accelerates p along
+    /// that tangent by the mobility's two terms.
+    #[test]
+    fn tangent_mobility_is_the_point_acceleration_of_a_unit_push() {
+        let body = Body {
+            mass: 0.3,
+            inertia: [2e-4, 5e-4, 9e-4],
+        };
+        let q = [0.1_f64, 0.7, -0.3, 0.2];
+        let n = q.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let s = BodyState {
+            orientation: q.map(|v| v / n),
+            ..at_rest([0.01, -0.02, 0.05])
+        };
+        for (p, normal) in [
+            ([0.04_f64, -0.02, 0.05], [1.0_f64, 0.0, 0.0]),
+            ([0.0, 0.01, 0.02], [0.6, 0.0, -0.8]),
+        ] {
+            let r = [0, 1, 2].map(|k| p[k] - s.position[k]);
+            // Two unit tangents of the normal.
+            let a = if normal[0].abs() < 0.9 {
+                [1.0, 0.0, 0.0]
+            } else {
+                [0.0, 1.0, 0.0]
+            };
+            let t1 = {
+                let c = cross(normal, a);
+                let l = dot(c, c).sqrt();
+                c.map(|v| v / l)
+            };
+            let t2 = cross(normal, t1);
+            let pushed: f64 = [t1, t2]
+                .iter()
+                .map(|&t| {
+                    let d = body.derivative(&s, (t, cross(r, t)), [0.0; 3]);
+                    let acc = [0, 1, 2].map(|k| d.velocity[k] + cross(d.angular_velocity, r)[k]);
+                    dot(acc, t)
+                })
+                .sum();
+            let m = body.tangent_mobility(&s, p, normal);
+            assert!((m - pushed).abs() < 1e-9 * pushed, "{m} vs {pushed}");
+            assert!(m > 2.0 / body.mass);
+        }
+    }
 
     #[test]
     fn quaternions_round_trip() {

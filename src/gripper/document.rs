@@ -352,10 +352,21 @@ pub struct FinalFingerDoc {
     pub links: LinksDoc,
 }
 
+/// A point where the object presses on the palm at the end.
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
+pub struct PalmContactDoc {
+    /// The normal force (N).
+    pub contact_force_n: f64,
+    /// Where it touches the palm (palm frame, mm).
+    pub contact_point_mm: [f64; 3],
+}
+
 /// The hand at the end of the run.
 #[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct HandFinalDoc {
     pub fingers: Vec<FinalFingerDoc>,
+    /// The object's points on the palm (empty when it does not touch it).
+    pub palm: Vec<PalmContactDoc>,
     /// The deepest overlap of a link with a link of another finger or with the palm
     /// over the whole run (mm).
     pub max_link_penetration_mm: f64,
@@ -500,6 +511,14 @@ impl HandDoc {
                             middle: link(&end.contacts[1]),
                             distal: link(&end.contacts[2]),
                         },
+                    })
+                    .collect(),
+                palm: out
+                    .palm
+                    .iter()
+                    .map(|c| PalmContactDoc {
+                        contact_force_n: c.force,
+                        contact_point_mm: mm(c.point),
                     })
                     .collect(),
                 max_link_penetration_mm: out.max_link_penetration * 1e3,

@@ -133,6 +133,12 @@ fn stages(hand: &SpatialHand, out: &SpatialGrasp) -> Vec<Stage> {
                 forces.push((touch.point, touch.normal.map(|x| -f * x)));
             }
         }
+        // The palm's push, by the contact law's spring as the knuckle's.
+        for p in object.leading_points([0.0, 0.0, -1.0]) {
+            if p[2] < 0.0 {
+                forces.push((p, [0.0, 0.0, -hand.law.stiffness * p[2]]));
+            }
+        }
         Stage {
             title: format!("{name}, t = {t:.3} s"),
             chains,

@@ -109,6 +109,9 @@ pub struct FingerEnd {
 #[derive(Debug, Clone, PartialEq)]
 pub struct SpatialGrasp {
     pub fingers: Vec<FingerEnd>,
+    /// Where the object presses on the palm at the end (the palm's contacts are
+    /// the hand's as much as the fingers' are, and a power grasp needs them).
+    pub palm: Vec<LinkContact>,
     /// Each finger's samples and events, as the single finger records them (the
     /// contact events are the middle's and the distal's).
     pub trajectories: Vec<Trajectory>,
@@ -148,6 +151,8 @@ struct Evaluation {
     forces: Vec<Forces>,
     load: Load,
     contacts: Vec<[Option<LinkContact>; 3]>,
+    /// The object's points pressed on the palm.
+    palm: Vec<LinkContact>,
     link_overlap: f64,
 }
 
@@ -286,7 +291,15 @@ impl SpatialHand {
             let jac = jacobian(chain, link, p);
             [0, 1, 2].map(|k| jac[0][k] * j.w[0] + jac[1][k] * j.w[1])
         };
-        let free_object = if self.free { 1.0 / self.body.mass } else { 0.0 };
+        // The object's share of a contact's tangent mobility, for the friction's
+        // step limit; a fixed object does not move.
+        let object_mobility = |p: [f64; 3], n: [f64; 3]| {
+            if self.free {
+                self.body.tangent_mobility(object, p, n)
+            } else {
+                0.0
+            }
+        };
         let push = |f: &mut Forces, chain: &Chain, link: usize, p: [f64; 3], force: [f64; 3]| {
             let jac = jacobian(chain, link, p);
             f.ext[0] += dot(jac[0], force);
@@ -302,9 +315,13 @@ impl SpatialHand {
                     Body::point_velocity(object, t.point),
                 );
                 let mobility = tangent_mobility(chain, link, t.point, t.normal, forces[i].mass);
-                let on_link =
-                    self.law
-                        .force_stepped(t.depth, t.normal, v, mobility + free_object, self.dt);
+                let on_link = self.law.force_stepped(
+                    t.depth,
+                    t.normal,
+                    v,
+                    mobility + object_mobility(t.point, t.normal),
+                    self.dt,
+                );
                 push(&mut forces[i], chain, link, t.point, on_link);
                 let r = sub(t.point, object.position);
                 let on_object = on_link.map(|x| -x);
@@ -328,6 +345,7 @@ impl SpatialHand {
         // points below it, and the moving links' joints and tips nearer to it than
         // their radius, are pushed back out along +z.
         let up = [0.0, 0.0, 1.0];
+        let mut palm = Vec::new();
         for p in solid.leading_points([0.0, 0.0, -1.0]) {
             if p[2] >= 0.0 {
                 continue;
@@ -336,7 +354,7 @@ impl SpatialHand {
                 -p[2],
                 up,
                 Body::point_velocity(object, p),
-                free_object,
+                object_mobility(p, up),
                 self.dt,
             );
             let tau = cross(sub(p, object.position), on_object);
@@ -344,6 +362,11 @@ impl SpatialHand {
                 load.0[k] += on_object[k];
                 load.1[k] += tau[k];
             }
+            palm.push(LinkContact {
+                force: on_object[2].max(0.0),
+                point: p,
+                normal: up,
+            });
         }
         let mut link_overlap = 0.0_f64;
         for (i, chain) in chains.iter().enumerate() {
@@ -399,6 +422,7 @@ impl SpatialHand {
             forces,
             load,
             contacts,
+            palm,
             link_overlap,
         }
     }
@@ -621,9 +645,10 @@ impl SpatialHand {
                 losses: losses[i],
             })
             .collect();
-        let verdict = self.verdict(&fingers, &object)?;
+        let verdict = self.verdict(&fingers, &e.palm, &object)?;
         Ok(SpatialGrasp {
             fingers,
+            palm: e.palm,
             trajectories,
             path,
             object,
@@ -638,9 +663,10 @@ impl SpatialHand {
     pub fn verdict(
         &self,
         fingers: &[FingerEnd],
+        palm: &[LinkContact],
         object: &BodyState,
     ) -> Result<Verdict, QualityError> {
-        let w = self.wrenches(fingers, object);
+        let w = self.wrenches(fingers, palm, object);
         let epsilon = quality::epsilon(&w)?;
         let m = self.body.mass;
         let weight = [
@@ -681,12 +707,19 @@ impl SpatialHand {
 }
 
 impl SpatialHand {
-    /// The primitive wrenches of the final contacts that press, each able to push
-    /// as hard as it does, about the object's centre of mass.
-    pub fn wrenches(&self, fingers: &[FingerEnd], object: &BodyState) -> quality::Wrenches<6> {
+    /// The primitive wrenches of the final contacts that press, the fingers' and
+    /// the palm's, each able to push as hard as it does, about the object's centre
+    /// of mass.
+    pub fn wrenches(
+        &self,
+        fingers: &[FingerEnd],
+        palm: &[LinkContact],
+        object: &BodyState,
+    ) -> quality::Wrenches<6> {
         let contacts: Vec<Contact<3>> = fingers
             .iter()
             .flat_map(|f| f.contacts.iter().flatten())
+            .chain(palm)
             .filter(|c| c.force > 0.0)
             .map(|c| Contact {
                 point: c.point,
@@ -813,23 +846,66 @@ mod tests {
         assert!(d.iter().all(|&x| x > 0.0), "{d:?}");
     }
 
-    /// A free cylinder of 30 mm that the fingers pull in towards the palm ends
-    /// with forty primitive wrenches, many nearly coplanar, on which every hull
-    /// tolerance once failed and the grasp could not be judged. It is judged now:
-    /// not force-closed, as linear programming and Qhull (1706 facets, the origin
-    /// 0.72 outside the nearest) agree.
+    /// fixtures/gripper-free.toml: a 60 mm cylinder on the palm of the hand facing
+    /// down, let go once the fingers have closed. The middle links hold it against
+    /// the palm, so it stays within 3 mm of where it was let go and comes to rest;
+    /// the grasp is force-closed by the palm's push with the fingers', and not by the
+    /// fingers' alone.
     #[test]
-    fn a_cylinder_pulled_deep_into_the_hand_is_judged() {
-        let text = include_str!("../../fixtures/gripper.toml")
-            .replace("center = [0.0, 0.0, 0.1]", "center = [0.0, 0.0, 0.098]")
-            .replace("radius = 0.020", "radius = 0.030")
-            .replace("free = false", "free = true");
+    fn a_free_cylinder_on_the_palm_is_held_there_once_let_go() {
+        let h = parse_gripper(include_str!("../../fixtures/gripper-free.toml"))
+            .unwrap()
+            .hand;
+        assert!(h.free && h.gravity[2] > 0.0);
+        let g = h.grasp().unwrap();
+        let released = g.path.iter().find(|(t, _)| *t >= h.release).unwrap().1;
+        let moved = sub(g.object.position, released.position);
+        assert!(dot(moved, moved).sqrt() < 3e-3, "{moved:?}");
+        // At rest, not turning: the friction's step limit counts the object's
+        // rotation, without which the palm's friction chattered and spun the
+        // cylinder about its axis at 9°/s.
+        assert!(
+            dot(g.object.velocity, g.object.velocity).sqrt() < 1e-4,
+            "{:?}",
+            g.object
+        );
+        let w = g.object.angular_velocity;
+        assert!(dot(w, w).sqrt() < 1e-3, "{:?}", g.object);
+        let turned = 2.0
+            * dot4(g.object.orientation, released.orientation)
+                .abs()
+                .acos();
+        assert!(turned.to_degrees() < 2.0, "turned {turned} rad");
+        assert!(
+            g.palm.iter().filter(|c| c.force > 0.5).count() == 2,
+            "{:?}",
+            g.palm
+        );
+        for f in &g.fingers {
+            assert!(f.contacts[1].is_some_and(|c| c.force > 1.0), "{f:?}");
+        }
+        let v = &g.verdict;
+        assert!(v.holds && v.force_closure && v.weight_held, "{v:?}");
+        let fingers_alone = h.wrenches(&g.fingers, &[], &g.object);
+        assert_eq!(quality::epsilon(&fingers_alone).unwrap(), 0.0);
+    }
+
+    fn dot4(a: [f64; 4], b: [f64; 4]) -> f64 {
+        (0..4).map(|k| a[k] * b[k]).sum::<f64>().min(1.0)
+    }
+
+    /// Let go 100 mm out, a 60 mm cylinder is pulled in by the distals, which the
+    /// fixture no longer resists, until it lands on the palm; there it is held as
+    /// in the grasp above.
+    #[test]
+    fn a_free_cylinder_let_go_further_out_is_pulled_onto_the_palm_and_held() {
+        let text = include_str!("../../fixtures/gripper-free.toml")
+            .replace("center = [0.0, 0.0, 0.03]", "center = [0.0, 0.0, 0.1]");
         let h = parse_gripper(&text).unwrap().hand;
-        let g = h.grasp().expect("a verdict");
-        let w = h.wrenches(&g.fingers, &g.object);
-        assert_eq!(w.wrenches.len(), 40);
-        assert!(!g.verdict.force_closure && g.verdict.epsilon == 0.0);
-        assert!(!quality::closed_by_lp(&w.wrenches));
+        let g = h.grasp().unwrap();
+        assert!((g.object.position[2] - 0.03).abs() < 3e-3, "{:?}", g.object);
+        assert!(g.palm.iter().any(|c| c.force > 0.5));
+        assert!(g.verdict.holds, "{:?}", g.verdict);
     }
 
     /// Where the cylinder sits closer to the palm, only the middle links reach it:
@@ -842,7 +918,7 @@ mod tests {
             let mut h = cylinder_hand(false);
             h.object.centre[2] = z;
             let g = h.grasp().unwrap();
-            let w = h.wrenches(&g.fingers, &g.object);
+            let w = h.wrenches(&g.fingers, &g.palm, &g.object);
             assert_eq!(g.verdict.force_closure, closed, "z {z}: {:?}", g.verdict);
             assert_eq!(quality::closed_by_lp(&w.wrenches), closed, "z {z}");
             let distals = g.fingers.iter().filter(|f| f.contacts[2].is_some()).count();

@@ -487,7 +487,11 @@ pub fn parse_gripper(text: &str) -> Result<Gripper, SpanError> {
 }
 
 /// The object must start clear of the palm and of every link, so that the grasp
-/// begins from contact-free rest.
+/// begins from contact-free rest. Resting on the palm is clear: a cylinder at
+/// z = its radius reaches a few 1e-18 m below z = 0 by rounding, and the
+/// tolerance is far below anything a file states.
+const PALM_TOLERANCE: f64 = 1e-9;
+
 fn refuse_overlaps(hand: &SpatialHand, at: Range<usize>) -> Result<(), SpanError> {
     let below = hand
         .object
@@ -495,11 +499,11 @@ fn refuse_overlaps(hand: &SpatialHand, at: Range<usize>) -> Result<(), SpanError
         .into_iter()
         .map(|p| p[2])
         .fold(f64::INFINITY, f64::min);
-    if below < 0.0 {
+    if below < -PALM_TOLERANCE {
         return Err(SpanError::at(
             Some(at),
             format!(
-                "the object reaches {:.1} mm through the palm (z < 0); move it out along z",
+                "the object reaches {:.3} mm through the palm (z < 0); move it out along z",
                 -below * 1e3
             ),
         ));
@@ -571,7 +575,17 @@ mod tests {
             GRIPPER.replace("center = [0.0, 0.0, 0.1]", &format!("center = {center}"))
         };
         let e = parse_gripper(&with("[0.0, 0.0, 0.01]")).unwrap_err();
-        assert!(e.message.contains("through the palm"), "{}", e.message);
+        assert!(
+            e.message.contains("reaches 10.000 mm through the palm"),
+            "{}",
+            e.message
+        );
+        // On the palm is not through it, whatever the rounding of its rotated axes.
+        for r in [0.02, 0.027, 0.035] {
+            let on_palm = with(&format!("[0.0, 0.0, {r}]"))
+                .replace("radius = 0.020", &format!("radius = {r}"));
+            assert!(parse_gripper(&on_palm).is_ok(), "radius {r}");
+        }
         let e = parse_gripper(&with("[0.0, -0.0425, 0.05]")).unwrap_err();
         assert!(
             e.message.contains("thumb finger's knuckle"),

@@ -19,6 +19,7 @@
 //! which is what the fingers' controllers hold. A load is held when some contact
 //! forces within those bounds and the friction pyramids balance it.
 
+use rand::{Rng, SeedableRng};
 use rustc_hash::FxHashMap;
 
 use super::lp::{maximise, Outcome, Relation, Row};
@@ -247,14 +248,35 @@ pub fn inradius<const D: usize>(points: &[[f64; D]]) -> Result<f64, QualityError
             return Ok(radius);
         }
     }
-    // Every hull was spoilt (many nearly coplanar wrenches, as from an object that
-    // dropped deep into the hand). Where the origin is not inside, ε is 0 whatever
-    // the hull, and linear programming says so without one.
+    // Every hull was spoilt: many nearly coplanar wrenches, as from a cylinder
+    // lying on the palm or dropped deep into the hand. Where the origin is not
+    // inside, ε is 0 whatever the hull, and linear programming says so without one.
     if !closed_by_lp(points) {
         return Ok(0.0);
     }
+    // Otherwise joggle, as Qhull's QJ does: move every coordinate by a fixed
+    // pseudo-random amount below `relative` × the largest, which puts the points in
+    // general position, and build that hull at the finest tolerance. Its ε is the
+    // true one to within the joggle's length, √D × that amount.
+    for relative in JOGGLES {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(JOGGLE_SEED);
+        let joggled: Vec<[f64; D]> = points
+            .iter()
+            .map(|p| p.map(|v| v + relative * scale * rng.gen_range(-1.0..1.0)))
+            .collect();
+        if let Some(radius) = quickhull(&joggled, HULL_TOLERANCES[0] * scale)? {
+            return Ok(radius);
+        }
+    }
     Err(QualityError::Degenerate)
 }
+
+/// The joggles [`inradius`] tries, relative to the largest coordinate, when no
+/// hull of the points themselves is sound; the smallest first.
+const JOGGLES: [f64; 5] = [1e-10, 1e-9, 1e-8, 1e-7, 1e-6];
+
+/// Joggles are the same on every run, so that ε is.
+const JOGGLE_SEED: u64 = 0x51ab;
 
 /// The relative tolerances [`inradius`] tries in turn. The finest comes first: a
 /// coarse one calls a point within it of a facet inside, and where that facet's
@@ -598,7 +620,29 @@ pub(crate) fn closed_by_lp<const D: usize>(w: &[[f64; D]]) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rand::{Rng, SeedableRng};
+
+    /// Two sets of forty wrenches from free cylinders that the fingers pulled in
+    /// (tests/data): on both, every hull tolerance leaves a point outside. The
+    /// open one (the origin 0.72 outside Qhull's nearest facet) is settled by linear
+    /// programming, the closed one by the joggled hull, whose ε is Qhull's
+    /// (scipy.spatial.ConvexHull: 0.3791663957755742) to 1e-9.
+    #[test]
+    fn hulls_spoilt_at_every_tolerance_are_still_judged() {
+        let load = |text: &str| -> Vec<[f64; 6]> { serde_json::from_str(text).unwrap() };
+        let open = load(include_str!("../../tests/data/hull-spoilt-open.json"));
+        let closed = load(include_str!("../../tests/data/hull-spoilt-closed.json"));
+        for points in [&open, &closed] {
+            let scale = points.iter().flatten().fold(0.0_f64, |s, v| s.max(v.abs()));
+            for relative in HULL_TOLERANCES {
+                assert_eq!(quickhull(points, relative * scale).unwrap(), None);
+            }
+        }
+        assert!(!closed_by_lp(&open));
+        assert_eq!(inradius(&open).unwrap(), 0.0);
+        assert!(closed_by_lp(&closed));
+        let eps = inradius(&closed).unwrap();
+        assert!((eps - 0.3791663957755742).abs() < 1e-9, "{eps}");
+    }
 
     fn planar(points: &[([f64; 2], [f64; 2])], mu: f64) -> Wrenches<3> {
         let contacts: Vec<Contact<2>> = points

@@ -8,6 +8,7 @@ const FINGER: &str = include_str!("../../fixtures/finger.toml");
 const GRIPPER: &str = include_str!("../../fixtures/gripper.toml");
 const GRIPPER_BOX: &str = include_str!("../../fixtures/gripper-box.toml");
 const GRIPPER_SPHERE: &str = include_str!("../../fixtures/gripper-sphere.toml");
+const GRIPPER_FREE: &str = include_str!("../../fixtures/gripper-free.toml");
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -121,8 +122,16 @@ struct FingerEnd {
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
+struct PalmEnd {
+    contact_force_n: f64,
+    contact_point_mm: [f64; 3],
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
 struct HandEnd {
     fingers: Vec<FingerEnd>,
+    palm: Vec<PalmEnd>,
     max_link_penetration_mm: f64,
     object_position_mm: [f64; 3],
 }
@@ -204,6 +213,10 @@ fn the_built_in_grasps_press_every_distal_and_are_force_closed() {
         assert_eq!(d.len(), 6);
         assert!(d.values().all(|&x| x > 0.0), "{file}: {d:?}");
         assert!(v.final_state.max_link_penetration_mm < 0.1, "{file}");
+        assert!(
+            v.final_state.palm.is_empty(),
+            "{file}: the object is held off the palm"
+        );
         // The run ends once the hand is at rest, well before its 3 s.
         let samples = v.fingers[0]["samples"].as_array().unwrap();
         assert_eq!(v.object_path.len(), samples.len());
@@ -681,6 +694,63 @@ fn palm_kinematics_equal_mujoco() {
     assert!(worst < 1e-9, "largest difference from MuJoCo {worst:e} m");
 }
 
+/// fixtures/gripper-free.toml, a power grasp: the object, let go, stays on the
+/// palm, which pushes at its two lowest points; grasp.json lists them, and the text
+/// form says how hard the palm pushes and how far the object moved once let go.
+#[test]
+fn a_free_object_held_against_the_palm_is_reported_with_the_palms_push() {
+    let dir = Dir::new();
+    let run = asmplan_stdin(&["grasp", "-"], dir.tmp.path(), GRIPPER_FREE);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let v: HandDoc = serde_json::from_str(&run.stdout).unwrap();
+    assert!(v.holds && v.verdict.force_closure && v.verdict.weight_held);
+    let palm = &v.final_state.palm;
+    assert_eq!(palm.len(), 2, "{palm:?}");
+    for c in palm {
+        // The cylinder's lowest line, 50 mm either side of its centre, a little
+        // into the palm's contact spring.
+        assert!(c.contact_force_n > 1.0, "{c:?}");
+        assert!((c.contact_point_mm[0].abs() - 50.0).abs() < 0.5, "{c:?}");
+        assert!(
+            c.contact_point_mm[2] < 0.0 && c.contact_point_mm[2] > -3.0,
+            "{c:?}"
+        );
+    }
+    let text = asmplan_stdin(
+        &["grasp", "-", "--format", "text"],
+        dir.tmp.path(),
+        GRIPPER_FREE,
+    );
+    let line = |key: &str| -> String {
+        text.stdout
+            .lines()
+            .find(|l| l.trim_start().starts_with(key))
+            .unwrap_or_else(|| panic!("no {key} line in {}", text.stdout))
+            .to_string()
+    };
+    let total: f64 = palm.iter().map(|c| c.contact_force_n).sum();
+    assert!(
+        line("palm").contains(&format!("{total:.3} N at 2 points")),
+        "{}",
+        line("palm")
+    );
+    let moved: f64 = line("object")
+        .split("ends ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|x| x.parse().ok())
+        .expect("ends X mm");
+    assert!(moved > 0.5 && moved < 3.0, "{}", line("object"));
+    // The fixed cylinder of gripper.toml does not touch the palm.
+    let fixed = asmplan_stdin(&["grasp", "-", "--format", "text"], dir.tmp.path(), GRIPPER);
+    assert!(
+        fixed.stdout.contains("  palm           not touched\n"),
+        "{}",
+        fixed.stdout
+    );
+    assert!(!fixed.stdout.contains("let go at"));
+}
+
 /// The grasp's ε (a quickhull of the contact wrenches) against Qhull's hull of the
 /// same wrenches (tests/reference/hull_qhull.py): contacts with friction on a
 /// cylinder, in mirror-image pairs as a symmetric hand places them, whose wrenches
@@ -729,19 +799,40 @@ fn epsilon_equals_qhull_on_symmetric_and_hand_grasps() {
         sets.push(w.wrenches);
     }
     // And the hand's own final contacts, pre-shaped asymmetrically: the fingers'
-    // nearly parallel normals gave a hull with a hole at a coarse tolerance.
-    for spread in [[0.0, -20.0], [5.0, -10.0], [10.0, 0.0], [20.0, -5.0]] {
-        let text = GRIPPER.replace(
+    // nearly parallel normals gave a hull with a hole at a coarse tolerance. Then
+    // free cylinders held against the palm: its two contacts' wrenches are nearly
+    // coplanar with the fingers', and no hull of them was sound at any tolerance
+    // until the hull learnt to joggle. Then the two such sets kept in tests/data.
+    let spread = [[0.0, -20.0], [5.0, -10.0], [10.0, 0.0], [20.0, -5.0]].map(|s: [f64; 2]| {
+        GRIPPER.replace(
             "cylindrical = [15.0, -15.0]",
-            &format!("cylindrical = [{:.1}, {:.1}]", spread[0], spread[1]),
-        );
-        let hand = asmplan::gripper::hand_config::parse_gripper(&text)
+            &format!("cylindrical = [{:.1}, {:.1}]", s[0], s[1]),
+        )
+    });
+    let on_palm = [(0.03, 0.03), (0.03, 0.027), (0.1, 0.03), (0.07, 0.027)].map(|(z, r)| {
+        GRIPPER_FREE
+            .replace(
+                "center = [0.0, 0.0, 0.03]",
+                &format!("center = [0.0, 0.0, {z}]"),
+            )
+            .replace("radius = 0.030", &format!("radius = {r}"))
+    });
+    for text in spread.iter().chain(&on_palm) {
+        let hand = asmplan::gripper::hand_config::parse_gripper(text)
             .unwrap()
             .hand;
         let out = hand.grasp().unwrap();
-        let w = hand.wrenches(&out.fingers, &out.object);
+        let w = hand.wrenches(&out.fingers, &out.palm, &out.object);
         ours.push(out.verdict.epsilon);
         sets.push(w.wrenches);
+    }
+    for text in [
+        include_str!("../data/hull-spoilt-open.json"),
+        include_str!("../data/hull-spoilt-closed.json"),
+    ] {
+        let points: Vec<[f64; 6]> = serde_json::from_str(text).unwrap();
+        ours.push(asmplan::gripper::quality::inradius(&points).unwrap());
+        sets.push(points);
     }
     let theirs: Vec<f64> = serde_json::from_value(crate::harness::python_json(
         "hull_qhull.py",
@@ -749,9 +840,17 @@ fn epsilon_equals_qhull_on_symmetric_and_hand_grasps() {
     ))
     .expect("a list of distances");
     let closed = ours.iter().filter(|&&e| e > 0.0).count();
-    assert!(closed > 9 && closed < 39, "{closed} of 44 closed");
+    assert!(
+        closed > 14 && closed < 44,
+        "{closed} of {} closed",
+        ours.len()
+    );
+    // The sets with the palm are judged on a joggled hull, true to within the
+    // joggle's length: √6 × 1e-8 (the joggle they need) × 3.2 N, the largest
+    // coordinate, is 8e-8 N.
     for (i, (a, b)) in ours.iter().zip(&theirs).enumerate() {
-        assert!((a - b).abs() < 1e-9, "set {i}: asmplan {a} vs Qhull {b}");
+        let within = if i < 44 { 1e-9 } else { 1e-7 };
+        assert!((a - b).abs() < within, "set {i}: asmplan {a} vs Qhull {b}");
     }
 }
 
