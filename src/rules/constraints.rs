@@ -234,7 +234,8 @@ fn argument_codes(function: &str) -> &'static str {
         | "get-deftemplate-list"
         | "undefrule"
         | "undeffacts"
-        | "undeffunction" => "w",
+        | "undeffunction"
+        | "undeftemplate" => "w",
         "fact-existp" | "fact-relation" | "fact-slot-names" => "z",
         _ => "",
     }

@@ -384,6 +384,15 @@ impl Templates {
         }
     }
 
+    /// Delete a template nothing uses: its name is free, and its entry belongs to
+    /// no module, so no listing shows it (ids stay as they are, facts and
+    /// patterns keep theirs).
+    pub fn remove(&mut self, id: usize) {
+        let t = &mut self.list[id];
+        self.by_name.remove(&(t.module, t.name.clone()));
+        t.module = usize::MAX;
+    }
+
     /// The id of a template of the current module itself (not an imported one).
     pub fn own(&self, name: &str) -> Option<usize> {
         self.by_name.get(&(self.current, Rc::from(name))).copied()

@@ -620,6 +620,145 @@ fn constructs_are_deleted_and_listed_as_in_clips() {
     same_bytes(&dir, "undefine", batch, "");
 }
 
+/// `undeftemplate` keeps a deftemplate that a fact, a pattern, a deffacts or an
+/// assert uses (and initial-fact while its deffacts exists), naming each with
+/// PRNTUTIL4, and frees the name of the rest. `set-reset-globals FALSE` keeps the
+/// defglobals' values over a reset, and a clear changes no setting: the
+/// strategy, fact duplication and reset-globals stay as they were set.
+#[test]
+fn undeftemplate_reset_globals_and_settings_over_a_clear_match_clips() {
+    if !have_clips() {
+        return;
+    }
+    let dir = probes(&["undeftemplate"]);
+    let batch = r#"(load "undeftemplate.clp")
+(assert (with-fact (f 3)))
+(assert (ordered 1))
+(undeftemplate unused)
+(undeftemplate in-rule)
+(undeftemplate in-facts)
+(undeftemplate in-function)
+(undeftemplate in-action)
+(undeftemplate with-fact)
+(undeftemplate nothere)
+(list-deftemplates)
+(undeftemplate *)
+(list-deftemplates)
+(undefrule uses)
+(undeffacts some)
+(undeffunction make)
+(retract *)
+(undeftemplate *)
+(list-deftemplates)
+(deftemplate unused (slot z))
+(assert (unused (z 9)))
+(facts)
+(ppdeftemplate unused)
+(undeftemplate)
+(undeftemplate 3)
+(undeffacts initial-fact)
+(undeftemplate initial-fact)
+(list-deftemplates)
+(defglobal ?*g* = 1)
+(set-strategy breadth)
+(set-fact-duplication TRUE)
+(bind ?*g* 2)
+(printout t (set-reset-globals FALSE) " " (get-reset-globals) crlf)
+(reset)
+(printout t ?*g* crlf)
+(clear)
+(printout t (get-reset-globals) " " (get-strategy) " " (get-fact-duplication) crlf)
+(defglobal ?*g* = 1)
+(bind ?*g* 2)
+(reset)
+(printout t ?*g* crlf)
+(printout t (set-reset-globals nil) " " (get-reset-globals) crlf)
+(reset)
+(printout t ?*g* crlf)
+(set-reset-globals)
+(get-reset-globals 1)
+(exit)
+"#;
+    same_bytes(&dir, "undeftemplate", batch, "");
+}
+
+/// Under dynamic constraint checking a fact is checked once it is in the fact
+/// list: CLIPS reports the first slot it breaks, naming the fact, halts the
+/// rule's actions, and keeps the fact, which is matched. Modifying or
+/// duplicating an ordered fact returns FALSE and says nothing.
+#[test]
+fn dynamic_constraint_checks_and_modify_of_an_ordered_fact_match_clips() {
+    if !have_clips() {
+        return;
+    }
+    let dir = probes(&[]);
+    let batch = r#"(deftemplate p (slot a (type INTEGER)) (multislot b (type SYMBOL)))
+(defrule seen (p (a ?a)) => (printout t "seen " ?a crlf))
+(defrule make (go ?v) => (assert (p (a ?v))) (printout t "after" crlf))
+(defrule other (go ?v) => (printout t "other " ?v crlf))
+(set-dynamic-constraint-checking TRUE)
+(assert (p (a 1) (b (create$ 2.5 c))))
+(facts)
+(reset)
+(assert (go x))
+(run)
+(facts)
+(run)
+(assert (p (a 3)))
+(modify 3 (a (str-cat s)))
+(facts)
+(duplicate 1 (b (create$ 1)))
+(facts)
+(clear)
+(assert (go x))
+(printout t (duplicate 1 (b 1)) crlf)
+(printout t (modify 1 (b 1)) crlf)
+(printout t (modify 1) (duplicate 1) crlf)
+(printout t "next" crlf)
+(facts)
+(exit)
+"#;
+    same_bytes(&dir, "dynamic-checks", batch, "");
+}
+
+/// `M::name` names module M's construct for `ppdeftemplate`, `ppdeffacts` and
+/// the `undef*` commands (an unknown M is PRNTUTIL1), a bare deftemplate name
+/// may be an imported one, and `deftemplate-module` and `deffacts-module` say
+/// where a construct is defined.
+#[test]
+fn module_qualified_names_in_pretty_printing_and_deletion_match_clips() {
+    if !have_clips() {
+        return;
+    }
+    let dir = probes(&[]);
+    let batch = r#"(defmodule FOO (export ?ALL))
+(deftemplate FOO::d1 (slot a))
+(deftemplate FOO::d2)
+(deffacts FOO::f1 (d1 (a 1)))
+(defmodule BAR (import FOO ?ALL))
+(deftemplate BAR::d3 (slot b))
+(deffacts BAR::f2)
+(ppdeftemplate d3)
+(ppdeftemplate FOO::d2)
+(ppdeftemplate BOGUS::d2)
+(ppdeftemplate d1)
+(ppdeffacts FOO::f1)
+(printout t (deftemplate-module d1) " " (deftemplate-module d2) " " (deftemplate-module FOO::d2) crlf)
+(printout t (deffacts-module f2) " " (deffacts-module FOO::f1) crlf)
+(deftemplate-module BOGUS::d1)
+(deftemplate-module)
+(undeftemplate BOGUS::d2)
+(undeftemplate FOO::d2)
+(undeffacts FOO::f1)
+(list-deftemplates *)
+(list-deffacts *)
+(undeftemplate FOO::d1)
+(list-deftemplates *)
+(exit)
+"#;
+    same_bytes(&dir, "module-names", batch, "");
+}
+
 /// Under `(watch focus)`, clear leaves MAIN and focuses it again, whatever
 /// was on the stack, before the new initial-fact is asserted.
 #[test]

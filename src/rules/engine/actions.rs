@@ -339,12 +339,10 @@ impl Engine {
                     ));
                 };
                 let template = old.template;
+                // An ordered fact has no slots to change: CLIPS 6.30 returns
+                // FALSE and says nothing.
                 if self.templates.list[template].implied {
-                    return Err(RuleError::at(
-                        *pos,
-                        "",
-                        "modify and duplicate need a deftemplate fact",
-                    ));
+                    return Ok(Value::bool(false));
                 }
                 let mut fields: Vec<Value> = old.fields.to_vec();
                 for (name, exprs) in slots {
@@ -364,10 +362,6 @@ impl Engine {
                         let template = &self.templates.list[template].name;
                         return Err(multi_into_single(name, template).or_at(*pos));
                     };
-                    if self.settings.dynamic_checks {
-                        def.check(&self.templates.list[template].name, &fields[slot])
-                            .map_err(|e| e.or_at(*pos))?;
-                    }
                 }
                 if !duplicate {
                     self.retract_fact(id)?;

@@ -1019,6 +1019,16 @@ pub const BUILTINS: &[Builtin] = &[
         call: |e, _name, _a| Ok(Value::bool(e.fact_duplication)),
     },
     Builtin {
+        names: &["set-reset-globals"],
+        arity: Arity::Exactly(1),
+        call: |e, _name, a| Ok(swap(&mut e.reset_globals, &a[0])),
+    },
+    Builtin {
+        names: &["get-reset-globals"],
+        arity: Arity::Exactly(0),
+        call: |e, _name, _a| Ok(Value::bool(e.reset_globals)),
+    },
+    Builtin {
         names: &["set-static-constraint-checking"],
         arity: Arity::Exactly(1),
         call: |e, _name, a| Ok(swap(&mut e.settings.static_checks, &a[0])),
@@ -1770,23 +1780,81 @@ pub const BUILTINS: &[Builtin] = &[
         },
     },
     Builtin {
-        names: &["undefrule", "undeffacts", "undeffunction", "undefglobal"],
+        names: &[
+            "undefrule",
+            "undeffacts",
+            "undeffunction",
+            "undefglobal",
+            "undeftemplate",
+        ],
         arity: Arity::Exactly(1),
         call: |e, name, a| {
             let Value::Symbol(construct) = &a[0] else {
                 return Err(expected(name, 1, "symbol"));
             };
-            let done = match name {
-                "undefrule" => e.undefrule(construct),
-                "undeffacts" => e.undeffacts(construct),
-                "undefglobal" => e.undefglobal(construct),
-                _ => e.undeffunction(construct),
+            // `M::name` deletes M's construct: M is the current module meanwhile.
+            let kind = name.trim_start_matches("un");
+            let (module, bare) = crate::rules::modules::split_name(construct);
+            let module = match module {
+                None => e.templates.current,
+                Some(m) => match e.templates.module(m) {
+                    Some(m) => m,
+                    None => {
+                        e.complain(RuleError::new(
+                            "PRNTUTIL1",
+                            format!("Unable to find {kind} {construct}."),
+                        ))?;
+                        return Ok(Value::Void);
+                    }
+                },
             };
+            let current = std::mem::replace(&mut e.templates.current, module);
+            let done = match name {
+                "undefrule" => e.undefrule(bare),
+                "undeffacts" => e.undeffacts(bare),
+                "undefglobal" => e.undefglobal(bare),
+                "undeftemplate" => e.undeftemplate(bare),
+                _ => e.undeffunction(bare),
+            };
+            e.templates.current = current;
             // CLIPS prints why it deletes nothing and goes on with the actions.
             if let Err(why) = done {
                 e.complain(why)?;
             }
             Ok(Value::Void)
+        },
+    },
+    Builtin {
+        names: &["deftemplate-module", "deffacts-module"],
+        arity: Arity::Exactly(1),
+        call: |e, name, a| {
+            let kind = name.trim_end_matches("-module");
+            let construct = text(name, &a[0])?;
+            let module = match kind {
+                // A deftemplate the current module sees, its own or imported.
+                "deftemplate" => e
+                    .templates
+                    .get(&construct)
+                    .map(|t| e.templates.list[t].module),
+                _ => {
+                    let (module, bare) = crate::rules::modules::split_name(&construct);
+                    let m = match module {
+                        None => Some(e.templates.current),
+                        Some(m) => e.templates.module(m),
+                    };
+                    m.filter(|&m| e.construct_names_in(kind, m).iter().any(|n| &**n == bare))
+                }
+            };
+            match module {
+                Some(m) => Ok(e.module_symbol(m)),
+                None => {
+                    e.complain(RuleError::new(
+                        "PRNTUTIL1",
+                        format!("Unable to find {kind} {construct}."),
+                    ))?;
+                    Ok(Value::bool(false))
+                }
+            }
         },
     },
     Builtin {

@@ -194,6 +194,9 @@ pub struct Engine {
     pub router: Router,
     pub limits: Limits,
     pub(crate) fact_duplication: bool,
+    /// `set-reset-globals`: whether a reset gives the defglobals their
+    /// initial values again (CLIPS's default).
+    pub(crate) reset_globals: bool,
     /// CLIPS's checking and parsing settings.
     pub(crate) settings: Settings,
     pub(crate) halted: bool,
@@ -277,6 +280,7 @@ impl Engine {
             router: Router::new(io),
             limits: Limits::default(),
             fact_duplication: false,
+            reset_globals: true,
             settings: Settings::default(),
             halted: false,
             evaluation_depth: 0,
@@ -378,12 +382,46 @@ impl Engine {
             let text = format!("==> f-{id:<5} {}\n", self.fact_text(&fact));
             self.router.io.write("wtrace", &text);
         }
+        // CLIPS checks a fact against its deftemplate's constraints once it is
+        // in the fact list: a violation is reported, and halts what runs, but the
+        // fact stays and is matched.
+        let violation = self.violation(&fact);
         if let Some(t) = self.support.firing {
             self.support.add(id, t);
         }
         self.while_matching(|e| e.match_assert(&fact))?;
         self.force_logical_retractions()?;
-        Ok(Some(id))
+        match violation {
+            Some(e) => Err(e),
+            None => Ok(Some(id)),
+        }
+    }
+
+    /// Under dynamic constraint checking, CLIPS's CSTRNCHK1 for the first slot
+    /// of an asserted fact whose value its deftemplate does not allow.
+    fn violation(&self, fact: &crate::rules::facts::Fact) -> Option<RuleError> {
+        let template = &self.templates.list[fact.template];
+        if !self.settings.dynamic_checks || template.implied {
+            return None;
+        }
+        template
+            .slots
+            .iter()
+            .zip(fact.fields.iter())
+            .find_map(|(def, value)| {
+                let (why, _) = def.violated(&template.name, value)?;
+                Some(
+                    RuleError::new(
+                        "CSTRNCHK1",
+                        format!(
+                            "Slot value {} found in fact f-{:<5} \n{why}",
+                            value.written(),
+                            fact.id
+                        ),
+                    )
+                    .spaced(),
+                )
+            })
     }
 
     /// Runs `f` with [`Engine::matching`] set.
@@ -538,10 +576,6 @@ impl Engine {
                     }
                 },
             };
-            if self.settings.dynamic_checks && !self.templates.list[template].implied {
-                def.check(&self.templates.list[template].name, &value)
-                    .map_err(|e| e.or_at(pos))?;
-            }
             out.push(value);
         }
         Ok((template, out))
@@ -1057,7 +1091,11 @@ impl Engine {
         self.agenda.clear();
         self.support.clear();
         self.facts.restart_numbering();
-        let globals = self.globals.clone();
+        let globals = if self.reset_globals {
+            self.globals.clone()
+        } else {
+            Vec::new()
+        };
         for (name, e, _) in globals {
             let v = self.eval(&e, &mut Vec::new())?;
             self.global_values.insert(name, v);
@@ -1385,7 +1423,8 @@ impl Engine {
         self.net.recycle_entries();
         let result: Result<Flow> = (|| {
             match head {
-                h if h.starts_with("def") => {
+                // `deftemplate-module` and its kin are functions, not constructs.
+                h if h.starts_with("def") && functions::builtin_arity(h).is_none() => {
                     self.construct(form).map_err(RuleError::parsing)?;
                 }
                 "exit" => return Ok(Flow::Exit),
@@ -1408,9 +1447,17 @@ impl Engine {
                     let (recover, errors, loading) =
                         (self.recover, self.errors_reported, self.loading.take());
                     let rng = self.rng.clone();
+                    let strategy = self.agenda.strategy();
+                    let (settings, duplication, reset_globals) =
+                        (self.settings, self.fact_duplication, self.reset_globals);
                     *self = Engine::new(io);
                     // CLIPS never reseeds rand(): a clear keeps its sequence.
                     self.rng = rng;
+                    // Nor does it touch the settings: the strategy, the constraint
+                    // checks, fact duplication and the rest stay as they were set.
+                    self.set_strategy(strategy);
+                    (self.settings, self.fact_duplication, self.reset_globals) =
+                        (settings, duplication, reset_globals);
                     (self.recover, self.errors_reported, self.loading) = (recover, errors, loading);
                     // What is watched survives a clear, as in CLIPS; the limits
                     // bound the whole process, so what was spent stays spent.
@@ -1671,7 +1718,7 @@ impl Engine {
                     let module = self.templates.modules[self.templates.current].name.clone();
                     let value = crate::rules::pretty::flat(&items[i + 2]);
                     self.pretty.insert(
-                        format!("defglobal {name}"),
+                        pretty_key("defglobal", self.templates.current, &name),
                         format!("(defglobal {module} ?*{name}* = {value})"),
                     );
                     self.echo_construct("defglobal", &name, redefining, "");
@@ -1696,17 +1743,39 @@ impl Engine {
         {
             let module = self.templates.modules[self.templates.current].name.clone();
             let text = crate::rules::pretty::construct(form, &module);
-            self.pretty.insert(format!("{head} {name}"), text);
+            self.pretty
+                .insert(pretty_key(head, self.templates.current, &name), text);
         }
         Ok(())
     }
 
     /// `ppdefrule` and its siblings: the construct as CLIPS prints it.
     pub(crate) fn print_construct(&mut self, kind: &str, name: &str) -> Result<()> {
-        let bare = split_name(name).1;
-        let defined = self.construct_names(kind).iter().any(|n| &**n == bare);
-        match self.pretty.get(&format!("{kind} {bare}")) {
-            Some(text) if defined => {
+        let (module, bare) = split_name(name);
+        // `M::name` is M's own construct, a bare name the current module's.
+        let module = match module {
+            None => Some(self.templates.current),
+            Some(m) => self.templates.module(m),
+        };
+        // A deftemplate may be imported: it is its own module's.
+        let module = match (kind, split_name(name).0) {
+            ("deftemplate", None) => self
+                .templates
+                .get(bare)
+                .map(|t| self.templates.list[t].module),
+            _ => module,
+        };
+        let found = module.and_then(|m| {
+            let defined = self
+                .construct_names_in(kind, m)
+                .iter()
+                .any(|n| &**n == bare);
+            self.pretty
+                .get(&pretty_key(kind, m, bare))
+                .filter(|_| defined)
+        });
+        match found {
+            Some(text) => {
                 let text = format!("{text}\n");
                 self.router.io.write("wdisplay", &text);
                 Ok(())
@@ -1716,6 +1785,11 @@ impl Engine {
                 format!("Unable to find {kind} {name}."),
             )),
         }
+    }
+
+    pub(crate) fn forget_pretty(&mut self, kind: &str, name: &str) {
+        self.pretty
+            .remove(&pretty_key(kind, self.templates.current, name));
     }
 
     pub(crate) fn echo_definition(&mut self, kind: &str, name: &str) {
@@ -1900,6 +1974,12 @@ pub(crate) fn unreadable(function: &str, path: &str, why: &std::io::Error) -> Ru
     } else {
         RuleError::new("", format!("{function}: cannot read {path}: {why}"))
     }
+}
+
+/// The key of a construct's pretty-printed text: two modules may each have a
+/// construct of one name.
+fn pretty_key(kind: &str, module: usize, name: &str) -> String {
+    format!("{kind} {module} {name}")
 }
 
 #[cfg(test)]

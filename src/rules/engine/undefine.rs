@@ -1,8 +1,9 @@
 //! Deleting constructs by name, as CLIPS 6.30's `undefrule`, `undeffacts`,
-//! `undeffunction` and `undefglobal` do: `*` names every one in the current
-//! module, an unknown name is PRNTUTIL1, and a construct CLIPS keeps (a rule
-//! whose actions are running, a deffunction that is running or that another
-//! construct calls, a defglobal a construct refers to) is PRNTUTIL4.
+//! `undeffunction`, `undefglobal` and `undeftemplate` do: `*` names every one
+//! in the current module, an unknown name is PRNTUTIL1, and a construct CLIPS
+//! keeps (a rule whose actions are running, a deffunction that is running or
+//! that another construct calls, a defglobal a construct refers to, a
+//! deftemplate with facts, patterns or asserts of it) is PRNTUTIL4.
 
 use std::rc::Rc;
 
@@ -40,7 +41,7 @@ impl Engine {
                 continue;
             }
             removed.insert(rule);
-            self.pretty.remove(&format!("defrule {n}"));
+            self.forget_pretty("defrule", &n);
         }
         self.remove_rules(&removed);
         if kept {
@@ -58,7 +59,7 @@ impl Engine {
             if &**n == "initial-fact" && module == 0 {
                 self.initial_fact_deffacts = false;
             }
-            self.pretty.remove(&format!("deffacts {n}"));
+            self.forget_pretty("deffacts", n);
         }
         let names: FxHashSet<Rc<str>> = names.into_iter().collect();
         self.deffacts
@@ -84,7 +85,7 @@ impl Engine {
                 continue;
             }
             self.functions.remove(n);
-            self.pretty.remove(&format!("deffunction {n}"));
+            self.forget_pretty("deffunction", n);
             removed.insert(n.clone());
         }
         self.function_order.retain(|(d, _)| !removed.contains(d));
@@ -122,7 +123,7 @@ impl Engine {
                 continue;
             }
             self.global_values.remove(&n);
-            self.pretty.remove(&format!("defglobal {n}"));
+            self.forget_pretty("defglobal", &n);
             removed.insert(n);
         }
         self.globals
@@ -135,6 +136,57 @@ impl Engine {
             self.complain(cannot_delete("defglobal", &n))?;
         }
         Err(cannot_delete("defglobal", &last))
+    }
+
+    /// `(undeftemplate name)`: gone unless a fact, a rule's pattern, a deffacts
+    /// or an assert in any construct uses it. The built-in initial-fact is
+    /// used by the initial-fact deffacts while that exists.
+    pub(crate) fn undeftemplate(&mut self, name: &str) -> Result<()> {
+        let names = self.named_for_deletion("deftemplate", name)?;
+        let module = self.templates.current;
+        let mut used: FxHashSet<usize> = self.facts.values().map(|f| f.template).collect();
+        for &rule in self.rule_ids.values() {
+            for d in &self.rules[rule].disjuncts {
+                used.extend(
+                    d.conditions
+                        .iter()
+                        .filter_map(|c| c.alpha.as_ref())
+                        .map(|a| a.template),
+                );
+            }
+        }
+        used.extend(
+            self.deffacts
+                .iter()
+                .flat_map(|(_, _, specs)| specs)
+                .map(|f| f.template),
+        );
+        self.visit_constructs(&[], &mut |e| {
+            if let Expr::Assert(specs, _) = e {
+                used.extend(specs.iter().map(|f| f.template));
+            }
+        });
+        let mut kept = Vec::new();
+        for n in names {
+            let Some(id) = self.templates.own(&n) else {
+                continue;
+            };
+            let initial = &*n == "initial-fact" && module == 0 && self.initial_fact_deffacts;
+            if initial || used.contains(&id) {
+                kept.push(n);
+                continue;
+            }
+            self.templates.remove(id);
+            self.forget_pretty("deftemplate", &n);
+        }
+        // As for defglobals, CLIPS names each one it keeps.
+        let Some(last) = kept.pop() else {
+            return Ok(());
+        };
+        for n in kept {
+            self.complain(cannot_delete("deftemplate", &n))?;
+        }
+        Err(cannot_delete("deftemplate", &last))
     }
 
     /// The constructs of a kind in the current module that `name` names
