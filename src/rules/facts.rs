@@ -64,14 +64,6 @@ impl SlotDef {
         );
         Some((why, e))
     }
-
-    /// Check a value against the slot's constraints (CLIPS's CSTRNCHK).
-    pub fn check(&self, template: &str, value: &Value) -> Result<()> {
-        match self.violated(template, value) {
-            None => Ok(()),
-            Some((_, e)) => Err(e),
-        }
-    }
 }
 
 #[derive(Clone, Debug)]

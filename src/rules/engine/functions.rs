@@ -1794,19 +1794,13 @@ pub const BUILTINS: &[Builtin] = &[
             };
             // `M::name` deletes M's construct: M is the current module meanwhile.
             let kind = name.trim_start_matches("un");
-            let (module, bare) = crate::rules::modules::split_name(construct);
-            let module = match module {
-                None => e.templates.current,
-                Some(m) => match e.templates.module(m) {
-                    Some(m) => m,
-                    None => {
-                        e.complain(RuleError::new(
-                            "PRNTUTIL1",
-                            format!("Unable to find {kind} {construct}."),
-                        ))?;
-                        return Ok(Value::Void);
-                    }
-                },
+            let (module, bare) = e.owner_of(construct);
+            let Some(module) = module else {
+                e.complain(RuleError::new(
+                    "PRNTUTIL1",
+                    format!("Unable to find {kind} {construct}."),
+                ))?;
+                return Ok(Value::Void);
             };
             let current = std::mem::replace(&mut e.templates.current, module);
             let done = match name {
@@ -1837,12 +1831,8 @@ pub const BUILTINS: &[Builtin] = &[
                     .get(&construct)
                     .map(|t| e.templates.list[t].module),
                 _ => {
-                    let (module, bare) = crate::rules::modules::split_name(&construct);
-                    let m = match module {
-                        None => Some(e.templates.current),
-                        Some(m) => e.templates.module(m),
-                    };
-                    m.filter(|&m| e.construct_names_in(kind, m).iter().any(|n| &**n == bare))
+                    let (module, bare) = e.owner_of(&construct);
+                    module.filter(|&m| e.construct_names_in(kind, m).iter().any(|n| &**n == bare))
                 }
             };
             match module {

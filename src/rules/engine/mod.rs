@@ -1751,12 +1751,7 @@ impl Engine {
 
     /// `ppdefrule` and its siblings: the construct as CLIPS prints it.
     pub(crate) fn print_construct(&mut self, kind: &str, name: &str) -> Result<()> {
-        let (module, bare) = split_name(name);
-        // `M::name` is M's own construct, a bare name the current module's.
-        let module = match module {
-            None => Some(self.templates.current),
-            Some(m) => self.templates.module(m),
-        };
+        let (module, bare) = self.owner_of(name);
         // A deftemplate may be imported: it is its own module's.
         let module = match (kind, split_name(name).0) {
             ("deftemplate", None) => self

@@ -4,7 +4,7 @@
 
 use crate::rules::error::{Echo, Phase, Pos, Result, RuleError};
 use crate::rules::lexer::Sexp;
-use crate::rules::modules::parse_defmodule;
+use crate::rules::modules::{parse_defmodule, split_name};
 use crate::rules::value::Value;
 
 use super::Engine;
@@ -17,6 +17,15 @@ impl Engine {
     /// A module's name as a symbol (what the focus functions return).
     pub(crate) fn module_symbol(&self, module: usize) -> Value {
         Value::sym(self.module_name(module))
+    }
+
+    /// The module a construct name means and the bare name: `M::name` is M's
+    /// (None for an unknown M), a bare name the current module's.
+    pub(crate) fn owner_of<'a>(&self, name: &'a str) -> (Option<usize>, &'a str) {
+        match split_name(name) {
+            (None, bare) => (Some(self.templates.current), bare),
+            (Some(m), bare) => (self.templates.module(m), bare),
+        }
     }
 
     /// Under `(watch focus)`: `==> Focus A from B`, `<== Focus A to B`, or the
