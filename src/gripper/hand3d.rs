@@ -259,12 +259,18 @@ impl SpatialHand {
             .collect()
     }
 
+    /// Whether the object moves at time t: it is free and has been let go.
+    fn object_moves_at(&self, t: f64) -> bool {
+        self.free && t >= self.release - 1e-12
+    }
+
     fn evaluate(
         &self,
         plants: &[Plant],
         closings: &[[f64; 3]],
         joints: &[Joint],
         object: &BodyState,
+        object_moves: bool,
     ) -> Evaluation {
         let trigs: Vec<Trig> = joints.iter().map(|j| Trig::new(j.q[0], j.q[1])).collect();
         let chains: Vec<Chain> = self
@@ -292,9 +298,9 @@ impl SpatialHand {
             [0, 1, 2].map(|k| jac[0][k] * j.w[0] + jac[1][k] * j.w[1])
         };
         // The object's share of a contact's tangent mobility, for the friction's
-        // step limit; a fixed object does not move.
+        // step limit; a fixed object, or a free one not yet let go, does not move.
         let object_mobility = |p: [f64; 3], n: [f64; 3]| {
-            if self.free {
+            if object_moves {
                 self.body.tangent_mobility(object, p, n)
             } else {
                 0.0
@@ -463,9 +469,9 @@ impl SpatialHand {
         let mut step = 0;
         loop {
             let t = step as f64 * dt;
-            let moving = self.free && t >= self.release - 1e-12;
+            let moving = self.object_moves_at(t);
             let gravity = if moving { self.gravity } else { [0.0; 3] };
-            let e = self.evaluate(&plants, &closings, &joints, &object);
+            let e = self.evaluate(&plants, &closings, &joints, &object, moving);
             max_overlap = max_overlap.max(e.link_overlap);
             for i in 0..n {
                 for link in 0..3 {
@@ -542,11 +548,23 @@ impl SpatialHand {
             };
             let k1 = derivative(&joints, &object, &e);
             let (j2, o2) = shift(&k1, dt / 2.0);
-            let k2 = derivative(&j2, &o2, &self.evaluate(&plants, &closings, &j2, &o2));
+            let k2 = derivative(
+                &j2,
+                &o2,
+                &self.evaluate(&plants, &closings, &j2, &o2, moving),
+            );
             let (j3, o3) = shift(&k2, dt / 2.0);
-            let k3 = derivative(&j3, &o3, &self.evaluate(&plants, &closings, &j3, &o3));
+            let k3 = derivative(
+                &j3,
+                &o3,
+                &self.evaluate(&plants, &closings, &j3, &o3, moving),
+            );
             let (j4, o4) = shift(&k3, dt);
-            let k4 = derivative(&j4, &o4, &self.evaluate(&plants, &closings, &j4, &o4));
+            let k4 = derivative(
+                &j4,
+                &o4,
+                &self.evaluate(&plants, &closings, &j4, &o4, moving),
+            );
             let s = dt / 6.0;
             for (i, joint) in joints.iter_mut().enumerate() {
                 let mix = |f: fn(&Joint) -> [f64; 2], k: usize| {
@@ -598,8 +616,14 @@ impl SpatialHand {
                 }
             }
         }
-        let e = self.evaluate(&plants, &closings, &joints, &object);
         let t = step as f64 * dt;
+        let e = self.evaluate(
+            &plants,
+            &closings,
+            &joints,
+            &object,
+            self.object_moves_at(t),
+        );
         let trajectories: Vec<Trajectory> = records
             .into_iter()
             .enumerate()
@@ -888,6 +912,34 @@ mod tests {
         assert!(v.holds && v.force_closure && v.weight_held, "{v:?}");
         let fingers_alone = h.wrenches(&g.fingers, &[], &g.object);
         assert_eq!(quality::epsilon(&fingers_alone).unwrap(), 0.0);
+    }
+
+    /// Until it is let go, a free object is held by the fixture: the fingers close
+    /// on it exactly as on a fixed one, sample for sample (the friction's step limit
+    /// used to count the object's mobility before the release, which softened the
+    /// friction on the held object).
+    #[test]
+    fn a_free_object_not_yet_let_go_is_a_fixed_one() {
+        let mut held = parse_gripper(include_str!("../../fixtures/gripper-free.toml"))
+            .unwrap()
+            .hand;
+        held.release = 1.0;
+        held.steps = (1.0 / held.dt).round() as u64;
+        held.stop_at_rest = false;
+        let mut fixed = held.clone();
+        fixed.free = false;
+        let (a, b) = (held.grasp().unwrap(), fixed.grasp().unwrap());
+        assert_eq!(a.path.len(), b.path.len());
+        for (ta, tb) in a.trajectories.iter().zip(&b.trajectories) {
+            // Every sample but the last: at t = 1 s the free object is let go.
+            let n = ta.samples.len() - 1;
+            assert!(n > 50 && ta.samples.len() == tb.samples.len());
+            let differ = (0..n).find(|&k| ta.samples[k] != tb.samples[k]);
+            assert_eq!(differ, None, "the first sample that differs");
+        }
+        // The comparison covers contacts, where friction acts on the held object.
+        let touched = |t: &Trajectory| t.samples.iter().any(|s| s.contact[0] > 1.0);
+        assert!(b.trajectories.iter().all(touched));
     }
 
     fn dot4(a: [f64; 4], b: [f64; 4]) -> f64 {

@@ -236,23 +236,30 @@ pub fn epsilon<const D: usize>(w: &Wrenches<D>) -> Result<f64, QualityError> {
 /// tolerance of a facet's plane counts as inside, so coplanar points are dropped and
 /// flat regions stay triangulated, which leaves the distance unchanged.
 pub fn inradius<const D: usize>(points: &[[f64; D]]) -> Result<f64, QualityError> {
+    inradius_within(points).map(|(radius, _)| radius)
+}
+
+/// [`inradius`], and how far it may be from the exact distance: as far as the hull
+/// let a point lie outside it ([`OUTSIDE_TOLERANCES`] of its tolerance), and where
+/// the points had to be joggled, the joggle's length as well.
+pub fn inradius_within<const D: usize>(points: &[[f64; D]]) -> Result<(f64, f64), QualityError> {
     let scale = points.iter().flatten().fold(0.0_f64, |s, v| s.max(v.abs()));
     if scale == 0.0 || points.len() <= D {
-        return Ok(0.0);
+        return Ok((0.0, 0.0));
     }
     // A hull every point lies inside is the answer; one that leaves a point outside
     // was spoilt by rounding on nearly flat facets, and a coarser tolerance (which
     // merges them) is tried before giving up.
     for relative in HULL_TOLERANCES {
         if let Some(radius) = quickhull(points, relative * scale)? {
-            return Ok(radius);
+            return Ok((radius, OUTSIDE_TOLERANCES * relative * scale));
         }
     }
     // Every hull was spoilt: many nearly coplanar wrenches, as from a cylinder
     // lying on the palm or dropped deep into the hand. Where the origin is not
     // inside, ε is 0 whatever the hull, and linear programming says so without one.
     if !closed_by_lp(points) {
-        return Ok(0.0);
+        return Ok((0.0, 0.0));
     }
     // Otherwise joggle, as Qhull's QJ does: move every coordinate by a fixed
     // pseudo-random amount below `relative` × the largest, which puts the points in
@@ -265,7 +272,11 @@ pub fn inradius<const D: usize>(points: &[[f64; D]]) -> Result<f64, QualityError
             .map(|p| p.map(|v| v + relative * scale * rng.gen_range(-1.0..1.0)))
             .collect();
         if let Some(radius) = quickhull(&joggled, HULL_TOLERANCES[0] * scale)? {
-            return Ok(radius);
+            let joggle = (D as f64).sqrt() * relative * scale;
+            return Ok((
+                radius,
+                joggle + OUTSIDE_TOLERANCES * HULL_TOLERANCES[0] * scale,
+            ));
         }
     }
     Err(QualityError::Degenerate)
@@ -285,8 +296,12 @@ const JOGGLE_SEED: u64 = 0x51ab;
 /// Qhull's to 1e-15).
 const HULL_TOLERANCES: [f64; 4] = [1e-12, 1e-9, 1e-7, 1e-5];
 
+/// How many tolerances outside its hull a point may lie before the hull counts as
+/// spoilt: a hull's distance is true to this many tolerances.
+const OUTSIDE_TOLERANCES: f64 = 100.0;
+
 /// [`inradius`] at one tolerance: None when the hull it builds leaves a point
-/// outside by more than 100 tolerances.
+/// outside by more than [`OUTSIDE_TOLERANCES`].
 fn quickhull<const D: usize>(points: &[[f64; D]], tol: f64) -> Result<Option<f64>, QualityError> {
     let Some(simplex) = initial_simplex(points, tol) else {
         return Ok(Some(0.0));
@@ -408,9 +423,11 @@ fn quickhull<const D: usize>(points: &[[f64; D]], tol: f64) -> Result<Option<f64
         }
         pending.extend((first_new..facets.len()).filter(|&f| !facets[f].outside.is_empty()));
     }
-    let sound = alive
-        .iter()
-        .all(|&f| points.iter().all(|p| facets[f].distance(p) <= 100.0 * tol));
+    let sound = alive.iter().all(|&f| {
+        points
+            .iter()
+            .all(|p| facets[f].distance(p) <= OUTSIDE_TOLERANCES * tol)
+    });
     if !sound {
         return Ok(None);
     }

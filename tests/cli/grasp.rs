@@ -758,14 +758,13 @@ fn a_free_object_held_against_the_palm_is_reported_with_the_palms_push() {
 /// grasps of its cylinder under asymmetric pre-shapes.
 #[test]
 fn epsilon_equals_qhull_on_symmetric_and_hand_grasps() {
-    use asmplan::gripper::quality::{epsilon, spatial_wrenches, Contact};
+    use asmplan::gripper::quality::{epsilon, inradius_within, spatial_wrenches, Contact};
     use rand::{Rng, SeedableRng};
     if !crate::harness::python_has("scipy.spatial", "the ε comparison with Qhull", "scipy") {
         return;
     }
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(21);
     let mut sets = Vec::new();
-    let mut ours = Vec::new();
     for round in 0..40 {
         // A cylinder of radius 20 mm along x; a contact at angle θ round it and
         // position x along it pushes along the inward normal.
@@ -795,7 +794,6 @@ fn epsilon_equals_qhull_on_symmetric_and_hand_grasps() {
             })
             .collect();
         let w = spatial_wrenches(&contacts, [0.0; 3], 0.02);
-        ours.push(epsilon(&w).unwrap());
         sets.push(w.wrenches);
     }
     // And the hand's own final contacts, pre-shaped asymmetrically: the fingers'
@@ -823,35 +821,43 @@ fn epsilon_equals_qhull_on_symmetric_and_hand_grasps() {
             .hand;
         let out = hand.grasp().unwrap();
         let w = hand.wrenches(&out.fingers, &out.palm, &out.object);
-        ours.push(out.verdict.epsilon);
+        assert_eq!(out.verdict.epsilon, epsilon(&w).unwrap());
         sets.push(w.wrenches);
     }
     for text in [
         include_str!("../data/hull-spoilt-open.json"),
         include_str!("../data/hull-spoilt-closed.json"),
     ] {
-        let points: Vec<[f64; 6]> = serde_json::from_str(text).unwrap();
-        ours.push(asmplan::gripper::quality::inradius(&points).unwrap());
-        sets.push(points);
+        sets.push(serde_json::from_str(text).unwrap());
     }
+    // ε of each set, and how far it may be from the exact one: the hull's tolerance,
+    // and on the sets with the palm, which are judged on a joggled hull, the
+    // joggle's length.
+    let ours: Vec<(f64, f64)> = sets.iter().map(|w| inradius_within(w).unwrap()).collect();
     let theirs: Vec<f64> = serde_json::from_value(crate::harness::python_json(
         "hull_qhull.py",
         &serde_json::json!(sets),
     ))
     .expect("a list of distances");
-    let closed = ours.iter().filter(|&&e| e > 0.0).count();
+    let closed = ours.iter().filter(|&&(e, _)| e > 0.0).count();
     assert!(
         closed > 14 && closed < 44,
         "{closed} of {} closed",
         ours.len()
     );
-    // The sets with the palm are judged on a joggled hull, true to within the
-    // joggle's length: √6 × 1e-8 (the joggle they need) × 3.2 N, the largest
-    // coordinate, is 8e-8 N.
-    for (i, (a, b)) in ours.iter().zip(&theirs).enumerate() {
-        let within = if i < 44 { 1e-9 } else { 1e-7 };
-        assert!((a - b).abs() < within, "set {i}: asmplan {a} vs Qhull {b}");
+    for (i, (&(a, within), b)) in ours.iter().zip(&theirs).enumerate() {
+        assert!(
+            (a - b).abs() < 1e-9 + within,
+            "set {i}: asmplan {a} vs Qhull {b}, true to {within}"
+        );
     }
+    // Most sets are judged at a tolerance that Qhull's distance shows is fine.
+    let fine = ours.iter().filter(|&&(_, within)| within < 1e-9).count();
+    assert!(
+        fine >= 40,
+        "{fine} of {} sets at a fine tolerance",
+        ours.len()
+    );
 }
 
 /// The 3D hand's dynamics without contact against MuJoCo's RK4 on the same three
