@@ -938,10 +938,18 @@ struct MujocoContact {
 }
 
 #[derive(Deserialize)]
+struct MujocoPalmContact {
+    point: [f64; 3],
+    force: f64,
+}
+
+#[derive(Deserialize)]
 struct MujocoRest {
     q: Vec<[f64; 2]>,
     velocity: f64,
     contacts: Vec<MujocoContact>,
+    palm: Vec<MujocoPalmContact>,
+    centre: [f64; 3],
 }
 
 /// MuJoCo's contacts, an independent model of the same links and object, agree
@@ -960,6 +968,16 @@ struct MujocoRest {
 /// with a force of the same order (within a factor of five), the pose within 15°,
 /// and MuJoCo's contacts, judged by the same metric, are force-closed and hold the
 /// weight as asmplan's are, with an ε within a factor of five.
+///
+/// The free cylinder held against the palm (fixtures/gripper-free.toml) is a free
+/// body in MuJoCo too, with the palm as the plane z = 0, starting where asmplan's
+/// came to rest. Constant torques cannot hold it: the thumb's distal touches
+/// nothing and has no stiffness under them, so it drifts. There MuJoCo runs the
+/// fingers' phase-2 law on its own state instead (mujoco_contact.py). It rests with
+/// the palm pushing 7.8 N against asmplan's 7.4 N, the middles 3.4 and 2.6 N
+/// against 3.0 and 2.6 N, the distals 0.11 N as asmplan's, and the cylinder 2 mm
+/// from asmplan's (its contacts sink less); the palm's push must agree within a
+/// factor of five and the cylinder within 3 mm.
 #[test]
 fn contacts_and_verdicts_equal_mujocos() {
     use asmplan::gripper::geometry::Shape;
@@ -972,11 +990,19 @@ fn contacts_and_verdicts_equal_mujocos() {
         ("cylinder", GRIPPER),
         ("box", GRIPPER_BOX),
         ("sphere", GRIPPER_SPHERE),
+        ("free cylinder on the palm", GRIPPER_FREE),
     ] {
         let hand = asmplan::gripper::hand_config::parse_gripper(text)
             .unwrap()
             .hand;
         let out = hand.grasp().unwrap();
+        // A free object starts from where asmplan's came to rest, on the palm.
+        let (centre, axes) = if hand.free {
+            let o = &out.object;
+            (o.position, asmplan::gripper::body::axes(o.orientation))
+        } else {
+            (hand.object.centre, hand.object.axes)
+        };
         let torques: Vec<[f64; 2]> = hand
             .fingers
             .iter()
@@ -1011,11 +1037,42 @@ fn contacts_and_verdicts_equal_mujocos() {
             "start": out.fingers.iter().map(|f| f.q).collect::<Vec<_>>(),
             "torques": torques,
             "object": {
-                "shape": shape, "centre": o.centre, "axes": o.axes,
+                "shape": shape, "centre": centre, "axes": axes,
                 "radius": radius, "half_length": half_length, "half": half,
             },
             "seconds": 8.0,
         });
+        let mut input = input;
+        // Every finger ends in phase 2; on the free grasp MuJoCo runs that law itself.
+        let control: Vec<serde_json::Value> = hand
+            .fingers
+            .iter()
+            .zip(&out.trajectories)
+            .map(|(f, tr)| {
+                assert_eq!(
+                    tr.final_state.phase,
+                    asmplan::gripper::control::Phase::Distal
+                );
+                let (c, finger) = (&f.setup.control, &f.setup.finger);
+                assert_eq!(c.law, asmplan::gripper::config::Law::Impedance);
+                serde_json::json!({
+                    "kp": c.kp, "kv": c.kv, "target": c.targets[1],
+                    "pulleys": finger.pulleys, "spring": finger.spring,
+                    "pretension": finger.pretension, "limits": finger.limits,
+                    "limit_stiffness": finger.limit_stiffness,
+                    "limit_damping": finger.limit_damping,
+                })
+            })
+            .collect();
+        if hand.free {
+            input["control"] = serde_json::json!(control);
+            // MuJoCo's soft contacts let the held cylinder creep 1 mm before it rests.
+            input["seconds"] = serde_json::json!(16.0);
+            input["palm"] = serde_json::json!(true);
+            input["free"] = serde_json::json!({
+                "mass": hand.body.mass, "inertia": hand.body.inertia,
+            });
+        }
         let theirs: MujocoRest =
             serde_json::from_value(crate::harness::python_json("mujoco_contact.py", &input))
                 .unwrap();
@@ -1063,18 +1120,47 @@ fn contacts_and_verdicts_equal_mujocos() {
                 }
             }
         }
+        // The palm: the same total push, and the object held where asmplan's is.
+        let ours_palm: f64 = out.palm.iter().map(|c| c.force).sum();
+        let their_palm: f64 = theirs.palm.iter().map(|c| c.force).sum();
+        table += &format!("\npalm: {ours_palm:.3}/{their_palm:.3} N (asmplan/MuJoCo)");
+        if hand.free {
+            assert!(
+                (0.2..5.0).contains(&(their_palm / ours_palm)),
+                "{name}: the palm's push{table}"
+            );
+            let moved = (0..3)
+                .map(|k| (theirs.centre[k] - centre[k]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            assert!(
+                moved < 3e-3,
+                "{name}: MuJoCo's object moved {moved} m{table}"
+            );
+        } else {
+            assert!(
+                theirs.palm.is_empty() && out.palm.is_empty(),
+                "{name}{table}"
+            );
+        }
+        let palm = theirs
+            .palm
+            .iter()
+            .map(|c| (c.point, [0.0, 0.0, 1.0], c.force));
         let contacts: Vec<Contact<3>> = theirs
             .contacts
             .iter()
-            .filter(|c| c.force > 0.0)
-            .map(|c| Contact {
-                point: c.point,
-                normal: c.normal,
+            .map(|c| (c.point, c.normal, c.force))
+            .chain(palm)
+            .filter(|c| c.2 > 0.0)
+            .map(|(point, normal, force)| Contact {
+                point,
+                normal,
                 mu: hand.law.mu,
-                max_normal_force: c.force,
+                max_normal_force: force,
             })
             .collect();
-        let w = spatial_wrenches(&contacts, o.centre, hand.torque_length);
+        let w = spatial_wrenches(&contacts, theirs.centre, hand.torque_length);
         let m = hand.body.mass;
         let weight = [0, 1, 2, 3, 4, 5].map(|k| if k < 3 { m * hand.gravity[k] } else { 0.0 });
         let v = &out.verdict;
