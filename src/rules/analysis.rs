@@ -3,6 +3,8 @@
 //! (constants) and the part a join tests (variables), and the shared
 //! variables a join hashes on (CLIPS's analysis.c, reorder.c, rulebld.c).
 
+use std::rc::Rc;
+
 use super::ast::{Ce, Expr, Field, Pattern, PatternPart, RuleAst, TermKind};
 use super::error::{Echo, Result, RuleError};
 use super::facts::Templates;
@@ -279,6 +281,7 @@ pub fn analyse(
     templates: &mut Templates,
     builtin: fn(&str) -> Option<super::ast::Arity>,
     functions: &dyn Fn(&str) -> bool,
+    globals: &dyn Fn(&Templates, &str) -> Option<Rc<str>>,
     settings: Settings,
     rule: &RuleAst,
 ) -> Result<Vec<Disjunct>> {
@@ -306,6 +309,7 @@ pub fn analyse(
                 templates,
                 builtin,
                 functions,
+                globals,
                 settings,
                 strict: true,
                 what,
@@ -337,6 +341,7 @@ pub fn analyse(
             templates,
             builtin,
             functions,
+            globals,
             settings,
             strict: true,
             what,

@@ -10,7 +10,7 @@ use rustc_hash::FxHashMap;
 use super::ast::Expr;
 use super::constraints::Constraints;
 use super::error::{Result, RuleError};
-use super::modules::{split_name, Kind, Module};
+use super::modules::{split_name, visible_in, Kind, Module};
 use super::value::Value;
 
 #[derive(Clone, Debug)]
@@ -308,21 +308,19 @@ impl Templates {
                 let m = self.module(m)?;
                 self.by_name.get(&(m, Rc::from(n))).copied()
             }
-            (None, n) => self.visible(self.current, n, 0),
+            (None, n) => {
+                let key = |m: usize| (m, Rc::from(n));
+                let defines = |m: usize| self.by_name.contains_key(&key(m));
+                let m = visible_in(
+                    &self.modules,
+                    self.current,
+                    Some(Kind::Template),
+                    n,
+                    defines,
+                )?;
+                self.by_name.get(&key(m)).copied()
+            }
         }
-    }
-
-    fn visible(&self, module: usize, name: &str, depth: usize) -> Option<usize> {
-        if let Some(&id) = self.by_name.get(&(module, Rc::from(name))) {
-            return Some(id);
-        }
-        if depth > self.modules.len() {
-            return None;
-        }
-        self.modules[module]
-            .sources(Kind::Template, name)
-            .filter(|&m| self.modules[m].exports(Kind::Template, name))
-            .find_map(|m| self.visible(m, name, depth + 1))
     }
 
     pub fn module(&self, name: &str) -> Option<usize> {

@@ -4,7 +4,7 @@
 //! module that exports `?ALL` passes on what it imports too (CLIPS does; checked
 //! against CLIPS in tests/rules/probes/modules.clp).
 //!
-//! Only deftemplates are kept apart by module: deffunctions, defglobals and
+//! Deftemplates and defglobals are kept apart by module: deffunctions and
 //! defrules share one namespace, which is the same for every program that does
 //! not reuse a name in two modules (CLIPS's own examples do not).
 
@@ -30,8 +30,10 @@ pub struct Port {
 }
 
 impl Port {
-    fn allows(&self, kind: Kind, name: &str) -> bool {
-        self.kind.is_none_or(|k| k == kind)
+    /// Whether the port passes `name` of `kind`; a kind that cannot be named in
+    /// a port (None: deffacts, defrules) passes only through `?ALL`.
+    fn allows_kind(&self, kind: Option<Kind>, name: &str) -> bool {
+        self.kind.is_none_or(|k| Some(k) == kind)
             && self
                 .names
                 .as_ref()
@@ -57,16 +59,60 @@ impl Module {
     }
 
     pub fn exports(&self, kind: Kind, name: &str) -> bool {
-        self.exports.iter().any(|p| p.allows(kind, name))
+        self.exports_kind(Some(kind), name)
+    }
+
+    /// [`Module::exports`] for any construct kind (None: one no port can name).
+    pub fn exports_kind(&self, kind: Option<Kind>, name: &str) -> bool {
+        self.exports.iter().any(|p| p.allows_kind(kind, name))
     }
 
     /// The modules this one may take `name` from, in import order.
     pub fn sources<'a>(&'a self, kind: Kind, name: &'a str) -> impl Iterator<Item = usize> + 'a {
+        self.sources_kind(Some(kind), name)
+    }
+
+    /// [`Module::sources`] for any construct kind (None: one no port can name).
+    pub fn sources_kind<'a>(
+        &'a self,
+        kind: Option<Kind>,
+        name: &'a str,
+    ) -> impl Iterator<Item = usize> + 'a {
         self.imports
             .iter()
-            .filter(move |(_, p)| p.allows(kind, name))
+            .filter(move |(_, p)| p.allows_kind(kind, name))
             .map(|&(m, _)| m)
     }
+}
+
+/// The module whose construct `name` module `from` sees, where `defines(m)` says
+/// whether module m has its own: `from` itself, or a module it imports from that
+/// exports it, transitively, the first import first. `kind` is the construct's
+/// (None for one no port can name). Each module is looked into once, which
+/// bounds the walk on import cycles.
+pub fn visible_in(
+    modules: &[Module],
+    from: usize,
+    kind: Option<Kind>,
+    name: &str,
+    defines: impl Fn(usize) -> bool,
+) -> Option<usize> {
+    let mut seen = vec![false; modules.len()];
+    let mut pending = vec![from];
+    while let Some(module) = pending.pop() {
+        if std::mem::replace(&mut seen[module], true) {
+            continue;
+        }
+        if defines(module) {
+            return Some(module);
+        }
+        let sources: Vec<usize> = modules[module]
+            .sources_kind(kind, name)
+            .filter(|&m| modules[m].exports_kind(kind, name))
+            .collect();
+        pending.extend(sources.into_iter().rev());
+    }
+    None
 }
 
 /// `M::name` split into (Some(M), name); a plain name is (None, name).

@@ -85,6 +85,10 @@ pub struct Ctx<'a> {
     /// The arity of a built-in function; None for a name that is not one.
     pub builtin: fn(&str) -> Option<Arity>,
     pub functions: &'a dyn Fn(&str) -> bool,
+    /// The key of the defglobal a name means in the current module, its own or
+    /// an imported one (see [`crate::rules::engine`]'s `global_key`); None for a
+    /// name no visible defglobal has, which is then looked up by name when used.
+    pub globals: &'a dyn Fn(&Templates, &str) -> Option<Rc<str>>,
     /// How CLIPS's settings say to compile.
     pub settings: Settings,
     /// In a rule RHS, unbound variables are errors; at the top level they
@@ -115,6 +119,11 @@ fn syntax(pos: Pos, what: &str) -> RuleError {
     }
 }
 
+/// The key of the defglobal `name` means where it is read.
+fn global(ctx: &Ctx, name: &str) -> Rc<str> {
+    (ctx.globals)(ctx.templates, name).unwrap_or_else(|| Rc::from(name))
+}
+
 pub fn expr(ctx: &mut Ctx, scope: &mut Scope, form: &Sexp) -> Result<Expr> {
     match form {
         Sexp::Atom(atom, pos) => match atom {
@@ -141,7 +150,7 @@ pub fn expr(ctx: &mut Ctx, scope: &mut Scope, form: &Sexp) -> Result<Expr> {
                 .echo(Echo::Whole)),
                 None => Ok(Expr::TopLocal(scope.add(name), Rc::from(name.as_str()))),
             },
-            Atom::Global(name) => Ok(Expr::Global(Rc::from(name.as_str()))),
+            Atom::Global(name) => Ok(Expr::Global(global(ctx, name))),
             _ => Err(syntax(*pos, ctx.what)),
         },
         Sexp::List(items, pos) => {
@@ -277,7 +286,7 @@ fn call(ctx: &mut Ctx, scope: &mut Scope, name: &str, args: &[Sexp], pos: Pos) -
                 Some(Sexp::Atom(Atom::Var(n) | Atom::MultiVar(n), _)) => {
                     Target::Local(scope.find_or_add(n))
                 }
-                Some(Sexp::Atom(Atom::Global(g), _)) => Target::Global(Rc::from(g.as_str())),
+                Some(Sexp::Atom(Atom::Global(g), _)) => Target::Global(global(ctx, g)),
                 Some(other) => {
                     return Err(syntax(other.pos(), "bind function").echo(Echo::Token(other.pos())))
                 }
@@ -737,6 +746,7 @@ fn slot_default(
         templates: &mut templates,
         builtin: |_| Some(Arity::Own),
         functions,
+        globals: &|_, _| None,
         settings: Settings::default(),
         strict: true,
         what: "a default",

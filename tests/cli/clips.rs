@@ -620,6 +620,18 @@ fn constructs_are_deleted_and_listed_as_in_clips() {
     same_bytes(&dir, "undefine", batch, "");
 }
 
+/// Defglobals of one name in several modules, read, bound, reset and deleted
+/// apart, seen through imports, and found by `ppdefglobal` and `defglobal-module`.
+#[test]
+fn defglobals_of_one_name_in_several_modules_match_clips() {
+    if !have_clips() {
+        return;
+    }
+    let dir = probes(&["module-globals"]);
+    let batch = std::fs::read_to_string(dir.path("module-globals.clp")).expect("the probe");
+    same_bytes(&dir, "module-globals-run", &batch, "");
+}
+
 /// `undeftemplate` keeps a deftemplate that a fact, a pattern, a deffacts or an
 /// assert uses (and initial-fact while its deffacts exists), naming each with
 /// PRNTUTIL4, and frees the name of the rest. `set-reset-globals FALSE` keeps the

@@ -7,6 +7,7 @@ use super::functions::{logical_name, printed};
 use super::Engine;
 use crate::rules::ast::{Expr, Op, Query, QueryKind, Target};
 use crate::rules::error::{Result, RuleError, Unwound};
+use crate::rules::modules::split_name;
 use crate::rules::value::Value;
 
 /// The deepest nesting of evaluation: expressions within expressions, through
@@ -97,7 +98,8 @@ impl Engine {
             }
             Expr::TopLocal(s, name) => top_local(frame, *s, name),
             Expr::Global(g) => self.global_values.get(g).cloned().ok_or_else(|| {
-                RuleError::new("GLOBLDEF1", format!("Global variable ?*{g}* is unbound"))
+                let (_, name) = split_name(g);
+                RuleError::new("GLOBLDEF1", format!("Global variable ?*{name}* is unbound"))
             }),
             Expr::Call(call) => {
                 if let Some(op) = call.op {

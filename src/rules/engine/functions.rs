@@ -11,6 +11,7 @@ use crate::rules::agenda::Strategy;
 pub use crate::rules::ast::Arity;
 use crate::rules::clib_rand::ClibRand;
 use crate::rules::error::{Result, RuleError, Unwound};
+use crate::rules::modules::split_name;
 use crate::rules::router::read_token;
 use crate::rules::value::{format_e, format_g, Value};
 use std::cmp::Ordering::{Equal, Greater, Less};
@@ -1681,7 +1682,7 @@ pub const BUILTINS: &[Builtin] = &[
                 for g in e.construct_names_in("defglobal", m) {
                     let value = e
                         .global_values
-                        .get(&g)
+                        .get(&super::modules::global_key(&e.templates, m, &g))
                         .map_or(String::new(), |v| v.written().to_string());
                     text.push_str(&format!("{indent}?*{g}* = {value}\n"));
                 }
@@ -1819,21 +1820,24 @@ pub const BUILTINS: &[Builtin] = &[
         },
     },
     Builtin {
-        names: &["deftemplate-module", "deffacts-module"],
+        names: &[
+            "deftemplate-module",
+            "deffacts-module",
+            "defglobal-module",
+            "deffunction-module",
+            "defgeneric-module",
+            "defrule-module",
+        ],
         arity: Arity::Exactly(1),
         call: |e, name, a| {
             let kind = name.trim_end_matches("-module");
             let construct = text(name, &a[0])?;
-            let module = match kind {
-                // A deftemplate the current module sees, its own or imported.
-                "deftemplate" => e
-                    .templates
-                    .get(&construct)
-                    .map(|t| e.templates.list[t].module),
-                _ => {
-                    let (module, bare) = e.owner_of(&construct);
-                    module.filter(|&m| e.construct_names_in(kind, m).iter().any(|n| &**n == bare))
-                }
+            // A bare name is the construct the current module sees, its own or
+            // imported, and gives its owner; `M::name` gives M when M sees it, as
+            // CLIPS does, wherever it is defined.
+            let module = match (split_name(&construct).0, e.owner_of(&construct)) {
+                (Some(_), (m, bare)) => m.filter(|&m| e.visible_owner(kind, m, bare).is_some()),
+                (None, (_, bare)) => e.visible_owner(kind, e.templates.current, bare),
             };
             match module {
                 Some(m) => Ok(e.module_symbol(m)),

@@ -34,6 +34,7 @@ use crate::rules::parser::{self, Ctx, Scope, Settings};
 use crate::rules::router::Router;
 pub use crate::rules::router::{BufferIo, Io};
 use crate::rules::value::Value;
+use modules::{global_key, visible_global};
 
 /// Limits on a run, so that no program loops forever.
 #[derive(Clone, Debug)]
@@ -586,10 +587,12 @@ impl Engine {
     fn define_rule(&mut self, form: &[Sexp], pos: crate::rules::error::Pos) -> Result<()> {
         let ast = parser::defrule(&mut self.templates, form, pos)?;
         let functions = self.function_names();
+        let globals = &self.globals;
         let disjuncts = analysis::analyse(
             &mut self.templates,
             functions::builtin_arity,
             &|n| functions.iter().any(|f| &**f == n),
+            &|t, n| visible_global(globals, t, n),
             self.settings,
             &ast,
         )?;
@@ -601,6 +604,7 @@ impl Engine {
                     templates: &mut self.templates,
                     builtin: |_| Some(crate::rules::ast::Arity::Own),
                     functions: &|_| true,
+                    globals: &|t, n| visible_global(&self.globals, t, n),
                     settings: Settings::default(),
                     strict: false,
                     what: "a salience",
@@ -866,10 +870,12 @@ impl Engine {
     ) -> Result<T> {
         let functions = self.function_names();
         let known = |n: &str| functions.iter().any(|f| &**f == n);
+        let globals = &self.globals;
         let mut ctx = Ctx {
             templates: &mut self.templates,
             builtin: functions::builtin_arity,
             functions: &known,
+            globals: &|t, n| visible_global(globals, t, n),
             settings: self.settings,
             strict,
             what,
@@ -990,8 +996,8 @@ impl Engine {
     /// The names `list-defrules` and its siblings print: the constructs of `kind`
     /// (`defrule`, `deftemplate`, `deffacts`, `defglobal`, `deffunction`,
     /// `defmodule`) of the current module, in definition order, as CLIPS lists them.
-    /// Defglobals and deffunctions share one namespace here (see the README), so all
-    /// of them are listed.
+    /// Deffunctions share one namespace here (see the README), but each is listed
+    /// in the module that defined it.
     pub(crate) fn construct_names(&self, kind: &str) -> Vec<Rc<str>> {
         self.construct_names_in(kind, self.templates.current)
     }
@@ -1096,9 +1102,10 @@ impl Engine {
         } else {
             Vec::new()
         };
-        for (name, e, _) in globals {
+        for (name, e, module) in globals {
             let v = self.eval(&e, &mut Vec::new())?;
-            self.global_values.insert(name, v);
+            self.global_values
+                .insert(global_key(&self.templates, module, &name), v);
         }
         // CLIPS 6.30 primes the joins of rules without patterns first (its
         // right-prime joins), then those of rules that begin with `not`
@@ -1709,12 +1716,14 @@ impl Engine {
                     }
                     let v = self.eval(&e, &mut Vec::new())?;
                     let name: Rc<str> = Rc::from(name.as_str());
-                    self.global_values.insert(name.clone(), v);
+                    let module = self.templates.current;
+                    self.global_values
+                        .insert(global_key(&self.templates, module, &name), v);
                     let before = self.globals.len();
-                    self.globals.retain(|(n, _, _)| *n != name);
-                    let redefining = self.globals.len() < before;
                     self.globals
-                        .push((name.clone(), e, self.templates.current));
+                        .retain(|(n, _, m)| *n != name || *m != module);
+                    let redefining = self.globals.len() < before;
+                    self.globals.push((name.clone(), e, module));
                     let module = self.templates.modules[self.templates.current].name.clone();
                     let value = crate::rules::pretty::flat(&items[i + 2]);
                     self.pretty.insert(
@@ -1751,14 +1760,10 @@ impl Engine {
 
     /// `ppdefrule` and its siblings: the construct as CLIPS prints it.
     pub(crate) fn print_construct(&mut self, kind: &str, name: &str) -> Result<()> {
-        let (module, bare) = self.owner_of(name);
-        // A deftemplate may be imported: it is its own module's.
-        let module = match (kind, split_name(name).0) {
-            ("deftemplate", None) => self
-                .templates
-                .get(bare)
-                .map(|t| self.templates.list[t].module),
-            _ => module,
+        // `M::name` is M's own; a bare name may be imported, and is its own module's.
+        let (module, bare) = match self.owner_of(name) {
+            (module, bare) if split_name(name).0.is_some() => (module, bare),
+            (_, bare) => (self.visible_owner(kind, self.templates.current, bare), bare),
         };
         let found = module.and_then(|m| {
             let defined = self

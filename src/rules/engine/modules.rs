@@ -2,9 +2,13 @@
 //! with their `(watch focus)` trace, and `defmodule`. The stack itself is
 //! [`crate::rules::focus::FocusStack`].
 
+use std::rc::Rc;
+
+use crate::rules::ast::Expr;
 use crate::rules::error::{Echo, Phase, Pos, Result, RuleError};
+use crate::rules::facts::Templates;
 use crate::rules::lexer::Sexp;
-use crate::rules::modules::{parse_defmodule, split_name};
+use crate::rules::modules::{parse_defmodule, split_name, visible_in, Kind};
 use crate::rules::value::Value;
 
 use super::Engine;
@@ -26,6 +30,22 @@ impl Engine {
             (None, bare) => (Some(self.templates.current), bare),
             (Some(m), bare) => (self.templates.module(m), bare),
         }
+    }
+
+    /// The module whose construct `name` of `kind` module `from` sees: its own,
+    /// or one it imports ([`visible_in`]).
+    pub(crate) fn visible_owner(&self, kind: &str, from: usize, name: &str) -> Option<usize> {
+        let port_kind = match kind {
+            "deftemplate" => Some(Kind::Template),
+            "defglobal" => Some(Kind::Global),
+            "deffunction" | "defgeneric" => Some(Kind::Function),
+            _ => None,
+        };
+        visible_in(&self.templates.modules, from, port_kind, name, |m| {
+            self.construct_names_in(kind, m)
+                .iter()
+                .any(|n| &**n == name)
+        })
     }
 
     /// Under `(watch focus)`: `==> Focus A from B`, `<== Focus A to B`, or the
@@ -130,4 +150,32 @@ impl Engine {
         }
         Ok(())
     }
+}
+
+/// The key a module's defglobal `name` is kept under: the name itself in MAIN, and
+/// `M::name` in module M, so that two modules' globals of one name are apart while
+/// a program of one module keys them as it names them.
+pub(crate) fn global_key(templates: &Templates, module: usize, name: &str) -> Rc<str> {
+    match module {
+        0 => Rc::from(name),
+        m => Rc::from(format!("{}::{name}", templates.modules[m].name)),
+    }
+}
+
+/// The key of the defglobal `name` means in the current module: its own, or one
+/// it imports ([`visible_in`]).
+pub(crate) fn visible_global(
+    globals: &[(Rc<str>, Expr, usize)],
+    templates: &Templates,
+    name: &str,
+) -> Option<Rc<str>> {
+    let defines = |module: usize| globals.iter().any(|(n, _, m)| *m == module && &**n == name);
+    let module = visible_in(
+        &templates.modules,
+        templates.current,
+        Some(Kind::Global),
+        name,
+        defines,
+    )?;
+    Some(global_key(templates, module, name))
 }

@@ -118,11 +118,12 @@ impl Engine {
         let mut kept = Vec::new();
         let mut removed = FxHashSet::default();
         for n in names {
-            if used.contains(&n) {
+            let key = super::modules::global_key(&self.templates, module, &n);
+            if used.contains(&key) {
                 kept.push(n);
                 continue;
             }
-            self.global_values.remove(&n);
+            self.global_values.remove(&key);
             self.forget_pretty("defglobal", &n);
             removed.insert(n);
         }
