@@ -212,8 +212,8 @@ impl Printer {
                 }
             }
             // Without `=>` CLIPS has already begun the next line when it meets
-            // the closing parenthesis.
-            if !actions {
+            // the closing parenthesis, unless nothing followed the name.
+            if !actions && !rest.is_empty() {
                 self.newline(STEP);
             }
         } else {

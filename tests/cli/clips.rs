@@ -620,6 +620,33 @@ fn constructs_are_deleted_and_listed_as_in_clips() {
     same_bytes(&dir, "undefine", batch, "");
 }
 
+/// `eval` refuses a variable it cannot reach before running anything, but lets
+/// `bind` make one; `build` of text that opens with no construct builds nothing and
+/// says nothing; a defrule with nothing after its name echoes on one line; and
+/// `str-compare` takes a length.
+#[test]
+fn eval_build_and_str_compare_of_odd_arguments_match_clips() {
+    if !have_clips() {
+        return;
+    }
+    let dir = probes(&[]);
+    let batch = r#"(printout t (eval "(bind ?x 1)") crlf)
+(eval "?x")
+(eval "(+ 1 ?y)")
+(printout t (eval "(do-for-all-facts ((?f initial-fact)) TRUE (printout t ?f crlf))") crlf)
+(printout t (build "(+ 3 4)") (build deftemplate) (build "defrule foo =>)") crlf)
+(build "(defrule blah)")
+(build "(defrule blah2 \"comment\")")
+(build "(defrule blah3 (declare (salience 1)))")
+(printout t (str-compare "abc" "abd" 2) " " (str-compare "abc" "abd") " "
+  (str-compare "b" "a" 5) " " (str-compare "abcz" "abd" 3) " " (str-compare "ab" "ac" -1) crlf)
+(str-compare "a" "b" c)
+(str-compare "a" "b" 1 2)
+(exit)
+"#;
+    same_bytes(&dir, "odd-arguments", batch, "");
+}
+
 /// Defglobals of one name in several modules, read, bound, reset and deleted
 /// apart, seen through imports, and found by `ppdefglobal` and `defglobal-module`.
 #[test]

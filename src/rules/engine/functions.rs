@@ -569,15 +569,22 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["str-compare"],
-        arity: Arity::Exactly(2),
+        arity: Arity::Between(2, 3),
         call: |_e, name, a| {
-            Ok({
-                Value::Int(match text(name, &a[0])?.cmp(&text(name, &a[1])?) {
-                    Less => -1,
-                    Equal => 0,
-                    Greater => 1,
-                })
-            })
+            let (x, y) = (text(name, &a[0])?, text(name, &a[1])?);
+            // A third argument compares at most that many bytes, as strncmp does
+            // (a negative one, cast to C's size_t, is no limit).
+            let limit = match a.get(2) {
+                None => usize::MAX,
+                Some(Value::Int(n)) => usize::try_from(*n).unwrap_or(usize::MAX),
+                Some(_) => return Err(expected(name, 3, "integer")),
+            };
+            let cut = |s: &str| s.as_bytes()[..s.len().min(limit)].to_vec();
+            Ok(Value::Int(match cut(&x).cmp(&cut(&y)) {
+                Less => -1,
+                Equal => 0,
+                Greater => 1,
+            }))
         },
     },
     Builtin {
@@ -1583,7 +1590,7 @@ pub const BUILTINS: &[Builtin] = &[
             let text = text(name, &a[0])?;
             let mut reader = crate::rules::lexer::Reader::new(&text);
             match reader.next_form()? {
-                Some(form) => e.eval_top(&form),
+                Some(form) => e.eval_text(&form),
                 None => Err(RuleError::new("", "eval: an empty expression")),
             }
         },
@@ -1595,6 +1602,16 @@ pub const BUILTINS: &[Builtin] = &[
             let text = text(name, &a[0])?;
             // No construct is added while the network is being walked.
             if e.matching {
+                return Ok(Value::bool(false));
+            }
+            // Text that does not open with a construct builds nothing, silently.
+            let opens_construct = crate::rules::lexer::Reader::new(&text)
+                .next_form()
+                .ok()
+                .flatten()
+                .and_then(|form| form.head().map(|h| h.starts_with("def")))
+                .unwrap_or(false);
+            if !opens_construct {
                 return Ok(Value::bool(false));
             }
             e.load_text(&text, false)?;

@@ -1578,6 +1578,26 @@ impl Engine {
         v
     }
 
+    /// `eval` of one form: a command read as a rule's action is, so that a
+    /// variable it uses unbound is refused before anything runs, with CLIPS's
+    /// message (`bind` may still make one).
+    pub(crate) fn eval_text(&mut self, form: &Sexp) -> Result<Value> {
+        let mut scope = Scope::default();
+        let e = match self.with_ctx(true, "eval", |ctx| parser::expr(ctx, &mut scope, form)) {
+            Err(err) if err.id == "PRCCODE3" => {
+                return Err(RuleError::new(
+                    "STRNGFUN2",
+                    "Some variables could not be accessed by the eval function.",
+                ))
+            }
+            other => other.map_err(RuleError::parsing)?,
+        };
+        let mut frame = vec![Value::Void; scope.names.len()];
+        let v = self.eval(&e, &mut frame);
+        self.returning = None;
+        v
+    }
+
     fn construct(&mut self, form: &Sexp) -> Result<()> {
         let items = form.list().expect("a list");
         let pos = form.pos();
