@@ -10,7 +10,7 @@
 
 use std::rc::Rc;
 
-use super::error::{Pos, Result, RuleError};
+use super::error::{Echo, Pos, Result, RuleError};
 use super::lexer::Sexp;
 
 /// The kind of construct an export or import names; None in a [`Port`] is `?ALL`.
@@ -123,13 +123,30 @@ pub fn split_name(name: &str) -> (Option<&str>, &str) {
     }
 }
 
+impl Kind {
+    pub fn construct(self) -> &'static str {
+        match self {
+            Kind::Template => "deftemplate",
+            Kind::Global => "defglobal",
+            Kind::Function => "deffunction",
+        }
+    }
+}
+
 /// Parse `(defmodule NAME ["comment"] (export ...) (import M ...) ...)`, given
-/// a lookup of the modules defined so far (a module imports only from those).
+/// the modules defined so far (a module imports only from those) and whether
+/// module m has a construct of a kind and name (its own or one it imports).
+///
+/// An import must take something, as CLIPS checks when it reads it: the module
+/// must export something, an import of a kind's `?ALL` needs an export of that
+/// kind, and a named construct must be defined there already and exported.
 pub fn parse_defmodule(
     items: &[Sexp],
     pos: Pos,
-    find: &dyn Fn(&str) -> Option<usize>,
+    modules: &[Module],
+    defined: &dyn Fn(usize, Kind, &str) -> bool,
 ) -> Result<Module> {
+    let find = |name: &str| modules.iter().position(|m| &*m.name == name);
     let bad = |pos: Pos, what: &str| {
         RuleError::at(pos, "MODULPSR1", format!("Syntax Error: defmodule {what}"))
     };
@@ -166,6 +183,14 @@ pub fn parse_defmodule(
                         format!("Unable to find defmodule {m} to import from"),
                     )
                 })?;
+                if modules[id].exports.is_empty() {
+                    return Err(RuleError::at(
+                        list[1].pos(),
+                        "MODULPSR1",
+                        format!("Module {m} does not export any constructs."),
+                    )
+                    .echo(Echo::Token(list[1].pos())));
+                }
                 (&list[2..], Some(id))
             }
             _ => {
@@ -178,6 +203,31 @@ pub fn parse_defmodule(
         let port = parse_port(rest, item.pos())?;
         // `?NONE` names nothing.
         let Some(port) = port else { continue };
+        if let (Some(m), Some(kind)) = (from, port.kind) {
+            let source = &modules[m];
+            let refuse = |what: String| {
+                let text = format!("Module {} does not export {what}.", source.name);
+                Err(RuleError::at(item.pos(), "MODULPSR1", text).echo(Echo::Through(item.pos())))
+            };
+            match &port.names {
+                None if !source
+                    .exports
+                    .iter()
+                    .any(|p| p.kind.is_none_or(|k| k == kind)) =>
+                {
+                    return refuse(format!("any {} constructs", kind.construct()));
+                }
+                None => {}
+                Some(names) => {
+                    if let Some(n) = names
+                        .iter()
+                        .find(|n| !defined(m, kind, n) || !source.exports(kind, n))
+                    {
+                        return refuse(format!("the {} {n}", kind.construct()));
+                    }
+                }
+            }
+        }
         match from {
             None => module.exports.push(port),
             Some(m) => module.imports.push((m, port)),
@@ -240,7 +290,7 @@ mod tests {
     fn define(t: &mut Templates, text: &str) -> Result<()> {
         let form = read_all(text)?.remove(0);
         let items = form.list().expect("a list").to_vec();
-        let m = parse_defmodule(&items, form.pos(), &|n| t.module(n))?;
+        let m = parse_defmodule(&items, form.pos(), &t.modules, &|_, _, _| true)?;
         t.modules.push(m);
         t.current = t.modules.len() - 1;
         Ok(())

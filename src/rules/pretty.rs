@@ -143,7 +143,21 @@ impl Printer {
         self.token("(", Some(*pos));
         self.token(kind, items.first().map(Sexp::pos));
         let mut rest = items.get(1..).unwrap_or_default();
-        if kind == "defglobal" || kind == "defmodule" {
+        // A defmodule's name and comment on the first line, a port on each next.
+        if kind == "defmodule" {
+            for (k, item) in rest.iter().enumerate() {
+                let comment = matches!(item, Sexp::Atom(Atom::Value(Value::Str(_)), _));
+                if k == 0 || (k == 1 && comment) {
+                    self.raw(" ");
+                } else {
+                    self.newline(STEP);
+                }
+                self.flat(item);
+            }
+            self.token(")", None);
+            return;
+        }
+        if kind == "defglobal" {
             for item in rest {
                 self.raw(" ");
                 self.flat(item);

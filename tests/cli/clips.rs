@@ -183,6 +183,16 @@ fn sudoku_4x4_p17() {
     sudoku("grid4x4-p17");
 }
 
+/// A probe that is a batch file itself, commands and all, run as CLIPS runs it.
+fn run_probe_as_batch(name: &str) {
+    if !have_clips() {
+        return;
+    }
+    let dir = probes(&[name]);
+    let batch = std::fs::read_to_string(dir.path(&format!("{name}.clp"))).expect("the probe");
+    same_bytes(&dir, &format!("{name}-run"), &batch, "");
+}
+
 /// A fresh folder holding the named probes of tests/rules/probes.
 fn probes(names: &[&str]) -> Dir {
     let dir = Dir::new();
@@ -647,16 +657,18 @@ fn eval_build_and_str_compare_of_odd_arguments_match_clips() {
     same_bytes(&dir, "odd-arguments", batch, "");
 }
 
+/// defmodule's checks: an import must take something the other module exports,
+/// a defmodule's name takes no module, and ppdefmodule prints what was defined.
+#[test]
+fn defmodule_checks_and_ppdefmodule_match_clips() {
+    run_probe_as_batch("defmodule-checks");
+}
+
 /// Defglobals of one name in several modules, read, bound, reset and deleted
 /// apart, seen through imports, and found by `ppdefglobal` and `defglobal-module`.
 #[test]
 fn defglobals_of_one_name_in_several_modules_match_clips() {
-    if !have_clips() {
-        return;
-    }
-    let dir = probes(&["module-globals"]);
-    let batch = std::fs::read_to_string(dir.path("module-globals.clp")).expect("the probe");
-    same_bytes(&dir, "module-globals-run", &batch, "");
+    run_probe_as_batch("module-globals");
 }
 
 /// `undeftemplate` keeps a deftemplate that a fact, a pattern, a deffacts or an

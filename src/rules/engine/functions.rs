@@ -1625,6 +1625,7 @@ pub const BUILTINS: &[Builtin] = &[
             "ppdeffacts",
             "ppdefglobal",
             "ppdeffunction",
+            "ppdefmodule",
         ],
         arity: Arity::Exactly(1),
         call: |e, name, a| {

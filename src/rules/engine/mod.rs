@@ -1624,15 +1624,33 @@ impl Engine {
             } else {
                 head
             };
-            let echo = items.get(1).map_or(crate::rules::error::Echo::Whole, |f| {
-                crate::rules::error::Echo::Token(f.pos())
-            });
+            // CLIPS has laid out a space after the keyword, then read the bad token.
+            let echo = match items.get(1) {
+                Some(f) => Echo::Token(f.pos()),
+                None => Echo::TokenClose(items[0].pos()),
+            };
             return Err(RuleError::at(
                 pos,
                 "CSTRCPSR2",
                 format!("Missing name for {kind} construct"),
             )
             .echo(echo));
+        }
+        // A defmodule's name takes no module; another's `M::name` needs both parts.
+        if let (Some(m), bare) = split_name(&name) {
+            let part = match head {
+                "defmodule" => Some("module specifier"),
+                _ if m.is_empty() || bare.is_empty() => Some("construct name"),
+                _ => None,
+            };
+            if let Some(part) = part {
+                return Err(RuleError::at(
+                    items[1].pos(),
+                    "PRNTUTIL2",
+                    format!("Syntax Error:  Check appropriate syntax for {part}."),
+                )
+                .echo(Echo::Token(items[1].pos())));
+            }
         }
         // `M::name` defines the construct in M, which becomes the current module.
         let (module, bare) = split_name(&name);
@@ -1781,7 +1799,9 @@ impl Engine {
     /// `ppdefrule` and its siblings: the construct as CLIPS prints it.
     pub(crate) fn print_construct(&mut self, kind: &str, name: &str) -> Result<()> {
         // `M::name` is M's own; a bare name may be imported, and is its own module's.
+        // A defmodule is in no module and takes no qualifier.
         let (module, bare) = match self.owner_of(name) {
+            _ if kind == "defmodule" => (split_name(name).0.is_none().then_some(0), name),
             (module, bare) if split_name(name).0.is_some() => (module, bare),
             (_, bare) => (self.visible_owner(kind, self.templates.current, bare), bare),
         };
@@ -1800,6 +1820,8 @@ impl Engine {
                 self.router.io.write("wdisplay", &text);
                 Ok(())
             }
+            // The MAIN that CLIPS makes itself has no text, and prints none.
+            None if kind == "defmodule" && name == "MAIN" => Ok(()),
             _ => Err(RuleError::new(
                 "PRNTUTIL1",
                 format!("Unable to find {kind} {name}."),
@@ -1998,7 +2020,7 @@ pub(crate) fn unreadable(function: &str, path: &str, why: &std::io::Error) -> Ru
 
 /// The key of a construct's pretty-printed text: two modules may each have a
 /// construct of one name.
-fn pretty_key(kind: &str, module: usize, name: &str) -> String {
+pub(crate) fn pretty_key(kind: &str, module: usize, name: &str) -> String {
     format!("{kind} {module} {name}")
 }
 

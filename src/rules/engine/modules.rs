@@ -123,13 +123,18 @@ impl Engine {
     /// `(defmodule ...)`: MAIN may be given its exports once (CLIPS warns that it
     /// redefines it); any other name is new. The module becomes the current one.
     pub(crate) fn define_module(&mut self, items: &[Sexp], pos: Pos) -> Result<()> {
-        let templates = &self.templates;
-        let module = parse_defmodule(items, pos, &|n| templates.module(n))?;
+        // Module m has the construct when it sees it: its own or one it imports,
+        // which an export passes on.
+        let defined = |m: usize, kind: Kind, name: &str| {
+            self.visible_owner(kind.construct(), m, name).is_some()
+        };
+        let module = parse_defmodule(items, pos, &self.templates.modules, &defined)?;
         match self.templates.module(&module.name) {
             Some(0) => {
                 self.echo_construct("defmodule", "MAIN", true, "");
                 self.templates.modules[0] = module;
                 self.templates.current = 0;
+                self.keep_module_text(items, pos, "MAIN");
             }
             Some(_) => {
                 return Err(RuleError::at(
@@ -146,9 +151,18 @@ impl Engine {
                 self.templates.modules.push(module);
                 self.templates.current = self.templates.modules.len() - 1;
                 self.echo_definition("defmodule", &name);
+                self.keep_module_text(items, pos, &name);
             }
         }
         Ok(())
+    }
+
+    /// A defmodule's text for `ppdefmodule`. Modules are in no module: it is kept
+    /// under MAIN's index.
+    fn keep_module_text(&mut self, items: &[Sexp], pos: Pos, name: &str) {
+        let text = crate::rules::pretty::construct(&Sexp::List(items.to_vec(), pos), "");
+        self.pretty
+            .insert(super::pretty_key("defmodule", 0, name), text);
     }
 }
 
