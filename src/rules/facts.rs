@@ -308,19 +308,51 @@ impl Templates {
                 let m = self.module(m)?;
                 self.by_name.get(&(m, Rc::from(n))).copied()
             }
-            (None, n) => {
-                let key = |m: usize| (m, Rc::from(n));
-                let defines = |m: usize| self.by_name.contains_key(&key(m));
-                let m = visible_in(
-                    &self.modules,
-                    self.current,
-                    Some(Kind::Template),
-                    n,
-                    defines,
-                )?;
-                self.by_name.get(&key(m)).copied()
-            }
+            (None, n) => self.visible_from(self.current, n),
         }
+    }
+
+    /// The template `name` means in module `from`: its own, or one it imports.
+    fn visible_from(&self, from: usize, name: &str) -> Option<usize> {
+        let key = |m: usize| (m, Rc::from(name));
+        let defines = |m: usize| self.by_name.contains_key(&key(m));
+        let m = visible_in(&self.modules, from, Some(Kind::Template), name, defines)?;
+        self.by_name.get(&key(m)).copied()
+    }
+
+    /// Whether a deftemplate `name` in `module` would clash with another of that
+    /// name, CLIPS's import/export conflict: `module` sees one it imports, or a
+    /// module that would see this one through its imports already sees another.
+    pub fn conflicts(&self, module: usize, name: &str) -> bool {
+        let other = |from: usize| {
+            self.visible_from(from, name)
+                .is_some_and(|id| self.list[id].module != module)
+        };
+        other(module)
+            || (0..self.modules.len()).filter(|&x| x != module).any(|x| {
+                let reaches = |m: usize| m == module;
+                visible_in(&self.modules, x, Some(Kind::Template), name, reaches).is_some()
+                    && other(x)
+            })
+    }
+
+    /// A deftemplate that a new module's imports would bring in twice, two of one
+    /// name from different modules (CLIPS's import/export conflict); the first
+    /// such in definition order.
+    pub fn import_conflict(&self, module: &Module) -> Option<Rc<str>> {
+        let mut seen = rustc_hash::FxHashSet::default();
+        self.list
+            .iter()
+            .filter(|t| self.by_name.contains_key(&(t.module, t.name.clone())))
+            .map(|t| t.name.clone())
+            .filter(|n| seen.insert(n.clone()))
+            .find(|n| {
+                let mut ids = module
+                    .sources(Kind::Template, n)
+                    .filter(|&m| self.modules[m].exports(Kind::Template, n))
+                    .filter_map(|m| self.visible_from(m, n));
+                ids.next().is_some_and(|first| ids.any(|id| id != first))
+            })
     }
 
     pub fn module(&self, name: &str) -> Option<usize> {
@@ -346,6 +378,12 @@ impl Templates {
                 (Some(_), _) => Err(RuleError::new(
                     "MODULDEF1",
                     "Illegal use of the module specifier.",
+                )),
+                (None, bare) if self.conflicts(self.current, bare) => Err(RuleError::new(
+                    "CSTRCPSR3",
+                    format!(
+                        "Cannot define implied deftemplate {bare} because of an import/export conflict."
+                    ),
                 )),
                 (None, bare) => Ok(self.add(Template::implied(bare))),
             },

@@ -165,23 +165,34 @@ pub fn parse_defmodule(
     ) {
         at += 1;
     }
+    let syntax = |pos: Pos, what: &str| {
+        RuleError::at(
+            pos,
+            "PRNTUTIL2",
+            format!("Syntax Error:  Check appropriate syntax for {what}."),
+        )
+    };
     for item in &items[at..] {
         let list = item
             .list()
-            .ok_or_else(|| bad(item.pos(), "expects (export ...) or (import MODULE ...)"))?;
+            .ok_or_else(|| syntax(item.pos(), "defmodule").echo(Echo::Token(item.pos())))?;
         let (rest, from) = match item.head() {
             Some("export") => (&list[1..], None),
             Some("import") => {
-                let m = list
-                    .get(1)
-                    .and_then(Sexp::symbol)
-                    .ok_or_else(|| bad(item.pos(), "import needs a module name"))?;
+                let m = list.get(1).and_then(Sexp::symbol).ok_or_else(|| {
+                    let head = list[0].pos();
+                    syntax(head, "defmodule import specification").echo(Echo::TokenClose(head))
+                })?;
                 let id = find(m).ok_or_else(|| {
-                    RuleError::at(
-                        item.pos(),
-                        "MODULPSR1",
-                        format!("Unable to find defmodule {m} to import from"),
+                    // CLIPS prints this one without its blank line first.
+                    let mut e = RuleError::at(
+                        list[1].pos(),
+                        "PRNTUTIL1",
+                        format!("Unable to find defmodule {m}."),
                     )
+                    .echo(Echo::Token(list[1].pos()));
+                    e.phase = super::error::Phase::Counted;
+                    e
                 })?;
                 if modules[id].exports.is_empty() {
                     return Err(RuleError::at(

@@ -956,7 +956,13 @@ fn conditional(templates: &mut Templates, form: &Sexp, negated: bool) -> Result<
                 Ce::Not(Box::new(Ce::And(inner))),
             ]))))
         }
-        Some(name) => pattern(templates, name, &items[1..], form.pos()).map(Ce::Pattern),
+        Some(name) => pattern(templates, name, &items[1..], form.pos())
+            .map_err(|e| match e.id {
+                // Found at the pattern's first field, which CLIPS has just read.
+                "CSTRCPSR3" => e.echo(Echo::Token(items[0].pos())),
+                _ => e,
+            })
+            .map(Ce::Pattern),
         None => Err(syntax(
             form.pos(),
             "defrule (a pattern starts with a symbol)",

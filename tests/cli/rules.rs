@@ -210,7 +210,7 @@ fn bad_modules_and_logical_ces_name_the_place() {
     let cases = [
         (
             "(defmodule A (import B ?ALL))\n",
-            "1:14:",
+            "1:22:",
             "Unable to find defmodule B",
         ),
         (

@@ -1668,6 +1668,14 @@ impl Engine {
                 if self.checking_only {
                     return Ok(());
                 }
+                if self.templates.conflicts(self.templates.current, &name) {
+                    return Err(RuleError::at(
+                        items[1].pos(),
+                        "CSTRCPSR3",
+                        format!("Cannot define deftemplate {name} because of an import/export conflict."),
+                    )
+                    .echo(Echo::Token(items[1].pos())));
+                }
                 template.name = Rc::from(name.as_str());
                 if let Some(id) = self.templates.own(&template.name) {
                     if self.facts.values().any(|f| f.template == id)

@@ -129,6 +129,17 @@ impl Engine {
             self.visible_owner(kind.construct(), m, name).is_some()
         };
         let module = parse_defmodule(items, pos, &self.templates.modules, &defined)?;
+        if let Some(clash) = self.templates.import_conflict(&module) {
+            return Err(RuleError::at(
+                pos,
+                "CSTRCPSR3",
+                format!(
+                    "Cannot define defmodule {} because of an import/export conflict caused by the deftemplate {clash}.",
+                    module.name
+                ),
+            )
+            .echo(Echo::Whole));
+        }
         match self.templates.module(&module.name) {
             Some(0) => {
                 self.echo_construct("defmodule", "MAIN", true, "");

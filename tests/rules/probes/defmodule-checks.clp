@@ -1,7 +1,10 @@
 ; defmodule's checks as CLIPS reads it: an import must take something the other
 ; module exports (and a named construct must exist there), a defmodule's name takes
 ; no module, and a construct's M::name needs both parts; ppdefmodule prints a
-; module as it was defined (nothing for the MAIN CLIPS makes itself).
+; module as it was defined (nothing for the MAIN CLIPS makes itself). Two
+; deftemplates of one name may not meet through imports: not in a module's
+; imports, not by a definition a module already sees another of, and not by a
+; definition that would reach a module that sees another (implied ones too).
 (defmodule A)
 (defmodule B (import A ?ALL))
 (defmodule C (import A deftemplate ?ALL))
@@ -42,4 +45,33 @@
 (ppdefmodule MAIN)
 (defmodule MAIN (export ?ALL))
 (ppdefmodule MAIN)
+(clear)
+(defmodule A (export ?ALL))
+(deftemplate A::foo (slot x))
+(defmodule B (import A ?ALL))
+(deftemplate B::bar (slot y))
+(defmodule C (import A ?ALL))
+(deftemplate C::yak (slot z))
+(defrule C::good (foo (x 2)) (yak (z 4)) =>)
+(defrule A::bad1 (yak (z 4)) =>)
+(defrule A::bad2 (bar 3) =>)
+(defrule A::good (foo (x 2)) =>)
+(deftemplate B::foo)
+(clear)
+(defmodule A (export ?ALL))
+(deftemplate A::foo)
+(defmodule B (export ?ALL))
+(deftemplate B::foo)
+(defmodule C (import A ?ALL) (import B ?ALL))
+(defmodule D (import A ?ALL) (import B deftemplate ?NONE))
+(clear)
+(defmodule ROOT (export ?ALL))
+(deftemplate shared)
+(defmodule LEFT (import ROOT ?ALL) (export ?ALL))
+(defmodule RIGHT (import ROOT ?ALL) (export ?ALL))
+(defmodule BOTH (import LEFT ?ALL) (import RIGHT ?ALL))
+(defmodule E import)
+(defmodule E (import))
+(defmodule E (import NOWHERE))
+(list-defmodules)
 (exit)
