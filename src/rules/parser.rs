@@ -315,6 +315,16 @@ fn call(ctx: &mut Ctx, scope: &mut Scope, name: &str, args: &[Sexp], pos: Pos) -
                     .filter(|&t| !ctx.templates.list[t].implied),
                 _ => None,
             };
+            // A fact's index names a fact only at the top level: in a rule or a
+            // deffunction, the facts it would name are not known yet.
+            if ctx.strict && matches!(first, Sexp::Atom(Atom::Value(Value::Int(_)), _)) {
+                return Err(RuleError::at(
+                    first.pos(),
+                    "TMPLTFUN1",
+                    format!("Fact-indexes can only be used by {name} as a top level command."),
+                )
+                .echo(Echo::Token(first.pos())));
+            }
             let fact = expr(ctx, scope, first)?;
             let mut slots = Vec::new();
             for pair in &args[1..] {
@@ -505,6 +515,9 @@ pub fn fact_spec(ctx: &mut Ctx, scope: &mut Scope, form: &Sexp) -> Result<FactSp
                 let slot = template
                     .slot_named(slot_name)
                     .map_err(|e| e.or_at(pair.pos()))?;
+                if slots.iter().any(|&(s, _)| s == slot) {
+                    return Err(twice(parts[0].pos(), slot_name));
+                }
                 let single = !template.slots[slot].multi;
                 let values = exprs(ctx, scope, &parts[1..])?;
                 // CLIPS refuses, as it reads it, what cannot be one field.
@@ -611,11 +624,7 @@ pub fn deftemplate(
             .and_then(Sexp::symbol)
             .ok_or_else(|| syntax(item.pos(), "deftemplate slot"))?;
         if slots.iter().any(|s| &*s.name == slot_name) {
-            return Err(RuleError::at(
-                item.pos(),
-                "PRNTUTIL5",
-                format!("The slot {slot_name} has already been parsed"),
-            ));
+            return Err(twice(parts[1].pos(), slot_name));
         }
         let mut slot = SlotDef::new(slot_name, multi);
         let mut parsed = Parsed::default();
@@ -970,6 +979,16 @@ fn conditional(templates: &mut Templates, form: &Sexp, negated: bool) -> Result<
     }
 }
 
+/// A slot named twice in a deftemplate, a fact or a pattern, found at its name.
+fn twice(name_at: Pos, slot: &str) -> RuleError {
+    RuleError::at(
+        name_at,
+        "PRNTUTIL5",
+        format!("The slot {slot} has already been parsed."),
+    )
+    .echo(Echo::Token(name_at))
+}
+
 fn pattern(templates: &mut Templates, name: &str, rest: &[Sexp], pos: Pos) -> Result<Pattern> {
     match templates.get(name) {
         Some(id) if !templates.list[id].implied => {
@@ -986,6 +1005,10 @@ fn pattern(templates: &mut Templates, name: &str, rest: &[Sexp], pos: Pos) -> Re
                 let slot = template
                     .slot_named(slot_name)
                     .map_err(|e| e.or_at(item.pos()))?;
+                let seen = |p: &PatternPart| matches!(p, PatternPart::Single(s, _) | PatternPart::Multi(s, _) if *s == slot);
+                if parts.iter().any(seen) {
+                    return Err(twice(list[0].pos(), slot_name));
+                }
                 let fields = fields(&list[1..])?;
                 if template.slots[slot].multi {
                     parts.push(PatternPart::Multi(slot, fields));

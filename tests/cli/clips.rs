@@ -664,6 +664,12 @@ fn defmodule_checks_and_ppdefmodule_match_clips() {
     run_probe_as_batch("defmodule-checks");
 }
 
+/// A slot named twice, and a fact's index in a rule's or a deffunction's modify.
+#[test]
+fn slots_named_twice_and_fact_indexes_in_actions_match_clips() {
+    run_probe_as_batch("slot-twice");
+}
+
 /// Defglobals of one name in several modules, read, bound, reset and deleted
 /// apart, seen through imports, and found by `ppdefglobal` and `defglobal-module`.
 #[test]

@@ -1614,8 +1614,11 @@ pub const BUILTINS: &[Builtin] = &[
             if !opens_construct {
                 return Ok(Value::bool(false));
             }
+            // TRUE when the construct was defined: an error in it is printed, and
+            // the program goes on.
+            let errors = e.errors_reported;
             e.load_text(&text, false)?;
-            Ok(Value::bool(true))
+            Ok(Value::bool(e.errors_reported == errors))
         },
     },
     Builtin {

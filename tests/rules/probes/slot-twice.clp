@@ -1,0 +1,20 @@
+; A slot named twice in a deftemplate, a pattern, an assert or a deffacts is
+; PRNTUTIL5, found at the second name; a fact's index in modify or duplicate is
+; for the top level only (TMPLTFUN1, also in eval), and a build that failed is FALSE.
+(deftemplate foo (slot x) (slot y))
+(defrule bar (foo (x 3) (x 4) (y 3)) =>)
+(assert (foo (x 1) (x 2)))
+(deftemplate t2 (slot a) (slot a))
+(defrule r2 (foo (y ?y)) => (modify 1 (x 1) (x 2)))
+(deffacts d (foo (y 1) (y 2)))
+(clear)
+(deftemplate foo (slot x))
+(deffunction f () (modify 1 (x 2)))
+(defrule r2 (foo) => (duplicate 1 (x 1)))
+(clear)
+(deftemplate foo (slot x))
+(assert (foo (x 1)))
+(eval "(modify 1 (x 2))")
+(facts)
+(printout t (build "(deffunction g () (duplicate 1))") crlf)
+(exit)
