@@ -316,7 +316,7 @@ fn hand_text(g: &Gripper, out: &SpatialGrasp) -> String {
         let released = out
             .path
             .iter()
-            .find(|(t, _)| *t >= g.hand.release - 1e-12)
+            .find(|(t, _)| g.hand.object_moves_at(*t))
             .map(|(_, s)| s.position);
         if let Some(at) = released {
             let moved = (0..3)

@@ -260,7 +260,7 @@ impl SpatialHand {
     }
 
     /// Whether the object moves at time t: it is free and has been let go.
-    fn object_moves_at(&self, t: f64) -> bool {
+    pub fn object_moves_at(&self, t: f64) -> bool {
         self.free && t >= self.release - 1e-12
     }
 

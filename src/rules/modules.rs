@@ -124,6 +124,17 @@ pub fn split_name(name: &str) -> (Option<&str>, &str) {
 }
 
 impl Kind {
+    /// The kind a construct keyword may be exported as; None for one no port can
+    /// name (deffacts, defrules).
+    pub fn of(construct: &str) -> Option<Kind> {
+        match construct {
+            "deftemplate" => Some(Kind::Template),
+            "defglobal" => Some(Kind::Global),
+            "deffunction" | "defgeneric" => Some(Kind::Function),
+            _ => None,
+        }
+    }
+
     pub fn construct(self) -> &'static str {
         match self {
             Kind::Template => "deftemplate",

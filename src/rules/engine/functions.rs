@@ -579,8 +579,9 @@ pub const BUILTINS: &[Builtin] = &[
                 Some(Value::Int(n)) => usize::try_from(*n).unwrap_or(usize::MAX),
                 Some(_) => return Err(expected(name, 3, "integer")),
             };
-            let cut = |s: &str| s.as_bytes()[..s.len().min(limit)].to_vec();
-            Ok(Value::Int(match cut(&x).cmp(&cut(&y)) {
+            let (x, y) = (x.as_bytes(), y.as_bytes());
+            let (x, y) = (&x[..x.len().min(limit)], &y[..y.len().min(limit)]);
+            Ok(Value::Int(match x.cmp(y) {
                 Less => -1,
                 Equal => 0,
                 Greater => 1,

@@ -1566,12 +1566,22 @@ impl Engine {
 
     /// Evaluate a form at the top level (variables are not errors there).
     pub fn eval_top(&mut self, form: &Sexp) -> Result<Value> {
+        self.run_form(form, false, "a command", RuleError::parsing)
+    }
+
+    /// Reads one form (`strict`: as a rule's action is read, each variable bound
+    /// before use) and runs it; a reading error goes through `refused` first.
+    fn run_form(
+        &mut self,
+        form: &Sexp,
+        strict: bool,
+        what: &str,
+        refused: impl FnOnce(RuleError) -> RuleError,
+    ) -> Result<Value> {
         let mut scope = Scope::default();
         let e = self
-            .with_ctx(false, "a command", |ctx| {
-                parser::expr(ctx, &mut scope, form)
-            })
-            .map_err(RuleError::parsing)?;
+            .with_ctx(strict, what, |ctx| parser::expr(ctx, &mut scope, form))
+            .map_err(refused)?;
         let mut frame = vec![Value::Void; scope.names.len()];
         let v = self.eval(&e, &mut frame);
         self.returning = None;
@@ -1582,20 +1592,13 @@ impl Engine {
     /// variable it uses unbound is refused before anything runs, with CLIPS's
     /// message (`bind` may still make one).
     pub(crate) fn eval_text(&mut self, form: &Sexp) -> Result<Value> {
-        let mut scope = Scope::default();
-        let e = match self.with_ctx(true, "eval", |ctx| parser::expr(ctx, &mut scope, form)) {
-            Err(err) if err.id == "PRCCODE3" => {
-                return Err(RuleError::new(
-                    "STRNGFUN2",
-                    "Some variables could not be accessed by the eval function.",
-                ))
-            }
-            other => other.map_err(RuleError::parsing)?,
-        };
-        let mut frame = vec![Value::Void; scope.names.len()];
-        let v = self.eval(&e, &mut frame);
-        self.returning = None;
-        v
+        self.run_form(form, true, "eval", |err| match err.id {
+            "PRCCODE3" => RuleError::new(
+                "STRNGFUN2",
+                "Some variables could not be accessed by the eval function.",
+            ),
+            _ => err.parsing(),
+        })
     }
 
     fn construct(&mut self, form: &Sexp) -> Result<()> {

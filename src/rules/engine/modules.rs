@@ -35,13 +35,7 @@ impl Engine {
     /// The module whose construct `name` of `kind` module `from` sees: its own,
     /// or one it imports ([`visible_in`]).
     pub(crate) fn visible_owner(&self, kind: &str, from: usize, name: &str) -> Option<usize> {
-        let port_kind = match kind {
-            "deftemplate" => Some(Kind::Template),
-            "defglobal" => Some(Kind::Global),
-            "deffunction" | "defgeneric" => Some(Kind::Function),
-            _ => None,
-        };
-        visible_in(&self.templates.modules, from, port_kind, name, |m| {
+        visible_in(&self.templates.modules, from, Kind::of(kind), name, |m| {
             self.construct_names_in(kind, m)
                 .iter()
                 .any(|n| &**n == name)
