@@ -133,15 +133,14 @@ fn return_bits(function: &str) -> u16 {
         }
         "div" | "integer" | "length" | "length$" | "random" | "round" | "setgen"
         | "str-compare" | "str-length" | "timetag" | "mem-used" | "get-char" => INTEGER,
-        "format" | "implode$" | "str-implode" | "sub-string" => STRING,
+        "format" | "get-region" | "implode$" | "str-implode" | "sub-string" => STRING,
         "str-cat" | "sym-cat" | "readline" | "lowcase" | "upcase" => SYMBOL | STRING,
         "gensym" | "gensym*" | "fact-relation" | "get-current-module" | "get-focus"
         | "get-strategy" | "set-strategy" | "pop-focus" | "set-current-module" | "eq" | "neq"
         | "=" | "<>" | "!=" | ">" | "<" | ">=" | "<=" | "and" | "or" | "not" | "numberp"
         | "integerp" | "floatp" | "symbolp" | "stringp" | "lexemep" | "wordp" | "multifieldp"
-        | "sequencep" | "evenp" | "oddp" | "subsetp" | "fact-existp" | "any-factp" | "pointerp" => {
-            SYMBOL
-        }
+        | "sequencep" | "evenp" | "oddp" | "subsetp" | "fact-existp" | "any-factp" | "pointerp"
+        | "print-region" | "toss" => SYMBOL,
         "create$"
         | "delete$"
         | "delete-member$"
@@ -183,7 +182,8 @@ fn argument_codes(function: &str) -> &'static str {
         "sub-string" => "*iij",
         "nth" | "nth$" => "*im",
         "str-compare" => "*jji",
-        "open" => "*k",
+        "get-region" | "open" => "*k",
+        "print-region" => "*wk",
         "insert$" => "*mi",
         "replace$" => "*mii",
         "subsetp" => "*mm",
@@ -196,7 +196,7 @@ fn argument_codes(function: &str) -> &'static str {
         "evenp" | "oddp" | "random" | "run" | "seed" | "setgen" => "i",
         "delete$" | "subseq$" => "im",
         "lowcase" | "str-index" | "str-length" | "string-to-field" | "upcase" => "j",
-        "build" | "eval" => "k",
+        "build" | "eval" | "fetch" | "toss" => "k",
         "first$" | "implode$" | "str-implode" | "rest$" => "m",
         "!=" | "*" | "**" | "+" | "-" | "/" | "<" | "<=" | "<>" | "=" | ">" | ">=" | "abs"
         | "acos" | "acosh" | "acot" | "acoth" | "acsc" | "acsch" | "asec" | "asech" | "asin"

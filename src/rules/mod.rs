@@ -18,7 +18,8 @@
 //!    [`alpha_index`]: which of its alpha nodes a new fact visits;
 //! 8. [`agenda`], [`focus`] and [`logical`]: activations in strategy order,
 //!    the focus stack, and the supports of truth maintenance;
-//! 9. [`router`]: the logical names, standard input and files;
+//! 9. [`router`]: the logical names, standard input and files, and
+//!    [`textpro`]: the entries of the files `fetch` reads;
 //! 10. [`engine`]: the whole, which owns one of each and runs them. Its
 //!     children are the matcher (facts through the network), the actions
 //!     (evaluation), the built-in functions (one table of names, arity and
@@ -43,6 +44,7 @@ pub mod network;
 pub mod parser;
 pub mod pretty;
 pub mod router;
+pub mod textpro;
 pub mod value;
 
 pub use engine::{BufferIo, Engine, Flow, Io, Limits};

@@ -151,6 +151,11 @@ pub fn expr(ctx: &mut Ctx, scope: &mut Scope, form: &Sexp) -> Result<Expr> {
                 None => Ok(Expr::TopLocal(scope.add(name), Rc::from(name.as_str()))),
             },
             Atom::Global(name) => Ok(Expr::Global(global(ctx, name))),
+            Atom::Wild | Atom::MultiWild | Atom::And | Atom::Or | Atom::Not => Err(RuleError::at(
+                *pos,
+                "EXPRNPSR2",
+                "Expected a constant, variable, or expression.",
+            )),
             _ => Err(syntax(*pos, ctx.what)),
         },
         Sexp::List(items, pos) => {

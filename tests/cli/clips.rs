@@ -1294,3 +1294,20 @@ fn save_facts_writes_the_file_clips_writes() {
     assert!(refused.stderr.contains("--out-dir"), "{}", refused.stderr);
     assert!(!std::path::Path::new(&dir.path("all.txt")).exists());
 }
+
+/// `fetch`, `print-region`, `get-region` and `toss` on help files the probe
+/// writes itself: menus three deep, a root below the first, `$$` lines, the
+/// current menu kept between calls, `^` and `?`, each refused file's
+/// TEXTPRO message, and the argument checks.
+#[test]
+fn text_processing_matches_clips() {
+    if !have_clips() {
+        return;
+    }
+    let dir = probes(&["textpro"]);
+    let golden = clips("textpro.clp", &dir.path(""), "");
+    assert!(golden.contains("Tendon-driven fingers."), "{golden}");
+    let ours = asmplan(&["rules", "--out-dir", ".", "textpro.clp"], &dir.path(""));
+    assert_eq!(ours.code, 0, "{}", ours.stderr);
+    assert_eq!(ours.stdout, golden);
+}

@@ -13,6 +13,7 @@ use crate::rules::clib_rand::ClibRand;
 use crate::rules::error::{Result, RuleError, Unwound};
 use crate::rules::modules::split_name;
 use crate::rules::router::read_token;
+use crate::rules::textpro::FetchError;
 use crate::rules::value::{format_e, format_g, Value};
 use std::cmp::Ordering::{Equal, Greater, Less};
 
@@ -1535,7 +1536,7 @@ pub const BUILTINS: &[Builtin] = &[
         call: |e, name, a| {
             let n = int(name, &a[0])?;
             if n < 1 {
-                return Err(wrong(name, "an integer greater than or equal to 1", &a[0]));
+                return Err(expected(name, 1, "number (greater than or equal to 1)"));
             }
             // gensym adds one before it names a symbol.
             e.next_gensym = n as u64 - 1;
@@ -1582,6 +1583,78 @@ pub const BUILTINS: &[Builtin] = &[
                 }
             }
             Ok(Value::bool(true))
+        },
+    },
+    Builtin {
+        names: &["fetch"],
+        arity: Arity::Exactly(1),
+        call: |e, name, a| {
+            let path = lexeme(name, 1, &a[0])?;
+            let fetched = match e.router.io.read_file(&path) {
+                Ok(text) => e.text_files.fetch(&path, text),
+                Err(_) => Err(FetchError {
+                    id: "TEXTPRO1",
+                    message: format!("Could not open file \"{path}\"."),
+                }),
+            };
+            match fetched {
+                Ok(0) => {
+                    e.complain(RuleError::new("TEXTPRO3", "No entries found."))?;
+                    Ok(Value::bool(false))
+                }
+                Ok(n) => Ok(Value::Int(n as i64)),
+                Err(why) => {
+                    e.complain(RuleError::new(why.id, why.message))?;
+                    Ok(Value::bool(false))
+                }
+            }
+        },
+    },
+    Builtin {
+        names: &["toss"],
+        arity: Arity::Exactly(1),
+        call: |e, name, a| {
+            let path = lexeme(name, 1, &a[0])?;
+            Ok(Value::bool(e.text_files.toss(&path)))
+        },
+    },
+    Builtin {
+        names: &["print-region"],
+        arity: Arity::AtLeast(2),
+        call: |e, _name, a| {
+            let router = match topic_text(&a[0]) {
+                t if t == "t" => "stdout".to_string(),
+                t => t,
+            };
+            let topics: Vec<String> = a[2..].iter().map(topic_text).collect();
+            let Some(lines) = e.text_files.region(&topic_text(&a[1]), &topics) else {
+                return Ok(Value::bool(false));
+            };
+            // One write a piece, as CLIPS prints it: an unknown router is
+            // refused each time.
+            for piece in std::iter::once("\n").chain(lines.iter().map(String::as_str)) {
+                if let Err(why) = e.router.route(&router, piece) {
+                    e.complain(why)?;
+                }
+            }
+            Ok(Value::bool(true))
+        },
+    },
+    Builtin {
+        names: &["get-region"],
+        arity: Arity::AtLeast(1),
+        call: |e, _name, a| {
+            let topics: Vec<String> = a[1..].iter().map(topic_text).collect();
+            let mut text = e
+                .text_files
+                .region(&topic_text(&a[0]), &topics)
+                .map(|lines| lines.concat())
+                .unwrap_or_default();
+            // CLIPS drops a last line end only when it is two characters.
+            if text.ends_with("\r\n") || text.ends_with("\n\r") {
+                text.truncate(text.len() - 2);
+            }
+            Ok(Value::string(&text))
         },
     },
     Builtin {
@@ -2277,6 +2350,24 @@ fn illegal_logical_name(name: &str) -> RuleError {
         "IOFUN1",
         format!("Illegal logical name used for {name} function."),
     )
+}
+
+/// A symbol's or string's text, or CLIPS's message for argument `k`.
+fn lexeme(name: &str, k: usize, v: &Value) -> Result<String> {
+    match v {
+        Value::Symbol(s) | Value::Str(s) => Ok(s.to_string()),
+        _ => Err(expected(name, k, "symbol or string")),
+    }
+}
+
+/// A file, router or topic name of the text-processing functions, which
+/// take any value: a number's text, and CLIPS's placeholder for the rest.
+fn topic_text(v: &Value) -> String {
+    match v {
+        Value::Symbol(s) | Value::Str(s) => s.to_string(),
+        Value::Int(_) | Value::Float(_) => v.display().to_string(),
+        _ => "***ERROR***".to_string(),
+    }
 }
 
 /// CLIPS's message for argument `k` (from 1) of the wrong type.

@@ -33,6 +33,7 @@ use crate::rules::network::{Child, Network, TokRef, ROOT};
 use crate::rules::parser::{self, Ctx, Scope, Settings};
 use crate::rules::router::Router;
 pub use crate::rules::router::{BufferIo, Io};
+use crate::rules::textpro::TextFiles;
 use crate::rules::value::Value;
 use modules::{global_key, visible_global};
 
@@ -219,6 +220,9 @@ pub struct Engine {
     loading: Option<Rc<str>>,
     firings: u64,
     pub(crate) next_gensym: u64,
+    /// The files `fetch` read ([`crate::rules::textpro`]); `clear` keeps
+    /// them, as CLIPS does.
+    pub(crate) text_files: TextFiles,
     /// A reused buffer for join bindings.
     pub(crate) scratch: Vec<Vec<Value>>,
     /// Reused lists of right entries and of left tokens to walk.
@@ -294,6 +298,7 @@ impl Engine {
             loading: None,
             firings: 0,
             next_gensym: 0,
+            text_files: TextFiles::default(),
             scratch: Vec::new(),
             candidate_pool: Vec::new(),
             token_pool: Vec::new(),
