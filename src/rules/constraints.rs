@@ -236,7 +236,7 @@ fn argument_codes(function: &str) -> &'static str {
         | "undeffacts"
         | "undeffunction"
         | "undeftemplate" => "w",
-        "fact-existp" | "fact-relation" | "fact-slot-names" => "z",
+        "fact-existp" | "fact-relation" | "fact-slot-names" | "retract" => "z",
         _ => "",
     }
 }

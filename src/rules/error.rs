@@ -58,9 +58,13 @@ pub enum Unwound {
     /// `deffunction f` or `defrule r` stopped (`[PRCCODE4] Execution halted ...`).
     Halted(String),
     /// A deffunction that stopped returns FALSE to the function that called it,
-    /// and an arithmetic function then finds that argument `arg` (from 1) is not
-    /// a number.
-    NotANumber { function: String, arg: usize },
+    /// and the function then finds that argument `arg` (from 1) is not of the
+    /// type it takes (CLIPS's words for it: `integer or float` for arithmetic).
+    WrongType {
+        function: String,
+        arg: usize,
+        what: &'static str,
+    },
     /// CLIPS takes an argument of `/` or `div` that was not a number as 0, and
     /// then finds it is a zero divisor (`[PRNTUTIL7]`).
     DivideByZero(&'static str),
@@ -167,9 +171,12 @@ impl RuleError {
                 Unwound::Arguments(what) => {
                     format!("[PRCCODE6] This error occurred while evaluating arguments for the {what}.\n")
                 }
-                Unwound::NotANumber { function, arg } => format!(
-                    "[ARGACCES5] Function {function} expected argument #{arg} to be of type \
-                     integer or float\n"
+                Unwound::WrongType {
+                    function,
+                    arg,
+                    what,
+                } => format!(
+                    "[ARGACCES5] Function {function} expected argument #{arg} to be of type {what}\n"
                 ),
                 Unwound::DivideByZero(function) => {
                     format!("[PRNTUTIL7] Attempt to divide by zero in {function} function.\n")
@@ -218,7 +225,7 @@ impl fmt::Display for RuleError {
                     write!(f, " (while firing {what})")?
                 }
                 Unwound::Halted(what) => write!(f, " (in {what})")?,
-                Unwound::NotANumber { .. } | Unwound::DivideByZero(_) | Unwound::Arguments(_) => {}
+                Unwound::WrongType { .. } | Unwound::DivideByZero(_) | Unwound::Arguments(_) => {}
             }
         }
         Ok(())

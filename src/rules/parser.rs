@@ -479,10 +479,15 @@ fn query(ctx: &mut Ctx, scope: &mut Scope, name: &str, args: &[Sexp], pos: Pos) 
 
 /// `(rel f1 f2 ...)` or `(template (slot v...) ...)` in assert and deffacts.
 pub fn fact_spec(ctx: &mut Ctx, scope: &mut Scope, form: &Sexp) -> Result<FactSpec> {
-    let items = form
-        .list()
-        .ok_or_else(|| syntax(form.pos(), "assert (expected a fact in parentheses)"))?;
-    let name = items.first().and_then(Sexp::symbol).ok_or_else(|| {
+    let items = form.list().ok_or_else(|| {
+        syntax(form.pos(), "RHS patterns (expected a fact in parentheses)")
+            .echo(Echo::Token(form.pos()))
+    })?;
+    let name = items
+        .first()
+        .and_then(Sexp::symbol)
+        .filter(|n| !matches!(*n, "=" | ":"));
+    let name = name.ok_or_else(|| {
         let what = "first field of a RHS pattern (a fact starts with a symbol)";
         syntax(form.pos(), what).echo(Echo::Through(form.pos()))
     })?;
@@ -851,15 +856,8 @@ pub fn defrule(templates: &mut Templates, form: &[Sexp], pos: Pos) -> Result<Rul
         }
         at += 1;
     }
-    let arrow = form[at..]
-        .iter()
-        .position(|f| f.symbol() == Some("=>"))
-        .ok_or_else(|| {
-            syntax(pos, "defrule")
-                .hint(format!("defrule {name} has no =>"))
-                .echo(Echo::Whole)
-        })?
-        + at;
+    let arrow = form[at..].iter().position(|f| f.symbol() == Some("=>"));
+    let arrow = arrow.map_or(form.len(), |a| a + at);
     // Truth maintenance: the facts this rule asserts last only as long as the
     // partial match of its `(logical ...)` CEs, which come first (as in CLIPS).
     let mut body = &form[at..arrow];
@@ -874,6 +872,13 @@ pub fn defrule(templates: &mut Templates, form: &[Sexp], pos: Pos) -> Result<Rul
     }
     let logical = lhs.len();
     lhs.extend(ces(templates, body)?);
+    // CLIPS reads the CEs before it finds the rule's end instead of `=>`,
+    // so an error among them is the one it names.
+    if arrow == form.len() {
+        return Err(syntax(pos, "defrule")
+            .hint(format!("defrule {name} has no =>"))
+            .echo(Echo::Whole));
+    }
     Ok(RuleAst {
         name,
         comment,
@@ -893,13 +898,29 @@ fn ces(templates: &mut Templates, forms: &[Sexp]) -> Result<Vec<Ce>> {
     let mut i = 0;
     while i < forms.len() {
         let f = &forms[i];
+        // CLIPS reads `?f`, then `<-`, then `(`, and names the token that
+        // is not what it wanted (the rule's `)` when there is none).
+        let binding = |next: Option<&Sexp>, after: Pos| {
+            let echo = match next {
+                Some(n) => Echo::Token(n.pos()),
+                None => Echo::TokenClose(after),
+            };
+            syntax(
+                after,
+                "binding patterns (a variable before a pattern needs <- and a pattern)",
+            )
+            .echo(echo)
+        };
         if let Sexp::Atom(Atom::Var(v), p) = f {
-            if forms.get(i + 1).and_then(Sexp::symbol) == Some("<-") {
-                pending_address = Some((v.clone(), *p));
-                i += 2;
-                continue;
+            if forms.get(i + 1).and_then(Sexp::symbol) != Some("<-") {
+                return Err(binding(forms.get(i + 1), *p));
             }
-            return Err(syntax(*p, "defrule (a variable before a pattern needs <-)"));
+            if !matches!(forms.get(i + 2), Some(Sexp::List(..))) {
+                return Err(binding(forms.get(i + 2), forms[i + 1].pos()));
+            }
+            pending_address = Some((v.clone(), *p));
+            i += 2;
+            continue;
         }
         let mut ce = conditional(templates, f, false)?;
         if let Some((var, p)) = pending_address.take() {
@@ -970,6 +991,10 @@ fn conditional(templates: &mut Templates, form: &Sexp, negated: bool) -> Result<
                 Ce::Not(Box::new(Ce::And(inner))),
             ]))))
         }
+        Some("=" | ":") => {
+            Err(syntax(form.pos(), "the field field of a pattern")
+                .echo(Echo::Token(items[0].pos())))
+        }
         Some(name) => pattern(templates, name, &items[1..], form.pos())
             .map_err(|e| match e.id {
                 // Found at the pattern's first field, which CLIPS has just read.
@@ -979,8 +1004,12 @@ fn conditional(templates: &mut Templates, form: &Sexp, negated: bool) -> Result<
             .map(Ce::Pattern),
         None => Err(syntax(
             form.pos(),
-            "defrule (a pattern starts with a symbol)",
-        )),
+            "the first field of a pattern (a pattern starts with a symbol)",
+        )
+        .echo(match items.first() {
+            Some(first) => Echo::Token(first.pos()),
+            None => Echo::AtPlace,
+        })),
     }
 }
 

@@ -215,6 +215,18 @@ impl Printer {
                     k += 2;
                     continue;
                 }
+                // A variable without its `<-`: CLIPS read what followed it on
+                // the same line, and stopped there.
+                if let (false, Sexp::Atom(Atom::Var(_), _), Some(next)) =
+                    (actions, item, rest.get(k))
+                {
+                    self.newline(STEP);
+                    self.flat(item);
+                    self.raw(" ");
+                    self.condition(next, STEP);
+                    k += 1;
+                    continue;
+                }
                 self.newline(STEP);
                 if actions {
                     self.action(item, STEP);

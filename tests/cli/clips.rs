@@ -670,6 +670,15 @@ fn slots_named_twice_and_fact_indexes_in_actions_match_clips() {
     run_probe_as_batch("slot-twice");
 }
 
+/// Syntax errors named by the part CLIPS was reading (a pattern's first
+/// field, a binding without `<-` or a pattern, a fact that is not a list, `?`
+/// where an expression goes), `retract` and `**` refusing their arguments, and
+/// `clear` refused inside a rule or a deffunction but done inside an `if`.
+#[test]
+fn syntax_errors_by_part_and_clear_in_actions_match_clips() {
+    run_probe_as_batch("syntax-errors");
+}
+
 /// Defglobals of one name in several modules, read, bound, reset and deleted
 /// apart, seen through imports, and found by `ppdefglobal` and `defglobal-module`.
 #[test]

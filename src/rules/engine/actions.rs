@@ -586,7 +586,7 @@ impl Engine {
 
     /// `retract` of indices or addresses.
     pub(crate) fn retract_values(&mut self, args: Vec<Value>) -> Result<Value> {
-        for a in args {
+        for (k, a) in args.into_iter().enumerate() {
             let id = match a {
                 Value::Fact(id) => id,
                 Value::Int(i) if i >= 0 => i as u64,
@@ -597,12 +597,13 @@ impl Engine {
                     }
                     continue;
                 }
-                v => {
+                _ => {
                     return Err(RuleError::new(
                         "ARGACCES5",
                         format!(
-                            "retract expects fact indices or addresses, not {}",
-                            v.written()
+                            "Function retract expected argument #{} to be of type fact-address, \
+                             fact-index, or the symbol *",
+                            k + 1
                         ),
                     ))
                 }
@@ -649,24 +650,27 @@ pub(crate) fn fast_op(op: Op, a: &Value, b: &Value) -> Option<Value> {
 /// An error met while evaluating argument `arg` of `function`. Where the
 /// argument was a deffunction that stopped, or a top-level variable that is
 /// unbound, CLIPS gives the function FALSE for it and goes on, so an arithmetic
-/// function reports it as not a number; `/` and `div` take that argument as 0
-/// and, past the first, report a zero divisor too.
+/// function reports it as not a number, and `retract` as not a fact; `/` and
+/// `div` take that argument as 0 and, past the first, report a zero divisor too.
 #[cold]
 fn returned_false(mut e: RuleError, function: &str, arg: usize) -> RuleError {
-    let numeric = matches!(
-        function,
-        "+" | "-" | "*" | "/" | "div" | "<" | ">" | "<=" | ">=" | "=" | "<>" | "!="
-    );
+    let what = match function {
+        "+" | "-" | "*" | "/" | "div" | "<" | ">" | "<=" | ">=" | "=" | "<>" | "!=" => {
+            "integer or float"
+        }
+        "retract" => "fact-address, fact-index, or the symbol *",
+        _ => return e,
+    };
     let unbound = e.id == "EVALUATN1" && e.trail.is_empty();
-    if numeric
-        && e.is_recoverable()
+    if e.is_recoverable()
         && (unbound
             || matches!(e.trail.last(), Some(Unwound::Halted(w))
             if w.starts_with("deffunction") || w.starts_with("generic function")))
     {
-        e.trail.push(Unwound::NotANumber {
+        e.trail.push(Unwound::WrongType {
             function: function.to_string(),
             arg,
+            what,
         });
         match function {
             "/" if arg > 1 => e.trail.push(Unwound::DivideByZero("/")),

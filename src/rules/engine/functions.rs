@@ -224,7 +224,17 @@ pub const BUILTINS: &[Builtin] = &[
     Builtin {
         names: &["**"],
         arity: Arity::Exactly(2),
-        call: |_e, name, a| Ok(Value::Float(num(name, &a[0])?.powf(num(name, &a[1])?))),
+        call: |_e, name, a| {
+            let (x, y) = (num(name, &a[0])?, num(name, &a[1])?);
+            // CLIPS refuses what C's pow has no real value for, and 0 ** 0.
+            if (x == 0.0 && y <= 0.0) || (x < 0.0 && y.trunc() != y) {
+                return Err(RuleError::new(
+                    "EMATHFUN1",
+                    format!("Domain error for {name} function."),
+                ));
+            }
+            Ok(Value::Float(x.powf(y)))
+        },
     },
     Builtin {
         names: &["pi"],
@@ -1135,6 +1145,35 @@ pub const BUILTINS: &[Builtin] = &[
         names: &["time"],
         arity: Arity::Exactly(0),
         call: |_e, _name, _a| Ok(Value::Float(0.0)),
+    },
+    Builtin {
+        // Known, so that a program calling it is read as CLIPS reads it, but
+        // never run: asmplan starts no other program.
+        names: &["system"],
+        arity: Arity::AtLeast(1),
+        call: |_e, name, _a| {
+            Err(RuleError::new(
+                "",
+                format!("{name}: asmplan does not run shell commands"),
+            ))
+        },
+    },
+    Builtin {
+        names: &["clear"],
+        arity: Arity::Exactly(0),
+        call: |e, _name, _a| {
+            // Not while a rule, a deffunction or a generic runs, nor from a
+            // pattern's test: what runs would be deleted under it.
+            if e.evaluation_depth > 0 || e.matching {
+                e.complain(RuleError::new(
+                    "CONSTRCT1",
+                    "Some constructs are still in use. Clear cannot continue.",
+                ))?;
+            } else {
+                e.clear()?;
+            }
+            Ok(Value::Void)
+        },
     },
     Builtin {
         names: &["reset"],

@@ -1426,6 +1426,73 @@ impl Engine {
         result
     }
 
+    /// CLIPS's `clear`: everything defined and asserted goes, and a new
+    /// MAIN and initial-fact come; the settings, what is watched, the limits
+    /// spent, the random sequence and the fetched text files stay.
+    pub(crate) fn clear(&mut self) -> Result<()> {
+        // CLIPS's clear retracts the facts through the network first,
+        // unwatched: the activations this makes for a moment each
+        // draw their rand() number.
+        let watch = std::mem::take(&mut self.watch);
+        for id in self.facts.ids() {
+            self.retract_fact(id)?;
+        }
+        self.watch = watch;
+        let io = std::mem::replace(&mut self.router.io, Box::new(BufferIo::default()));
+        let limits = self.limits.clone();
+        let out_dir = self.router.out_dir.take();
+        let watch = self.watch;
+        let (steps, firings, batch_depth) = (self.steps, self.firings, self.batch_depth);
+        // A clear called from an expression returns into it: the nesting
+        // counts it unwinds stay right.
+        let nesting = (self.depth, self.eval_depth, self.evaluation_depth);
+        let (recover, errors, loading) = (self.recover, self.errors_reported, self.loading.take());
+        let rng = self.rng.clone();
+        let text_files = std::mem::take(&mut self.text_files);
+        let strategy = self.agenda.strategy();
+        let (settings, duplication, reset_globals) =
+            (self.settings, self.fact_duplication, self.reset_globals);
+        *self = Engine::new(io);
+        // CLIPS never reseeds rand(): a clear keeps its sequence.
+        self.rng = rng;
+        // Nor does it touch the settings: the strategy, the constraint
+        // checks, fact duplication and the rest stay as they were set.
+        self.set_strategy(strategy);
+        (self.settings, self.fact_duplication, self.reset_globals) =
+            (settings, duplication, reset_globals);
+        (self.recover, self.errors_reported, self.loading) = (recover, errors, loading);
+        // What is watched survives a clear, as in CLIPS; the limits
+        // bound the whole process, so what was spent stays spent.
+        self.limits = limits;
+        self.router.out_dir = out_dir;
+        self.text_files = text_files;
+        self.watch = watch;
+        (self.steps, self.firings, self.batch_depth) = (steps, firings, batch_depth);
+        (self.depth, self.eval_depth, self.evaluation_depth) = nesting;
+        // Then CLIPS's clear leaves MAIN and focuses it again (the rest of
+        // the old stack goes unwatched), and asserts the new initial-fact,
+        // both under the old watch.
+        if self.watch.focus {
+            self.router
+                .io
+                .write("wtrace", "<== Focus MAIN\n==> Focus MAIN\n");
+        }
+        if self.watch.facts {
+            let text = self.facts.values().next().map(|f| {
+                format!(
+                    "==> f-{:<5} {}
+",
+                    f.id,
+                    self.fact_text(f)
+                )
+            });
+            if let Some(text) = text {
+                self.router.io.write("wtrace", &text);
+            }
+        }
+        Ok(())
+    }
+
     pub fn command(&mut self, form: &Sexp) -> Result<Flow> {
         let pos = form.pos();
         let Some(items) = form.list() else {
@@ -1441,64 +1508,7 @@ impl Engine {
                 }
                 "exit" => return Ok(Flow::Exit),
                 "reset" => self.reset()?,
-                "clear" => {
-                    // CLIPS's clear retracts the facts through the network first,
-                    // unwatched: the activations this makes for a moment each
-                    // draw their rand() number.
-                    let watch = std::mem::take(&mut self.watch);
-                    for id in self.facts.ids() {
-                        self.retract_fact(id)?;
-                    }
-                    self.watch = watch;
-                    let io = std::mem::replace(&mut self.router.io, Box::new(BufferIo::default()));
-                    let limits = self.limits.clone();
-                    let out_dir = self.router.out_dir.take();
-                    let watch = self.watch;
-                    let (steps, firings, batch_depth) =
-                        (self.steps, self.firings, self.batch_depth);
-                    let (recover, errors, loading) =
-                        (self.recover, self.errors_reported, self.loading.take());
-                    let rng = self.rng.clone();
-                    let strategy = self.agenda.strategy();
-                    let (settings, duplication, reset_globals) =
-                        (self.settings, self.fact_duplication, self.reset_globals);
-                    *self = Engine::new(io);
-                    // CLIPS never reseeds rand(): a clear keeps its sequence.
-                    self.rng = rng;
-                    // Nor does it touch the settings: the strategy, the constraint
-                    // checks, fact duplication and the rest stay as they were set.
-                    self.set_strategy(strategy);
-                    (self.settings, self.fact_duplication, self.reset_globals) =
-                        (settings, duplication, reset_globals);
-                    (self.recover, self.errors_reported, self.loading) = (recover, errors, loading);
-                    // What is watched survives a clear, as in CLIPS; the limits
-                    // bound the whole process, so what was spent stays spent.
-                    self.limits = limits;
-                    self.router.out_dir = out_dir;
-                    self.watch = watch;
-                    (self.steps, self.firings, self.batch_depth) = (steps, firings, batch_depth);
-                    // Then CLIPS's clear leaves MAIN and focuses it again (the rest of
-                    // the old stack goes unwatched), and asserts the new initial-fact,
-                    // both under the old watch.
-                    if self.watch.focus {
-                        self.router
-                            .io
-                            .write("wtrace", "<== Focus MAIN\n==> Focus MAIN\n");
-                    }
-                    if self.watch.facts {
-                        let text = self.facts.values().next().map(|f| {
-                            format!(
-                                "==> f-{:<5} {}
-",
-                                f.id,
-                                self.fact_text(f)
-                            )
-                        });
-                        if let Some(text) = text {
-                            self.router.io.write("wtrace", &text);
-                        }
-                    }
-                }
+                "clear" => self.clear()?,
                 "run" => {
                     let limit = match items.get(1) {
                         Some(e) => match self.eval_top(e)? {
