@@ -280,7 +280,7 @@ fn disjuncts(ces: &[Ce]) -> Result<Vec<Vec<Ce>>> {
 pub fn analyse(
     templates: &mut Templates,
     builtin: fn(&str) -> Option<super::ast::Arity>,
-    functions: &dyn Fn(&str) -> bool,
+    functions: &dyn Fn(&str) -> Option<super::ast::Arity>,
     globals: &dyn Fn(&Templates, &str) -> Option<Rc<str>>,
     settings: Settings,
     rule: &RuleAst,

@@ -84,7 +84,7 @@ pub struct Ctx<'a> {
     pub templates: &'a mut Templates,
     /// The arity of a built-in function; None for a name that is not one.
     pub builtin: fn(&str) -> Option<Arity>,
-    pub functions: &'a dyn Fn(&str) -> bool,
+    pub functions: &'a dyn Fn(&str) -> Option<Arity>,
     /// The key of the defglobal a name means in the current module, its own or
     /// an imported one (see [`crate::rules::engine`]'s `global_key`); None for a
     /// name no visible defglobal has, which is then looked up by name when used.
@@ -355,8 +355,9 @@ fn call(ctx: &mut Ctx, scope: &mut Scope, name: &str, args: &[Sexp], pos: Pos) -
             ))
         }
         _ => {
-            let users = (ctx.functions)(name);
-            let arity = (ctx.builtin)(name).filter(|_| !users);
+            let user_arity = (ctx.functions)(name);
+            let users = user_arity.is_some();
+            let arity = user_arity.or_else(|| (ctx.builtin)(name));
             if arity.is_none() && !users {
                 return Err(RuleError::at(
                     pos,
@@ -376,7 +377,7 @@ fn call(ctx: &mut Ctx, scope: &mut Scope, name: &str, args: &[Sexp], pos: Pos) -
                 return Err(e);
             }
             // A context that reads every name as Own checks no types either.
-            let typed = arity.is_some_and(|a| a != Arity::Own);
+            let typed = !users && arity.is_some_and(|a| a != Arity::Own);
             if let Some((k, words)) = typed
                 .then(|| constraints::refused_argument(name, &args))
                 .flatten()
@@ -389,7 +390,7 @@ fn call(ctx: &mut Ctx, scope: &mut Scope, name: &str, args: &[Sexp], pos: Pos) -
             }
             let spliced = ctx.settings.sequence_operators
                 && args.iter().any(|a| matches!(a, Expr::MultiLocal(_)));
-            let op = if (ctx.functions)(name) || spliced {
+            let op = if users || spliced {
                 None
             } else {
                 Op::of(name, args.len())
@@ -604,7 +605,7 @@ fn check_literal(def: Option<&SlotDef>, template: &str, values: &[Expr]) -> Resu
 pub fn deftemplate(
     form: &[Sexp],
     pos: Pos,
-    functions: &dyn Fn(&str) -> bool,
+    functions: &dyn Fn(&str) -> Option<Arity>,
     eval: &mut dyn FnMut(&Expr) -> Result<Value>,
 ) -> Result<Template> {
     let name = form
@@ -725,7 +726,7 @@ fn slot_default(
     attr: &Sexp,
     multi: bool,
     dynamic: bool,
-    functions: &dyn Fn(&str) -> bool,
+    functions: &dyn Fn(&str) -> Option<Arity>,
     eval: &mut dyn FnMut(&Expr) -> Result<Value>,
 ) -> Result<SlotDefault> {
     let items = attr.list().unwrap_or_default();

@@ -185,16 +185,14 @@ impl Printer {
                 rest = tail;
             }
         }
-        // A comment after the name stays on the name's line, except a
-        // deffunction's, which follows its parameters.
-        if kind != "deffunction" {
-            if let Some((comment @ Sexp::Atom(Atom::Value(Value::Str(_)), _), tail)) =
-                rest.split_first()
-            {
-                self.raw(" ");
-                self.flat(comment);
-                rest = tail;
-            }
+        // A comment after the name stays on the name's line (a deffunction's
+        // string after its parameters is an action).
+        if let Some((comment @ Sexp::Atom(Atom::Value(Value::Str(_)), _), tail)) =
+            rest.split_first()
+        {
+            self.raw(" ");
+            self.flat(comment);
+            rest = tail;
         }
         if kind == "defrule" {
             let mut actions = false;

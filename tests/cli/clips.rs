@@ -679,6 +679,14 @@ fn syntax_errors_by_part_and_clear_in_actions_match_clips() {
     run_probe_as_batch("syntax-errors");
 }
 
+/// Deffunction names CLIPS refuses (a construct's, a built-in's, a generic's,
+/// one running), parameter lists it refuses, and calls of a deffunction with
+/// the wrong count of arguments, all found as the construct is read.
+#[test]
+fn deffunction_names_parameters_and_call_counts_match_clips() {
+    run_probe_as_batch("deffunction-checks");
+}
+
 /// Defglobals of one name in several modules, read, bound, reset and deleted
 /// apart, seen through imports, and found by `ppdefglobal` and `defglobal-module`.
 #[test]

@@ -534,7 +534,9 @@ impl Engine {
         if traced {
             self.trace_call("DFN >>", &f.name, &args);
         }
+        self.running_functions.push(f.name.clone());
         let result = self.sequence(&f.body, &mut frame);
+        self.running_functions.pop();
         if traced {
             self.trace_call("DFN <<", &f.name, &args);
         }

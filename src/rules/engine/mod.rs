@@ -26,7 +26,7 @@ use crate::rules::clib_rand::ClibRand;
 use crate::rules::error::{Echo, Phase, Result, RuleError, Unwound};
 use crate::rules::facts::{fields_weight, Fact, FactList, FactText, Templates};
 use crate::rules::focus::FocusStack;
-use crate::rules::lexer::{read_all, Sexp};
+use crate::rules::lexer::{read_all, Atom, Sexp};
 use crate::rules::logical::Support;
 use crate::rules::modules::split_name;
 use crate::rules::network::{Child, Network, TokRef, ROOT};
@@ -223,6 +223,9 @@ pub struct Engine {
     /// The files `fetch` read ([`crate::rules::textpro`]); `clear` keeps
     /// them, as CLIPS does.
     pub(crate) text_files: TextFiles,
+    /// The deffunctions running now, innermost last: one may not be
+    /// redefined meanwhile.
+    pub(crate) running_functions: Vec<Rc<str>>,
     /// A reused buffer for join bindings.
     pub(crate) scratch: Vec<Vec<Value>>,
     /// Reused lists of right entries and of left tokens to walk.
@@ -299,6 +302,7 @@ impl Engine {
             firings: 0,
             next_gensym: 0,
             text_files: TextFiles::default(),
+            running_functions: Vec::new(),
             scratch: Vec::new(),
             candidate_pool: Vec::new(),
             token_pool: Vec::new(),
@@ -591,12 +595,12 @@ impl Engine {
 
     fn define_rule(&mut self, form: &[Sexp], pos: crate::rules::error::Pos) -> Result<()> {
         let ast = parser::defrule(&mut self.templates, form, pos)?;
-        let functions = self.function_names();
+        let arities = self.user_arities();
         let globals = &self.globals;
         let disjuncts = analysis::analyse(
             &mut self.templates,
             functions::builtin_arity,
-            &|n| functions.iter().any(|f| &**f == n),
+            &|n| arities.get(n).copied(),
             &|t, n| visible_global(globals, t, n),
             self.settings,
             &ast,
@@ -608,7 +612,7 @@ impl Engine {
                 let mut ctx = Ctx {
                     templates: &mut self.templates,
                     builtin: |_| Some(crate::rules::ast::Arity::Own),
-                    functions: &|_| true,
+                    functions: &|_| Some(crate::rules::ast::Arity::Own),
                     globals: &|t, n| visible_global(&self.globals, t, n),
                     settings: Settings::default(),
                     strict: false,
@@ -873,8 +877,8 @@ impl Engine {
         what: &str,
         compile: impl FnOnce(&mut Ctx) -> Result<T>,
     ) -> Result<T> {
-        let functions = self.function_names();
-        let known = |n: &str| functions.iter().any(|f| &**f == n);
+        let arities = self.user_arities();
+        let known = |n: &str| arities.get(n).copied();
         let globals = &self.globals;
         let mut ctx = Ctx {
             templates: &mut self.templates,
@@ -889,13 +893,25 @@ impl Engine {
         compile(&mut ctx)
     }
 
-    /// The deffunctions' and the generics' names.
-    fn function_names(&self) -> Vec<Rc<str>> {
-        self.functions
-            .keys()
-            .chain(self.generics.names())
-            .cloned()
-            .collect()
+    /// The arguments each deffunction and generic takes, as a call to it is
+    /// checked when it is read: a deffunction's parameters fix their count, as
+    /// CLIPS checks it then; a generic's methods may differ.
+    fn user_arities(&self) -> FxHashMap<Rc<str>, crate::rules::ast::Arity> {
+        use crate::rules::ast::Arity;
+        let mut arities: FxHashMap<Rc<str>, Arity> = self
+            .functions
+            .values()
+            .map(|f| {
+                let arity = if f.rest {
+                    Arity::AtLeast(f.required)
+                } else {
+                    Arity::Exactly(f.required)
+                };
+                (f.name.clone(), arity)
+            })
+            .collect();
+        arities.extend(self.generics.names().cloned().map(|g| (g, Arity::Own)));
+        arities
     }
 
     // ------------------------------------------------------------ running
@@ -1678,8 +1694,8 @@ impl Engine {
         let name = bare.to_string();
         match head {
             "deftemplate" => {
-                let functions = self.function_names();
-                let known = |n: &str| functions.iter().any(|f| &**f == n);
+                let arities = self.user_arities();
+                let known = |n: &str| arities.get(n).copied();
                 let mut template = parser::deftemplate(items, pos, &known, &mut |e| {
                     self.eval(e, &mut Vec::new())
                 })?;
@@ -1911,42 +1927,65 @@ impl Engine {
         ) {
             at += 1;
         }
+        // CLIPS checks the name once it has read the token after it (or
+        // after the comment), which its message echoes.
+        let refused = |id, message: String| {
+            let mut e = RuleError::at(pos, id, message);
+            e.phase = Phase::Counted;
+            match items.get(at) {
+                Some(next) => e.echo(Echo::Token(next.pos())),
+                None => e,
+            }
+        };
+        if is_construct(name) {
+            let message = "Deffunctions are not allowed to replace constructs.";
+            return Err(refused("DFFNXPSR1", message.into()));
+        }
+        if functions::builtin_arity(name).is_some() {
+            let message = "Deffunctions are not allowed to replace external functions.";
+            return Err(refused("DFFNXPSR2", message.into()));
+        }
+        if self.generics.get(name).is_some() {
+            let message = "Deffunctions are not allowed to replace generic functions.";
+            return Err(refused("DFFNXPSR3", message.into()));
+        }
+        if self.running_functions.iter().any(|f| &**f == name) {
+            let message = format!("Deffunction {name} may not be redefined while it is executing.");
+            return Err(refused("DFNXPSR4", message));
+        }
         let params = items.get(at).and_then(Sexp::list).ok_or_else(|| {
             RuleError::at(
                 pos,
                 "PRNTUTIL2",
-                "Syntax Error: deffunction needs a parameter list",
+                "Syntax Error:  Check appropriate syntax for parameter list.",
             )
         })?;
-        if self.generics.get(name).is_some() {
-            let mut e = RuleError::at(
-                pos,
-                "DFFNXPSR3",
-                "Deffunctions are not allowed to replace generic functions.",
-            )
-            .echo(crate::rules::error::Echo::Token(items[at].pos()));
-            e.phase = crate::rules::error::Phase::Counted;
-            return Err(e);
-        }
         let mut scope = Scope::default();
         let mut rest = false;
         for p in params {
-            match p {
-                Sexp::Atom(crate::rules::lexer::Atom::Var(v), _) if !rest => {
-                    scope.add(v);
+            let param_error = |id, message: &str| {
+                let mut e = RuleError::at(p.pos(), id, message).echo(Echo::Token(p.pos()));
+                if id != "PRNTUTIL2" {
+                    e.phase = Phase::Counted;
                 }
-                Sexp::Atom(crate::rules::lexer::Atom::MultiVar(v), _) if !rest => {
-                    scope.add(v);
-                    rest = true;
-                }
-                other => {
-                    return Err(RuleError::at(
-                        other.pos(),
-                        "PRCCODE7",
-                        "bad deffunction parameter (only ?x and a last $?rest)",
-                    ))
-                }
+                e
+            };
+            let (Sexp::Atom(Atom::Var(v), _) | Sexp::Atom(Atom::MultiVar(v), _)) = p else {
+                let message = "Syntax Error:  Check appropriate syntax for parameter list.";
+                return Err(param_error("PRNTUTIL2", message));
+            };
+            if scope.find(v).is_some() {
+                return Err(param_error(
+                    "PRCCODE7",
+                    "Duplicate parameter names not allowed.",
+                ));
             }
+            if rest {
+                let message = "No parameters allowed after wildcard parameter.";
+                return Err(param_error("PRCCODE8", message));
+            }
+            scope.add(v);
+            rest = matches!(p, Sexp::Atom(Atom::MultiVar(_), _));
         }
         let required = scope.names.len() - usize::from(rest);
         let name_rc: Rc<str> = Rc::from(name);
