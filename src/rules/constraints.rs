@@ -185,6 +185,8 @@ fn argument_codes(function: &str) -> &'static str {
         "get-region" | "open" => "*k",
         "print-region" => "*wk",
         "insert$" => "*mi",
+        "mv-delete" | "mv-replace" => "*im",
+        "mv-subseq" => "*iim",
         "replace$" => "*mii",
         "subsetp" => "*mm",
         "member" | "member$" => "*um",
@@ -283,19 +285,29 @@ pub fn refused_argument(function: &str, args: &[Expr]) -> Option<(usize, &'stati
             Some(b'*') | None => default,
             Some(&c) => c,
         };
-        let Some((admits, words)) = argument_code(code) else {
+        let Some((_, words)) = argument_code(code) else {
             continue;
         };
-        let gives = match arg {
-            Expr::Const(v) => value_bits(v),
-            Expr::Call(call) if !call.user => return_bits(&call.name),
-            _ => UNKNOWN,
-        };
-        if gives != UNKNOWN && gives != 0 && gives & admits == 0 {
+        if !may_be(code, arg) {
             return Some((k + 1, words));
         }
     }
     None
+}
+
+/// Whether `arg` may be of the types that restriction `code` admits, as
+/// CLIPS judges it when it reads the argument: by a constant's type or a
+/// built-in's declared return type; anything else may be anything.
+pub fn may_be(code: u8, arg: &Expr) -> bool {
+    let Some((admits, _)) = argument_code(code) else {
+        return true;
+    };
+    let gives = match arg {
+        Expr::Const(v) => value_bits(v),
+        Expr::Call(call) if !call.user => return_bits(&call.name),
+        _ => UNKNOWN,
+    };
+    gives == UNKNOWN || gives == 0 || gives & admits != 0
 }
 
 fn syntax(pos: Pos, what: &str, echo: Echo) -> RuleError {

@@ -176,6 +176,16 @@ fn exprs(ctx: &mut Ctx, scope: &mut Scope, forms: &[Sexp]) -> Result<Vec<Expr>> 
         .collect()
 }
 
+/// Whether `form` holds a `(bind ?var ...)`, at any depth.
+fn binds(form: &Sexp, var: &str) -> bool {
+    let Some(items) = form.list() else {
+        return false;
+    };
+    let this = form.head() == Some("bind")
+        && matches!(items.get(1), Some(Sexp::Atom(Atom::Var(v) | Atom::MultiVar(v), _)) if v == var);
+    this || items.iter().any(|f| binds(f, var))
+}
+
 fn var_name(form: &Sexp) -> Option<&str> {
     match form {
         Sexp::Atom(Atom::Var(n) | Atom::MultiVar(n), _) => Some(n),
@@ -240,23 +250,57 @@ fn call(ctx: &mut Ctx, scope: &mut Scope, name: &str, args: &[Sexp], pos: Pos) -
             Ok(Expr::Loop(var, Box::new(from), Box::new(to), body))
         }
         "progn$" | "foreach" => {
+            // progn$ takes `(?var list)` or a bare list; foreach `?var list`.
+            let expected = || {
+                RuleError::at(
+                    pos,
+                    "EXPRNPSR2",
+                    "Expected a constant, variable, or expression.",
+                )
+            };
             let (var, list) = match (name, args.first()) {
-                ("progn$", Some(Sexp::List(items, _))) if items.len() == 2 => {
-                    (&items[0], &items[1])
+                ("progn$", Some(Sexp::List(items, _)))
+                    if matches!(items.first(), Some(Sexp::Atom(Atom::Var(_), _))) =>
+                {
+                    if items.len() != 2 {
+                        return Err(items.get(1).map_or_else(expected, |_| syntax(pos, name)));
+                    }
+                    (var_name(&items[0]), &items[1])
                 }
-                ("foreach", Some(v)) if args.len() >= 2 => (v, &args[1]),
+                ("progn$", Some(Sexp::List(items, _))) if !matches!(items.first(), Some(f) if f.symbol().is_some()) =>
+                {
+                    return Err(syntax(pos, name));
+                }
+                ("progn$", Some(list)) => (None, list),
+                ("foreach", Some(v @ Sexp::Atom(Atom::Var(_), _))) => {
+                    (var_name(v), args.get(1).ok_or_else(expected)?)
+                }
+                ("progn$", None) => return Err(expected()),
                 _ => return Err(syntax(pos, name)),
             };
-            let var = var_name(var).ok_or_else(|| syntax(pos, name))?;
             let list = expr(ctx, scope, list)?;
-            let item = scope.add(var);
-            let index = scope.add(&format!("{var}-index"));
+            if !constraints::may_be(b'm', &list) {
+                return Err(syntax(pos, name));
+            }
             let start = if name == "progn$" { 1 } else { 2 };
             let body = if keyword(start, "do") {
                 &args[start + 1..]
             } else {
                 &args[start..]
             };
+            if var.is_some_and(|v| body.iter().any(|f| binds(f, v))) {
+                let mut e = RuleError::at(
+                    pos,
+                    "MULTIFUN2",
+                    format!("Cannot rebind field variable in function {name}."),
+                );
+                e.phase = Phase::Counted;
+                return Err(e);
+            }
+            // Without a variable the fields are bound to names no program can write.
+            let var = var.unwrap_or(" field");
+            let item = scope.add(var);
+            let index = scope.add(&format!("{var}-index"));
             Ok(Expr::Progn(
                 item,
                 index,

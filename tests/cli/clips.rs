@@ -687,6 +687,15 @@ fn deffunction_names_parameters_and_call_counts_match_clips() {
     run_probe_as_batch("deffunction-checks");
 }
 
+/// mv-append, mv-delete, mv-subseq and mv-replace with their checks, and
+/// progn$ and foreach with and without a loop variable, refused where
+/// CLIPS refuses them (a list that cannot be a multifield, the loop
+/// variable bound in the body).
+#[test]
+fn old_multifield_functions_and_loop_forms_match_clips() {
+    run_probe_as_batch("multifield-loops");
+}
+
 /// Defglobals of one name in several modules, read, bound, reset and deleted
 /// apart, seen through imports, and found by `ppdefglobal` and `defglobal-module`.
 #[test]

@@ -421,6 +421,50 @@ pub const BUILTINS: &[Builtin] = &[
             })
         },
     },
+    // CLIPS 6.0's names, kept in 6.30 with their own argument order (the
+    // index first) and their own messages.
+    Builtin {
+        names: &["mv-delete"],
+        arity: Arity::Exactly(2),
+        call: |_e, name, a| {
+            let at = integer_arg(name, 1, &a[0])?;
+            let mut items = multifield_arg(name, 2, &a[1])?;
+            let index = Value::Int(at);
+            let range = index_range(name, &index, &index, items.len())?;
+            items.drain(range);
+            Ok(Value::multi(items))
+        },
+    },
+    Builtin {
+        names: &["mv-subseq"],
+        arity: Arity::Exactly(3),
+        call: |_e, name, a| {
+            let (from, to) = (integer_arg(name, 1, &a[0])?, integer_arg(name, 2, &a[1])?);
+            if to < 1 || to < from {
+                return Ok(Value::multi(Vec::new()));
+            }
+            let items = multifield_arg(name, 3, &a[2])?;
+            // Out of range is an empty multifield, and a range past either
+            // end is cut to the multifield.
+            if from > items.len() as i64 {
+                return Ok(Value::multi(Vec::new()));
+            }
+            let (from, to) = (from.max(1) as usize, (to as usize).min(items.len()));
+            Ok(Value::multi(items[from - 1..to].to_vec()))
+        },
+    },
+    Builtin {
+        names: &["mv-replace"],
+        arity: Arity::Exactly(3),
+        call: |_e, name, a| {
+            let at = integer_arg(name, 1, &a[0])?;
+            let mut items = multifield_arg(name, 2, &a[1])?;
+            let index = Value::Int(at);
+            let range = index_range(name, &index, &index, items.len())?;
+            items.splice(range, a[2].fields());
+            Ok(Value::multi(items))
+        },
+    },
     Builtin {
         names: &["insert$"],
         arity: Arity::AtLeast(3),
@@ -2389,6 +2433,22 @@ fn illegal_logical_name(name: &str) -> RuleError {
         "IOFUN1",
         format!("Illegal logical name used for {name} function."),
     )
+}
+
+/// An integer argument `k`, or CLIPS's message for it (a float is not one).
+fn integer_arg(name: &str, k: usize, v: &Value) -> Result<i64> {
+    match v {
+        Value::Int(i) => Ok(*i),
+        _ => Err(expected(name, k, "integer")),
+    }
+}
+
+/// A multifield argument `k`'s fields, or CLIPS's message for it.
+fn multifield_arg(name: &str, k: usize, v: &Value) -> Result<Vec<Value>> {
+    match v {
+        Value::Multi(m) => Ok(m.to_vec()),
+        _ => Err(expected(name, k, "multifield")),
+    }
 }
 
 /// A symbol's or string's text, or CLIPS's message for argument `k`.
