@@ -14,18 +14,18 @@
 //! - Once the slot is read, `type` must admit the types the other attributes
 //!   name (CSTRNPSR1).
 //! - A derived value is of the first type the slot takes among symbol,
-//!   string, integer, float (in that order): the first allowed value of that
-//!   type, else for numbers the range's lower bound (then its upper), else
-//!   `nil`, `""`, `0` or `0.0`. A multislot derives its minimum cardinality's
-//!   worth of that value. CLIPS's instance and address types derive
-//!   placeholders asmplan has no values for (`[nil]`, `<Dummy Fact>`); they
-//!   derive `nil` here.
+//!   string, integer, float, instance name and the addresses of an
+//!   instance, a fact and an external object (in that order): the first
+//!   allowed value of that type, else for numbers the range's lower bound
+//!   (then its upper), else `nil`, `""`, `0`, `0.0`, `[nil]`, or an address
+//!   of nothing (`<Dummy Instance>`, `<Dummy Fact>`, `<Pointer-C-(nil)>`). A
+//!   multislot derives its minimum cardinality's worth of that value.
 
 use super::ast::Expr;
 use super::engine::actions::MAX_MULTIFIELD;
 use super::error::{Echo, Pos, Result, RuleError};
 use super::lexer::{Atom, Sexp};
-use super::value::Value;
+use super::value::{AddressKind, Value};
 
 const SYMBOL: u16 = 1;
 const STRING: u16 = 2;
@@ -114,6 +114,10 @@ fn value_bits(v: &Value) -> u16 {
         Value::Int(_) => INTEGER,
         Value::Float(_) => FLOAT,
         Value::Fact(_) => FACT_ADDRESS,
+        Value::Instance(_) => INSTANCE_NAME,
+        Value::NullAddress(AddressKind::Instance) => INSTANCE_ADDRESS,
+        Value::NullAddress(AddressKind::Fact) => FACT_ADDRESS,
+        Value::NullAddress(AddressKind::External) => EXTERNAL_ADDRESS,
         Value::Multi(_) => MULTIFIELD,
         Value::Void => 0,
     }
@@ -754,6 +758,14 @@ impl Constraints {
                 Some(v @ Value::Float(_)) => v,
                 _ => Value::Float(0.0),
             })
+        } else if types & INSTANCE_NAME != 0 {
+            Value::Instance("nil".into())
+        } else if types & INSTANCE_ADDRESS != 0 {
+            Value::NullAddress(AddressKind::Instance)
+        } else if types & FACT_ADDRESS != 0 {
+            Value::NullAddress(AddressKind::Fact)
+        } else if types & EXTERNAL_ADDRESS != 0 {
+            Value::NullAddress(AddressKind::External)
         } else {
             Value::sym("nil")
         };
@@ -808,6 +820,19 @@ mod tests {
                 "(8 8 8)",
             ),
             ("(cardinality ?VARIABLE 5)", true, "()"),
+            // tests/rules/probes/instance-names.clp shows these.
+            ("(type INSTANCE FACT-ADDRESS)", false, "[nil]"),
+            (
+                "(type INSTANCE-ADDRESS FACT-ADDRESS)",
+                false,
+                "<Dummy Instance>",
+            ),
+            (
+                "(type FACT-ADDRESS EXTERNAL-ADDRESS)",
+                false,
+                "<Dummy Fact>",
+            ),
+            ("(type EXTERNAL-ADDRESS)", false, "<Pointer-C-(nil)>"),
         ];
         for (text, multi, derived) in cases {
             let c = slot(text, multi).expect(text);

@@ -324,6 +324,12 @@ fn classify(word: &str, next_is_paren: bool) -> Atom {
         "$?" => return Atom::MultiWild,
         _ => {}
     }
+    // `[name]` is an instance name, as CLIPS's scanner reads it.
+    if let Some(name) = word.strip_prefix('[').and_then(|w| w.strip_suffix(']')) {
+        if !name.is_empty() {
+            return Atom::Value(Value::Instance(std::rc::Rc::from(name)));
+        }
+    }
     if let Some(rest) = word.strip_prefix("$?") {
         return Atom::MultiVar(rest.to_string());
     }

@@ -19,8 +19,22 @@ pub enum Value {
     Multi(Rc<[Value]>),
     /// A fact address; prints as `<Fact-N>`.
     Fact(u64),
+    /// An instance name, `[name]`. asmplan has no instances (COOL); the name
+    /// is a value of its own type, as CLIPS reads and prints it.
+    Instance(Rc<str>),
+    /// The address a slot of an address type derives when it has no
+    /// default: it points at nothing.
+    NullAddress(AddressKind),
     /// The value of functions that return nothing (printout, retract...).
     Void,
+}
+
+/// What a [`Value::NullAddress`] would point at.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum AddressKind {
+    Instance,
+    Fact,
+    External,
 }
 
 impl PartialEq for Value {
@@ -34,6 +48,8 @@ impl PartialEq for Value {
             (Value::Float(a), Value::Float(b)) => a.to_bits() == b.to_bits() || a == b,
             (Value::Multi(a), Value::Multi(b)) => a == b,
             (Value::Fact(a), Value::Fact(b)) => a == b,
+            (Value::Instance(a), Value::Instance(b)) => a == b,
+            (Value::NullAddress(a), Value::NullAddress(b)) => a == b,
             (Value::Void, Value::Void) => true,
             _ => false,
         }
@@ -59,6 +75,8 @@ impl Hash for Value {
             Value::Float(f) => (if *f == 0.0 { 0 } else { f.to_bits() }).hash(state),
             Value::Multi(m) => m.hash(state),
             Value::Fact(n) => n.hash(state),
+            Value::Instance(s) => s.hash(state),
+            Value::NullAddress(kind) => kind.hash(state),
             Value::Void => {}
         }
     }
@@ -135,6 +153,10 @@ impl Value {
             Value::Float(_) => "FLOAT",
             Value::Multi(_) => "MULTIFIELD",
             Value::Fact(_) => "FACT-ADDRESS",
+            Value::Instance(_) => "INSTANCE-NAME",
+            Value::NullAddress(AddressKind::Instance) => "INSTANCE-ADDRESS",
+            Value::NullAddress(AddressKind::Fact) => "FACT-ADDRESS",
+            Value::NullAddress(AddressKind::External) => "EXTERNAL-ADDRESS",
             Value::Void => "VOID",
         }
     }
@@ -173,6 +195,11 @@ impl fmt::Display for Display<'_> {
             Value::Int(i) => write!(f, "{i}"),
             Value::Float(x) => f.write_str(&float_text(*x)),
             Value::Fact(n) => write!(f, "<Fact-{n}>"),
+            Value::Instance(s) => write!(f, "[{s}]"),
+            Value::NullAddress(AddressKind::Instance) => f.write_str("<Dummy Instance>"),
+            Value::NullAddress(AddressKind::Fact) => f.write_str("<Dummy Fact>"),
+            // C's %p of a null pointer, as glibc prints it.
+            Value::NullAddress(AddressKind::External) => f.write_str("<Pointer-C-(nil)>"),
             Value::Void => Ok(()),
             Value::Multi(items) => {
                 if self.parens {

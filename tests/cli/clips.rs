@@ -696,6 +696,14 @@ fn old_multifield_functions_and_loop_forms_match_clips() {
     run_probe_as_batch("multifield-loops");
 }
 
+/// Instance names as values without COOL (read, printed, compared, kept in
+/// facts and patterns, taken as text by the string functions, refused where
+/// CLIPS refuses them) and the defaults of instance and address slot types.
+#[test]
+fn instance_names_and_address_defaults_match_clips() {
+    run_probe_as_batch("instance-names");
+}
+
 /// Defglobals of one name in several modules, read, bound, reset and deleted
 /// apart, seen through imports, and found by `ppdefglobal` and `defglobal-module`.
 #[test]

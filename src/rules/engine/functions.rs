@@ -551,7 +551,11 @@ pub const BUILTINS: &[Builtin] = &[
                             ),
                         ));
                     }
-                    s.push_str(&v.display().to_string());
+                    match v {
+                        // An instance name's text is its name, brackets aside.
+                        Value::Instance(n) => s.push_str(n),
+                        v => s.push_str(&v.display().to_string()),
+                    }
                 }
                 if name == "str-cat" {
                     Value::string(&s)
@@ -576,6 +580,7 @@ pub const BUILTINS: &[Builtin] = &[
                 };
                 match &a[0] {
                     Value::Str(_) => Value::string(&s),
+                    Value::Instance(_) => Value::Instance(s.into()),
                     _ => Value::sym(&s),
                 }
             })
@@ -2422,7 +2427,7 @@ fn remove_or_rename(e: &mut Engine, name: &str, a: &[Value]) -> Result<Value> {
 pub(crate) fn logical_name(name: &str, v: Option<&Value>) -> Result<String> {
     match v {
         None => Ok("t".into()),
-        Some(Value::Symbol(s) | Value::Str(s)) => Ok(s.to_string()),
+        Some(Value::Symbol(s) | Value::Str(s) | Value::Instance(s)) => Ok(s.to_string()),
         Some(v @ (Value::Int(_) | Value::Float(_))) => Ok(v.display().to_string()),
         Some(_) => Err(illegal_logical_name(name)),
     }
@@ -2536,7 +2541,7 @@ pub(crate) fn printed(out: &mut String, v: &Value) {
 
 pub(crate) fn text(name: &str, v: &Value) -> Result<String> {
     match v {
-        Value::Symbol(s) | Value::Str(s) => Ok(s.to_string()),
+        Value::Symbol(s) | Value::Str(s) | Value::Instance(s) => Ok(s.to_string()),
         Value::Int(_) | Value::Float(_) | Value::Fact(_) => Ok(v.display().to_string()),
         _ => Err(wrong(name, "a symbol, string or number", v)),
     }

@@ -31,7 +31,7 @@ use crate::rules::ast::{Arity, Expr};
 use crate::rules::error::{Echo, Phase, Pos, RuleError, Unwound};
 use crate::rules::lexer::{Atom, Sexp};
 use crate::rules::parser::{self, Scope};
-use crate::rules::value::Value;
+use crate::rules::value::{AddressKind, Value};
 
 type Result<T> = std::result::Result<T, RuleError>;
 
@@ -113,6 +113,10 @@ impl Class {
             Value::Str(_) => Class::String,
             Value::Multi(_) => Class::Multifield,
             Value::Fact(_) => Class::FactAddress,
+            Value::Instance(_) => Class::InstanceName,
+            Value::NullAddress(AddressKind::Instance) => Class::InstanceAddress,
+            Value::NullAddress(AddressKind::Fact) => Class::FactAddress,
+            Value::NullAddress(AddressKind::External) => Class::ExternalAddress,
             Value::Symbol(_) | Value::Void => Class::Symbol,
         }
     }

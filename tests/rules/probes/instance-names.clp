@@ -1,0 +1,25 @@
+; Instance names ([x]) as values without COOL: read, printed, compared,
+; stored in facts, taken as text where CLIPS takes a lexeme, and refused
+; where it does not; and the defaults that instance and address slot types
+; derive.
+(printout t [abc] " " (eq [abc] [abc]) " " (eq [abc] abc) crlf)
+(printout t (create$ [a] b "c") " " (length$ (create$ [a] [b])) crlf)
+(printout t (str-cat [a] b) " " (sym-cat x [y]) " " (str-length [xyz]) " " (upcase [ab]) crlf)
+(printout t (str-index b [abc]) " " (str-compare [a] [b]) " " (lowcase [AB]) crlf)
+(printout t [] " " [ " " (type [a) crlf)
+(assert (item [box] 1))
+(deftemplate holder (slot who (type INSTANCE-NAME)) (slot where (type INSTANCE)))
+(deftemplate addresses (slot i (type INSTANCE-ADDRESS)) (slot f (type FACT-ADDRESS)) (slot e (type EXTERNAL-ADDRESS)))
+(deftemplate many (multislot m (type INSTANCE-NAME) (cardinality 2 3)))
+(assert (holder) (addresses) (many))
+(assert (holder (who [w])))
+(facts)
+(defrule found (item ?name&[box] ?n) => (printout t "found " ?name " " ?n crlf))
+(run)
+(length [def])
+(open [f] x "w")
+(eval [abc])
+(build [abc])
+(explode$ [a])
+(+ [a] 1)
+(exit)
