@@ -1680,6 +1680,11 @@ pub const BUILTINS: &[Builtin] = &[
             let path = lexeme(name, 1, &a[0])?;
             let fetched = match e.router.io.read_file(&path) {
                 Ok(text) => e.text_files.fetch(&path, text),
+                // A file outside the folders a program may read, or too big,
+                // is asmplan's refusal, not CLIPS's missing file.
+                Err(why) if why.kind() != std::io::ErrorKind::NotFound => {
+                    return Err(super::unreadable(name, &path, &why));
+                }
                 Err(_) => Err(FetchError {
                     id: "TEXTPRO1",
                     message: format!("Could not open file \"{path}\"."),
