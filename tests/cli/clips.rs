@@ -704,6 +704,25 @@ fn instance_names_and_address_defaults_match_clips() {
     run_probe_as_batch("instance-names");
 }
 
+/// `facts` with a module, a range and a maximum, in a rule too, with its
+/// argument checks; save-facts's checks of its scope and templates, and
+/// ARGACCES2 for a folder that is not there.
+#[test]
+fn facts_ranges_and_save_facts_checks_match_clips() {
+    if !have_clips() {
+        return;
+    }
+    let dir = probes(&["facts-ranges"]);
+    let golden = clips("facts-ranges.clp", &dir.path(""), "");
+    assert!(golden.contains("For a total of"), "{golden}");
+    let ours = asmplan(
+        &["rules", "--out-dir", ".", "facts-ranges.clp"],
+        &dir.path(""),
+    );
+    assert_eq!(ours.code, 0, "{}", ours.stderr);
+    assert_eq!(ours.stdout, golden);
+}
+
 /// Defglobals of one name in several modules, read, bound, reset and deleted
 /// apart, seen through imports, and found by `ppdefglobal` and `defglobal-module`.
 #[test]

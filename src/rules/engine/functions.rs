@@ -905,25 +905,32 @@ pub const BUILTINS: &[Builtin] = &[
         names: &["save-facts"],
         arity: Arity::AtLeast(1),
         call: |e, name, a| {
-            let path = text(name, &a[0])?;
+            let path = lexeme(name, 1, &a[0])?;
             // `local` and `visible` differ only across modules; the templates
             // named after them choose the facts.
-            let scope = a.get(1).map(|v| text(name, v)).transpose()?;
-            if scope
-                .as_deref()
-                .is_some_and(|s| s != "local" && s != "visible")
-            {
-                return Err(RuleError::new(
-                    "ARGACCES5",
-                    format!("Function {name} expected argument #2 to be of type symbol"),
-                )
-                .hint("local or visible"));
+            let scope = match a.get(1) {
+                None => "local",
+                Some(Value::Symbol(s)) if matches!(&**s, "local" | "visible") => s,
+                Some(Value::Symbol(_)) => {
+                    let words = "symbol with value local or visible";
+                    return Err(expected(name, 2, words));
+                }
+                Some(_) => return Err(expected(name, 2, "symbol")),
+            };
+            let mut only = Vec::new();
+            for (k, v) in a.iter().enumerate().skip(2) {
+                let template = v.lexeme().and_then(|t| e.templates.get(t));
+                let current = e.templates.current;
+                match template {
+                    Some(t) if scope == "visible" || e.templates.list[t].module == current => {
+                        only.push(e.templates.list[t].name.clone());
+                    }
+                    _ => {
+                        let words = format!("{scope} deftemplate name");
+                        return Err(expected(name, k + 1, &words));
+                    }
+                }
             }
-            let only = a
-                .iter()
-                .skip(2)
-                .map(|v| text(name, v))
-                .collect::<Result<Vec<_>>>()?;
             let mut out = String::new();
             for fact in e.facts.values() {
                 let template = &e.templates.list[fact.template].name;
@@ -932,8 +939,7 @@ pub const BUILTINS: &[Builtin] = &[
                     out.push('\n');
                 }
             }
-            write_whole_file(e, name, &path, &out)?;
-            Ok(Value::bool(true))
+            write_whole_file(e, name, &path, &out)
         },
     },
     Builtin {
@@ -1248,12 +1254,10 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["facts"],
-        arity: Arity::Own,
-        call: |e, _name, _a| {
-            Ok({
-                e.print_facts();
-                Value::Void
-            })
+        arity: Arity::Between(0, 4),
+        call: |e, _name, a| {
+            e.facts_command(a)?;
+            Ok(Value::Void)
         },
     },
     Builtin {
@@ -1650,7 +1654,7 @@ pub const BUILTINS: &[Builtin] = &[
         names: &["load-facts"],
         arity: Arity::Exactly(1),
         call: |e, name, a| {
-            let path = text(name, &a[0])?;
+            let path = lexeme(name, 1, &a[0])?;
             let facts = match e.router.io.read_file(&path) {
                 Ok(facts) => facts,
                 Err(why) => {
@@ -2350,17 +2354,26 @@ fn output_path(e: &Engine, name: &str, path: &str) -> Result<String> {
 
 /// Write `text` to `path` in the output directory, as `open` would: the same
 /// sandbox, one private router, closed at once.
-fn write_whole_file(e: &mut Engine, name: &str, path: &str, text: &str) -> Result<()> {
+/// Writes a file whole into the output directory: TRUE, or FALSE after
+/// CLIPS's ARGACCES2 when a folder on the way does not exist.
+fn write_whole_file(e: &mut Engine, name: &str, path: &str, text: &str) -> Result<Value> {
     let full = output_path(e, name, path)?;
     // A router name no program can write: it starts with a space.
     let router = format!(" {name}");
-    e.router
-        .io
-        .open(&full, &router, false)
-        .map_err(|why| RuleError::new("", format!("{name} {path}: {why}")))?;
+    match e.router.io.open(&full, &router, false) {
+        Ok(()) => {}
+        Err(why) if why.kind() == std::io::ErrorKind::NotFound => {
+            e.complain(RuleError::new(
+                "ARGACCES2",
+                format!("Function {name} was unable to open file {path}."),
+            ))?;
+            return Ok(Value::bool(false));
+        }
+        Err(why) => return Err(RuleError::new("", format!("{name} {path}: {why}"))),
+    }
     e.router.io.write(&router, text);
     e.router.io.close(&router);
-    Ok(())
+    Ok(Value::bool(true))
 }
 
 /// CLIPS's error for a zero divisor of `/`, `div` or `mod`.
@@ -2480,7 +2493,7 @@ fn topic_text(v: &Value) -> String {
 }
 
 /// CLIPS's message for argument `k` (from 1) of the wrong type.
-fn expected(name: &str, k: usize, what: &str) -> RuleError {
+pub(crate) fn expected(name: &str, k: usize, what: &str) -> RuleError {
     RuleError::new(
         "ARGACCES5",
         format!("Function {name} expected argument #{k} to be of type {what}"),

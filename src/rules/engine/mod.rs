@@ -1193,11 +1193,73 @@ impl Engine {
 
     /// `(facts)`: every fact the current module sees, and their count.
     pub fn print_facts(&mut self) {
+        self.list_facts(Some(self.templates.current), None, None, None);
+    }
+
+    /// CLIPS's `facts`: `[module | *] [start [end [max]]]`, with its checks
+    /// of each argument.
+    pub(crate) fn facts_command(&mut self, args: &[Value]) -> Result<()> {
+        let index = |k: usize| -> Result<Option<u64>> {
+            match args.get(k) {
+                None => Ok(None),
+                Some(Value::Int(i)) if *i >= 0 => Ok(Some(*i as u64)),
+                Some(Value::Int(_)) => Err(functions::expected("facts", k + 1, "positive number")),
+                Some(_) => Err(functions::expected("facts", k + 1, "integer")),
+            }
+        };
+        let (module, start, rest) = match args.first() {
+            None => (Some(self.templates.current), None, 1),
+            Some(Value::Symbol(name)) => {
+                let module = if &**name == "*" {
+                    None
+                } else {
+                    let found = self
+                        .templates
+                        .modules
+                        .iter()
+                        .position(|m| *m.name == **name);
+                    Some(found.ok_or_else(|| {
+                        RuleError::new("PRNTUTIL1", format!("Unable to find defmodule {name}."))
+                    })?)
+                };
+                (module, index(1)?, 2)
+            }
+            Some(Value::Int(i)) if *i >= 0 => (Some(self.templates.current), Some(*i as u64), 1),
+            Some(_) => {
+                return Err(functions::expected("facts", 1, "symbol or positive number"));
+            }
+        };
+        let (end, max) = (index(rest)?, index(rest + 1)?);
+        self.list_facts(module, start, end, max);
+        Ok(())
+    }
+
+    /// Lists the facts a module sees (every fact for None) from index
+    /// `start`, until one past `end` or `max` of them, then their tally.
+    fn list_facts(
+        &mut self,
+        module: Option<usize>,
+        start: Option<u64>,
+        end: Option<u64>,
+        max: Option<u64>,
+    ) {
+        let current = self.templates.current;
         let mut text = String::new();
-        let mut n = 0;
+        let mut n = 0u64;
         for fact in self.facts.values() {
-            // Only the facts of templates the current module sees.
-            if !self.templates.is_visible(fact.template) {
+            // Only the facts of templates the module sees.
+            if let Some(m) = module {
+                self.templates.current = m;
+                let seen = self.templates.is_visible(fact.template);
+                self.templates.current = current;
+                if !seen {
+                    continue;
+                }
+            }
+            if end.is_some_and(|end| fact.id > end) || max.is_some_and(|max| n >= max) {
+                break;
+            }
+            if start.is_some_and(|start| fact.id < start) {
                 continue;
             }
             n += 1;
@@ -1540,7 +1602,6 @@ impl Engine {
                     };
                     self.run(limit)?;
                 }
-                "facts" => self.print_facts(),
                 "load" | "load*" | "batch" | "batch*" => {
                     let path = match items.get(1) {
                         Some(e) => match self.eval_top(e)? {
