@@ -50,6 +50,12 @@ impl Support {
         }
     }
 
+    /// The partial matches that support a fact, newest first (empty for an
+    /// unconditional fact).
+    pub fn supports_of(&self, fact: u64) -> &[TokRef] {
+        self.of_fact.get(&fact).map_or(&[], Vec::as_slice)
+    }
+
     /// Forget a fact's supports (it is retracted, or now unconditional).
     pub fn drop(&mut self, fact: u64) {
         let Some(tokens) = self.of_fact.remove(&fact) else {

@@ -723,6 +723,14 @@ fn facts_ranges_and_save_facts_checks_match_clips() {
     assert_eq!(ours.stdout, golden);
 }
 
+/// `dependencies` and `dependents` of logically supported facts (a `not`
+/// inside the logical CEs included), and `ppfact` of ordered and template
+/// facts, with and without the slots that hold their defaults.
+#[test]
+fn dependencies_dependents_and_ppfact_match_clips() {
+    run_probe_as_batch("dependencies");
+}
+
 /// Defglobals of one name in several modules, read, bound, reset and deleted
 /// apart, seen through imports, and found by `ppdefglobal` and `defglobal-module`.
 #[test]

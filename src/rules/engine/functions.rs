@@ -1082,7 +1082,7 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["set-fact-duplication"],
-        arity: Arity::Own,
+        arity: Arity::Exactly(1),
         call: |e, _name, a| {
             let on = a.first().cloned().unwrap_or(Value::bool(false));
             Ok(swap(&mut e.fact_duplication, &on))
@@ -1090,7 +1090,7 @@ pub const BUILTINS: &[Builtin] = &[
     },
     Builtin {
         names: &["get-fact-duplication"],
-        arity: Arity::Own,
+        arity: Arity::Exactly(0),
         call: |e, _name, _a| Ok(Value::bool(e.fact_duplication)),
     },
     Builtin {
@@ -1257,6 +1257,77 @@ pub const BUILTINS: &[Builtin] = &[
         arity: Arity::Between(0, 4),
         call: |e, _name, a| {
             e.facts_command(a)?;
+            Ok(Value::Void)
+        },
+    },
+    Builtin {
+        // The partial matches that logically support a fact, one a line.
+        names: &["dependencies"],
+        arity: Arity::Exactly(1),
+        call: |e, name, a| {
+            let fact = supported_fact(e, name, &a[0])?;
+            let lines: Vec<String> = e
+                .support
+                .supports_of(fact)
+                .iter()
+                .map(|&t| e.basis_text(t))
+                .collect();
+            let text = if lines.is_empty() {
+                "None\n".to_string()
+            } else {
+                lines.iter().map(|l| format!("{l}\n")).collect()
+            };
+            e.router.io.write("wdisplay", &text);
+            Ok(Value::Void)
+        },
+    },
+    Builtin {
+        // The facts that a fact logically supports, in fact-list order.
+        names: &["dependents"],
+        arity: Arity::Exactly(1),
+        call: |e, name, a| {
+            let fact = supported_fact(e, name, &a[0])?;
+            let dependents: Vec<String> = e
+                .facts
+                .values()
+                .filter(|f| {
+                    e.support
+                        .supports_of(f.id)
+                        .iter()
+                        .any(|&t| e.net.basis(t).contains(&Some(fact)))
+                })
+                .map(|f| format!("f-{}", f.id))
+                .collect();
+            let text = if dependents.is_empty() {
+                "None\n".to_string()
+            } else {
+                format!("{}\n", dependents.join(","))
+            };
+            e.router.io.write("wdisplay", &text);
+            Ok(Value::Void)
+        },
+    },
+    Builtin {
+        names: &["ppfact"],
+        arity: Arity::Between(1, 3),
+        call: |e, name, a| {
+            let id = match &a[0] {
+                Value::Int(i) if *i >= 0 => *i as u64,
+                Value::Fact(id) => *id,
+                Value::Int(i) => {
+                    let message = format!("Unable to find fact f-{i}.");
+                    return Err(RuleError::new("PRNTUTIL1", message));
+                }
+                _ => return Err(expected(name, 1, "fact-address or fact-index")),
+            };
+            let Some(fact) = e.facts.get(id) else {
+                let message = format!("Unable to find fact f-{id}.");
+                return Err(RuleError::new("PRNTUTIL1", message));
+            };
+            let router = logical_name(name, a.get(1))?;
+            let skip_defaults = a.get(2).is_some_and(Value::is_true);
+            let text = e.pretty_fact(fact, skip_defaults);
+            e.router.route(&router, &format!("{text}\n"))?;
             Ok(Value::Void)
         },
     },
@@ -2472,6 +2543,39 @@ fn multifield_arg(name: &str, k: usize, v: &Value) -> Result<Vec<Value>> {
         Value::Multi(m) => Ok(m.to_vec()),
         _ => Err(expected(name, k, "multifield")),
     }
+}
+
+/// The fact `dependencies` and `dependents` ask about: an index or an
+/// address of a fact that exists. A name would be an instance's, and
+/// asmplan has none.
+fn supported_fact(e: &Engine, name: &str, v: &Value) -> Result<u64> {
+    let id = match v {
+        Value::Int(i) if *i >= 0 => *i as u64,
+        Value::Fact(id) => *id,
+        Value::Int(i) => {
+            return Err(RuleError::new(
+                "PRNTUTIL1",
+                format!("Unable to find fact f-{i}."),
+            ));
+        }
+        Value::Symbol(s) | Value::Str(s) | Value::Instance(s) => {
+            return Err(RuleError::new(
+                "PRNTUTIL1",
+                format!("Unable to find instance {s}."),
+            ));
+        }
+        _ => {
+            let words = "instance address, instance name, fact address, integer, or symbol";
+            return Err(expected(name, 1, words));
+        }
+    };
+    if e.facts.get(id).is_none() {
+        return Err(RuleError::new(
+            "PRNTUTIL1",
+            format!("Unable to find fact f-{id}."),
+        ));
+    }
+    Ok(id)
 }
 
 /// A symbol's or string's text, or CLIPS's message for argument `k`.

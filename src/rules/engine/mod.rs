@@ -24,7 +24,7 @@ use crate::rules::analysis::{self, CondKind, Disjunct};
 use crate::rules::ast::{Expr, FactSpec};
 use crate::rules::clib_rand::ClibRand;
 use crate::rules::error::{Echo, Phase, Result, RuleError, Unwound};
-use crate::rules::facts::{fields_weight, Fact, FactList, FactText, Templates};
+use crate::rules::facts::{fields_weight, Fact, FactList, FactText, SlotDefault, Templates};
 use crate::rules::focus::FocusStack;
 use crate::rules::lexer::{read_all, Atom, Sexp};
 use crate::rules::logical::Support;
@@ -341,6 +341,49 @@ impl Engine {
             template: &self.templates.list[fact.template],
         }
         .to_string()
+    }
+
+    /// CLIPS's `ppfact`: an ordered fact on one line; a template fact with a
+    /// slot a line (each slot but the template's last ends in a space, as
+    /// CLIPS lays it out),
+    /// leaving out, when `skip_defaults`, the slots that hold their static
+    /// or derived default.
+    pub(crate) fn pretty_fact(&self, fact: &Fact, skip_defaults: bool) -> String {
+        let template = &self.templates.list[fact.template];
+        if template.implied {
+            return self.fact_text(fact);
+        }
+        let mut text = format!("({}", template.name);
+        let last = template.slots.len().saturating_sub(1);
+        let mut first = true;
+        for (k, (slot, value)) in template.slots.iter().zip(fact.fields.iter()).enumerate() {
+            let default = match &slot.default {
+                SlotDefault::Static(values) => Some(default_value(slot.multi, values.clone())),
+                SlotDefault::Derive => slot.derived().ok(),
+                SlotDefault::Required | SlotDefault::Dynamic(_) => None,
+            };
+            if skip_defaults && default.as_ref() == Some(value) {
+                continue;
+            }
+            if std::mem::take(&mut first) {
+                text.push(' ');
+            }
+            text.push_str(&format!("\n   ({}", slot.name));
+            match value {
+                Value::Multi(items) => {
+                    for v in items.iter() {
+                        text.push_str(&format!(" {}", v.written()));
+                    }
+                }
+                v => text.push_str(&format!(" {}", v.written())),
+            }
+            text.push(')');
+            if k < last {
+                text.push(' ');
+            }
+        }
+        text.push(')');
+        text
     }
 
     /// Assert a fact; None when an equal fact exists (duplication off).
