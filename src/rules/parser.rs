@@ -458,8 +458,11 @@ pub const MAX_QUERY_MEMBERS: usize = 32;
 /// `(any-factp ((?f t1 t2) (?g t3)) query)` and its kin (see [`QueryKind`]).
 /// The members are variables of the frame while the query and the actions
 /// are compiled, and named nowhere after.
+/// What CLIPS names in a syntax error of any fact-set query.
+const QUERY: &str = "fact-set query function";
+
 fn query(ctx: &mut Ctx, scope: &mut Scope, name: &str, args: &[Sexp], pos: Pos) -> Result<Expr> {
-    let kind = QueryKind::of(name).ok_or_else(|| syntax(pos, name))?;
+    let kind = QueryKind::of(name).ok_or_else(|| syntax(pos, QUERY))?;
     let enough = if kind.acts() {
         args.len() >= 2
     } else {
@@ -469,29 +472,31 @@ fn query(ctx: &mut Ctx, scope: &mut Scope, name: &str, args: &[Sexp], pos: Pos) 
         .first()
         .and_then(Sexp::list)
         .filter(|r| enough && !r.is_empty() && r.len() <= MAX_QUERY_MEMBERS)
-        .ok_or_else(|| syntax(pos, name))?;
+        .ok_or_else(|| syntax(pos, QUERY))?;
     let mut members = Vec::new();
     for r in restrictions {
-        let items = r.list().ok_or_else(|| syntax(r.pos(), name))?;
+        let items = r.list().ok_or_else(|| syntax(r.pos(), QUERY))?;
         let var = items
             .first()
             .and_then(|v| match v {
                 Sexp::Atom(Atom::Var(n), _) => Some(n.as_str()),
                 _ => None,
             })
-            .ok_or_else(|| syntax(r.pos(), name))?;
+            .ok_or_else(|| syntax(r.pos(), QUERY))?;
         if items.len() < 2 {
-            return Err(syntax(r.pos(), name));
+            return Err(syntax(r.pos(), QUERY));
         }
         let mut templates = Vec::new();
         for t in &items[1..] {
-            let t_name = t.symbol().ok_or_else(|| syntax(t.pos(), name))?;
+            let t_name = t.symbol().ok_or_else(|| syntax(t.pos(), QUERY))?;
             let id = ctx.templates.get(t_name).ok_or_else(|| {
-                RuleError::at(
+                let mut e = RuleError::at(
                     t.pos(),
                     "PRNTUTIL1",
                     format!("Unable to find deftemplate {t_name}."),
-                )
+                );
+                e.phase = Phase::Counted;
+                e
             })?;
             templates.push(id);
         }

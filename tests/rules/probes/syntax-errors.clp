@@ -1,6 +1,7 @@
 ; Syntax errors CLIPS names by the part it was reading: a pattern's first
 ; field, a binding without <- or pattern, a fact that is not a list, a ?
-; where an expression goes; and clear inside a rule or a deffunction.
+; where an expression goes; a fact-set query's template and syntax; and clear
+; inside a rule or a deffunction.
 (defrule a (= 5 7) =>)
 (defrule a2 (: 5 7) =>)
 (defrule a3 (5 7) =>)
@@ -48,4 +49,11 @@
 (if TRUE then (clear))
 (printout t (length$ (get-defrule-list)) crlf)
 (facts)
+(do-for-all-facts ((?i MAN)) TRUE (printout t ?i crlf))
+(deffunction fq () (do-for-fact ((?i MAN)) TRUE (printout t ?i crlf)))
+(defrule rq => (find-all-facts ((?i MAN WOMAN)) TRUE))
+(any-factp (?i initial-fact) TRUE)
+(any-factp ((?i)) TRUE)
+(any-factp ((i initial-fact)) TRUE)
+(printout t (any-factp ((?i initial-fact)) TRUE) crlf)
 (exit)
