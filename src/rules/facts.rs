@@ -260,20 +260,27 @@ impl fmt::Display for FactText<'_> {
             }
         } else {
             for (slot, value) in self.template.slots.iter().zip(self.fact.fields.iter()) {
-                write!(f, " ({}", slot.name)?;
-                match value {
-                    Value::Multi(items) => {
-                        for v in items.iter() {
-                            write!(f, " {}", v.written())?;
-                        }
-                    }
-                    v => write!(f, " {}", v.written())?,
-                }
-                f.write_str(")")?;
+                f.write_str(" ")?;
+                write_slot(f, &slot.name, value)?;
             }
         }
         f.write_str(")")
     }
+}
+
+/// A template fact's slot as facts show it: `(name value...)`, a
+/// multislot's items one space apart.
+pub fn write_slot(out: &mut impl fmt::Write, name: &str, value: &Value) -> fmt::Result {
+    write!(out, "({name}")?;
+    match value {
+        Value::Multi(items) => {
+            for v in items.iter() {
+                write!(out, " {}", v.written())?;
+            }
+        }
+        v => write!(out, " {}", v.written())?,
+    }
+    out.write_str(")")
 }
 
 /// Every template, in definition order, and the modules that own them; names

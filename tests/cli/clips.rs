@@ -193,6 +193,22 @@ fn run_probe_as_batch(name: &str) {
     same_bytes(&dir, &format!("{name}-run"), &batch, "");
 }
 
+/// A probe run as its own batch file by CLIPS and then by asmplan with the
+/// folder as its output directory, as it writes files of its own; CLIPS's
+/// output must hold `expected`, so that a probe that went wrong early fails.
+fn run_probe_writing_files(name: &str, expected: &str) {
+    if !have_clips() {
+        return;
+    }
+    let dir = probes(&[name]);
+    let file = format!("{name}.clp");
+    let golden = clips(&file, &dir.path(""), "");
+    assert!(golden.contains(expected), "{golden}");
+    let ours = asmplan(&["rules", "--out-dir", ".", &file], &dir.path(""));
+    assert_eq!(ours.code, 0, "{}", ours.stderr);
+    assert_eq!(ours.stdout, golden);
+}
+
 /// A fresh folder holding the named probes of tests/rules/probes.
 fn probes(names: &[&str]) -> Dir {
     let dir = Dir::new();
@@ -709,18 +725,7 @@ fn instance_names_and_address_defaults_match_clips() {
 /// ARGACCES2 for a folder that is not there.
 #[test]
 fn facts_ranges_and_save_facts_checks_match_clips() {
-    if !have_clips() {
-        return;
-    }
-    let dir = probes(&["facts-ranges"]);
-    let golden = clips("facts-ranges.clp", &dir.path(""), "");
-    assert!(golden.contains("For a total of"), "{golden}");
-    let ours = asmplan(
-        &["rules", "--out-dir", ".", "facts-ranges.clp"],
-        &dir.path(""),
-    );
-    assert_eq!(ours.code, 0, "{}", ours.stderr);
-    assert_eq!(ours.stdout, golden);
+    run_probe_writing_files("facts-ranges", "For a total of");
 }
 
 /// `dependencies` and `dependents` of logically supported facts (a `not`
@@ -1362,13 +1367,5 @@ fn save_facts_writes_the_file_clips_writes() {
 /// TEXTPRO message, and the argument checks.
 #[test]
 fn text_processing_matches_clips() {
-    if !have_clips() {
-        return;
-    }
-    let dir = probes(&["textpro"]);
-    let golden = clips("textpro.clp", &dir.path(""), "");
-    assert!(golden.contains("Tendon-driven fingers."), "{golden}");
-    let ours = asmplan(&["rules", "--out-dir", ".", "textpro.clp"], &dir.path(""));
-    assert_eq!(ours.code, 0, "{}", ours.stderr);
-    assert_eq!(ours.stdout, golden);
+    run_probe_writing_files("textpro", "Tendon-driven fingers.");
 }

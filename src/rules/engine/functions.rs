@@ -11,6 +11,7 @@ use crate::rules::agenda::Strategy;
 pub use crate::rules::ast::Arity;
 use crate::rules::clib_rand::ClibRand;
 use crate::rules::error::{Result, RuleError, Unwound};
+use crate::rules::facts::Fact;
 use crate::rules::modules::split_name;
 use crate::rules::router::read_token;
 use crate::rules::textpro::FetchError;
@@ -1311,19 +1312,7 @@ pub const BUILTINS: &[Builtin] = &[
         names: &["ppfact"],
         arity: Arity::Between(1, 3),
         call: |e, name, a| {
-            let id = match &a[0] {
-                Value::Int(i) if *i >= 0 => *i as u64,
-                Value::Fact(id) => *id,
-                Value::Int(i) => {
-                    let message = format!("Unable to find fact f-{i}.");
-                    return Err(RuleError::new("PRNTUTIL1", message));
-                }
-                _ => return Err(expected(name, 1, "fact-address or fact-index")),
-            };
-            let Some(fact) = e.facts.get(id) else {
-                let message = format!("Unable to find fact f-{id}.");
-                return Err(RuleError::new("PRNTUTIL1", message));
-            };
+            let fact = fact_argument(e, name, &a[0], "fact-address or fact-index")?;
             let router = logical_name(name, a.get(1))?;
             let skip_defaults = a.get(2).is_some_and(Value::is_true);
             let text = e.pretty_fact(fact, skip_defaults);
@@ -2549,33 +2538,33 @@ fn multifield_arg(name: &str, k: usize, v: &Value) -> Result<Vec<Value>> {
 /// address of a fact that exists. A name would be an instance's, and
 /// asmplan has none.
 fn supported_fact(e: &Engine, name: &str, v: &Value) -> Result<u64> {
+    match v {
+        Value::Symbol(s) | Value::Str(s) | Value::Instance(s) => Err(RuleError::new(
+            "PRNTUTIL1",
+            format!("Unable to find instance {s}."),
+        )),
+        v => {
+            let words = "instance address, instance name, fact address, integer, or symbol";
+            fact_argument(e, name, v, words).map(|f| f.id)
+        }
+    }
+}
+
+/// The fact an index or an address names, which must exist; CLIPS's
+/// messages for another type (`words`) and for no such fact.
+fn fact_argument<'e>(e: &'e Engine, name: &str, v: &Value, words: &str) -> Result<&'e Fact> {
     let id = match v {
         Value::Int(i) if *i >= 0 => *i as u64,
         Value::Fact(id) => *id,
         Value::Int(i) => {
-            return Err(RuleError::new(
-                "PRNTUTIL1",
-                format!("Unable to find fact f-{i}."),
-            ));
+            let message = format!("Unable to find fact f-{i}.");
+            return Err(RuleError::new("PRNTUTIL1", message));
         }
-        Value::Symbol(s) | Value::Str(s) | Value::Instance(s) => {
-            return Err(RuleError::new(
-                "PRNTUTIL1",
-                format!("Unable to find instance {s}."),
-            ));
-        }
-        _ => {
-            let words = "instance address, instance name, fact address, integer, or symbol";
-            return Err(expected(name, 1, words));
-        }
+        _ => return Err(expected(name, 1, words)),
     };
-    if e.facts.get(id).is_none() {
-        return Err(RuleError::new(
-            "PRNTUTIL1",
-            format!("Unable to find fact f-{id}."),
-        ));
-    }
-    Ok(id)
+    e.facts
+        .get(id)
+        .ok_or_else(|| RuleError::new("PRNTUTIL1", format!("Unable to find fact f-{id}.")))
 }
 
 /// A symbol's or string's text, or CLIPS's message for argument `k`.

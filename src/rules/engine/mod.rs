@@ -24,7 +24,9 @@ use crate::rules::analysis::{self, CondKind, Disjunct};
 use crate::rules::ast::{Expr, FactSpec};
 use crate::rules::clib_rand::ClibRand;
 use crate::rules::error::{Echo, Phase, Result, RuleError, Unwound};
-use crate::rules::facts::{fields_weight, Fact, FactList, FactText, SlotDefault, Templates};
+use crate::rules::facts::{
+    fields_weight, write_slot, Fact, FactList, FactText, SlotDefault, Templates,
+};
 use crate::rules::focus::FocusStack;
 use crate::rules::lexer::{read_all, Atom, Sexp};
 use crate::rules::logical::Support;
@@ -368,16 +370,9 @@ impl Engine {
             if std::mem::take(&mut first) {
                 text.push(' ');
             }
-            text.push_str(&format!("\n   ({}", slot.name));
-            match value {
-                Value::Multi(items) => {
-                    for v in items.iter() {
-                        text.push_str(&format!(" {}", v.written()));
-                    }
-                }
-                v => text.push_str(&format!(" {}", v.written())),
-            }
-            text.push(')');
+            text.push_str("\n   ");
+            // Writing to a String cannot fail.
+            let _ = write_slot(&mut text, &slot.name, value);
             if k < last {
                 text.push(' ');
             }
@@ -1286,18 +1281,15 @@ impl Engine {
         end: Option<u64>,
         max: Option<u64>,
     ) {
+        // Templates are seen from the module listed, as CLIPS lists them.
         let current = self.templates.current;
+        self.templates.current = module.unwrap_or(current);
         let mut text = String::new();
         let mut n = 0u64;
         for fact in self.facts.values() {
             // Only the facts of templates the module sees.
-            if let Some(m) = module {
-                self.templates.current = m;
-                let seen = self.templates.is_visible(fact.template);
-                self.templates.current = current;
-                if !seen {
-                    continue;
-                }
+            if module.is_some() && !self.templates.is_visible(fact.template) {
+                continue;
             }
             if end.is_some_and(|end| fact.id > end) || max.is_some_and(|max| n >= max) {
                 break;
@@ -1308,6 +1300,7 @@ impl Engine {
             n += 1;
             text.push_str(&format!("f-{:<5} {}\n", fact.id, self.fact_text(fact)));
         }
+        self.templates.current = current;
         // CLIPS's tally is left out when there is nothing to count.
         if n > 0 {
             let word = if n == 1 { "fact" } else { "facts" };
